@@ -1,0 +1,10 @@
+# Every folder under tests/ with a CMakeLists.txt holds the tests of one area.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+file(GLOB _plugin_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT _plugin_dirs)
+foreach(_dir ${_plugin_dirs})
+  if(IS_DIRECTORY ${_dir} AND EXISTS ${_dir}/CMakeLists.txt)
+    add_subdirectory(${_dir})
+  endif()
+endforeach()
