@@ -1,0 +1,120 @@
+// The host API: plugin loading, component creation and pipelines. Used by the `tpsc` command
+// line and by tests (which load the real plugin .so files through it; no mocks).
+// Boost.DLL stays inside framework/src; nothing here exposes it.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "tpsc/sdk/component.h"
+
+namespace tpsc::fw {
+
+// A bad configuration (YAML, schema, ports, graph, --set): exit code 2. what() is one line,
+// "file:line:col: message" where a position is known.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+// A failure while running (a plugin threw, a file could not be read): exit code 1.
+class RuntimeError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct PluginRecord {
+  std::string path;
+  std::string name;
+  std::string version;
+  std::string fingerprint;
+  std::vector<std::string> component_types;
+};
+
+struct PluginLoadError {
+  std::string path;
+  std::string reason;  // one line: what is wrong and what to do
+};
+
+class PluginRegistry {
+ public:
+  PluginRegistry();
+  ~PluginRegistry();
+  PluginRegistry(const PluginRegistry&) = delete;
+  PluginRegistry& operator=(const PluginRegistry&) = delete;
+
+  // The search path, in order: explicit dirs (--plugin-path), $TPSC_PLUGIN_PATH (colon separated),
+  // the build tree's plugin dir, the install prefix's plugin dir.
+  static std::vector<std::string> default_search_path(const std::vector<std::string>& explicit_dirs);
+
+  // Loads every tpsc_*.so in each directory (not recursive). Failures are recorded in errors()
+  // and do not stop the other plugins. Libraries are never unloaded.
+  void load_directories(const std::vector<std::string>& dirs);
+  bool load_file(const std::string& path);
+
+  const std::vector<PluginRecord>& plugins() const;
+  const std::vector<PluginLoadError>& errors() const;
+  const sdk::ComponentInfo* find(const std::string& type) const;  // nullptr if unknown
+  std::vector<std::string> types() const;                        // sorted
+  std::string plugin_of(const std::string& type) const;          // path of the .so
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Creates and configures one component (a node or a held component) from parameters written as
+// YAML (a flow map such as "{leaf: 0.01, likelihood: {type: tpsc.likelihood.point}}"), validated
+// against the schema exactly as in a pipeline. Throws ConfigError / RuntimeError.
+std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
+                                                 const std::string& type,
+                                                 const std::string& yaml_params = "{}",
+                                                 std::uint64_t seed = 1);
+
+struct RunOptions {
+  std::vector<std::string> overrides;  // "node.param=value"
+  std::optional<int> frames;           // stop after N frames
+  std::optional<std::uint64_t> seed;   // overrides the pipeline's seed
+  std::string out_dir;                 // empty: no files
+  bool progress = true;                // progress line on stderr
+  bool quiet = false;                  // no timing table
+};
+
+struct StageTiming {
+  std::string node;
+  std::string type;
+  double total_ms = 0, mean_ms = 0, median_ms = 0, max_ms = 0;
+};
+
+struct RunResult {
+  int frames = 0;
+  double wall_s = 0;
+  std::vector<StageTiming> stages;
+  std::string metrics_json;  // what was (or would be) written to metrics.json
+};
+
+class Pipeline {
+ public:
+  // Parses and validates the file (and the overrides); throws ConfigError with file:line:col.
+  static Pipeline load(const std::string& path, const PluginRegistry& registry,
+                       const RunOptions& options = {});
+  Pipeline(Pipeline&&) noexcept;
+  Pipeline& operator=(Pipeline&&) noexcept;
+  ~Pipeline();
+
+  std::vector<std::string> node_names() const;  // in execution order
+  // Instantiates, configures and runs frame by frame. A plugin exception stops the run with a
+  // RuntimeError naming the node; every component's finish() runs on every exit path.
+  RunResult run();
+
+ private:
+  Pipeline();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tpsc::fw
