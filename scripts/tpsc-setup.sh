@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs tpsc's dependencies (Debian 12 packages), builds, and then either runs the default
+# pipeline (`run`) or the whole test suite (`test`). The README's two commands and .ci/run use it.
+#   bash scripts/tpsc-setup.sh run  [extra `tpsc run` args]
+#   bash scripts/tpsc-setup.sh test [extra ctest args]
+# Environment: BUILD_DIR (default build), JOBS (default: nproc), SKIP_APT=1 to skip installing.
+set -euo pipefail
+mode=${1:-}
+shift || true
+case "$mode" in run|test) ;; *) echo "usage: $0 run|test [args...]" >&2; exit 2 ;; esac
+
+cd "$(dirname "$0")/.."
+BUILD_DIR=${BUILD_DIR:-build}
+JOBS=${JOBS:-$(nproc)}
+
+packages=(build-essential cmake ninja-build pkg-config
+  libpcl-dev libeigen3-dev libboost-dev libboost-filesystem-dev
+  libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
+  libgtest-dev libbenchmark-dev gnuplot-nox)
+
+if [ "${SKIP_APT:-0}" != 1 ]; then
+  missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "tpsc-setup: installing ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update
+    apt-get install -y --no-install-recommends "${missing[@]}"
+  fi
+fi
+
+launcher=()
+command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}"
+cmake --build "$BUILD_DIR" -j "$JOBS"
+
+if [ "$mode" = run ]; then
+  exec "$BUILD_DIR/apps/tpsc/tpsc" run pipelines/tpsc.yaml --out "$BUILD_DIR/run-tpsc" "$@"
+else
+  exec ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" "$@"
+fi
