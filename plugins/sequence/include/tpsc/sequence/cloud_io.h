@@ -1,0 +1,46 @@
+// Loading real point cloud files (PCD, PLY) into sdk::PointCloud, robustly: every failure is a
+// one-line message naming the file, never a crash. Used by the sequence source, `tpsc model fit`
+// and the sequence builder.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tpsc/sdk/types.h"
+
+namespace tpsc::seq {
+
+struct LoadedCloud {
+  sdk::PointCloud cloud;  // finite points only (NaN / inf skipped)
+  // For organized inputs: the pixel (row * width + col) each kept point came from; else empty.
+  std::vector<std::uint32_t> pixel;
+  // Values of an integer field named `label` per kept point, when the file has one; else empty.
+  std::vector<std::uint32_t> label;
+  std::uint32_t width = 0, height = 0;  // as in the file (height > 1: organized)
+  std::size_t total_points = 0;         // points in the file, NaN included
+  std::vector<std::string> fields;      // field names in the file
+  bool organized() const { return height > 1; }
+};
+
+struct LoadOptions {
+  bool require_color = false;  // a file without rgb/rgba (or red/green/blue) is an error
+  bool keep_normals = true;    // read normal_x/y/z when present
+  bool keep_labels = true;     // read `label` when present
+};
+
+// Loads a .pcd or .ply file. Returns false and sets `error` to "<file>: <reason>" on failure
+// (missing, unreadable, truncated, malformed, no x/y/z fields, no finite point).
+bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
+                const LoadOptions& options = {});
+
+// Writes an unorganized (or organized, when width*height == size) binary PCD with fields
+// x y z rgb [normal_x normal_y normal_z curvature]; NaN entries are written as given.
+bool save_pcd(const std::string& path, const sdk::PointCloud& cloud, std::string& error,
+              std::uint32_t width = 0, std::uint32_t height = 0);
+
+// Pinhole intrinsics that best explain an organized cloud (least squares of u = fx x/z + cx and
+// v = fy y/z + cy over its finite points). Returns false when the cloud is not organized.
+bool estimate_intrinsics(const LoadedCloud& loaded, sdk::CameraIntrinsics& out);
+
+}  // namespace tpsc::seq

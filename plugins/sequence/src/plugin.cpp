@@ -1,0 +1,167 @@
+// tpsc.sequence: recorded PCD / PLY frames as a pipeline source.
+#include "tpsc/sdk/plugin.h"
+
+#include <chrono>
+#include <filesystem>
+#include <stdexcept>
+#include <thread>
+
+#include "tpsc/sdk/sdk.h"
+#include "tpsc/sequence/sequence.h"
+
+namespace {
+using namespace tpsc;
+namespace fs = std::filesystem;
+
+std::string resolve(const std::string& p, const sdk::Config& c) {
+  if (p.empty() || fs::path(p).is_absolute() || fs::exists(p)) return p;
+  for (const auto& d : c.data_path)
+    if (fs::exists(fs::path(d) / p)) return (fs::path(d) / p).string();
+  if (!c.pipeline_dir.empty() && fs::exists(fs::path(c.pipeline_dir) / p))
+    return (fs::path(c.pipeline_dir) / p).string();
+  return p;
+}
+
+class SequenceSource : public sdk::Node {
+ public:
+  static sdk::ComponentInfo info() {
+    using P = sdk::ParamSpec;
+    sdk::ComponentInfo i;
+    i.type = "tpsc.sequence";
+    i.kind = sdk::ComponentKind::Source;
+    i.description =
+        "Recorded point cloud frames (a directory or list file of PCD/PLY), with timestamps, "
+        "camera pose(s) and optional ground truth (TUM or Choi & Christensen .motion)";
+    i.params = {
+        P::string("path", "",
+                  "directory of .pcd/.ply frames, or a list file ('[stamp] file' per line)"),
+        P::string("pattern", "", "only files whose name contains this"),
+        P::string("timestamps", "auto", "auto: list file, then file names, then rate_hz")
+            .one_of({"auto", "list", "names", "rate"}),
+        P::real("rate_hz", 30.0, "frame rate when no stamps come from a list or the names")
+            .range(1e-3, 1e4),
+        P::string("groundtruth", "", "TUM trajectory (stamp tx ty tz qx qy qz qw) or .motion file"),
+        P::string("groundtruth_format", "auto", "auto: by extension (.motion, else TUM)")
+            .one_of({"auto", "tum", "motion"}),
+        P::string("groundtruth_frame", "auto",
+                  "frame of the ground truth poses; auto: TUM world, .motion camera")
+            .one_of({"auto", "world", "camera"}),
+        P::string("object", "object", "object name in the ground truth output"),
+        P::list("camera_pose", {0, 0, 0, 0, 0, 0, 1}, "world_from_camera [x y z qx qy qz qw]")
+            .size(7),
+        P::string("camera_name", "camera", "name of the camera (single-camera recordings)"),
+        P::string("cameras", "", "YAML cameras file [{name, pose: [7], path}] for several cameras"),
+        P::boolean("realtime", false,
+                   "pace frames at the recording's stamps (else as fast as possible)"),
+        P::real("speed", 1.0, "realtime speed factor").range(1e-3, 1e3),
+        P::string("on_error", "skip", "bad frame: skip it (warning) or stop the run (error)")
+            .one_of({"skip", "stop"}),
+        P::boolean("require_color", false, "frames without rgb/rgba are errors"),
+        P::integer("start", 0, "first frame (index in the sorted list)").at_least(0),
+        P::integer("max_frames", -1, "at most this many frames (-1: all)").at_least(-1),
+        P::integer("stride", 1, "use every n-th frame").at_least(1),
+    };
+    i.outputs = {
+        sdk::port<sdk::RgbdFrame>("frame", "one view per camera, in camera frame"),
+        sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object, when the file has it")};
+    i.factory = sdk::make_component<SequenceSource>;
+    return i;
+  }
+
+  void configure(const sdk::Config& c) override {
+    log_ = c.log;
+    name_ = c.name;
+    const auto& p = c.params;
+    seq::SequenceOptions o;
+    o.path = resolve(p.get_string("path"), c);
+    o.pattern = p.get_string("pattern");
+    o.timestamps = p.get_string("timestamps");
+    o.rate_hz = p.get_double("rate_hz");
+    o.groundtruth = resolve(p.get_string("groundtruth"), c);
+    o.groundtruth_format = p.get_string("groundtruth_format");
+    o.groundtruth_frame = p.get_string("groundtruth_frame");
+    o.object = p.get_string("object");
+    o.require_color = p.get_bool("require_color");
+    o.start = static_cast<int>(p.get_int("start"));
+    o.max_frames = static_cast<int>(p.get_int("max_frames"));
+    o.stride = static_cast<int>(p.get_int("stride"));
+    std::string err;
+    const std::string cams = resolve(p.get_string("cameras"), c);
+    if (!cams.empty()) {
+      if (!seq::read_cameras(cams, o.cameras, err)) throw std::runtime_error(err);
+    } else {
+      seq::CameraSpec cam;
+      cam.name = p.get_string("camera_name");
+      cam.world_from_camera = seq::pose_from_list(p.get_list("camera_pose"));
+      o.cameras.push_back(cam);
+    }
+    if (p.get_string("path").empty() && cams.empty())
+      throw std::invalid_argument(c.name + ".path: no frames given (a directory or list file)");
+    realtime_ = p.get_bool("realtime");
+    speed_ = p.get_double("speed");
+    stop_on_error_ = p.get_string("on_error") == "stop";
+    if (!seq_.open(o, err)) throw std::runtime_error(err);
+    log_(sdk::LogLevel::Info, name_ + ": " + std::to_string(seq_.size()) + " frames from " +
+                                  o.path + " (timestamps: " + seq_.timestamp_source() + ")");
+  }
+
+  bool process(sdk::FrameIO& io) override {
+    while (next_ < seq_.size()) {
+      const std::size_t i = next_++;
+      seq::SequenceFrame f;
+      std::string err;
+      if (!seq_.read(i, f, err)) {
+        errors_.push_back(err);
+        if (stop_on_error_) throw std::runtime_error(err);
+        log_(sdk::LogLevel::Warn, name_ + ": skipped frame " + std::to_string(i) + ": " + err);
+        continue;
+      }
+      if (realtime_) pace(f.frame.stamp);
+      f.frame.index = io.index;
+      f.groundtruth.index = io.index;
+      io.stamp = f.frame.stamp;
+      const bool gt = f.groundtruth.valid;
+      if (gt) ++with_gt_;
+      io.output<sdk::RgbdFrame>("frame", std::move(f.frame));
+      if (gt) io.output<sdk::GroundTruth>("groundtruth", std::move(f.groundtruth));
+      ++delivered_;
+      return true;
+    }
+    return false;
+  }
+
+  void finish(sdk::Report& r) override {
+    r.set("frames", static_cast<double>(delivered_));
+    r.set("skipped", static_cast<double>(errors_.size()));
+    r.set("with_groundtruth", static_cast<double>(with_gt_));
+    r.set("timestamps", seq_.timestamp_source());
+    if (!errors_.empty()) r.set("first_error", errors_.front());
+  }
+
+ private:
+  void pace(double stamp) {
+    using clock = std::chrono::steady_clock;
+    if (!started_) {
+      started_ = true;
+      t0_ = clock::now();
+      s0_ = stamp;
+      return;
+    }
+    const auto due = t0_ + std::chrono::duration_cast<clock::duration>(
+                               std::chrono::duration<double>((stamp - s0_) / speed_));
+    std::this_thread::sleep_until(due);
+  }
+
+  seq::Sequence seq_;
+  std::function<void(sdk::LogLevel, const std::string&)> log_;
+  std::string name_;
+  bool realtime_ = false, stop_on_error_ = false, started_ = false;
+  double speed_ = 1.0, s0_ = 0.0;
+  std::chrono::steady_clock::time_point t0_;
+  std::size_t next_ = 0, delivered_ = 0, with_gt_ = 0;
+  std::vector<std::string> errors_;
+};
+
+}  // namespace
+
+TPSC_PLUGIN("tpsc_sequence", "0.1.0", registry) { registry.add(SequenceSource::info()); }

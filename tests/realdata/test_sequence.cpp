@@ -1,0 +1,269 @@
+// The sequence source's core on real recordings and on every kind of broken input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "realdata_common.h"
+#include "tpsc/sequence/cloud_io.h"
+#include "tpsc/sequence/sequence.h"
+
+namespace fs = std::filesystem;
+using namespace tpsc;
+
+TEST(RealSequence, GrabberSequenceReadsThreeFramesStampedFromNames) {
+  const std::string dir = realdata::dir() + "/pcl/grabber_sequence";
+  if (!fs::exists(dir)) GTEST_SKIP() << "real data not found at " << dir;
+  seq::Sequence s;
+  seq::SequenceOptions o;
+  o.path = dir;
+  o.require_color = true;
+  std::string err;
+  ASSERT_TRUE(s.open(o, err)) << err;
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s.timestamp_source(), "names");
+  for (std::size_t i = 1; i < s.size(); ++i) {
+    const double dt = s.stamp(i) - s.stamp(i - 1);
+    EXPECT_GT(dt, 0.2) << "frame " << i;
+    EXPECT_LT(dt, 0.3) << "frame " << i;
+  }
+  // 2012-12-14 14:22:55.814212 UTC
+  EXPECT_NEAR(s.stamp(0), 1355494975.814212, 1e-5);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    seq::SequenceFrame f;
+    ASSERT_TRUE(s.read(i, f, err)) << err;
+    ASSERT_EQ(f.frame.views.size(), 1u);
+    const auto& v = f.frame.views[0];
+    EXPECT_GT(v.size(), 100000u);
+    EXPECT_LT(v.size(), 640u * 480u);  // NaN (no depth) points were skipped
+    EXPECT_TRUE(v.has_colors());
+    for (float x : v.xyz) ASSERT_TRUE(std::isfinite(x));
+    EXPECT_EQ(f.frame.cameras[0].intrinsics.width, 640);
+    EXPECT_NEAR(f.frame.cameras[0].intrinsics.fx, 525.0, 60.0);
+    EXPECT_NEAR(f.frame.cameras[0].intrinsics.cx, 320.0, 20.0);
+    EXPECT_FALSE(f.groundtruth.valid);
+  }
+}
+
+TEST(RealSequence, LabelledMosdSceneLoadsWithLabelsAndColours) {
+  const std::string file = realdata::dir() + "/mosd/test0.pcd";
+  if (!fs::exists(file)) GTEST_SKIP() << "real data not found at " << file;
+  seq::LoadedCloud c;
+  std::string err;
+  ASSERT_TRUE(seq::load_cloud(file, c, err)) << err;
+  EXPECT_TRUE(c.organized());
+  EXPECT_EQ(c.label.size(), c.cloud.size());
+  EXPECT_EQ(c.pixel.size(), c.cloud.size());
+  EXPECT_TRUE(c.cloud.has_colors());
+  std::size_t table = 0;
+  for (auto l : c.label) table += (l >= 1 && l <= 9);
+  EXPECT_GT(table, 10000u);
+}
+
+TEST(RealSequence, FileNamesGiveTimesOrIndices) {
+  EXPECT_NEAR(*seq::stamp_from_name("frame_20121214T142256.068683.pcd"), 1355494976.068683, 1e-5);
+  EXPECT_NEAR(*seq::stamp_from_name("1305031102.175304.pcd"), 1305031102.175304, 1e-6);
+  EXPECT_FALSE(seq::stamp_from_name("cloud0001.pcd").has_value());
+  EXPECT_EQ(*seq::index_from_name("cloud0017.pcd"), 17);
+  EXPECT_FALSE(seq::index_from_name("cloud.pcd").has_value());
+}
+
+TEST(RealSequence, IndexedNamesUseRateAndMotionGroundTruthIsCameraFrame) {
+  realdata::TempDir tmp("seq_motion");
+  // Three small ASCII frames named like the Choi & Christensen dataset.
+  for (int i = 1; i <= 3; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "cloud%04d.pcd", i);
+    realdata::write_ascii_pcd(tmp.path / name, "x y z rgb", {{0.1f * i, 0, 1, 0}, {0, 0.1f, 1, 0}});
+  }
+  // Object-to-camera poses: translation (0, 0, 1 + 0.01 i), 90 deg about z for the last one.
+  std::ofstream m(tmp.path / "gt.motion");
+  m << "1 0 0 0  0 1 0 0  0 0 1 1.01  0 0 0 1\n";
+  m << "1 0 0 0  0 1 0 0  0 0 1 1.02  0 0 0 1\n";
+  m << "0 -1 0 0  1 0 0 0  0 0 1 1.03  0 0 0 1\n";
+  m.close();
+  seq::SequenceOptions o;
+  o.path = tmp.path.string();
+  o.rate_hz = 10.0;
+  o.groundtruth = (tmp.path / "gt.motion").string();
+  seq::CameraSpec cam;
+  cam.world_from_camera = seq::pose_from_list({0.5, 0, 0, 0, 0, 0, 1});  // camera 0.5 m along x
+  o.cameras = {cam};
+  seq::Sequence s;
+  std::string err;
+  ASSERT_TRUE(s.open(o, err)) << err;
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s.timestamp_source(), "name index / rate_hz");
+  EXPECT_NEAR(s.stamp(2) - s.stamp(0), 0.2, 1e-9);
+  seq::SequenceFrame f;
+  ASSERT_TRUE(s.read(2, f, err)) << err;
+  ASSERT_TRUE(f.groundtruth.valid);
+  EXPECT_NEAR(f.groundtruth.world_from_object.t[0], 0.5, 1e-9);  // camera pose applied
+  EXPECT_NEAR(f.groundtruth.world_from_object.t[2], 1.03, 1e-9);
+  EXPECT_NEAR(f.groundtruth.world_from_object.q[2], std::sqrt(0.5), 1e-6);
+  EXPECT_NEAR(f.frame.cameras[0].world_from_camera.t[0], 0.5, 1e-12);
+}
+
+TEST(RealSequence, TumGroundTruthMatchesFramesByListStamps) {
+  realdata::TempDir tmp("seq_tum");
+  realdata::write_ascii_pcd(tmp.path / "a.pcd", "x y z", {{0, 0, 1}});
+  realdata::write_ascii_pcd(tmp.path / "b.pcd", "x y z", {{0, 0, 1}});
+  std::ofstream(tmp.path / "list.txt") << "# stamp file\n100.0 a.pcd\n100.5 b.pcd\n";
+  std::ofstream(tmp.path / "gt.txt") << "100.0 1 2 3 0 0 0 1\n100.49 4 5 6 0 0 0 1\n";
+  seq::SequenceOptions o;
+  o.path = (tmp.path / "list.txt").string();
+  o.groundtruth = (tmp.path / "gt.txt").string();
+  seq::Sequence s;
+  std::string err;
+  ASSERT_TRUE(s.open(o, err)) << err;
+  EXPECT_EQ(s.timestamp_source(), "list");
+  seq::SequenceFrame f;
+  ASSERT_TRUE(s.read(1, f, err)) << err;
+  ASSERT_TRUE(f.groundtruth.valid);
+  EXPECT_DOUBLE_EQ(f.groundtruth.world_from_object.t[0], 4.0);
+}
+
+// ---- malformed input: one clear line naming the file, never a crash
+
+TEST(RealSequenceErrors, EmptyDirectoryIsReportedByPath) {
+  realdata::TempDir tmp("seq_empty");
+  std::ofstream(tmp.path / "notes.txt") << "not a frame\n";
+  seq::Sequence s;
+  seq::SequenceOptions o;
+  o.path = tmp.path.string();
+  std::string err;
+  EXPECT_FALSE(s.open(o, err));
+  EXPECT_NE(err.find(tmp.path.string()), std::string::npos) << err;
+  EXPECT_NE(err.find("empty directory"), std::string::npos) << err;
+  EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, MissingDirectoryIsReportedByPath) {
+  seq::Sequence s;
+  seq::SequenceOptions o;
+  o.path = "/nonexistent/frames";
+  std::string err;
+  EXPECT_FALSE(s.open(o, err));
+  EXPECT_NE(err.find("/nonexistent/frames: no such file"), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, MissingFrameFromListIsReportedByFileName) {
+  realdata::TempDir tmp("seq_missing");
+  realdata::write_ascii_pcd(tmp.path / "a.pcd", "x y z", {{0, 0, 1}});
+  std::ofstream(tmp.path / "list.txt") << "a.pcd\ngone.pcd\n";
+  seq::Sequence s;
+  seq::SequenceOptions o;
+  o.path = (tmp.path / "list.txt").string();
+  std::string err;
+  ASSERT_TRUE(s.open(o, err)) << err;
+  seq::SequenceFrame f;
+  EXPECT_TRUE(s.read(0, f, err)) << err;
+  EXPECT_FALSE(s.read(1, f, err));
+  EXPECT_NE(err.find("gone.pcd: no such file"), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, TruncatedCompressedRealFrameIsReportedByFileName) {
+  const std::string src =
+      realdata::dir() + "/pcl/grabber_sequence/frame_20121214T142255.814212.pcd";
+  if (!fs::exists(src)) GTEST_SKIP() << "real data not found at " << src;
+  realdata::TempDir tmp("seq_trunc");
+  const fs::path dst = tmp.path / "frame_20121214T142255.814212.pcd";
+  realdata::copy_prefix(src, dst, 600000);
+  seq::LoadedCloud c;
+  std::string err;
+  EXPECT_FALSE(seq::load_cloud(dst.string(), c, err));
+  EXPECT_NE(err.find(dst.string() + ": truncated"), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, TruncatedBinaryAndAsciiPcdAreReported) {
+  realdata::TempDir tmp("seq_trunc2");
+  sdk::PointCloud pc;
+  for (int i = 0; i < 100; ++i) pc.xyz.insert(pc.xyz.end(), {0.01f * i, 0.f, 1.f});
+  std::string err;
+  ASSERT_TRUE(seq::save_pcd((tmp.path / "full.pcd").string(), pc, err)) << err;
+  realdata::copy_prefix(tmp.path / "full.pcd", tmp.path / "cut.pcd",
+                        fs::file_size(tmp.path / "full.pcd") - 40);
+  seq::LoadedCloud c;
+  EXPECT_TRUE(seq::load_cloud((tmp.path / "full.pcd").string(), c, err)) << err;
+  EXPECT_EQ(c.cloud.size(), 100u);
+  EXPECT_FALSE(seq::load_cloud((tmp.path / "cut.pcd").string(), c, err));
+  EXPECT_NE(err.find("cut.pcd: truncated"), std::string::npos) << err;
+
+  std::ofstream(tmp.path / "short.pcd")
+      << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 5\nHEIGHT 1\n"
+         "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\nDATA ascii\n0 0 1\n0 0 1\n";
+  EXPECT_FALSE(seq::load_cloud((tmp.path / "short.pcd").string(), c, err));
+  EXPECT_NE(err.find("short.pcd: truncated"), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, WrongFieldsAreReportedWithTheFieldsFound) {
+  realdata::TempDir tmp("seq_fields");
+  realdata::write_ascii_pcd(tmp.path / "uvw.pcd", "u v w", {{0, 0, 1}});
+  seq::LoadedCloud c;
+  std::string err;
+  EXPECT_FALSE(seq::load_cloud((tmp.path / "uvw.pcd").string(), c, err));
+  EXPECT_NE(err.find("uvw.pcd: wrong fields: need x y z, has u v w"), std::string::npos) << err;
+  // Colour required but absent.
+  realdata::write_ascii_pcd(tmp.path / "xyz.pcd", "x y z", {{0, 0, 1}});
+  seq::LoadOptions lo;
+  lo.require_color = true;
+  EXPECT_FALSE(seq::load_cloud((tmp.path / "xyz.pcd").string(), c, err, lo));
+  EXPECT_NE(err.find("xyz.pcd: wrong fields: no colour"), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, AllNanFrameIsReportedByFileName) {
+  realdata::TempDir tmp("seq_nan");
+  const float n = std::nanf("");
+  realdata::write_ascii_pcd(tmp.path / "nan.pcd", "x y z rgb",
+                            {{n, n, n, 0}, {n, n, n, 0}, {n, n, n, 0}});
+  seq::LoadedCloud c;
+  std::string err;
+  EXPECT_FALSE(seq::load_cloud((tmp.path / "nan.pcd").string(), c, err));
+  EXPECT_NE(err.find("nan.pcd: no finite point (all 3 points are NaN"), std::string::npos) << err;
+}
+
+TEST(RealSequenceErrors, GarbageAndEmptyFilesAreReportedByFileName) {
+  realdata::TempDir tmp("seq_garbage");
+  std::ofstream(tmp.path / "junk.pcd") << "this is not a point cloud\n\x01\x02\x03";
+  std::ofstream(tmp.path / "junk.ply") << "ply\nformat nonsense\n";
+  std::ofstream(tmp.path / "empty.pcd");
+  seq::LoadedCloud c;
+  std::string err;
+  for (const char* f : {"junk.pcd", "junk.ply", "empty.pcd"}) {
+    EXPECT_FALSE(seq::load_cloud((tmp.path / f).string(), c, err)) << f;
+    EXPECT_NE(err.find((tmp.path / f).string() + ": "), std::string::npos) << err;
+    EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+  }
+}
+
+TEST(RealSequenceErrors, MalformedGroundTruthNamesFileAndLine) {
+  realdata::TempDir tmp("seq_gt");
+  std::ofstream(tmp.path / "bad.motion") << "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n1 2 3\n";
+  std::ofstream(tmp.path / "bad.txt") << "0 1 2 3 0 0 0 1\n1 1 2 x 0 0 0 1\n";
+  std::ofstream(tmp.path / "skew.motion") << "2 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n";
+  std::vector<seq::TimedPose> p;
+  std::string err;
+  EXPECT_FALSE(seq::read_motion((tmp.path / "bad.motion").string(), p, err));
+  EXPECT_NE(err.find("bad.motion:2: expected 16 numbers"), std::string::npos) << err;
+  EXPECT_FALSE(seq::read_tum((tmp.path / "bad.txt").string(), p, err));
+  EXPECT_NE(err.find("bad.txt:2: not a number: 'x'"), std::string::npos) << err;
+  EXPECT_FALSE(seq::read_motion((tmp.path / "skew.motion").string(), p, err));
+  EXPECT_NE(err.find("skew.motion:1: the 3x3 block is not a rotation"), std::string::npos) << err;
+}
+
+TEST(RealSequence, PlyFramesWithSeparateColoursLoad) {
+  realdata::TempDir tmp("seq_ply");
+  std::ofstream(tmp.path / "f.ply")
+      << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+         "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+         "end_header\n0 0 1 255 0 0\n0.1 0 1 0 0 255\n";
+  seq::LoadedCloud c;
+  std::string err;
+  ASSERT_TRUE(seq::load_cloud((tmp.path / "f.ply").string(), c, err)) << err;
+  ASSERT_EQ(c.cloud.size(), 2u);
+  ASSERT_TRUE(c.cloud.has_colors());
+  EXPECT_EQ(c.cloud.rgb[0], 255);
+  EXPECT_EQ(c.cloud.rgb[5], 255);
+  EXPECT_EQ(c.cloud.rgb[3], 0);
+}
