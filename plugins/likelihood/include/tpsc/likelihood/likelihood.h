@@ -1,0 +1,78 @@
+// The CPU likelihood models D_p, D_c and D_f (method.md §6, docs/likelihood.md). The plugin
+// tpsc_likelihood wraps this; tests and `tpsc bench` may use it directly.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "tpsc/likelihood/neighbours.h"
+#include "tpsc/sdk/component.h"
+#include "tpsc/sdk/types.h"
+
+namespace tpsc::lik {
+
+enum class Variant { Point, Color, Fused };
+
+struct Settings {
+  float radius = 0.01f;  // r, metres
+  float beta = 0.5f;     // weight of the normal term
+  float sigma = 0.01f;   // log-likelihood = -D^2 / sigma
+  int hue_bins = 8;
+  int sat_bins = 8;
+  double alpha_c = 0.3;  // fused only
+  int threads = 0;       // 0: all OpenMP threads
+  Structure structure = Structure::Dense;
+};
+
+// What one particle gives (tests, debugging).
+struct ParticleDetail {
+  double dp = 1.0, dc = 1.0, df = 1.0;
+  int visible = 0, matched = 0;
+};
+
+class Likelihood {
+ public:
+  Likelihood(Variant variant, const Settings& settings);
+  ~Likelihood();
+  Likelihood(const Likelihood&) = delete;
+  Likelihood& operator=(const Likelihood&) = delete;
+
+  void set_model(const sdk::ObjectModel& model);
+  void prepare(const sdk::PointCloud& scene);
+  void evaluate(const sdk::ParticleSet& particles, sdk::LikelihoodModel::Result& out);
+  ParticleDetail evaluate_one(const float t[3], const float q[4]) const;
+
+  Variant variant() const { return variant_; }
+  const Settings& settings() const { return s_; }
+  void set_alpha_c(double a) { s_.alpha_c = a; }
+  std::size_t model_points() const { return mx_.size(); }
+  std::size_t scene_points() const { return scene_n_; }
+  double prepare_ms() const { return prepare_ms_; }
+
+ private:
+  template <class Grid, bool kColor>
+  ParticleDetail particle(const Grid& grid, const float t[3], const float q[4]) const;
+  template <class Grid>
+  ParticleDetail dispatch_color(const Grid& grid, const float t[3], const float q[4]) const;
+  ParticleDetail one(const float t[3], const float q[4]) const;
+
+  Variant variant_;
+  Settings s_;
+  // Model, SoA.
+  std::vector<float> mx_, my_, mz_, mnx_, mny_, mnz_;
+  std::vector<std::uint16_t> mbin_;
+  bool model_normals_ = false;
+  // Scene, permuted into the grid's slot order.
+  DenseGrid dense_;
+  HashGrid hash_;
+  std::vector<float> snx_, sny_, snz_;
+  std::vector<std::uint16_t> sbin_;
+  bool scene_normals_ = false;
+  std::vector<float> vp_;  // viewpoints, 3 per viewpoint
+  int num_vp_ = 0;
+  std::size_t scene_n_ = 0;
+  double prepare_ms_ = 0;
+};
+
+}  // namespace tpsc::lik

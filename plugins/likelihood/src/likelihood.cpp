@@ -1,0 +1,236 @@
+#include "tpsc/likelihood/likelihood.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "tpsc/likelihood/color.h"
+#include "tpsc/sdk/geometry.h"
+
+namespace tpsc::lik {
+
+Likelihood::Likelihood(Variant variant, const Settings& settings)
+    : variant_(variant), s_(settings) {
+  if (!(s_.radius > 0.0f)) throw std::invalid_argument("radius must be > 0");
+  if (!(s_.sigma > 0.0f)) throw std::invalid_argument("sigma must be > 0");
+  if (s_.hue_bins < 1 || s_.sat_bins < 1 || s_.hue_bins * s_.sat_bins > 4096)
+    throw std::invalid_argument("hue_bins * sat_bins must be in [1, 4096]");
+  if (!(s_.alpha_c >= 0.0 && s_.alpha_c <= 1.0))
+    throw std::invalid_argument("alpha_c must be in [0, 1]");
+}
+
+Likelihood::~Likelihood() = default;
+
+void Likelihood::set_model(const sdk::ObjectModel& model) {
+  const sdk::PointCloud& c = model.surface;
+  const std::size_t n = c.size();
+  mx_.clear();
+  my_.clear();
+  mz_.clear();
+  mnx_.clear();
+  mny_.clear();
+  mnz_.clear();
+  mbin_.clear();
+  model_normals_ = c.has_normals();
+  const bool colors = c.has_colors();
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &c.xyz[3 * i];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+    float nn[3] = {0, 0, 0};
+    if (model_normals_) {
+      const float* q = &c.normal[3 * i];
+      if (!std::isfinite(q[0]) || !std::isfinite(q[1]) || !std::isfinite(q[2])) continue;
+      nn[0] = q[0];
+      nn[1] = q[1];
+      nn[2] = q[2];
+    }
+    mx_.push_back(p[0]);
+    my_.push_back(p[1]);
+    mz_.push_back(p[2]);
+    mnx_.push_back(nn[0]);
+    mny_.push_back(nn[1]);
+    mnz_.push_back(nn[2]);
+    mbin_.push_back(static_cast<std::uint16_t>(
+        colors ? hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], s_.hue_bins, s_.sat_bins)
+               : hs_bin(255, 255, 255, s_.hue_bins, s_.sat_bins)));
+  }
+}
+
+void Likelihood::prepare(const sdk::PointCloud& scene) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t n = scene.size();
+  const float* xyz = scene.xyz.data();
+  const SortedCells* grid;
+  if (s_.structure == Structure::Dense) {
+    dense_.build(xyz, n, s_.radius);
+    grid = &dense_;
+  } else {
+    hash_.build(xyz, n, s_.radius);
+    grid = &hash_;
+  }
+  const auto& pts = grid->points();
+  scene_n_ = pts.size();
+  scene_normals_ = scene.has_normals();
+  const bool colors = scene.has_colors();
+  snx_.assign(pts.size(), 0.0f);
+  sny_.assign(pts.size(), 0.0f);
+  snz_.assign(pts.size(), 0.0f);
+  sbin_.assign(pts.size(), 0);
+  const int white = hs_bin(255, 255, 255, s_.hue_bins, s_.sat_bins);
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const std::size_t i = pts[k].index;
+    if (scene_normals_) {
+      const float a = scene.normal[3 * i], b = scene.normal[3 * i + 1],
+                  c = scene.normal[3 * i + 2];
+      // A non-finite scene normal is stored as the zero vector (normal term beta / 2).
+      if (std::isfinite(a) && std::isfinite(b) && std::isfinite(c)) {
+        snx_[k] = a;
+        sny_[k] = b;
+        snz_[k] = c;
+      }
+    }
+    sbin_[k] = static_cast<std::uint16_t>(
+        colors ? hs_bin(scene.rgb[3 * i], scene.rgb[3 * i + 1], scene.rgb[3 * i + 2], s_.hue_bins,
+                        s_.sat_bins)
+               : white);
+  }
+  vp_.clear();
+  for (const auto& v : scene.viewpoints) vp_.insert(vp_.end(), v.begin(), v.end());
+  if (vp_.empty()) vp_ = {0.0f, 0.0f, 0.0f};
+  num_vp_ = static_cast<int>(vp_.size() / 3);
+  prepare_ms_ =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+template <class Grid, bool kColor>
+ParticleDetail Likelihood::particle(const Grid& grid, const float t[3], const float q_in[4]) const {
+  float q[4] = {q_in[0], q_in[1], q_in[2], q_in[3]};
+  sdk::geom::quat_normalize(q);
+  float R[9];
+  sdk::geom::quat_to_matrix(q, R);
+  const float tx = t[0], ty = t[1], tz = t[2];
+  const float inv_r = 1.0f / s_.radius;
+  const float half_beta = (scene_normals_ && model_normals_) ? 0.5f * s_.beta : 0.0f;
+  const std::size_t n = mx_.size();
+  const float* vp = vp_.data();
+  const int nvp = num_vp_;
+  double sum = 0.0;
+  int visible = 0, matched = 0;
+  // Colour histograms: counts (at most 4096 bins, see the constructor).
+  constexpr int kMaxBins = 4096;
+  const int nbins = s_.hue_bins * s_.sat_bins;
+  std::uint32_t hm_small[kColor ? 256 : 1];
+  std::uint32_t hs_small[kColor ? 256 : 1];
+  std::vector<std::uint32_t> hm_big, hs_big;
+  std::uint32_t* hm = hm_small;
+  std::uint32_t* hs = hs_small;
+  if constexpr (kColor) {
+    if (nbins > 256) {
+      hm_big.assign(kMaxBins, 0);
+      hs_big.assign(kMaxBins, 0);
+      hm = hm_big.data();
+      hs = hs_big.data();
+    } else {
+      std::fill(hm_small, hm_small + nbins, 0u);
+      std::fill(hs_small, hs_small + nbins, 0u);
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const float nx = R[0] * mnx_[i] + R[1] * mny_[i] + R[2] * mnz_[i];
+    const float ny = R[3] * mnx_[i] + R[4] * mny_[i] + R[5] * mnz_[i];
+    const float nz = R[6] * mnx_[i] + R[7] * mny_[i] + R[8] * mnz_[i];
+    const float px = R[0] * mx_[i] + R[1] * my_[i] + R[2] * mz_[i] + tx;
+    const float py = R[3] * mx_[i] + R[4] * my_[i] + R[5] * mz_[i] + ty;
+    const float pz = R[6] * mx_[i] + R[7] * my_[i] + R[8] * mz_[i] + tz;
+    if (model_normals_) {
+      bool vis = false;
+      for (int v = 0; v < nvp; ++v) {
+        const float f = nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz);
+        if (f > 0.0f) {
+          vis = true;
+          break;
+        }
+      }
+      if (!vis) continue;
+    }
+    ++visible;
+    float d2;
+    const int k = grid.nearest(px, py, pz, d2);
+    if (k < 0) {
+      sum += 1.0;
+      continue;
+    }
+    const float dot = nx * snx_[k] + ny * sny_[k] + nz * snz_[k];
+    const float e = std::sqrt(d2) * inv_r + half_beta * (1.0f - dot);
+    sum += e < 1.0f ? e : 1.0f;
+    if constexpr (kColor) {
+      ++matched;
+      ++hm[mbin_[i]];
+      ++hs[sbin_[k]];
+    }
+  }
+  ParticleDetail d;
+  d.visible = visible;
+  d.matched = matched;
+  d.dp = visible > 0 ? sum / visible : 1.0;
+  if constexpr (kColor) {
+    if (matched > 0) {
+      double bc = 0.0;
+      for (int b = 0; b < nbins; ++b)
+        if (hm[b] && hs[b]) bc += std::sqrt(static_cast<double>(hm[b]) * hs[b]);
+      bc /= matched;
+      d.dc = std::sqrt(std::max(0.0, 1.0 - bc));
+    } else {
+      d.dc = 1.0;
+    }
+  }
+  switch (variant_) {
+    case Variant::Point: d.df = d.dp; break;
+    case Variant::Color: d.df = d.dc; break;
+    case Variant::Fused: d.df = (1.0 - s_.alpha_c) * d.dp + s_.alpha_c * d.dc; break;
+  }
+  return d;
+}
+
+template <class Grid>
+ParticleDetail Likelihood::dispatch_color(const Grid& grid, const float t[3],
+                                          const float q[4]) const {
+  if (variant_ == Variant::Point) return particle<Grid, false>(grid, t, q);
+  return particle<Grid, true>(grid, t, q);
+}
+
+ParticleDetail Likelihood::one(const float t[3], const float q[4]) const {
+  if (s_.structure == Structure::Dense) return dispatch_color(dense_, t, q);
+  return dispatch_color(hash_, t, q);
+}
+
+ParticleDetail Likelihood::evaluate_one(const float t[3], const float q[4]) const {
+  return one(t, q);
+}
+
+void Likelihood::evaluate(const sdk::ParticleSet& particles, sdk::LikelihoodModel::Result& out) {
+  const std::size_t n = particles.size();
+  if (particles.q.size() != 4 * n)
+    throw std::invalid_argument("ParticleSet: q holds " + std::to_string(particles.q.size()) +
+                                " floats for " + std::to_string(n) + " particles");
+  out.log_likelihood.resize(n);
+  out.distance.resize(n);
+  std::uint64_t evals = 0;
+  const int threads = s_.threads > 0 ? s_.threads : omp_get_max_threads();
+  const float inv_sigma = 1.0f / s_.sigma;
+  const long long nn = static_cast<long long>(n);
+#pragma omp parallel for schedule(dynamic, 8) num_threads(threads) reduction(+ : evals)
+  for (long long i = 0; i < nn; ++i) {
+    const ParticleDetail d = one(&particles.t[3 * i], &particles.q[4 * i]);
+    const float D = static_cast<float>(d.df);
+    out.distance[i] = D;
+    out.log_likelihood[i] = -(D * D) * inv_sigma;
+    evals += static_cast<std::uint64_t>(d.visible);
+  }
+  out.point_evaluations = evals;
+}
+
+}  // namespace tpsc::lik

@@ -1,0 +1,165 @@
+#include "tpsc/likelihood/neighbours.h"
+
+#include <algorithm>
+#include <stdexcept>
+#include <utility>
+
+namespace tpsc::lik {
+
+Structure parse_structure(const std::string& s) {
+  if (s == "dense") return Structure::Dense;
+  if (s == "hash") return Structure::Hash;
+  throw std::invalid_argument("structure: unknown value '" + s + "' (dense | hash)");
+}
+
+bool SortedCells::setup(const float* xyz, std::size_t n, float r, float min_cell) {
+  r_ = r;
+  r2_ = r * r;
+  rr_ = r * 1.001f + 1e-7f;
+  s_ = std::max(r, min_cell);
+  inv_s_ = 1.0f / s_;
+  pts_.clear();
+  nx_ = ny_ = nz_ = 0;
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
+  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  std::size_t finite = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = xyz + 3 * i;
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+    ++finite;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], p[k]);
+      hi[k] = std::max(hi[k], p[k]);
+    }
+  }
+  if (finite == 0) return false;
+  ox_ = lo[0];
+  oy_ = lo[1];
+  oz_ = lo[2];
+  ext_[0] = hi[0] - lo[0];
+  ext_[1] = hi[1] - lo[1];
+  ext_[2] = hi[2] - lo[2];
+  const float span = std::max(std::fabs(lo[0]), std::max(std::fabs(lo[1]), std::fabs(lo[2]))) +
+                     std::max(ext_[0], std::max(ext_[1], ext_[2]));
+  eps_ = 4e-7f * span + 1e-9f;
+  return true;
+}
+
+namespace {
+inline int cell_of(float c, float o, float inv_s, int n) {
+  int i = static_cast<int>((c - o) * inv_s);
+  return i < 0 ? 0 : (i >= n ? n - 1 : i);
+}
+inline bool finite3(const float* p) {
+  return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+}
+}  // namespace
+
+void DenseGrid::build(const float* xyz, std::size_t n, float r, std::size_t max_cells) {
+  start_.assign(1, 0);
+  mem_ = 0;
+  if (!setup(xyz, n, r, r)) return;
+  for (;;) {
+    nx_ = static_cast<int>(ext_[0] * inv_s_) + 1;
+    ny_ = static_cast<int>(ext_[1] * inv_s_) + 1;
+    nz_ = static_cast<int>(ext_[2] * inv_s_) + 1;
+    const double cells = static_cast<double>(nx_) * ny_ * nz_;
+    if (cells <= static_cast<double>(max_cells)) break;
+    s_ *= static_cast<float>(std::cbrt(cells / static_cast<double>(max_cells)) * 1.01);
+    inv_s_ = 1.0f / s_;
+  }
+  const std::size_t ncells = static_cast<std::size_t>(nx_) * ny_ * nz_;
+  std::vector<std::uint32_t> cell(n);
+  start_.assign(ncells + 1, 0);
+  std::size_t finite = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = xyz + 3 * i;
+    if (!finite3(p)) {
+      cell[i] = ~0u;
+      continue;
+    }
+    const std::size_t c =
+        (static_cast<std::size_t>(cell_of(p[2], oz_, inv_s_, nz_)) * ny_ +
+         cell_of(p[1], oy_, inv_s_, ny_)) * nx_ + cell_of(p[0], ox_, inv_s_, nx_);
+    cell[i] = static_cast<std::uint32_t>(c);
+    ++start_[c + 1];
+    ++finite;
+  }
+  for (std::size_t c = 0; c < ncells; ++c) start_[c + 1] += start_[c];
+  pts_.resize(finite);
+  std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (cell[i] == ~0u) continue;
+    const float* p = xyz + 3 * i;
+    pts_[fill[cell[i]]++] = GridPoint{p[0], p[1], p[2], static_cast<std::uint32_t>(i)};
+  }
+  mem_ = pts_.size() * sizeof(GridPoint) + start_.size() * sizeof(std::uint32_t);
+}
+
+void HashGrid::build(const float* xyz, std::size_t n, float r) {
+  table_.clear();
+  mem_ = 0;
+  // 21 bits per axis: the cell size grows only for scenes wider than 2^21 cells.
+  if (!setup(xyz, n, r, r)) return;
+  const float widest = std::max(ext_[0], std::max(ext_[1], ext_[2]));
+  if (widest * inv_s_ > 2.0e6f) {
+    s_ = widest / 2.0e6f;
+    inv_s_ = 1.0f / s_;
+  }
+  nx_ = static_cast<int>(ext_[0] * inv_s_) + 1;
+  ny_ = static_cast<int>(ext_[1] * inv_s_) + 1;
+  nz_ = static_cast<int>(ext_[2] * inv_s_) + 1;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
+  keyed.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = xyz + 3 * i;
+    if (!finite3(p)) continue;
+    keyed.emplace_back(key(cell_of(p[0], ox_, inv_s_, nx_), cell_of(p[1], oy_, inv_s_, ny_),
+                           cell_of(p[2], oz_, inv_s_, nz_)),
+                       static_cast<std::uint32_t>(i));
+  }
+  std::sort(keyed.begin(), keyed.end());  // by cell, then by index
+  pts_.resize(keyed.size());
+  std::size_t cells = 0;
+  for (std::size_t k = 0; k < keyed.size(); ++k) {
+    const float* p = xyz + 3 * keyed[k].second;
+    pts_[k] = GridPoint{p[0], p[1], p[2], keyed[k].second};
+    if (k == 0 || keyed[k].first != keyed[k - 1].first) ++cells;
+  }
+  std::size_t cap = 16;
+  while (cap < 2 * cells) cap <<= 1;
+  table_.assign(cap, Entry{kEmpty, 0, 0});
+  mask_ = cap - 1;
+  shift_ = 64;
+  for (std::size_t c = cap; c > 1; c >>= 1) --shift_;
+  for (std::size_t k = 0; k < keyed.size();) {
+    std::size_t e = k;
+    while (e < keyed.size() && keyed[e].first == keyed[k].first) ++e;
+    std::size_t i = slot_of(keyed[k].first);
+    while (table_[i].key != kEmpty) i = (i + 1) & mask_;
+    table_[i] = Entry{keyed[k].first, static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(e)};
+    k = e;
+  }
+  mem_ = pts_.size() * sizeof(GridPoint) + table_.size() * sizeof(Entry);
+}
+
+int brute_force_nearest(const float* xyz, std::size_t n, float r, float px, float py, float pz,
+                        float& d2) {
+  float best = r * r;
+  int b = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* q = xyz + 3 * i;
+    if (!finite3(q)) continue;
+    const float dx = q[0] - px, dy = q[1] - py, dz = q[2] - pz;
+    const float d = dx * dx + dy * dy + dz * dz;
+    if (d < best || (d == best && b < 0)) {  // ascending index: first of equals wins
+      best = d;
+      b = static_cast<int>(i);
+    }
+  }
+  d2 = best;
+  return b;
+}
+
+}  // namespace tpsc::lik

@@ -1,0 +1,104 @@
+// Plugin tpsc_likelihood: the CPU likelihood models as sdk::LikelihoodModel components.
+#include <memory>
+#include <string>
+
+#include "tpsc/likelihood/likelihood.h"
+#include "tpsc/sdk/plugin.h"
+
+namespace {
+
+using tpsc::lik::Likelihood;
+using tpsc::lik::Settings;
+using tpsc::lik::Variant;
+using tpsc::sdk::ParamSpec;
+
+class Model final : public tpsc::sdk::LikelihoodModel {
+ public:
+  explicit Model(Variant v) : variant_(v) {}
+  void configure(const tpsc::sdk::Config& config) override {
+    const auto& p = config.params;
+    Settings s;
+    s.radius = static_cast<float>(p.get_double("radius"));
+    s.beta = static_cast<float>(p.get_double("beta"));
+    s.sigma = static_cast<float>(p.get_double("sigma"));
+    if (p.has("hue_bins")) s.hue_bins = static_cast<int>(p.get_int("hue_bins"));
+    if (p.has("sat_bins")) s.sat_bins = static_cast<int>(p.get_int("sat_bins"));
+    if (p.has("alpha_c")) s.alpha_c = p.get_double("alpha_c");
+    s.threads = static_cast<int>(p.get_int("threads"));
+    s.structure = tpsc::lik::parse_structure(p.get_string("structure"));
+    if (variant_ == Variant::Point) s.alpha_c = 0.0;
+    if (variant_ == Variant::Color) s.alpha_c = 1.0;
+    impl_ = std::make_unique<Likelihood>(variant_, s);
+  }
+  void set_model(const tpsc::sdk::ObjectModel& model) override { impl().set_model(model); }
+  void prepare(const tpsc::sdk::PointCloud& scene) override { impl().prepare(scene); }
+  void evaluate(const tpsc::sdk::ParticleSet& particles, Result& out) override {
+    impl().evaluate(particles, out);
+  }
+  double color_weight() const override {
+    return variant_ == Variant::Point ? 0.0 : (impl_ ? impl_->settings().alpha_c : 1.0);
+  }
+  void set_color_weight(double alpha_c) override {
+    if (variant_ != Variant::Fused) return;
+    impl().set_alpha_c(alpha_c < 0.0 ? 0.0 : (alpha_c > 1.0 ? 1.0 : alpha_c));
+  }
+  void finish(tpsc::sdk::Report& report) override {
+    if (!impl_) return;
+    report.set("structure", std::string(tpsc::lik::to_string(impl_->settings().structure)));
+    report.set("model_points", static_cast<double>(impl_->model_points()));
+  }
+
+ private:
+  Likelihood& impl() {
+    if (!impl_) impl_ = std::make_unique<Likelihood>(variant_, Settings{});
+    return *impl_;
+  }
+  Variant variant_;
+  std::unique_ptr<Likelihood> impl_;
+};
+
+std::vector<ParamSpec> params(Variant v) {
+  std::vector<ParamSpec> p;
+  p.push_back(ParamSpec::real("radius", 0.01, "search radius r [m]: nearest scene point within r")
+                  .range(1e-4, 1.0));
+  p.push_back(ParamSpec::real("beta", 0.5, "weight of the normal term (1 - n_m.n_I)/2 in e")
+                  .range(0.0, 10.0));
+  p.push_back(
+      ParamSpec::real("sigma", 0.01, "log-likelihood = -D^2 / sigma").range(1e-9, 1e9));
+  if (v != Variant::Point) {
+    p.push_back(ParamSpec::integer("hue_bins", 8, "hue bins of the colour histogram").range(1, 64));
+    p.push_back(
+        ParamSpec::integer("sat_bins", 8, "saturation bins of the colour histogram").range(1, 64));
+  }
+  if (v == Variant::Fused)
+    p.push_back(ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c")
+                    .range(0.0, 1.0));
+  p.push_back(ParamSpec::integer("threads", 0, "OpenMP threads for evaluate() (0 = all)")
+                  .range(0, 1024));
+  p.push_back(ParamSpec::string("structure", "dense",
+                                "scene neighbour structure: dense (cell-offset grid over the "
+                                "bounding box) | hash (hashed voxel grid)")
+                  .one_of({"dense", "hash"}));
+  return p;
+}
+
+tpsc::sdk::ComponentInfo info(const char* type, Variant v, const char* desc) {
+  tpsc::sdk::ComponentInfo i;
+  i.type = type;
+  i.kind = tpsc::sdk::ComponentKind::Likelihood;
+  i.description = desc;
+  i.params = params(v);
+  i.factory = [v]() -> std::unique_ptr<tpsc::sdk::Component> { return std::make_unique<Model>(v); };
+  return i;
+}
+
+}  // namespace
+
+TPSC_PLUGIN("tpsc_likelihood", "1.0.0", registry) {
+  registry.add(info("tpsc.likelihood.point", Variant::Point,
+                    "point term D_p: nearest scene point within r, normal agreement, visibility"));
+  registry.add(info("tpsc.likelihood.color", Variant::Color,
+                    "colour term D_c: hue/saturation histograms, Bhattacharyya distance"));
+  registry.add(info("tpsc.likelihood.fused", Variant::Fused,
+                    "fused D_f = (1 - alpha_c) D_p + alpha_c D_c"));
+}

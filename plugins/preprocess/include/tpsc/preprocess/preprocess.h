@@ -1,0 +1,50 @@
+// Preprocessing algorithms (method.md §8, docs/preprocessing.md). The plugin tpsc_preprocess
+// wraps them as nodes; tests link this library (tpsc_preprocess_core) directly.
+// All functions accept empty clouds and non-finite points; none of them throws on bad data.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "tpsc/sdk/types.h"
+
+namespace tpsc::pre {
+
+// Every camera's cloud into the world frame, one cloud: per-point `sensor` = camera index,
+// `viewpoints` = camera centres (world). Non-finite points are dropped; normals, if a view has
+// them, are rotated along. A view without colours gets white.
+void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out);
+
+// Keeps finite points within `radius` of `center` (all finite points when center is null).
+void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
+                 sdk::PointCloud& out);
+
+// Voxel grid with leaf size `leaf`: one point per occupied voxel, the mean of its points
+// (position, colour; normals summed and renormalised), sensor of its first point. Output order =
+// order of each voxel's first point, so the result is deterministic.
+void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
+// The same through pcl::VoxelGrid (centroid per voxel), for comparison.
+void voxel_grid_pcl(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
+
+struct NormalOptions {
+  float radius = 0.015f;  // neighbourhood radius [m]
+  int k = 0;              // > 0: the k nearest within radius instead of all within radius
+  int min_neighbours = 3; // fewer (the point itself included): the point is dropped
+  int threads = 0;        // 0: all OpenMP threads
+};
+// Normals by PCA of the neighbourhood (own uniform grid, cell size = radius), oriented towards
+// the viewpoint of the sensor that saw each point. Points without a normal are dropped.
+void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt);
+// The same through pcl::NormalEstimationOMP (kd-tree), then oriented per sensor.
+void normals_pcl(sdk::PointCloud& cloud, const NormalOptions& opt);
+// Flips every normal so that n · (viewpoint[sensor] − p) >= 0.
+void orient_normals(sdk::PointCloud& cloud);
+
+// pcl::MovingLeastSquares smoothing (polynomial `order`, search `radius`), with normals,
+// oriented per sensor afterwards.
+void mls(const sdk::PointCloud& in, float radius, int order, sdk::PointCloud& out);
+
+// The viewpoint of point i: viewpoints[sensor[i]], else viewpoints[0], else the origin.
+void viewpoint_of(const sdk::PointCloud& c, std::size_t i, float out[3]);
+
+}  // namespace tpsc::pre

@@ -1,0 +1,254 @@
+// Plugin tpsc_preprocess: fuse, crop, voxel grid, normals, MLS as pipeline nodes.
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "tpsc/preprocess/preprocess.h"
+#include "tpsc/sdk/plugin.h"
+
+namespace {
+
+using tpsc::sdk::ComponentInfo;
+using tpsc::sdk::ComponentKind;
+using tpsc::sdk::FrameIO;
+using tpsc::sdk::ParamSpec;
+using tpsc::sdk::PointCloud;
+using tpsc::sdk::port;
+
+// Counts points in and out, reported in metrics.
+class Counting : public tpsc::sdk::Node {
+ public:
+  void finish(tpsc::sdk::Report& r) override {
+    if (frames_ == 0) return;
+    r.set("points_in_mean", static_cast<double>(in_) / frames_);
+    r.set("points_out_mean", static_cast<double>(out_) / frames_);
+  }
+
+ protected:
+  void count(std::size_t in, std::size_t out) {
+    ++frames_;
+    in_ += in;
+    out_ += out;
+  }
+
+ private:
+  std::uint64_t frames_ = 0, in_ = 0, out_ = 0;
+};
+
+class Fuse final : public Counting {
+ public:
+  bool process(FrameIO& io) override {
+    auto frame = io.input<tpsc::sdk::RgbdFrame>("frame");
+    PointCloud out;
+    if (frame) {
+      tpsc::pre::fuse(*frame, out);
+      std::size_t in = 0;
+      for (const auto& v : frame->views) in += v.size();
+      count(in, out.size());
+    } else {
+      out.stamp = io.stamp;
+    }
+    io.output<PointCloud>("cloud", std::move(out));
+    return true;
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.fuse";
+    i.kind = ComponentKind::Preprocessor;
+    i.description =
+        "fuses the cameras' clouds into one world-frame cloud (per-point sensor, viewpoints)";
+    i.inputs = {port<tpsc::sdk::RgbdFrame>("frame", "per-camera clouds and camera poses")};
+    i.outputs = {port<PointCloud>("cloud", "world-frame cloud, non-finite points dropped")};
+    i.factory = tpsc::sdk::make_component<Fuse>;
+    return i;
+  }
+};
+
+class Crop final : public Counting {
+ public:
+  void configure(const tpsc::sdk::Config& c) override {
+    radius_ = static_cast<float>(c.params.get_double("radius"));
+    if (c.params.has("center")) {
+      const auto& v = c.params.get_list("center");
+      for (int k = 0; k < 3; ++k) center_[k] = static_cast<float>(v[static_cast<std::size_t>(k)]);
+      has_center_ = true;
+    }
+  }
+  bool process(FrameIO& io) override {
+    auto in = io.input<PointCloud>("cloud");
+    auto est = io.input<tpsc::sdk::Estimate>("estimate");
+    PointCloud out;
+    if (in) {
+      const float* c = nullptr;
+      float p[3];
+      if (est && est->state != tpsc::sdk::TrackState::Lost) {
+        for (int k = 0; k < 3; ++k) p[k] = static_cast<float>(est->world_from_object.t[static_cast<std::size_t>(k)]);
+        c = p;
+      } else if (has_center_) {
+        c = center_;
+      }
+      tpsc::pre::crop_sphere(*in, c, radius_, out);
+      count(in->size(), out.size());
+    }
+    io.output<PointCloud>("cloud", std::move(out));
+    return true;
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.crop";
+    i.kind = ComponentKind::Preprocessor;
+    i.description =
+        "keeps the finite points within `radius` of the predicted object position (the previous "
+        "estimate; `center` or everything while there is none or the track is lost)";
+    i.params = {ParamSpec::real("radius", 0.25, "crop sphere radius [m]").range(1e-3, 100.0),
+                ParamSpec::list("center", {}, "crop centre [m] while no estimate is available "
+                                              "(unset: pass everything through)")
+                    .size(3)
+                    .no_default()};
+    i.inputs = {port<PointCloud>("cloud", "world-frame cloud"),
+                port<tpsc::sdk::Estimate>("estimate",
+                                          "previous frame's estimate (connect with delay: 1)", true)};
+    i.outputs = {port<PointCloud>("cloud", "cropped cloud")};
+    i.factory = tpsc::sdk::make_component<Crop>;
+    return i;
+  }
+
+ private:
+  float radius_ = 0.25f;
+  float center_[3] = {0, 0, 0};
+  bool has_center_ = false;
+};
+
+class Voxel final : public Counting {
+ public:
+  void configure(const tpsc::sdk::Config& c) override {
+    leaf_ = static_cast<float>(c.params.get_double("leaf"));
+    pcl_ = c.params.get_string("method") == "pcl";
+  }
+  bool process(FrameIO& io) override {
+    auto in = io.input<PointCloud>("cloud");
+    PointCloud out;
+    if (in) {
+      if (pcl_)
+        tpsc::pre::voxel_grid_pcl(*in, leaf_, out);
+      else
+        tpsc::pre::voxel_grid(*in, leaf_, out);
+      count(in->size(), out.size());
+    }
+    io.output<PointCloud>("cloud", std::move(out));
+    return true;
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.voxel_grid";
+    i.kind = ComponentKind::Preprocessor;
+    i.description = "voxel-grid downsampling: the mean point (xyz, rgb, normal) per voxel";
+    i.params = {ParamSpec::real("leaf", 0.005, "leaf size [m]").range(1e-4, 1.0),
+                ParamSpec::string("method", "hash",
+                                  "hash (own hashed grid, keeps the first point's sensor) | pcl "
+                                  "(pcl::VoxelGrid)")
+                    .one_of({"hash", "pcl"})};
+    i.inputs = {port<PointCloud>("cloud", "cloud")};
+    i.outputs = {port<PointCloud>("cloud", "downsampled cloud")};
+    i.factory = tpsc::sdk::make_component<Voxel>;
+    return i;
+  }
+
+ private:
+  float leaf_ = 0.005f;
+  bool pcl_ = false;
+};
+
+class Normals final : public Counting {
+ public:
+  void configure(const tpsc::sdk::Config& c) override {
+    opt_.radius = static_cast<float>(c.params.get_double("radius"));
+    opt_.k = static_cast<int>(c.params.get_int("k"));
+    opt_.min_neighbours = static_cast<int>(c.params.get_int("min_neighbours"));
+    opt_.threads = static_cast<int>(c.params.get_int("threads"));
+    pcl_ = c.params.get_string("method") == "pcl";
+  }
+  bool process(FrameIO& io) override {
+    auto in = io.input<PointCloud>("cloud");
+    PointCloud out;
+    if (in) {
+      out = *in;
+      if (pcl_)
+        tpsc::pre::normals_pcl(out, opt_);
+      else
+        tpsc::pre::normals_grid(out, opt_);
+      count(in->size(), out.size());
+    }
+    io.output<PointCloud>("cloud", std::move(out));
+    return true;
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.normals";
+    i.kind = ComponentKind::Preprocessor;
+    i.description =
+        "normals by PCA of the neighbourhood, oriented towards the sensor that saw each point; "
+        "points without enough neighbours are dropped";
+    i.params = {
+        ParamSpec::real("radius", 0.015, "neighbourhood radius [m]").range(1e-4, 1.0),
+        ParamSpec::integer("k", 0, "> 0: use the k nearest within radius").range(0, 1000),
+        ParamSpec::integer("min_neighbours", 3, "fewer neighbours: point dropped").range(3, 1000),
+        ParamSpec::integer("threads", 0, "OpenMP threads (0 = all)").range(0, 1024),
+        ParamSpec::string("method", "grid",
+                          "grid (own uniform grid + closed-form 3x3 eigen) | pcl "
+                          "(pcl::NormalEstimationOMP, kd-tree)")
+            .one_of({"grid", "pcl"})};
+    i.inputs = {port<PointCloud>("cloud", "cloud with sensor indices and viewpoints")};
+    i.outputs = {port<PointCloud>("cloud", "cloud with normals")};
+    i.factory = tpsc::sdk::make_component<Normals>;
+    return i;
+  }
+
+ private:
+  tpsc::pre::NormalOptions opt_;
+  bool pcl_ = false;
+};
+
+class Mls final : public Counting {
+ public:
+  void configure(const tpsc::sdk::Config& c) override {
+    radius_ = static_cast<float>(c.params.get_double("radius"));
+    order_ = static_cast<int>(c.params.get_int("order"));
+  }
+  bool process(FrameIO& io) override {
+    auto in = io.input<PointCloud>("cloud");
+    PointCloud out;
+    if (in) {
+      tpsc::pre::mls(*in, radius_, order_, out);
+      count(in->size(), out.size());
+    }
+    io.output<PointCloud>("cloud", std::move(out));
+    return true;
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.mls";
+    i.kind = ComponentKind::Preprocessor;
+    i.description = "moving-least-squares smoothing (pcl::MovingLeastSquares) with normals";
+    i.params = {ParamSpec::real("radius", 0.02, "search radius [m]").range(1e-4, 1.0),
+                ParamSpec::integer("order", 2, "polynomial order").range(0, 5)};
+    i.inputs = {port<PointCloud>("cloud", "cloud")};
+    i.outputs = {port<PointCloud>("cloud", "smoothed cloud with normals")};
+    i.factory = tpsc::sdk::make_component<Mls>;
+    return i;
+  }
+
+ private:
+  float radius_ = 0.02f;
+  int order_ = 2;
+};
+
+}  // namespace
+
+TPSC_PLUGIN("tpsc_preprocess", "1.0.0", registry) {
+  registry.add(Fuse::info());
+  registry.add(Crop::info());
+  registry.add(Voxel::info());
+  registry.add(Normals::info());
+  registry.add(Mls::info());
+}

@@ -1,0 +1,424 @@
+#include <omp.h>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "tpsc/preprocess/preprocess.h"
+
+namespace tpsc::pre {
+namespace {
+
+inline bool finite3(const float* p) {
+  return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+}
+
+void copy_meta(const sdk::PointCloud& in, sdk::PointCloud& out) {
+  out.frame_id = in.frame_id;
+  out.stamp = in.stamp;
+  out.viewpoints = in.viewpoints;
+}
+
+// Gathers the selected points (indices) of `in` into `out`, all channels.
+void gather(const sdk::PointCloud& in, const std::vector<std::uint32_t>& idx,
+            sdk::PointCloud& out) {
+  const bool normals = in.has_normals(), colors = in.has_colors();
+  const bool sensors = in.sensor.size() == in.size() && !in.sensor.empty();
+  const std::size_t m = idx.size();
+  std::vector<float> xyz(3 * m), nrm(normals ? 3 * m : 0);
+  std::vector<std::uint8_t> rgb(colors ? 3 * m : 0), sen(sensors ? m : 0);
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::size_t i = idx[k];
+    for (int c = 0; c < 3; ++c) xyz[3 * k + c] = in.xyz[3 * i + c];
+    if (normals)
+      for (int c = 0; c < 3; ++c) nrm[3 * k + c] = in.normal[3 * i + c];
+    if (colors)
+      for (int c = 0; c < 3; ++c) rgb[3 * k + c] = in.rgb[3 * i + c];
+    if (sensors) sen[k] = in.sensor[i];
+  }
+  copy_meta(in, out);
+  out.xyz.swap(xyz);
+  out.normal.swap(nrm);
+  out.rgb.swap(rgb);
+  out.sensor.swap(sen);
+}
+
+// Open-addressing map from a 64-bit cell key to a dense id (insertion order).
+class CellMap {
+ public:
+  explicit CellMap(std::size_t expected) {
+    std::size_t cap = 64;
+    while (cap < 2 * expected) cap <<= 1;
+    keys_.assign(cap, kEmpty);
+    ids_.resize(cap);
+    mask_ = cap - 1;
+  }
+  // id of the key; inserts with id `next` when new (then returns next and sets inserted).
+  std::uint32_t find_or_insert(std::uint64_t key, std::uint32_t next, bool& inserted) {
+    std::size_t i = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 20) & mask_;
+    for (;;) {
+      if (keys_[i] == key) {
+        inserted = false;
+        return ids_[i];
+      }
+      if (keys_[i] == kEmpty) {
+        keys_[i] = key;
+        ids_[i] = next;
+        inserted = true;
+        return next;
+      }
+      i = (i + 1) & mask_;
+    }
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::uint32_t> ids_;
+  std::size_t mask_ = 0;
+};
+
+}  // namespace
+
+void viewpoint_of(const sdk::PointCloud& c, std::size_t i, float out[3]) {
+  out[0] = out[1] = out[2] = 0.0f;
+  if (c.viewpoints.empty()) return;
+  std::size_t s = 0;
+  if (c.sensor.size() == c.size() && i < c.sensor.size() && c.sensor[i] < c.viewpoints.size())
+    s = c.sensor[i];
+  out[0] = c.viewpoints[s][0];
+  out[1] = c.viewpoints[s][1];
+  out[2] = c.viewpoints[s][2];
+}
+
+void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
+  out = sdk::PointCloud{};
+  out.frame_id = "world";
+  out.stamp = frame.stamp;
+  const std::size_t nv = std::min(frame.cameras.size(), frame.views.size());
+  std::size_t total = 0;
+  bool any_normals = false;
+  for (std::size_t v = 0; v < nv; ++v) {
+    total += frame.views[v].size();
+    any_normals = any_normals || frame.views[v].has_normals();
+  }
+  out.xyz.resize(3 * total);
+  out.rgb.resize(3 * total);
+  out.sensor.resize(total);
+  if (any_normals) out.normal.resize(3 * total);
+  std::size_t m = 0;
+  for (std::size_t v = 0; v < nv; ++v) {
+    const sdk::Pose& P = frame.cameras[v].world_from_camera;
+    const Eigen::Quaterniond q(P.q[3], P.q[0], P.q[1], P.q[2]);
+    const Eigen::Matrix3f R = q.normalized().toRotationMatrix().cast<float>();
+    const Eigen::Vector3f t(static_cast<float>(P.t[0]), static_cast<float>(P.t[1]),
+                            static_cast<float>(P.t[2]));
+    out.viewpoints.push_back({t.x(), t.y(), t.z()});
+    const sdk::PointCloud& in = frame.views[v];
+    const bool normals = in.has_normals(), colors = in.has_colors();
+    const std::size_t n = in.size();
+    const float* src = in.xyz.data();
+    float* dst = out.xyz.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const float* p = src + 3 * i;
+      if (!finite3(p)) continue;
+      const Eigen::Vector3f w = R * Eigen::Vector3f(p[0], p[1], p[2]) + t;
+      dst[3 * m] = w.x();
+      dst[3 * m + 1] = w.y();
+      dst[3 * m + 2] = w.z();
+      if (colors) {
+        out.rgb[3 * m] = in.rgb[3 * i];
+        out.rgb[3 * m + 1] = in.rgb[3 * i + 1];
+        out.rgb[3 * m + 2] = in.rgb[3 * i + 2];
+      } else {
+        out.rgb[3 * m] = out.rgb[3 * m + 1] = out.rgb[3 * m + 2] = 255;
+      }
+      if (any_normals) {
+        Eigen::Vector3f nn = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+        if (normals) nn = R * Eigen::Vector3f(in.normal[3 * i], in.normal[3 * i + 1],
+                                              in.normal[3 * i + 2]);
+        out.normal[3 * m] = nn.x();
+        out.normal[3 * m + 1] = nn.y();
+        out.normal[3 * m + 2] = nn.z();
+      }
+      out.sensor[m] = static_cast<std::uint8_t>(v);
+      ++m;
+    }
+  }
+  out.xyz.resize(3 * m);
+  out.rgb.resize(3 * m);
+  out.sensor.resize(m);
+  if (any_normals) out.normal.resize(3 * m);
+}
+
+void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
+                 sdk::PointCloud& out) {
+  const std::size_t n = in.size();
+  std::vector<std::uint32_t> keep;
+  keep.reserve(center ? std::min<std::size_t>(n, 1u << 16) : n);
+  const float r2 = radius * radius;
+  const float* p = in.xyz.data();
+  if (center) {
+    const float cx = center[0], cy = center[1], cz = center[2];
+    for (std::size_t i = 0; i < n; ++i) {
+      const float dx = p[3 * i] - cx, dy = p[3 * i + 1] - cy, dz = p[3 * i + 2] - cz;
+      // NaN compares false: dropped.
+      if (dx * dx + dy * dy + dz * dz <= r2) keep.push_back(static_cast<std::uint32_t>(i));
+    }
+  } else {
+    for (std::size_t i = 0; i < n; ++i)
+      if (finite3(p + 3 * i)) keep.push_back(static_cast<std::uint32_t>(i));
+  }
+  if (&in == &out && keep.size() == n) return;
+  gather(in, keep, out);
+}
+
+void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
+  const std::size_t n = in.size();
+  const bool normals = in.has_normals(), colors = in.has_colors();
+  const bool sensors = in.sensor.size() == n && n > 0;
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]);
+  }
+  const float inv = 1.0f / leaf;
+  struct Acc {
+    float x, y, z, nx, ny, nz;
+    std::uint32_t r, g, b, count;
+  };
+  std::vector<Acc> acc;
+  std::vector<std::uint8_t> sen;
+  acc.reserve(n / 4 + 16);
+  CellMap map(std::min<std::size_t>(n, 1u << 22));
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    const auto ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
+    const auto iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
+    const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
+    const std::uint64_t key = (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
+    bool inserted;
+    const std::uint32_t id = map.find_or_insert(key, static_cast<std::uint32_t>(acc.size()), inserted);
+    if (inserted) {
+      acc.push_back(Acc{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+      sen.push_back(sensors ? in.sensor[i] : 0);
+    }
+    Acc& a = acc[id];
+    a.x += p[0];
+    a.y += p[1];
+    a.z += p[2];
+    if (normals) {
+      const float* q = &in.normal[3 * i];
+      if (finite3(q)) {
+        a.nx += q[0];
+        a.ny += q[1];
+        a.nz += q[2];
+      }
+    }
+    if (colors) {
+      a.r += in.rgb[3 * i];
+      a.g += in.rgb[3 * i + 1];
+      a.b += in.rgb[3 * i + 2];
+    }
+    ++a.count;
+  }
+  const std::size_t m = acc.size();
+  sdk::PointCloud o;
+  copy_meta(in, o);
+  o.xyz.resize(3 * m);
+  if (normals) o.normal.resize(3 * m);
+  if (colors) o.rgb.resize(3 * m);
+  if (sensors) o.sensor = sen;
+  for (std::size_t k = 0; k < m; ++k) {
+    const Acc& a = acc[k];
+    const float w = 1.0f / static_cast<float>(a.count);
+    o.xyz[3 * k] = a.x * w;
+    o.xyz[3 * k + 1] = a.y * w;
+    o.xyz[3 * k + 2] = a.z * w;
+    if (normals) {
+      const float l = std::sqrt(a.nx * a.nx + a.ny * a.ny + a.nz * a.nz);
+      const float nan = std::numeric_limits<float>::quiet_NaN();
+      o.normal[3 * k] = l > 0 ? a.nx / l : nan;
+      o.normal[3 * k + 1] = l > 0 ? a.ny / l : nan;
+      o.normal[3 * k + 2] = l > 0 ? a.nz / l : nan;
+    }
+    if (colors) {
+      const std::uint32_t c = a.count, h = c / 2;
+      o.rgb[3 * k] = static_cast<std::uint8_t>((a.r + h) / c);
+      o.rgb[3 * k + 1] = static_cast<std::uint8_t>((a.g + h) / c);
+      o.rgb[3 * k + 2] = static_cast<std::uint8_t>((a.b + h) / c);
+    }
+  }
+  out = std::move(o);
+}
+
+void orient_normals(sdk::PointCloud& c) {
+  if (!c.has_normals()) return;
+  const std::size_t n = c.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    float v[3];
+    viewpoint_of(c, i, v);
+    float* nn = &c.normal[3 * i];
+    const float* p = &c.xyz[3 * i];
+    if (nn[0] * (v[0] - p[0]) + nn[1] * (v[1] - p[1]) + nn[2] * (v[2] - p[2]) < 0.0f) {
+      nn[0] = -nn[0];
+      nn[1] = -nn[1];
+      nn[2] = -nn[2];
+    }
+  }
+}
+
+void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
+  // Finite points only.
+  crop_sphere(cloud, nullptr, 0.0f, cloud);
+  const std::size_t n = cloud.size();
+  if (n == 0) {
+    cloud.normal.clear();
+    return;
+  }
+  const float* xyz = cloud.xyz.data();
+  // Dense cell grid over the bounding box, points sorted by cell (counting sort).
+  float lo[3] = {xyz[0], xyz[1], xyz[2]}, hi[3] = {xyz[0], xyz[1], xyz[2]};
+  for (std::size_t i = 1; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(lo[c], xyz[3 * i + c]);
+      hi[c] = std::max(hi[c], xyz[3 * i + c]);
+    }
+  float s = std::max(opt.radius, 1e-6f);
+  int dim[3];
+  for (;;) {
+    double cells = 1;
+    for (int c = 0; c < 3; ++c) {
+      dim[c] = static_cast<int>((hi[c] - lo[c]) / s) + 1;
+      cells *= dim[c];
+    }
+    if (cells <= double(1 << 23)) break;
+    s *= static_cast<float>(std::cbrt(cells / double(1 << 23)) * 1.01);
+  }
+  const float inv = 1.0f / s;
+  auto cell_axis = [&](float v, int c) {
+    int i = static_cast<int>((v - lo[c]) * inv);
+    return i < 0 ? 0 : (i >= dim[c] ? dim[c] - 1 : i);
+  };
+  const std::size_t ncells = static_cast<std::size_t>(dim[0]) * dim[1] * dim[2];
+  std::vector<std::uint32_t> start(ncells + 1, 0), cell(n), order(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t c =
+        (static_cast<std::size_t>(cell_axis(xyz[3 * i + 2], 2)) * dim[1] +
+         cell_axis(xyz[3 * i + 1], 1)) * dim[0] + cell_axis(xyz[3 * i], 0);
+    cell[i] = static_cast<std::uint32_t>(c);
+    ++start[c + 1];
+  }
+  for (std::size_t c = 0; c < ncells; ++c) start[c + 1] += start[c];
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) order[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
+  }
+  std::vector<float> sx(n), sy(n), sz(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    sx[k] = xyz[3 * order[k]];
+    sy[k] = xyz[3 * order[k] + 1];
+    sz[k] = xyz[3 * order[k] + 2];
+  }
+  const float r2 = opt.radius * opt.radius;
+  std::vector<float> nrm(3 * n);
+  std::vector<std::uint8_t> ok(n, 0);
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
+  const long long nn = static_cast<long long>(n);
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<std::pair<float, std::uint32_t>> cand;
+    cand.reserve(256);
+#pragma omp for schedule(dynamic, 256)
+    for (long long i = 0; i < nn; ++i) {
+      const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
+      const int cx = cell_axis(px, 0), cy = cell_axis(py, 1), cz = cell_axis(pz, 2);
+      const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, dim[0] - 1);
+      // Accumulate relative to p for precision.
+      double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
+      int count = 0;
+      cand.clear();
+      for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dim[2] - 1); ++z)
+        for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dim[1] - 1); ++y) {
+          const std::size_t row = (static_cast<std::size_t>(z) * dim[1] + y) * dim[0];
+          const std::uint32_t b = start[row + x0], e = start[row + x1 + 1];
+          for (std::uint32_t k = b; k < e; ++k) {
+            const float dx = sx[k] - px, dy = sy[k] - py, dz = sz[k] - pz;
+            const float d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 > r2) continue;
+            if (opt.k > 0) {
+              cand.emplace_back(d2, k);
+              continue;
+            }
+            sum[0] += dx;
+            sum[1] += dy;
+            sum[2] += dz;
+            sq[0] += dx * dx;
+            sq[1] += dx * dy;
+            sq[2] += dx * dz;
+            sq[3] += dy * dy;
+            sq[4] += dy * dz;
+            sq[5] += dz * dz;
+            ++count;
+          }
+        }
+      if (opt.k > 0) {
+        if (static_cast<int>(cand.size()) > opt.k) {
+          std::nth_element(cand.begin(), cand.begin() + opt.k, cand.end());
+          cand.resize(static_cast<std::size_t>(opt.k));
+        }
+        for (const auto& c : cand) {
+          const double dx = sx[c.second] - px, dy = sy[c.second] - py, dz = sz[c.second] - pz;
+          sum[0] += dx;
+          sum[1] += dy;
+          sum[2] += dz;
+          sq[0] += dx * dx;
+          sq[1] += dx * dy;
+          sq[2] += dx * dz;
+          sq[3] += dy * dy;
+          sq[4] += dy * dz;
+          sq[5] += dz * dz;
+          ++count;
+        }
+      }
+      if (count < std::max(3, opt.min_neighbours)) continue;
+      const double w = 1.0 / count;
+      const double m0 = sum[0] * w, m1 = sum[1] * w, m2 = sum[2] * w;
+      Eigen::Matrix3d C;
+      C(0, 0) = sq[0] * w - m0 * m0;
+      C(0, 1) = C(1, 0) = sq[1] * w - m0 * m1;
+      C(0, 2) = C(2, 0) = sq[2] * w - m0 * m2;
+      C(1, 1) = sq[3] * w - m1 * m1;
+      C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
+      C(2, 2) = sq[5] * w - m2 * m2;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(C);
+      Eigen::Vector3d v = es.eigenvectors().col(0);
+      const double l = v.norm();
+      if (!(l > 0) || !std::isfinite(l)) continue;
+      v /= l;
+      float vp[3];
+      viewpoint_of(cloud, static_cast<std::size_t>(i), vp);
+      if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
+      nrm[3 * i] = static_cast<float>(v.x());
+      nrm[3 * i + 1] = static_cast<float>(v.y());
+      nrm[3 * i + 2] = static_cast<float>(v.z());
+      ok[i] = 1;
+    }
+  }
+  cloud.normal.swap(nrm);
+  std::vector<std::uint32_t> keep;
+  keep.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (ok[i]) keep.push_back(static_cast<std::uint32_t>(i));
+  if (keep.size() != n) gather(cloud, keep, cloud);
+}
+
+}  // namespace tpsc::pre
