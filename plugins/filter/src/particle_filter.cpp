@@ -1,0 +1,389 @@
+#include "tpsc/filter/particle_filter.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "tpsc/sdk/geometry.h"
+#include "tpsc/sdk/random.h"
+
+namespace tpsc::filter {
+
+namespace geom = sdk::geom;
+namespace rng = sdk::rng;
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+// Philox streams that are not frame numbers.
+constexpr std::uint32_t kInitStream = 0xFFFFFFF0u;
+constexpr std::uint32_t kKldStream = 0xFFFFFFF1u;
+}  // namespace
+
+double normalize_log_weights(const std::vector<double>& logw, std::vector<double>& w) {
+  const std::size_t n = logw.size();
+  w.assign(n, 0.0);
+  if (n == 0) return -std::numeric_limits<double>::infinity();
+  double mx = -std::numeric_limits<double>::infinity();
+  for (double v : logw)
+    if (std::isfinite(v)) mx = std::max(mx, v);
+  if (!std::isfinite(mx)) {
+    w.assign(n, 1.0 / static_cast<double>(n));
+    return -std::numeric_limits<double>::infinity();
+  }
+  double s = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    w[i] = std::isfinite(logw[i]) ? std::exp(logw[i] - mx) : 0.0;
+    s += w[i];
+  }
+  for (double& v : w) v /= s;
+  return mx + std::log(s);
+}
+
+double effective_sample_size(const std::vector<double>& w) {
+  double s = 0.0;
+  for (double v : w) s += v * v;
+  return s > 0.0 ? 1.0 / s : 0.0;
+}
+
+void systematic_resample(const std::vector<double>& w, double u, std::size_t n,
+                         std::vector<std::uint32_t>& out) {
+  out.resize(n);
+  if (n == 0 || w.empty()) return;
+  const double step = 1.0 / static_cast<double>(n);
+  double c = w[0];
+  std::size_t i = 0;
+  const std::size_t last = w.size() - 1;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double pos = (u + static_cast<double>(j)) * step;
+    while (pos >= c && i < last) c += w[++i];
+    out[j] = static_cast<std::uint32_t>(i);
+  }
+}
+
+Eigen::Quaterniond average_quaternions(const float* q, const std::vector<double>& w) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] == 0.0) continue;
+    const Eigen::Vector4d v(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
+    M.noalias() += w[i] * v * v.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(M);
+  Eigen::Vector4d v = es.eigenvectors().col(3);  // eigenvalues ascending
+  if (v[3] < 0) v = -v;
+  Eigen::Quaterniond out(v[3], v[0], v[1], v[2]);
+  if (!(out.norm() > 0.5)) return Eigen::Quaterniond::Identity();
+  out.normalize();
+  return out;
+}
+
+double normal_quantile(double p) {
+  if (!(p > 0.0)) return -std::numeric_limits<double>::infinity();
+  if (!(p < 1.0)) return std::numeric_limits<double>::infinity();
+  // Acklam's coefficients.
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                             1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
+  static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                             6.680131188771972e+01, -1.328068155288572e+01};
+  static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                             -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
+  static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                             3.754408661907416e+00};
+  const double plow = 0.02425, phigh = 1 - plow;
+  double x;
+  if (p < plow) {
+    const double q = std::sqrt(-2 * std::log(p));
+    x = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  } else if (p <= phigh) {
+    const double q = p - 0.5, r = q * q;
+    x = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+        (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+  } else {
+    const double q = std::sqrt(-2 * std::log(1 - p));
+    x = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+        ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+  }
+  // One Halley step: Phi(x) = erfc(-x/sqrt2)/2.
+  for (int it = 0; it < 2; ++it) {
+    const double e = 0.5 * std::erfc(-x / std::sqrt(2.0)) - p;
+    const double u = e * std::sqrt(2 * M_PI) * std::exp(x * x / 2);
+    x = x - u / (1 + x * u / 2);
+  }
+  return x;
+}
+
+double kld_bound(int k, double epsilon, double delta) {
+  if (k <= 1) return 1.0;
+  const double z = normal_quantile(1.0 - delta);
+  const double a = 2.0 / (9.0 * (k - 1));
+  const double chi = 1.0 - a + std::sqrt(a) * z;
+  return (k - 1) / (2.0 * epsilon) * chi * chi * chi;
+}
+
+Eigen::Quaterniond quat_from_rpy(double roll, double pitch, double yaw) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()));
+}
+
+// ---------------------------------------------------------------------------------------------
+
+ParticleFilter::ParticleFilter(FilterOptions options,
+                               std::shared_ptr<sdk::LikelihoodModel> likelihood)
+    : opt_(options), likelihood_(std::move(likelihood)) {
+  if (!likelihood_) throw std::invalid_argument("particle filter: no likelihood model");
+  if (opt_.particles < 1) throw std::invalid_argument("particles must be >= 1");
+  if (opt_.min_particles < 1 || opt_.max_particles < opt_.min_particles)
+    throw std::invalid_argument("need 1 <= min_particles <= max_particles");
+  alpha_base_ = alpha_c_ = likelihood_->color_weight();
+}
+
+void ParticleFilter::set_model(const sdk::ObjectModel& model) { likelihood_->set_model(model); }
+
+int ParticleFilter::target_particles(int free_dof) const {
+  if (!opt_.adapt_particles && !opt_.kld) return opt_.particles;
+  const int f = std::clamp(free_dof, 0, 6);
+  const double k =
+      opt_.min_particles + (opt_.max_particles - opt_.min_particles) * static_cast<double>(f) / 6.0;
+  return static_cast<int>(std::lround(k));
+}
+
+void ParticleFilter::initialize(const sdk::Pose& pose) {
+  const int n = (opt_.adapt_particles || opt_.kld) ? opt_.max_particles : opt_.particles;
+  particles_.resize(static_cast<std::size_t>(n));
+  const double q0[4] = {pose.q[0], pose.q[1], pose.q[2], pose.q[3]};
+  for (int i = 0; i < n; ++i) {
+    float xi[8];
+    rng::normal4(opt_.seed, kInitStream, static_cast<std::uint32_t>(i), 0, xi);
+    rng::normal4(opt_.seed, kInitStream, static_cast<std::uint32_t>(i), 1, xi + 4);
+    const double dr[3] = {opt_.init_spread_r * xi[3], opt_.init_spread_r * xi[4],
+                          opt_.init_spread_r * xi[5]};
+    double dq[4], q[4];
+    geom::quat_from_rotvec(dr, dq);
+    geom::quat_mul(dq, q0, q);
+    geom::quat_normalize(q);
+    for (int k = 0; k < 3; ++k)
+      particles_.t[3 * i + k] = static_cast<float>(pose.t[k] + opt_.init_spread_t * xi[k]);
+    for (int k = 0; k < 4; ++k) particles_.q[4 * i + k] = static_cast<float>(q[k]);
+  }
+  weights_.assign(static_cast<std::size_t>(n), 1.0 / n);
+  alpha_c_ = alpha_base_;
+  likelihood_->set_color_weight(alpha_c_);
+  noise_gain_ = particle_gain_ = 1.0;
+  good_streak_ = 0;
+  initialized_ = true;
+}
+
+int ParticleFilter::kld_particles(int frame) const {
+  // k = number of histogram bins (translation bin_t, rotation-vector bin_r) that the posterior
+  // occupies, counted over a max_particles systematic resample of the weighted set. Fox's
+  // sequential version grows k while it draws; ours takes the full support at once, which is the
+  // larger k and hence the conservative (larger) n, and keeps the draws parallel and
+  // thread-count independent.
+  std::vector<std::uint32_t> idx;
+  const double u = rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame), kKldStream);
+  systematic_resample(weights_, u, static_cast<std::size_t>(opt_.max_particles), idx);
+  std::vector<std::array<int, 6>> bins;
+  bins.reserve(idx.size());
+  std::uint32_t prev = std::numeric_limits<std::uint32_t>::max();
+  for (std::uint32_t i : idx) {
+    if (i == prev) continue;  // systematic output is sorted: duplicates are adjacent
+    prev = i;
+    std::array<int, 6> b{};
+    for (int k = 0; k < 3; ++k)
+      b[k] = static_cast<int>(std::floor(particles_.t[3 * i + k] / opt_.kld_bin_t));
+    double w[3];
+    const double q[4] = {particles_.q[4 * i], particles_.q[4 * i + 1], particles_.q[4 * i + 2],
+                         particles_.q[4 * i + 3]};
+    geom::rotvec_from_quat(q, w);
+    for (int k = 0; k < 3; ++k) b[3 + k] = static_cast<int>(std::floor(w[k] / opt_.kld_bin_r));
+    bins.push_back(b);
+  }
+  std::sort(bins.begin(), bins.end());
+  const int k = static_cast<int>(std::unique(bins.begin(), bins.end()) - bins.begin());
+  const double n = kld_bound(k, opt_.kld_epsilon, opt_.kld_delta);
+  return static_cast<int>(
+      std::clamp(std::ceil(n), double(opt_.min_particles), double(opt_.max_particles)));
+}
+
+void ParticleFilter::resample_to(int frame, std::size_t n) {
+  const double u = rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame), 0);
+  systematic_resample(weights_, u, n, idx_);
+  scratch_.resize(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::size_t i = idx_[j];
+    for (int k = 0; k < 3; ++k) scratch_.t[3 * j + k] = particles_.t[3 * i + k];
+    for (int k = 0; k < 4; ++k) scratch_.q[4 * j + k] = particles_.q[4 * i + k];
+  }
+  std::swap(scratch_, particles_);
+  weights_.assign(n, 1.0 / static_cast<double>(n));
+}
+
+void ParticleFilter::predict(int frame, const sdk::Subspace& sub) {
+  const long n = static_cast<long>(particles_.size());
+  const double nt = opt_.noise_t * noise_gain_, nr = opt_.noise_r * noise_gain_;
+  float* T = particles_.t.data();
+  float* Q = particles_.q.data();
+  const std::uint64_t seed = opt_.seed;
+  const auto stream = static_cast<std::uint32_t>(frame);
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < n; ++i) {
+    double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
+    double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
+    geom::quat_normalize(q);
+    // s <- f_proj(s) + w   (eq. 2), w from the adapted covariance (eq. 3).
+    geom::project_pose(sub, t, q);
+    float xi[8];
+    rng::normal4(seed, stream, static_cast<std::uint32_t>(i), 0, xi);
+    rng::normal4(seed, stream, static_cast<std::uint32_t>(i), 1, xi + 4);
+    const double xt[3] = {xi[0], xi[1], xi[2]}, xr[3] = {xi[3], xi[4], xi[5]};
+    double dt[3], dr[3], dq[4], qn[4];
+    geom::subspace_noise(sub, nt, nr, xt, xr, dt, dr);
+    geom::quat_from_rotvec(dr, dq);
+    geom::quat_mul(dq, q, qn);  // world-frame rotation increment
+    geom::quat_normalize(qn);
+    for (int k = 0; k < 3; ++k) T[3 * i + k] = static_cast<float>(t[k] + dt[k]);
+    for (int k = 0; k < 4; ++k) Q[4 * i + k] = static_cast<float>(qn[k]);
+  }
+}
+
+sdk::Pose ParticleFilter::mean_pose() const {
+  sdk::Pose p;
+  const std::size_t n = particles_.size();
+  double t[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) t[k] += weights_[i] * particles_.t[3 * i + k];
+  const Eigen::Quaterniond q = average_quaternions(particles_.q.data(), weights_);
+  p.t = {t[0], t[1], t[2]};
+  p.q = {q.x(), q.y(), q.z(), q.w()};
+  return p;
+}
+
+void ParticleFilter::adapt(sdk::TrackState state) {
+  if (!opt_.adapt_color) return;
+  if (state != sdk::TrackState::Tracking) {
+    good_streak_ = 0;
+    alpha_c_ = std::min(std::max(opt_.color_max, alpha_base_), alpha_c_ + opt_.color_step);
+    noise_gain_ = std::min(opt_.noise_gain_max, noise_gain_ + opt_.noise_gain_step);
+    particle_gain_ = std::min(opt_.particle_gain_max, particle_gain_ + 0.25);
+  } else if (++good_streak_ >= opt_.recovery_frames) {
+    alpha_c_ = std::max(alpha_base_, alpha_c_ - opt_.color_decay);
+    noise_gain_ = std::max(1.0, noise_gain_ - opt_.noise_gain_step);
+    particle_gain_ = std::max(1.0, particle_gain_ - 0.25);
+  }
+  likelihood_->set_color_weight(alpha_c_);
+  alpha_c_ = likelihood_->color_weight();  // models without colour stay at 0
+  if (alpha_c_ < alpha_base_) alpha_base_ = alpha_c_;
+}
+
+sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointCloud* cloud,
+                                   const sdk::ConstraintSet* constraints) {
+  if (!initialized_) throw std::logic_error("particle filter stepped before initialize()");
+  const sdk::Subspace sub = constraints ? constraints->subspace : sdk::Subspace{};
+  const int free_dof = sub.free_dof();
+
+  // 1. Particle count for this frame, and resampling of the previous weighted set into it.
+  auto t0 = Clock::now();
+  int K = opt_.kld ? kld_particles(frame) : target_particles(free_dof);
+  K = std::max(1, static_cast<int>(std::lround(K * particle_gain_)));
+  resample_to(frame, static_cast<std::size_t>(K));
+  last_.resample_ms = ms_since(t0);
+
+  // 2./3. Prediction with projection and the adapted noise.
+  t0 = Clock::now();
+  predict(frame, sub);
+  last_.predict_ms = ms_since(t0);
+
+  // 5. Weighting.
+  t0 = Clock::now();
+  const sdk::PointCloud* scene = cloud;
+  if (scene && !scene->empty()) {
+    bool finite = true;
+    for (float v : scene->xyz)
+      if (!std::isfinite(v)) {
+        finite = false;
+        break;
+      }
+    if (!finite) {  // drop non-finite points (and their attributes)
+      clean_ = sdk::PointCloud{};
+      clean_.frame_id = scene->frame_id;
+      clean_.stamp = scene->stamp;
+      clean_.viewpoints = scene->viewpoints;
+      const bool nrm = scene->has_normals(), col = scene->has_colors();
+      const bool sen = scene->sensor.size() == scene->size();
+      for (std::size_t i = 0; i < scene->size(); ++i) {
+        const float* p = &scene->xyz[3 * i];
+        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+        if (nrm) {
+          const float* m = &scene->normal[3 * i];
+          if (!std::isfinite(m[0]) || !std::isfinite(m[1]) || !std::isfinite(m[2])) continue;
+        }
+        clean_.xyz.insert(clean_.xyz.end(), p, p + 3);
+        if (nrm)
+          clean_.normal.insert(clean_.normal.end(), &scene->normal[3 * i],
+                               &scene->normal[3 * i] + 3);
+        if (col) clean_.rgb.insert(clean_.rgb.end(), &scene->rgb[3 * i], &scene->rgb[3 * i] + 3);
+        if (sen) clean_.sensor.push_back(scene->sensor[i]);
+      }
+      scene = &clean_;
+    }
+  }
+  bool have = scene && !scene->empty();
+  double log_best = -std::numeric_limits<double>::infinity();
+  std::size_t best = 0;
+  if (have) {
+    likelihood_->prepare(*scene);
+    result_.log_likelihood.clear();
+    result_.distance.clear();
+    likelihood_->evaluate(particles_, result_);
+    if (result_.log_likelihood.size() != particles_.size())
+      throw std::runtime_error("likelihood returned " +
+                               std::to_string(result_.log_likelihood.size()) + " values for " +
+                               std::to_string(particles_.size()) + " particles");
+    logw_.resize(particles_.size());
+    for (std::size_t i = 0; i < particles_.size(); ++i) {
+      const double v = result_.log_likelihood[i];
+      logw_[i] = std::isfinite(v) ? v : -std::numeric_limits<double>::infinity();
+      if (logw_[i] > log_best) {
+        log_best = logw_[i];
+        best = i;
+      }
+    }
+    if (!std::isfinite(log_best)) have = false;
+    normalize_log_weights(logw_, weights_);
+  }
+  last_.weight_ms = ms_since(t0);
+
+  // Estimate.
+  sdk::Estimate e;
+  e.index = frame;
+  e.stamp = stamp;
+  e.world_from_object = mean_pose();
+  e.particles = K;
+  e.effective_sample_size = effective_sample_size(weights_);
+  e.best_likelihood = have ? std::exp(log_best) : 0.0;
+  e.mean_distance = (have && best < result_.distance.size()) ? result_.distance[best] : 1.0;
+  e.free_dof = free_dof;
+  if (constraints) e.constraints = constraints->active;
+  // Tracking state.
+  const double ess_frac = e.effective_sample_size / K;
+  if (!have || log_best < std::log(opt_.lost_likelihood) || ess_frac < opt_.lost_ess)
+    e.state = sdk::TrackState::Lost;
+  else if (log_best < std::log(opt_.degraded_likelihood) || ess_frac < opt_.degraded_ess)
+    e.state = sdk::TrackState::Degraded;
+  else
+    e.state = sdk::TrackState::Tracking;
+  e.color_weight = alpha_c_;  // the weight this frame was evaluated with
+  // 6. Adaptation for the next frame.
+  adapt(e.state);
+  return e;
+}
+
+}  // namespace tpsc::filter
