@@ -3,7 +3,8 @@
 # `tpsc make-sequence`, `tpsc compare` and the real-data tests.
 add_library(tpsc_sequence_core STATIC
   src/cloud_io.cpp
-  src/sequence.cpp)
+  src/sequence.cpp
+  src/fit.cpp)
 target_include_directories(tpsc_sequence_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tpsc_sequence_core PUBLIC tpsc_sdk PRIVATE tpsc_pcl yaml-cpp tpsc_warnings)
 
