@@ -1,0 +1,92 @@
+// Internals of tpsc_cuda_kernels shared by its .cpp and .cu files (not installed, not used by
+// plugins). Plain C++ plus the CUDA runtime API header.
+#pragma once
+
+#include <cuda_runtime_api.h>
+#include <vector_types.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tpsc/cuda/gpu.h"
+
+namespace tpsc::cuda {
+
+[[noreturn]] void throw_cuda(cudaError_t e, const char* what, const char* file, int line);
+
+#define TPSC_CUDA_CHECK(x)                                                        \
+  do {                                                                            \
+    const cudaError_t tpsc_e_ = (x);                                              \
+    if (tpsc_e_ != cudaSuccess) ::tpsc::cuda::throw_cuda(tpsc_e_, #x, __FILE__, __LINE__); \
+  } while (0)
+
+inline cudaStream_t as_stream(void* s) { return static_cast<cudaStream_t>(s); }
+
+int sm_count();  // of the current device, cached
+
+// What the kernels see of the scene grid.
+struct GridView {
+  const float4* pos = nullptr;      // slot order: x y z, w = colour bin (int bits)
+  const float4* nrm = nullptr;      // slot order: normal (zero when absent or non-finite)
+  const unsigned* orig = nullptr;   // slot -> original cloud index
+  const unsigned* begin = nullptr;  // table + 1 offsets: cell key k holds slots [begin[k], begin[k+1])
+  unsigned mask = 0;                // table size - 1 (power of two)
+  float cell = 0.01f, inv_cell = 100.0f;
+  int n = 0;                        // finite points
+};
+
+// Spatial hash of a cell: consecutive ix give consecutive keys, so an x row of cells is one
+// (possibly wrapped) slot range.
+constexpr unsigned kHashY = 73856093u;
+constexpr unsigned kHashZ = 19349663u;
+
+struct SceneGrid::Impl {
+  PinnedBuffer host_stage;
+  DeviceBuffer raw;  // xyz (3n floats) | normal (3n floats) | rgb (3n bytes)
+  DeviceBuffer keys, keys_sorted, vals, vals_sorted, count, begin, pos, nrm, temp;
+  std::size_t n_in = 0;  // points uploaded
+  int n = 0;             // finite points
+  unsigned table_bits = 12;
+  float cell = 0.01f;
+  bool normals = false, colors = false;
+  std::vector<float> viewpoints;  // 3 per viewpoint
+  GridView view() const;
+};
+
+struct DeviceModel::Impl {
+  DeviceBuffer pos, nrm;  // float4 each: x y z bin / nx ny nz 0
+  std::size_t n = 0;
+  bool normals = false;
+};
+
+// HSV hue/saturation bin of 8-bit RGB, bit for bit the CPU rule (plugins/likelihood color.h).
+#if defined(__CUDACC__)
+__host__ __device__
+#endif
+inline int hs_bin(unsigned r8, unsigned g8, unsigned b8, int hue_bins, int sat_bins) {
+  const double r = r8 / 255.0, g = g8 / 255.0, b = b8 / 255.0;
+  const double mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
+  const double mn = r < g ? (r < b ? r : b) : (g < b ? g : b);
+  const double delta = mx - mn;
+  const double s = mx > 0.0 ? delta / mx : 0.0;
+  double h;
+  if (delta <= 0.0) {
+    h = 0.0;
+  } else if (r >= g && r >= b) {
+    h = 60.0 * ((g - b) / delta);
+    if (h < 0.0) h += 360.0;
+  } else if (g >= b) {
+    h = 60.0 * ((b - r) / delta + 2.0);
+  } else {
+    h = 60.0 * ((r - g) / delta + 4.0);
+  }
+  if (h >= 360.0) h -= 360.0;
+  int hb = static_cast<int>(h / 360.0 * hue_bins);
+  int sb = static_cast<int>(s * sat_bins);
+  hb = hb < hue_bins - 1 ? hb : hue_bins - 1;
+  sb = sb < sat_bins - 1 ? sb : sat_bins - 1;
+  return (hb > 0 ? hb : 0) * sat_bins + (sb > 0 ? sb : 0);
+}
+
+}  // namespace tpsc::cuda

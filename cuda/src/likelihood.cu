@@ -1,0 +1,273 @@
+// D_p, D_c and D_f for all particles (method.md §6; the exact rule is docs/CONTRIBUTING-agents.md
+// "Likelihood, exactly"). One warp per particle, persistent blocks of 16 warps; the model sample
+// is staged once per block in shared memory; visible model points are compacted into a per-warp
+// queue so that all 32 lanes search the grid together. Compiled with -fmad=false: every float
+// operation rounds as in the CPU model, so D agrees to the rounding of the final sums.
+#include <cmath>
+#include <stdexcept>
+
+#include "grid_query.cuh"
+#include "internal.h"
+#include "tpsc/sdk/geometry.h"
+
+namespace tpsc::cuda {
+
+namespace {
+
+constexpr int kWarps = 16;
+constexpr int kThreads = kWarps * 32;
+constexpr int kQueue = 64;  // per warp; at most 31 + 32 entries wait
+constexpr int kMaxViewpoints = 16;
+constexpr int kMaxBins = 256;
+
+struct LikeArgs {
+  GridView g;
+  const float4* mpos;
+  const float4* mnrm;
+  int m;
+  int model_normals;
+  int model_smem;
+  int nvp;
+  float vp[kMaxViewpoints][3];
+  float r2, rr, inv_r, half_beta, inv_sigma;
+  int variant;  // 0 point, 1 color, 2 fused
+  double alpha;
+  int nbins;
+  const float* t;
+  const float* q;
+  int n;
+  float* ll;
+  float* dist;
+  unsigned long long* evals;
+};
+
+__device__ __forceinline__ double warp_sum(double v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_xor_sync(0xffffffffu, v, o);
+  return v;
+}
+__device__ __forceinline__ int warp_sum(int v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_xor_sync(0xffffffffu, v, o);
+  return v;
+}
+
+template <bool kColor>
+__global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
+  extern __shared__ float4 smem[];
+  const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
+  const int ms = a.model_smem ? a.m : 0;
+  float4* s_pos = smem;
+  float4* s_nrm = smem + ms;
+  float* Q = reinterpret_cast<float*>(smem + 2 * ms) + warp * (kQueue * 7);
+  unsigned* hist =
+      reinterpret_cast<unsigned*>(reinterpret_cast<float*>(smem + 2 * ms) + kWarps * kQueue * 7) +
+      warp * 2 * a.nbins;
+  for (int i = threadIdx.x; i < ms; i += blockDim.x) {
+    s_pos[i] = a.mpos[i];
+    s_nrm[i] = a.mnrm[i];
+  }
+  __syncthreads();
+  const float4* mp = a.model_smem ? s_pos : a.mpos;
+  const float4* mn = a.model_smem ? s_nrm : a.mnrm;
+  const GridView& g = a.g;
+  unsigned long long my_evals = 0;
+
+  for (int p = blockIdx.x * kWarps + warp; p < a.n; p += gridDim.x * kWarps) {
+    float q[4] = {a.q[4 * p], a.q[4 * p + 1], a.q[4 * p + 2], a.q[4 * p + 3]};
+    sdk::geom::quat_normalize(q);
+    float R[9];
+    sdk::geom::quat_to_matrix(q, R);
+    const float tx = a.t[3 * p], ty = a.t[3 * p + 1], tz = a.t[3 * p + 2];
+    __syncwarp();
+    if (kColor)
+      for (int b = lane; b < 2 * a.nbins; b += 32) hist[b] = 0u;
+    __syncwarp();
+    double sum = 0.0;
+    int visible = 0, matched = 0, qn = 0;
+
+    // Search the grid for one queued (visible) model point.
+    auto process = [&](float px, float py, float pz, float nx, float ny, float nz, int j) {
+      ++visible;
+      float d2;
+      const int k = grid_nearest(g, px, py, pz, a.r2, a.rr, &d2);
+      if (k < 0) {
+        sum += 1.0;
+        return;
+      }
+      const float4 sn = __ldg(&g.nrm[k]);
+      const float dot = nx * sn.x + ny * sn.y + nz * sn.z;
+      const float e = sqrtf(d2) * a.inv_r + a.half_beta * (1.0f - dot);
+      sum += e < 1.0f ? e : 1.0f;
+      if (kColor) {
+        ++matched;
+        atomicAdd(&hist[__float_as_int(mp[j].w)], 1u);
+        atomicAdd(&hist[a.nbins + __float_as_int(__ldg(&g.pos[k]).w)], 1u);
+      }
+    };
+
+    for (int base = 0; base < a.m; base += 32) {
+      const int j = base + lane;
+      bool vis = false;
+      float px = 0, py = 0, pz = 0, nx = 0, ny = 0, nz = 0;
+      if (j < a.m) {
+        const float4 P = mp[j], N = mn[j];
+        nx = R[0] * N.x + R[1] * N.y + R[2] * N.z;
+        ny = R[3] * N.x + R[4] * N.y + R[5] * N.z;
+        nz = R[6] * N.x + R[7] * N.y + R[8] * N.z;
+        px = R[0] * P.x + R[1] * P.y + R[2] * P.z + tx;
+        py = R[3] * P.x + R[4] * P.y + R[5] * P.z + ty;
+        pz = R[6] * P.x + R[7] * P.y + R[8] * P.z + tz;
+        if (a.model_normals) {
+          for (int v = 0; v < a.nvp; ++v) {
+            const float f = nx * (a.vp[v][0] - px) + ny * (a.vp[v][1] - py) +
+                            nz * (a.vp[v][2] - pz);
+            if (f > 0.0f) {
+              vis = true;
+              break;
+            }
+          }
+        } else {
+          vis = true;
+        }
+      }
+      const unsigned ball = __ballot_sync(0xffffffffu, vis);
+      if (vis) {
+        const int slot = qn + __popc(ball & ((1u << lane) - 1u));
+        Q[slot] = px;
+        Q[kQueue + slot] = py;
+        Q[2 * kQueue + slot] = pz;
+        Q[3 * kQueue + slot] = nx;
+        Q[4 * kQueue + slot] = ny;
+        Q[5 * kQueue + slot] = nz;
+        Q[6 * kQueue + slot] = __int_as_float(j);
+      }
+      qn += __popc(ball);
+      if (qn >= 32) {
+        __syncwarp();
+        const float ex = Q[lane], ey = Q[kQueue + lane], ez = Q[2 * kQueue + lane];
+        const float fx = Q[3 * kQueue + lane], fy = Q[4 * kQueue + lane],
+                    fz = Q[5 * kQueue + lane];
+        const int ej = __float_as_int(Q[6 * kQueue + lane]);
+        __syncwarp();
+        if (lane < qn - 32)
+          for (int f = 0; f < 7; ++f) Q[f * kQueue + lane] = Q[f * kQueue + 32 + lane];
+        qn -= 32;
+        __syncwarp();
+        process(ex, ey, ez, fx, fy, fz, ej);
+      }
+    }
+    __syncwarp();
+    if (lane < qn)
+      process(Q[lane], Q[kQueue + lane], Q[2 * kQueue + lane], Q[3 * kQueue + lane],
+              Q[4 * kQueue + lane], Q[5 * kQueue + lane], __float_as_int(Q[6 * kQueue + lane]));
+
+    sum = warp_sum(sum);
+    visible = warp_sum(visible);
+    const double dp = visible > 0 ? sum / visible : 1.0;
+    double dc = 1.0;
+    if (kColor) {
+      matched = warp_sum(matched);
+      __syncwarp();
+      double bc = 0.0;
+      for (int b = lane; b < a.nbins; b += 32) {
+        const unsigned hm = hist[b], hs = hist[a.nbins + b];
+        if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
+      }
+      bc = warp_sum(bc);
+      if (matched > 0) {
+        bc /= matched;
+        dc = sqrt(fmax(0.0, 1.0 - bc));
+      }
+    }
+    const double df = a.variant == 0 ? dp
+                      : a.variant == 1 ? dc
+                                       : (1.0 - a.alpha) * dp + a.alpha * dc;
+    if (lane == 0) {
+      const float D = static_cast<float>(df);
+      a.dist[p] = D;
+      a.ll[p] = -(D * D) * a.inv_sigma;
+      my_evals += static_cast<unsigned long long>(visible);
+    }
+  }
+  if (lane == 0 && a.evals && my_evals) atomicAdd(a.evals, my_evals);
+}
+
+std::size_t smem_bytes(int ms, bool color, int nbins) {
+  return 2 * static_cast<std::size_t>(ms) * sizeof(float4) +
+         static_cast<std::size_t>(kWarps) * kQueue * 7 * sizeof(float) +
+         (color ? static_cast<std::size_t>(kWarps) * 2 * nbins * sizeof(unsigned) : 0);
+}
+
+}  // namespace
+
+void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
+                         const LikelihoodParams& p, const float* d_t, const float* d_q,
+                         std::size_t n, float* d_ll, float* d_dist, unsigned long long* d_evals,
+                         void* stream) {
+  if (n == 0) return;
+  require_device();
+  const SceneGrid::Impl& s = scene.impl();
+  const DeviceModel::Impl& m = model.impl();
+  const int nbins = p.hue_bins * p.sat_bins;
+  if (p.color && (nbins < 1 || nbins > kMaxBins))
+    throw std::invalid_argument("CUDA likelihood: hue_bins * sat_bins must be in [1, 256], is " +
+                                std::to_string(nbins));
+  if (s.viewpoints.size() / 3 > static_cast<std::size_t>(kMaxViewpoints))
+    throw std::invalid_argument("CUDA likelihood: the scene has " +
+                                std::to_string(s.viewpoints.size() / 3) +
+                                " viewpoints, at most 16 are supported");
+  if (n > 0x7FFFFFFFu) throw std::invalid_argument("CUDA likelihood: too many particles");
+  LikeArgs a{};
+  a.g = s.view();
+  a.mpos = m.pos.as<float4>();
+  a.mnrm = m.nrm.as<float4>();
+  a.m = static_cast<int>(m.n);
+  a.model_normals = m.normals ? 1 : 0;
+  a.nvp = static_cast<int>(s.viewpoints.size() / 3);
+  for (int v = 0; v < a.nvp; ++v)
+    for (int k = 0; k < 3; ++k) a.vp[v][k] = s.viewpoints[3 * v + k];
+  if (a.nvp == 0) {  // no viewpoints: a camera at the origin
+    a.nvp = 1;
+    a.vp[0][0] = a.vp[0][1] = a.vp[0][2] = 0.0f;
+  }
+  a.r2 = p.radius * p.radius;
+  a.rr = p.radius * 1.001f + 1e-7f;
+  a.inv_r = 1.0f / p.radius;
+  a.half_beta = (s.normals && m.normals) ? 0.5f * p.beta : 0.0f;
+  a.inv_sigma = 1.0f / p.sigma;
+  a.variant = !p.color ? 0 : (p.alpha_c >= 1.0f ? 1 : 2);
+  a.alpha = p.alpha_c;
+  a.nbins = p.color ? nbins : 0;
+  a.t = d_t;
+  a.q = d_q;
+  a.n = static_cast<int>(n);
+  a.ll = d_ll;
+  a.dist = d_dist;
+  a.evals = d_evals;
+  // Model in shared memory when it fits (up to ~5000 points), else read through L1.
+  constexpr std::size_t kSmemLimit = 200 * 1024;
+  a.model_smem = smem_bytes(a.m, p.color, a.nbins) <= kSmemLimit ? 1 : 0;
+  const std::size_t bytes = smem_bytes(a.model_smem ? a.m : 0, p.color, a.nbins);
+  static bool attr_set[2] = {false, false};
+  const int ci = p.color ? 1 : 0;
+  if (!attr_set[ci]) {
+    if (p.color)
+      TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<true>,
+                                           cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                           static_cast<int>(kSmemLimit)));
+    else
+      TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<false>,
+                                           cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                           static_cast<int>(kSmemLimit)));
+    attr_set[ci] = true;
+  }
+  const int want = static_cast<int>((n + kWarps - 1) / kWarps);
+  const int blocks = want < 2 * sm_count() ? want : 2 * sm_count();
+  cudaStream_t st = as_stream(stream);
+  if (p.color)
+    k_likelihood<true><<<blocks, kThreads, bytes, st>>>(a);
+  else
+    k_likelihood<false><<<blocks, kThreads, bytes, st>>>(a);
+  TPSC_CUDA_CHECK(cudaGetLastError());
+}
+
+}  // namespace tpsc::cuda
