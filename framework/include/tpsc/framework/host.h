@@ -3,6 +3,7 @@
 // Boost.DLL stays inside framework/src; nothing here exposes it.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -49,7 +50,8 @@ class PluginRegistry {
 
   // The search path, in order: explicit dirs (--plugin-path), $TPSC_PLUGIN_PATH (colon separated),
   // the build tree's plugin dir, the install prefix's plugin dir.
-  static std::vector<std::string> default_search_path(const std::vector<std::string>& explicit_dirs);
+  static std::vector<std::string> default_search_path(
+      const std::vector<std::string>& explicit_dirs);
 
   // Loads every tpsc_*.so in each directory (not recursive). Failures are recorded in errors()
   // and do not stop the other plugins. Libraries are never unloaded.
@@ -59,8 +61,8 @@ class PluginRegistry {
   const std::vector<PluginRecord>& plugins() const;
   const std::vector<PluginLoadError>& errors() const;
   const sdk::ComponentInfo* find(const std::string& type) const;  // nullptr if unknown
-  std::vector<std::string> types() const;                        // sorted
-  std::string plugin_of(const std::string& type) const;          // path of the .so
+  std::vector<std::string> types() const;                         // sorted
+  std::string plugin_of(const std::string& type) const;           // path of the .so
 
  private:
   struct Impl;
@@ -75,6 +77,19 @@ std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
                                                  const std::string& yaml_params = "{}",
                                                  std::uint64_t seed = 1);
 
+// (additive) Where models and data files are looked up, in order: the pipeline's directory (when
+// given), $TPSC_DATA_PATH (colon separated), the source tree root, the install prefix's
+// share/tpsc. This is what Config::data_path holds.
+std::vector<std::string> default_data_path(const std::string& pipeline_dir);
+
+// (additive) Human-readable (or Markdown) reference of one component type: kind, description,
+// parameters with type/default/range/choices, ports. yaml_reference_markdown() concatenates all
+// loaded types, sorted: the text of docs/yaml-reference.md.
+std::string describe_component(const sdk::ComponentInfo& info, bool markdown);
+std::string yaml_reference_markdown(const PluginRegistry& registry);
+// (additive) "unknown component type 'x' (did you mean 'y'?); run `tpsc plugins` ..." (one line).
+std::string unknown_type_message(const PluginRegistry& registry, const std::string& type);
+
 struct RunOptions {
   std::vector<std::string> overrides;  // "node.param=value"
   std::optional<int> frames;           // stop after N frames
@@ -82,6 +97,9 @@ struct RunOptions {
   std::string out_dir;                 // empty: no files
   bool progress = true;                // progress line on stderr
   bool quiet = false;                  // no timing table
+  // (additive) When set and it becomes true, the run stops after the current frame (Ctrl-C);
+  // finish() still runs and run() throws RuntimeError("interrupted ...").
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct StageTiming {
@@ -107,6 +125,11 @@ class Pipeline {
   ~Pipeline();
 
   std::vector<std::string> node_names() const;  // in execution order
+  // (additive) What `tpsc validate` prints and metrics.json records.
+  const std::string& name() const;  // the pipeline's `name:` (or the file's stem)
+  const std::string& path() const;  // the file it was loaded from
+  std::size_t connection_count() const;
+  std::uint64_t seed() const;  // the run seed (--seed, else `seed:`, else 1)
   // Instantiates, configures and runs frame by frame. A plugin exception stops the run with a
   // RuntimeError naming the node; every component's finish() runs on every exit path.
   RunResult run();

@@ -1,0 +1,17 @@
+# The `tpsc` command line. Every cmd_<name>.cpp registers one subcommand (command.h).
+file(GLOB _tpsc_cmd_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+list(SORT _tpsc_cmd_sources)
+add_executable(tpsc main.cpp ${_tpsc_cmd_sources})
+target_include_directories(tpsc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tpsc PRIVATE tpsc_framework tpsc_warnings CLI11::CLI11 spdlog::spdlog
+  fmt::fmt nlohmann_json::nlohmann_json)
+target_compile_definitions(tpsc PRIVATE TPSC_VERSION="${PROJECT_VERSION}"
+  TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Commands of other areas (score, eval, bench, model) use these libraries when they exist.
+foreach(_lib tpsc_model_core tpsc_eval_core)
+  if(TARGET ${_lib})
+    target_link_libraries(tpsc PRIVATE ${_lib})
+  endif()
+endforeach()
+target_link_libraries(tpsc PRIVATE tpsc_pcl)
+install(TARGETS tpsc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,55 @@
+// tpsc run PIPELINE [--set k=v]... [--frames N] [--seed S] [--out DIR] [--quiet]
+#include <atomic>
+#include <csignal>
+#include <memory>
+
+#include "common.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_sigint(int) { g_stop.store(true); }
+
+struct RunArgs {
+  std::string pipeline;
+  std::vector<std::string> sets;
+  int frames = -1;
+  std::uint64_t seed = 0;
+  bool seed_given = false;
+  std::string out;
+  bool quiet = false;
+};
+
+tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
+  auto a = std::make_shared<RunArgs>();
+  auto* sub = app.add_subcommand("run", "Run a pipeline frame by frame");
+  sub->add_option("pipeline", a->pipeline, "Pipeline YAML file")->required();
+  sub->add_option("--set", a->sets, "Override a parameter: node.param=value (repeatable)")
+      ->type_name("NODE.PARAM=VALUE")
+      ->allow_extra_args(false)
+      ->take_all();
+  sub->add_option("--frames", a->frames, "Stop after N frames")->check(CLI::NonNegativeNumber);
+  auto* seed = sub->add_option("--seed", a->seed, "Run seed (overrides the pipeline's seed:)");
+  sub->add_option("--out", a->out, "Output directory: metrics.json and the sinks' files");
+  sub->add_flag("-q,--quiet", a->quiet, "No timing table, no progress line");
+  sub->callback([a, seed, &rc] {
+    tpsc::cli::guarded(rc, [&] {
+      auto& registry = tpsc::cli::registry();
+      tpsc::fw::RunOptions opt;
+      opt.overrides = a->sets;
+      if (a->frames >= 0) opt.frames = a->frames;
+      if (seed->count()) opt.seed = a->seed;
+      opt.out_dir = a->out;
+      opt.quiet = a->quiet;
+      opt.progress = !a->quiet;
+      opt.stop = &g_stop;
+      auto pipeline = tpsc::fw::Pipeline::load(a->pipeline, registry, opt);
+      std::signal(SIGINT, on_sigint);
+      pipeline.run();
+      std::signal(SIGINT, SIG_DFL);
+      return tpsc::cli::kOk;
+    });
+  });
+});
+
+}  // namespace

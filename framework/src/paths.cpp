@@ -1,0 +1,142 @@
+// Search paths, messages and other small helpers.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <boost/dll/runtime_symbol_info.hpp>
+#include <boost/filesystem.hpp>
+
+#include "internal.h"
+
+namespace tpsc::fw {
+
+std::vector<std::string> default_data_path(const std::string& pipeline_dir) {
+  std::vector<std::string> out;
+  if (!pipeline_dir.empty()) out.push_back(pipeline_dir);
+  if (const char* env = std::getenv("TPSC_DATA_PATH")) {
+    std::string s = env;
+    std::size_t start = 0;
+    while (start <= s.size()) {
+      std::size_t end = s.find(':', start);
+      if (end == std::string::npos) end = s.size();
+      if (end > start) out.push_back(s.substr(start, end - start));
+      start = end + 1;
+    }
+  }
+  out.push_back(TPSC_SOURCE_DIR);
+  try {
+    const auto rel = boost::dll::program_location().parent_path() / TPSC_REL_DATA_DIR;
+    if (boost::filesystem::is_directory(rel))
+      out.push_back(boost::filesystem::weakly_canonical(rel).string());
+  } catch (const std::exception&) {
+  }
+  out.push_back(TPSC_INSTALL_DATA_DIR);
+  std::vector<std::string> unique;
+  for (const auto& d : out)
+    if (std::find(unique.begin(), unique.end(), d) == unique.end()) unique.push_back(d);
+  return unique;
+}
+
+namespace detail {
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;
+  for (const auto& c : candidates) {
+    std::size_t d = edit_distance(word, c);
+    // "voxel_grid" for "tpsc.voxel_grid": a missing namespace counts as close.
+    if (c.size() > word.size() && !word.empty() &&
+        c.compare(c.size() - word.size(), word.size(), word) == 0 &&
+        c[c.size() - word.size() - 1] == '.')
+      d = 1;
+    if (d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  return best;
+}
+
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
+  const std::string c = closest(word, candidates);
+  return c.empty() ? std::string() : " (did you mean '" + c + "'?)";
+}
+
+std::string one_line(std::string s) {
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '\r') continue;
+    if (s[i] == '\n') {
+      while (!out.empty() && out.back() == ' ') out.pop_back();
+      if (i + 1 < s.size()) out += "; ";
+      continue;
+    }
+    out += s[i];
+  }
+  return out;
+}
+
+std::string Where::prefix() const {
+  if (!override.empty()) return "--set '" + override + "': ";
+  if (file.empty()) return line > 0 ? fmt::format("line {}:{}: ", line, col) : std::string();
+  if (line <= 0) return file + ": ";
+  return fmt::format("{}:{}:{}: ", file, line, col);
+}
+
+Where Where::of(const std::string& file, const YAML::Mark& m) {
+  Where w;
+  w.file = file;
+  if (m.line >= 0) {
+    w.line = m.line + 1;
+    w.col = m.column + 1;
+  }
+  return w;
+}
+
+Where Where::of(const std::string& file, const YAML::Node& n) {
+  if (!n.IsDefined()) return Where{file, 0, 0, {}};
+  return of(file, n.Mark());
+}
+
+void fail(const Where& w, const std::string& message) {
+  throw ConfigError(one_line(w.prefix() + message));
+}
+
+void install_logger(sdk::Config& config) {
+  const std::string name = config.name;
+  config.log = [name](sdk::LogLevel level, const std::string& msg) {
+    const std::string text = "[" + name + "] " + one_line(msg);
+    switch (level) {
+      case sdk::LogLevel::Debug:
+        spdlog::debug("{}", text);
+        break;
+      case sdk::LogLevel::Info:
+        spdlog::info("{}", text);
+        break;
+      case sdk::LogLevel::Warn:
+        spdlog::warn("{}", text);
+        break;
+      case sdk::LogLevel::Error:
+        spdlog::error("{}", text);
+        break;
+    }
+  };
+}
+
+}  // namespace detail
+}  // namespace tpsc::fw

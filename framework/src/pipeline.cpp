@@ -1,0 +1,710 @@
+// Pipelines: YAML parsing, --set overrides, graph construction and checks, the scheduler and
+// metrics.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <boost/filesystem.hpp>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "internal.h"
+
+namespace tpsc::fw {
+
+using detail::fail;
+using detail::Where;
+
+namespace {
+
+struct NodeDef {
+  std::string name;
+  Where where;       // the node's map
+  Where name_where;  // its name
+  detail::RawSpec spec;
+  std::shared_ptr<detail::Resolved> resolved;
+};
+
+struct Connection {
+  int from = -1, to = -1;
+  std::string from_port, to_port;
+  int delay = 0;
+  Where where, from_where, to_where;
+};
+
+const std::vector<std::string> kTopKeys = {"name",   "description", "seed",
+                                           "frames", "nodes",       "connections"};
+const std::vector<std::string> kNodeKeys = {"name", "type", "params"};
+const std::vector<std::string> kConnKeys = {"from", "to", "delay"};
+
+std::string join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+bool valid_name(const std::string& s) {
+  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
+  return true;
+}
+
+void check_keys(const YAML::Node& map, const std::vector<std::string>& allowed,
+                const std::string& file, const std::string& context) {
+  for (auto it = map.begin(); it != map.end(); ++it) {
+    const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+      fail(Where::of(file, it->first),
+           fmt::format("unknown {} key '{}'{}; allowed: {}", context, key,
+                       detail::did_you_mean(key, allowed), join(allowed)));
+  }
+}
+
+std::string scalar(const YAML::Node& n, const std::string& file, const std::string& what) {
+  if (!n.IsScalar())
+    fail(Where::of(file, n), what + " must be a string" + (n.IsNull() ? " (it is empty)" : ""));
+  return n.Scalar();
+}
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + m, v.end());
+  double hi = v[m];
+  if (v.size() % 2) return hi;
+  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + m));
+}
+
+void set_nested(nlohmann::json& obj, const std::string& dotted, nlohmann::json value) {
+  nlohmann::json* cur = &obj;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = dotted.find('.', start);
+    const std::string part = dotted.substr(start, dot == std::string::npos ? dot : dot - start);
+    if (!cur->is_object()) *cur = nlohmann::json::object();
+    if (dot == std::string::npos) {
+      (*cur)[part] = std::move(value);
+      return;
+    }
+    cur = &(*cur)[part];
+    start = dot + 1;
+  }
+}
+
+}  // namespace
+
+struct Pipeline::Impl {
+  std::string path, dir, name;
+  std::uint64_t seed = 1;
+  std::optional<int> frames;
+  RunOptions options;
+  std::vector<NodeDef> nodes;
+  std::vector<Connection> conns;
+  std::vector<int> order;
+
+  int index_of(const std::string& n) const {
+    for (std::size_t i = 0; i < nodes.size(); ++i)
+      if (nodes[i].name == n) return static_cast<int>(i);
+    return -1;
+  }
+  std::vector<std::string> names() const {
+    std::vector<std::string> v;
+    for (const auto& n : nodes) v.push_back(n.name);
+    return v;
+  }
+  void apply_override(const std::string& text, const PluginRegistry& registry);
+  void parse_connections(const YAML::Node& list);
+  void check_graph();
+};
+
+void Pipeline::Impl::apply_override(const std::string& text, const PluginRegistry& registry) {
+  Where w;
+  w.override = text;
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0) fail(w, "expected node.param=value");
+  const std::string lhs = text.substr(0, eq), rhs = text.substr(eq + 1);
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = lhs.find('.', start);
+    parts.push_back(lhs.substr(start, dot == std::string::npos ? dot : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  if (parts.size() < 2 ||
+      std::any_of(parts.begin(), parts.end(), [](auto& p) { return p.empty(); }))
+    fail(w, "expected node.param=value (or node.component.param=value)");
+  const int idx = index_of(parts[0]);
+  if (idx < 0)
+    fail(w, "no node named '" + parts[0] + "'" + detail::did_you_mean(parts[0], names()) +
+                "; nodes: " + join(names()));
+  YAML::Node value;
+  try {
+    value = YAML::Load(rhs);
+  } catch (const YAML::ParserException& e) {
+    fail(w, "cannot parse the value as YAML: " + e.msg);
+  }
+  detail::RawSpec* spec = &nodes[idx].spec;
+  std::string owner = "node '" + parts[0] + "'";
+  for (std::size_t i = 1; i + 1 < parts.size(); ++i) {
+    const std::string& key = parts[i];
+    const sdk::ComponentInfo* info = registry.find(spec->type);
+    if (!info) fail(spec->type_where, unknown_type_message(registry, spec->type));
+    const sdk::ParamSpec* ps = nullptr;
+    std::vector<std::string> keys;
+    for (const auto& p : info->params) {
+      keys.push_back(p.key);
+      if (p.key == key) ps = &p;
+    }
+    if (!ps)
+      fail(w, fmt::format("{} ({}) has no parameter '{}'{}", owner, spec->type, key,
+                          detail::did_you_mean(key, keys)));
+    if (ps->type != sdk::ParamType::Component)
+      fail(w, fmt::format("{} ({}): '{}' is a {} parameter, not a component; cannot set '{}'",
+                          owner, spec->type, key, sdk::to_string(ps->type), lhs));
+    detail::RawParam* raw = spec->find(key);
+    if (!raw) {
+      std::string def;
+      if (ps->default_value) def = std::get<std::string>(*ps->default_value);
+      if (def.empty())
+        fail(w, fmt::format("{}: component parameter '{}' has no type; set {}.{}=TYPE first", owner,
+                            key, lhs.substr(0, lhs.rfind('.')), key));
+      detail::RawParam p;
+      p.value = YAML::Node(def);
+      p.where = w;
+      p.key_where = w;
+      spec->params.emplace_back(key, std::move(p));
+      raw = spec->find(key);
+    }
+    if (!raw->spec) raw->spec = detail::parse_component_value(*raw, path);
+    spec = raw->spec.get();
+    std::string path_so_far = parts[0];
+    for (std::size_t j = 1; j <= i; ++j) path_so_far += "." + parts[j];
+    owner = "component '" + path_so_far + "'";
+  }
+  const std::string& last = parts.back();
+  detail::RawParam* raw = spec->find(last);
+  if (!raw) {
+    spec->params.emplace_back(last, detail::RawParam{});
+    raw = &spec->params.back().second;
+  }
+  raw->value = value;
+  raw->spec.reset();
+  raw->where = w;
+  raw->key_where = w;
+}
+
+void Pipeline::Impl::parse_connections(const YAML::Node& list) {
+  if (!list.IsDefined() || list.IsNull()) return;
+  if (!list.IsSequence())
+    fail(Where::of(path, list), "'connections' must be a list of {from: node.port, to: node.port}");
+  std::map<std::pair<int, std::string>, int> input_used;  // -> connection index
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const YAML::Node c = list[i];
+    if (!c.IsMap())
+      fail(Where::of(path, c), "a connection must be a map {from: node.port, to: node.port}");
+    check_keys(c, kConnKeys, path, "connection");
+    Connection conn;
+    conn.where = Where::of(path, c);
+    for (const char* req : {"from", "to"})
+      if (!c[req]) fail(conn.where, std::string("connection has no '") + req + "'");
+    auto endpoint = [&](const char* key, bool output, int& node, std::string& port, Where& ew) {
+      const YAML::Node v = c[key];
+      ew = Where::of(path, v);
+      const std::string s = scalar(v, path, std::string("connection '") + key + "'");
+      const std::size_t dot = s.find('.');
+      if (dot == std::string::npos || dot == 0 || dot + 1 == s.size())
+        fail(ew, fmt::format("connection '{}' must be node.port, got '{}'", key, s));
+      const std::string nn = s.substr(0, dot);
+      port = s.substr(dot + 1);
+      node = index_of(nn);
+      if (node < 0)
+        fail(ew, fmt::format("connection {}: no node named '{}'{}; nodes: {}", key, nn,
+                             detail::did_you_mean(nn, names()), join(names())));
+      const auto* info = nodes[node].resolved->info;
+      const auto& ports = output ? info->outputs : info->inputs;
+      std::vector<std::string> pn;
+      for (const auto& p : ports) pn.push_back(p.name);
+      if (std::find(pn.begin(), pn.end(), port) == pn.end())
+        fail(ew, fmt::format("connection {}: node '{}' ({}) has no {} '{}'{}; {}s: {}", key, nn,
+                             info->type, output ? "output" : "input", port,
+                             detail::did_you_mean(port, pn), output ? "output" : "input",
+                             pn.empty() ? "(none)" : join(pn)));
+    };
+    endpoint("from", true, conn.from, conn.from_port, conn.from_where);
+    endpoint("to", false, conn.to, conn.to_port, conn.to_where);
+    if (c["delay"]) {
+      const YAML::Node d = c["delay"];
+      int v = -1;
+      try {
+        v = d.as<int>();
+      } catch (const YAML::Exception&) {
+      }
+      if (v != 0 && v != 1)
+        fail(Where::of(path, d),
+             "connection 'delay' must be 0 or 1, got " +
+                 (d.IsScalar() ? "'" + d.Scalar() + "'" : std::string("a non-scalar")));
+      conn.delay = v;
+    }
+    const auto* fi = nodes[conn.from].resolved->info;
+    const auto* ti = nodes[conn.to].resolved->info;
+    const sdk::PortSpec* op = nullptr;
+    const sdk::PortSpec* ip = nullptr;
+    for (const auto& p : fi->outputs)
+      if (p.name == conn.from_port) op = &p;
+    for (const auto& p : ti->inputs)
+      if (p.name == conn.to_port) ip = &p;
+    if (op->type != ip->type)
+      fail(conn.where,
+           fmt::format("port type mismatch: output '{}.{}' of node '{}' ({}) carries {}, but "
+                       "input '{}.{}' of node '{}' ({}) takes {}",
+                       nodes[conn.from].name, conn.from_port, nodes[conn.from].name, fi->type,
+                       op->type, nodes[conn.to].name, conn.to_port, nodes[conn.to].name, ti->type,
+                       ip->type));
+    if (conn.from == conn.to && conn.delay == 0)
+      fail(conn.where, fmt::format("cycle without a delayed edge: {0} -> {0}; add `delay: 1` to "
+                                   "the connection",
+                                   nodes[conn.from].name));
+    const auto key = std::make_pair(conn.to, conn.to_port);
+    auto used = input_used.find(key);
+    if (used != input_used.end())
+      fail(conn.where,
+           fmt::format("input '{}.{}' is already connected (from '{}.{}' at line {}); "
+                       "an input takes one connection",
+                       nodes[conn.to].name, conn.to_port, nodes[conns[used->second].from].name,
+                       conns[used->second].from_port, conns[used->second].where.line));
+    input_used[key] = static_cast<int>(conns.size());
+    conns.push_back(conn);
+  }
+}
+
+void Pipeline::Impl::check_graph() {
+  // Required inputs.
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const auto* info = nodes[i].resolved->info;
+    for (const auto& in : info->inputs) {
+      if (in.optional) continue;
+      bool connected = false;
+      for (const auto& c : conns)
+        if (c.to == static_cast<int>(i) && c.to_port == in.name) connected = true;
+      if (connected) continue;
+      std::string hint;
+      for (const auto& n : nodes)
+        for (const auto& out : n.resolved->info->outputs)
+          if (out.type == in.type && n.name != nodes[i].name && hint.empty())
+            hint = fmt::format("; e.g. {{from: {}.{}, to: {}.{}}}", n.name, out.name, nodes[i].name,
+                               in.name);
+      fail(nodes[i].where,
+           fmt::format("node '{}' ({}): required input '{}' ({}) is not connected{}", nodes[i].name,
+                       info->type, in.name, in.type, hint));
+    }
+  }
+  // Topological order over undelayed edges; ties broken by file order.
+  const std::size_t n = nodes.size();
+  std::vector<int> indeg(n, 0);
+  std::vector<std::vector<int>> succ(n);
+  for (const auto& c : conns)
+    if (c.delay == 0) {
+      succ[c.from].push_back(c.to);
+      ++indeg[c.to];
+    }
+  std::set<int> ready;
+  for (std::size_t i = 0; i < n; ++i)
+    if (indeg[i] == 0) ready.insert(static_cast<int>(i));
+  order.clear();
+  while (!ready.empty()) {
+    const int v = *ready.begin();
+    ready.erase(ready.begin());
+    order.push_back(v);
+    for (int s : succ[v])
+      if (--indeg[s] == 0) ready.insert(s);
+  }
+  if (order.size() == n) return;
+  // Find one cycle among the remaining nodes.
+  std::vector<int> state(n, 0), stack;
+  std::vector<int> cycle;
+  std::function<bool(int)> dfs = [&](int v) {
+    state[v] = 1;
+    stack.push_back(v);
+    for (int s : succ[v]) {
+      if (indeg[s] == 0) continue;
+      if (state[s] == 1) {
+        auto it = std::find(stack.begin(), stack.end(), s);
+        cycle.assign(it, stack.end());
+        return true;
+      }
+      if (state[s] == 0 && dfs(s)) return true;
+    }
+    stack.pop_back();
+    state[v] = 2;
+    return false;
+  };
+  for (std::size_t i = 0; i < n && cycle.empty(); ++i)
+    if (indeg[i] > 0 && state[i] == 0) dfs(static_cast<int>(i));
+  std::string text;
+  for (int v : cycle) text += nodes[v].name + " -> ";
+  text += nodes[cycle.front()].name;
+  Where w = nodes[cycle.front()].where;
+  for (const auto& c : conns)
+    if (c.delay == 0 && c.from == cycle.front() && c.to == cycle[cycle.size() > 1 ? 1 : 0]) {
+      w = c.where;
+      break;
+    }
+  fail(w, "cycle without a delayed edge: " + text +
+              "; add `delay: 1` to one of its connections (feedback from the previous frame)");
+}
+
+Pipeline::Pipeline() : impl_(std::make_unique<Impl>()) {}
+Pipeline::Pipeline(Pipeline&&) noexcept = default;
+Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
+Pipeline::~Pipeline() = default;
+
+Pipeline Pipeline::load(const std::string& path, const PluginRegistry& registry,
+                        const RunOptions& options) {
+  namespace bfs = boost::filesystem;
+  Pipeline p;
+  Impl& m = *p.impl_;
+  m.path = path;
+  m.options = options;
+  boost::system::error_code ec;
+  if (bfs::is_directory(path, ec))
+    throw ConfigError(path + ": cannot read pipeline: is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw ConfigError(path + ": cannot read pipeline: " + std::strerror(errno ? errno : ENOENT));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw ConfigError(path + ": cannot read pipeline: read error");
+  m.dir = bfs::absolute(bfs::path(path)).parent_path().lexically_normal().string();
+  m.name = bfs::path(path).stem().string();
+
+  YAML::Node root;
+  try {
+    root = YAML::Load(ss.str());
+  } catch (const YAML::ParserException& e) {
+    fail(Where::of(path, e.mark), "YAML syntax error: " + e.msg);
+  }
+  if (!root.IsDefined() || root.IsNull())
+    fail(Where{path, 0, 0, {}}, "the pipeline is empty; expected a map with 'nodes:'");
+  if (!root.IsMap())
+    fail(Where::of(path, root), "a pipeline must be a YAML map with 'nodes:' (and 'connections:')");
+  check_keys(root, kTopKeys, path, "top-level");
+  if (root["name"]) m.name = scalar(root["name"], path, "'name'");
+  if (root["seed"]) {
+    try {
+      m.seed = root["seed"].as<std::uint64_t>();
+    } catch (const YAML::Exception&) {
+      fail(Where::of(path, root["seed"]), "'seed' must be a non-negative integer");
+    }
+  }
+  if (root["frames"]) {
+    int f = -1;
+    try {
+      f = root["frames"].as<int>();
+    } catch (const YAML::Exception&) {
+    }
+    if (f < 1) fail(Where::of(path, root["frames"]), "'frames' must be a positive integer");
+    m.frames = f;
+  }
+  if (options.seed) m.seed = *options.seed;
+  if (options.frames) {
+    if (*options.frames < 0) throw ConfigError("--frames must be >= 0");
+    m.frames = *options.frames;
+  }
+
+  const YAML::Node nodes = root["nodes"];
+  if (!nodes) fail(Where{path, 1, 1, {}}, "the pipeline has no 'nodes:' list");
+  if (!nodes.IsSequence() || nodes.size() == 0)
+    fail(Where::of(path, nodes), "'nodes' must be a non-empty list of {name, type, params}");
+  std::map<std::string, int> seen_line;
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const YAML::Node n = nodes[i];
+    if (!n.IsMap())
+      fail(Where::of(path, n), "a node must be a map {name: ..., type: ..., params: {...}}");
+    check_keys(n, kNodeKeys, path, "node");
+    NodeDef def;
+    def.where = Where::of(path, n);
+    if (!n["name"]) fail(def.where, "node has no 'name'");
+    if (!n["type"]) fail(def.where, "node has no 'type'");
+    def.name = scalar(n["name"], path, "node 'name'");
+    def.name_where = Where::of(path, n["name"]);
+    if (!valid_name(def.name))
+      fail(def.name_where, "node name '" + def.name +
+                               "' must start with a letter or '_' and hold only letters, digits, "
+                               "'_' and '-' (no dots)");
+    if (seen_line.count(def.name))
+      fail(def.name_where, fmt::format("duplicate node name '{}' (first defined at line {})",
+                                       def.name, seen_line[def.name]));
+    seen_line[def.name] = def.name_where.line;
+    def.spec.type = scalar(n["type"], path, "node 'type'");
+    def.spec.type_where = Where::of(path, n["type"]);
+    def.spec.where = def.where;
+    if (n["params"]) detail::parse_params_map(n["params"], path, def.spec);
+    m.nodes.push_back(std::move(def));
+  }
+  // Unknown types are reported before overrides that would need their schema.
+  for (auto& d : m.nodes)
+    if (!registry.find(d.spec.type))
+      fail(d.spec.type_where, unknown_type_message(registry, d.spec.type));
+  for (const auto& o : options.overrides) m.apply_override(o, registry);
+  for (auto& d : m.nodes) d.resolved = detail::resolve(registry, d.spec, d.name, "", true);
+  m.parse_connections(root["connections"]);
+  m.check_graph();
+  bool has_source = false;
+  for (const auto& d : m.nodes)
+    if (d.resolved->info->kind == sdk::ComponentKind::Source) has_source = true;
+  if (!has_source && !m.frames)
+    fail(Where{path, 0, 0, {}},
+         "the pipeline has no source node and no 'frames:' limit; it would "
+         "never end");
+  return p;
+}
+
+std::vector<std::string> Pipeline::node_names() const {
+  std::vector<std::string> v;
+  for (int i : impl_->order) v.push_back(impl_->nodes[i].name);
+  return v;
+}
+const std::string& Pipeline::name() const { return impl_->name; }
+const std::string& Pipeline::path() const { return impl_->path; }
+std::size_t Pipeline::connection_count() const { return impl_->conns.size(); }
+std::uint64_t Pipeline::seed() const { return impl_->seed; }
+
+RunResult Pipeline::run() {
+  namespace bfs = boost::filesystem;
+  using clock = std::chrono::steady_clock;
+  Impl& m = *impl_;
+  const RunOptions& opt = m.options;
+  const auto t_start = clock::now();
+  RunResult result;
+
+  sdk::Config base;
+  base.seed = m.seed;
+  base.pipeline_dir = m.dir;
+  base.data_path = default_data_path(m.dir);
+  if (!opt.out_dir.empty()) {
+    boost::system::error_code ec;
+    bfs::create_directories(opt.out_dir, ec);
+    if (ec || !bfs::is_directory(opt.out_dir))
+      throw RuntimeError("cannot create output directory '" + opt.out_dir + "': " + ec.message());
+    base.out_dir = bfs::absolute(opt.out_dir).lexically_normal().string();
+  }
+
+  const std::size_t n = m.nodes.size();
+  std::vector<detail::Created> created;
+  std::vector<std::shared_ptr<sdk::Node>> inst(n);
+  std::vector<std::vector<double>> times(n);
+  std::exception_ptr failure;
+  std::string error_text;
+  int frames_done = 0;
+  double loop_s = 0;
+
+  // Inputs of each node: (connection index).
+  std::vector<std::vector<int>> inputs_of(n);
+  for (std::size_t c = 0; c < m.conns.size(); ++c)
+    inputs_of[m.conns[c].to].push_back(static_cast<int>(c));
+
+  try {
+    for (int i : m.order) {
+      const NodeDef& d = m.nodes[i];
+      auto c = detail::instantiate(*d.resolved, d.name, base, created);
+      inst[i] = std::dynamic_pointer_cast<sdk::Node>(c);
+      if (!inst[i])
+        throw RuntimeError(d.resolved->what + ": the component does not implement sdk::Node");
+    }
+    const bool tty = opt.progress && ::isatty(2);
+    std::vector<std::map<std::string, sdk::FrameIO::Packet>> cur(n), prev(n);
+    const auto t_loop = clock::now();
+    auto last_progress = t_loop;
+    bool printed_progress = false;
+    for (int frame = 0;; ++frame) {
+      if (m.frames && frame >= *m.frames) break;
+      if (opt.stop && opt.stop->load())
+        throw RuntimeError(fmt::format("interrupted on frame {}", frame));
+      bool exhausted = false;
+      for (int i : m.order) {
+        const NodeDef& d = m.nodes[i];
+        sdk::FrameIO io;
+        io.index = frame;
+        io.stamp = frame / 30.0;
+        for (int ci : inputs_of[i]) {
+          const Connection& c = m.conns[ci];
+          const auto& src = c.delay ? prev[c.from] : cur[c.from];
+          auto it = src.find(c.from_port);
+          if (it != src.end() && it->second.data) io.inputs()[c.to_port] = it->second;
+        }
+        const auto t0 = clock::now();
+        bool ok = true;
+        try {
+          ok = inst[i]->process(io);
+        } catch (const std::exception& e) {
+          throw RuntimeError(detail::one_line(fmt::format(
+              "node '{}' (type {}) failed on frame {}: {}", d.name, d.spec.type, frame, e.what())));
+        } catch (...) {
+          throw RuntimeError(
+              fmt::format("node '{}' (type {}) failed on frame {}: unknown exception", d.name,
+                          d.spec.type, frame));
+        }
+        const double ms = std::chrono::duration<double, std::milli>(clock::now() - t0).count();
+        if (d.resolved->info->kind == sdk::ComponentKind::Source && !ok) {
+          exhausted = true;
+          break;
+        }
+        times[i].push_back(ms);
+        for (const auto& [port, pkt] : io.outputs()) {
+          const sdk::PortSpec* ps = nullptr;
+          for (const auto& p : d.resolved->info->outputs)
+            if (p.name == port) ps = &p;
+          if (!ps)
+            throw RuntimeError(
+                fmt::format("node '{}' (type {}) wrote undeclared output '{}' on frame {}", d.name,
+                            d.spec.type, port, frame));
+          if (pkt.data && pkt.type != ps->type)
+            throw RuntimeError(
+                fmt::format("node '{}' (type {}) wrote {} to output '{}' declared as {} "
+                            "on frame {}",
+                            d.name, d.spec.type, pkt.type, port, ps->type, frame));
+        }
+        cur[i] = std::move(io.outputs());
+      }
+      if (exhausted) break;
+      ++frames_done;
+      std::swap(prev, cur);
+      for (auto& c : cur) c.clear();
+      const auto now = clock::now();
+      const double since_start = std::chrono::duration<double>(now - t_loop).count();
+      if (opt.progress && (tty || since_start > 2.0) &&
+          std::chrono::duration<double>(now - last_progress).count() >= 1.0) {
+        last_progress = now;
+        const std::string line =
+            fmt::format("tpsc: frame {}{}  {:.1f} fps", frames_done,
+                        m.frames ? fmt::format("/{}", *m.frames) : "", frames_done / since_start);
+        if (tty) {
+          std::fprintf(stderr, "\r%s   ", line.c_str());
+          printed_progress = true;
+        } else {
+          std::fprintf(stderr, "%s\n", line.c_str());
+        }
+        std::fflush(stderr);
+      }
+    }
+    if (printed_progress) std::fprintf(stderr, "\n");
+    loop_s = std::chrono::duration<double>(clock::now() - t_loop).count();
+  } catch (...) {
+    failure = std::current_exception();
+    try {
+      throw;
+    } catch (const std::exception& e) {
+      error_text = e.what();
+    } catch (...) {
+      error_text = "unknown exception";
+    }
+  }
+
+  // finish() on every exit path, for every component that was configured.
+  std::map<std::string, sdk::Report> reports;
+  std::string finish_error;
+  for (const auto& c : created) {
+    sdk::Report& r = reports[c.name];
+    try {
+      c.component->finish(r);
+    } catch (const std::exception& e) {
+      const std::string msg =
+          detail::one_line("component '" + c.name + "' failed in finish(): " + e.what());
+      if (failure)
+        spdlog::error("{}", msg);
+      else if (finish_error.empty())
+        finish_error = msg;
+    } catch (...) {
+      const std::string msg = "component '" + c.name + "' failed in finish(): unknown exception";
+      if (failure)
+        spdlog::error("{}", msg);
+      else if (finish_error.empty())
+        finish_error = msg;
+    }
+  }
+  if (!failure && !finish_error.empty()) {
+    error_text = finish_error;
+    failure = std::make_exception_ptr(RuntimeError(finish_error));
+  }
+  if (loop_s == 0) loop_s = std::chrono::duration<double>(clock::now() - t_start).count();
+
+  // Timing and metrics.
+  result.frames = frames_done;
+  result.wall_s = loop_s;
+  nlohmann::json j;
+  j["pipeline"] = m.name;
+  j["file"] = m.path;
+  j["seed"] = m.seed;
+  j["frames"] = frames_done;
+  j["wall_s"] = loop_s;
+  j["fps"] = loop_s > 0 ? frames_done / loop_s : 0.0;
+  j["total_s"] = std::chrono::duration<double>(clock::now() - t_start).count();
+  j["status"] = failure ? "failed" : "ok";
+  if (failure) j["error"] = error_text;
+  j["stages"] = nlohmann::json::object();
+  j["nodes"] = nlohmann::json::object();
+  for (int i : m.order) {
+    const auto& v = times[i];
+    StageTiming st;
+    st.node = m.nodes[i].name;
+    st.type = m.nodes[i].spec.type;
+    for (double t : v) {
+      st.total_ms += t;
+      st.max_ms = std::max(st.max_ms, t);
+    }
+    st.mean_ms = v.empty() ? 0 : st.total_ms / static_cast<double>(v.size());
+    st.median_ms = median_of(v);
+    result.stages.push_back(st);
+    j["stages"][st.node] = {{"type", st.type},       {"total_ms", st.total_ms},
+                            {"mean_ms", st.mean_ms}, {"median_ms", st.median_ms},
+                            {"max_ms", st.max_ms},   {"calls", v.size()}};
+    j["nodes"][st.node] = nlohmann::json::object();
+  }
+  for (const auto& c : created) {
+    for (const auto& [key, raw] : reports[c.name].entries()) {
+      nlohmann::json value;
+      try {
+        value = nlohmann::json::parse(raw);
+      } catch (const std::exception&) {
+        value = raw;
+      }
+      set_nested(j["nodes"], c.name + "." + key, std::move(value));
+    }
+  }
+  result.metrics_json = j.dump(2);
+  if (!opt.out_dir.empty()) {
+    const std::string file = (bfs::path(opt.out_dir) / "metrics.json").string();
+    std::ofstream out(file);
+    out << result.metrics_json << "\n";
+    out.close();
+    if (!out && !failure) failure = std::make_exception_ptr(RuntimeError("cannot write " + file));
+  }
+  if (!opt.quiet) {
+    std::string t = fmt::format("{:<20} {:<28} {:>10} {:>9} {:>9} {:>9}\n", "stage", "type",
+                                "total ms", "mean ms", "median ms", "max ms");
+    double sum_mean = 0;
+    for (const auto& s : result.stages) {
+      t += fmt::format("{:<20} {:<28} {:>10.2f} {:>9.3f} {:>9.3f} {:>9.3f}\n", s.node, s.type,
+                       s.total_ms, s.mean_ms, s.median_ms, s.max_ms);
+      sum_mean += s.mean_ms;
+    }
+    t += fmt::format("{:<20} {:<28} {:>10} {:>9.3f}\n", "all stages", "", "", sum_mean);
+    t += fmt::format("{} frames in {:.3f} s: {:.1f} fps\n", frames_done, loop_s,
+                     loop_s > 0 ? frames_done / loop_s : 0.0);
+    std::fputs(t.c_str(), stdout);
+    std::fflush(stdout);
+  }
+  if (failure) std::rethrow_exception(failure);
+  return result;
+}
+
+}  // namespace tpsc::fw

@@ -1,0 +1,231 @@
+// Plugin loading with Boost.DLL. Libraries are kept loaded for the life of the process (a
+// component, a std::function or a CUDA kernel registered by a plugin may outlive any registry).
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <boost/dll/runtime_symbol_info.hpp>
+#include <boost/dll/shared_library.hpp>
+#include <boost/filesystem.hpp>
+#include <cstring>
+#include <mutex>
+#include <set>
+
+#include "internal.h"
+#include "tpsc/framework/host.h"
+#include "tpsc/sdk/plugin.h"
+
+namespace tpsc::fw {
+
+namespace {
+
+// Never destroyed: destroying a shared_library would dlclose() it.
+std::vector<boost::dll::shared_library>& loaded_libraries() {
+  static auto* libs = new std::vector<boost::dll::shared_library>();
+  return *libs;
+}
+std::mutex& loader_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::string str(const char* s) { return s ? std::string(s) : std::string(); }
+
+std::string fingerprint_mismatch(const sdk::BuildFingerprint& plugin,
+                                 const sdk::BuildFingerprint& host) {
+  std::vector<std::string> diffs;
+  auto cmp = [&](const char* what, const std::string& p, const std::string& h) {
+    if (p != h) diffs.push_back(std::string(what) + " " + p + " (host " + h + ")");
+  };
+  cmp("compiler", str(plugin.compiler), str(host.compiler));
+  cmp("stdlib", str(plugin.stdlib), str(host.stdlib));
+  cmp("simd", str(plugin.simd), str(host.simd));
+  cmp("eigen-align", std::to_string(plugin.eigen_max_align_bytes),
+      std::to_string(host.eigen_max_align_bytes));
+  std::string out;
+  for (const auto& d : diffs) out += (out.empty() ? "" : ", ") + d;
+  return out;
+}
+
+}  // namespace
+
+struct PluginRegistry::Impl {
+  std::vector<PluginRecord> plugins;
+  std::vector<PluginLoadError> errors;
+  std::map<std::string, sdk::ComponentInfo> components;
+  std::map<std::string, std::string> owner;  // type -> .so path
+  std::set<std::string> loaded_paths;        // canonical paths
+  std::set<std::string> loaded_names;        // file names: the first on the path wins
+
+  bool refuse(const std::string& path, const std::string& reason) {
+    errors.push_back({path, detail::one_line(reason)});
+    spdlog::debug("plugin {} refused: {}", path, reason);
+    return false;
+  }
+};
+
+PluginRegistry::PluginRegistry() : impl_(std::make_unique<Impl>()) {}
+PluginRegistry::~PluginRegistry() = default;
+
+std::vector<std::string> PluginRegistry::default_search_path(
+    const std::vector<std::string>& explicit_dirs) {
+  std::vector<std::string> out = explicit_dirs;
+  if (const char* env = std::getenv("TPSC_PLUGIN_PATH")) {
+    std::string s = env;
+    std::size_t start = 0;
+    while (start <= s.size()) {
+      std::size_t end = s.find(':', start);
+      if (end == std::string::npos) end = s.size();
+      if (end > start) out.push_back(s.substr(start, end - start));
+      start = end + 1;
+    }
+  }
+  // An installed executable (<prefix>/bin/tpsc next to <prefix>/lib/tpsc/plugins) does not look
+  // into the build tree it was built from.
+  bool installed = false;
+  std::string rel_dir;
+  try {
+    const boost::filesystem::path exe = boost::dll::program_location();
+    const boost::filesystem::path rel = exe.parent_path() / TPSC_REL_PLUGIN_DIR;
+    if (boost::filesystem::is_directory(rel)) {
+      installed = true;
+      rel_dir = boost::filesystem::weakly_canonical(rel).string();
+    }
+  } catch (const std::exception&) {
+  }
+  if (!installed) out.push_back(TPSC_BUILD_PLUGIN_DIR);
+  if (!rel_dir.empty()) out.push_back(rel_dir);
+  out.push_back(TPSC_INSTALL_PLUGIN_DIR);
+  // Drop repeats, keep order.
+  std::vector<std::string> unique;
+  for (const auto& d : out)
+    if (std::find(unique.begin(), unique.end(), d) == unique.end()) unique.push_back(d);
+  return unique;
+}
+
+void PluginRegistry::load_directories(const std::vector<std::string>& dirs) {
+  namespace bfs = boost::filesystem;
+  for (const auto& dir : dirs) {
+    boost::system::error_code ec;
+    if (!bfs::is_directory(dir, ec)) {
+      spdlog::debug("plugin dir {} does not exist", dir);
+      continue;
+    }
+    std::vector<bfs::path> files;
+    for (bfs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string fname = it->path().filename().string();
+      if (fname.size() > 8 && fname.rfind("tpsc_", 0) == 0 &&
+          fname.compare(fname.size() - 3, 3, ".so") == 0 && bfs::is_regular_file(it->path()))
+        files.push_back(it->path());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      const std::string fname = f.filename().string();
+      if (impl_->loaded_names.count(fname)) {
+        spdlog::debug("plugin {} shadowed by an earlier {} on the search path", f.string(), fname);
+        continue;
+      }
+      load_file(f.string());
+    }
+  }
+}
+
+bool PluginRegistry::load_file(const std::string& path) {
+  namespace bfs = boost::filesystem;
+  std::lock_guard<std::mutex> lock(loader_mutex());
+  boost::system::error_code ec;
+  const std::string canon = bfs::weakly_canonical(path, ec).string();
+  if (impl_->loaded_paths.count(canon)) return true;
+  if (!bfs::exists(path, ec)) return impl_->refuse(path, "no such file");
+
+  boost::dll::shared_library lib;
+  try {
+    lib.load(path, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
+  } catch (const std::exception& e) {
+    return impl_->refuse(path, std::string("cannot be loaded: ") + e.what());
+  }
+  if (!lib.has(TPSC_PLUGIN_ENTRY_SYMBOL)) {
+    loaded_libraries().push_back(std::move(lib));
+    return impl_->refuse(path, "missing entry point `" TPSC_PLUGIN_ENTRY_SYMBOL
+                               "` (not built with TPSC_PLUGIN(), or symbol not exported)");
+  }
+  using Entry = const sdk::PluginDescriptor*();
+  const sdk::PluginDescriptor* d = nullptr;
+  try {
+    d = lib.get<Entry>(TPSC_PLUGIN_ENTRY_SYMBOL)();
+  } catch (const std::exception& e) {
+    loaded_libraries().push_back(std::move(lib));
+    return impl_->refuse(path, std::string("entry point threw: ") + e.what());
+  }
+  loaded_libraries().push_back(std::move(lib));  // never unloaded
+  if (!d) return impl_->refuse(path, "entry point returned no descriptor");
+  if (d->abi_version != TPSC_SDK_ABI_VERSION)
+    return impl_->refuse(path, "wrong SDK ABI version " + std::to_string(d->abi_version) +
+                                   " (host " + std::to_string(TPSC_SDK_ABI_VERSION) +
+                                   "): rebuild the plugin against this SDK");
+  const std::string mismatch = fingerprint_mismatch(d->fingerprint, sdk::kBuildFingerprint);
+  if (!mismatch.empty())
+    return impl_->refuse(path, "build fingerprint mismatch: " + mismatch +
+                                   "; rebuild the plugin with the host's toolchain and flags");
+  if (d->error) return impl_->refuse(path, std::string("registration threw: ") + d->error);
+  const std::string name = str(d->name), version = str(d->version);
+  if (name.empty()) return impl_->refuse(path, "plugin descriptor has an empty name");
+  if (version.empty()) return impl_->refuse(path, "plugin '" + name + "' has an empty version");
+  if (!d->registry) return impl_->refuse(path, "plugin '" + name + "' has no registry");
+
+  PluginRecord rec;
+  rec.path = path;
+  rec.name = name;
+  rec.version = version;
+  rec.fingerprint = sdk::to_string(d->fingerprint);
+  std::set<std::string> own;
+  for (auto& info : d->registry->components()) {
+    if (info.type.empty()) {
+      impl_->refuse(path, "plugin '" + name + "' registers a component with an empty type");
+      continue;
+    }
+    if (!info.factory) {
+      impl_->refuse(path, "component '" + info.type + "' has no factory");
+      continue;
+    }
+    if (impl_->components.count(info.type) || own.count(info.type)) {
+      const std::string first = own.count(info.type) ? path : impl_->owner.at(info.type);
+      impl_->refuse(path, "duplicate component type '" + info.type + "': already registered by " +
+                              first + "; the first one is kept");
+      continue;
+    }
+    own.insert(info.type);
+    rec.component_types.push_back(info.type);
+  }
+  for (auto& info : d->registry->components()) {
+    if (!own.count(info.type) || impl_->components.count(info.type)) continue;
+    impl_->owner[info.type] = path;
+    impl_->components.emplace(info.type, info);
+  }
+  std::sort(rec.component_types.begin(), rec.component_types.end());
+  impl_->plugins.push_back(std::move(rec));
+  impl_->loaded_paths.insert(canon);
+  impl_->loaded_names.insert(bfs::path(path).filename().string());
+  spdlog::debug("loaded plugin {} {} from {}", name, version, path);
+  return true;
+}
+
+const std::vector<PluginRecord>& PluginRegistry::plugins() const { return impl_->plugins; }
+const std::vector<PluginLoadError>& PluginRegistry::errors() const { return impl_->errors; }
+
+const sdk::ComponentInfo* PluginRegistry::find(const std::string& type) const {
+  auto it = impl_->components.find(type);
+  return it == impl_->components.end() ? nullptr : &it->second;
+}
+
+std::vector<std::string> PluginRegistry::types() const {
+  std::vector<std::string> out;
+  for (const auto& [k, v] : impl_->components) out.push_back(k);
+  return out;  // std::map: sorted
+}
+
+std::string PluginRegistry::plugin_of(const std::string& type) const {
+  auto it = impl_->owner.find(type);
+  return it == impl_->owner.end() ? std::string() : it->second;
+}
+
+}  // namespace tpsc::fw
