@@ -234,7 +234,7 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.inv_r = 1.0f / p.radius;
   a.half_beta = (s.normals && m.normals) ? 0.5f * p.beta : 0.0f;
   a.inv_sigma = 1.0f / p.sigma;
-  a.variant = !p.color ? 0 : (p.alpha_c >= 1.0f ? 1 : 2);
+  a.variant = !p.color ? 0 : (p.alpha_c >= 1.0 ? 1 : 2);
   a.alpha = p.alpha_c;
   a.nbins = p.color ? nbins : 0;
   a.t = d_t;

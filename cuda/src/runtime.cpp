@@ -120,6 +120,30 @@ void PinnedBuffer::reserve(std::size_t bytes) {
   cap_ = want;
 }
 
+EventTimer::EventTimer(int events) {
+  require_device();
+  ev_.assign(static_cast<std::size_t>(events), nullptr);
+  for (auto& e : ev_) {
+    cudaEvent_t x = nullptr;
+    TPSC_CUDA_CHECK(cudaEventCreate(&x));
+    e = x;
+  }
+}
+EventTimer::~EventTimer() {
+  for (void* e : ev_)
+    if (e) cudaEventDestroy(static_cast<cudaEvent_t>(e));
+}
+void EventTimer::record(int i, void* stream) {
+  TPSC_CUDA_CHECK(cudaEventRecord(static_cast<cudaEvent_t>(ev_.at(i)), as_stream(stream)));
+}
+double EventTimer::elapsed_ms(int from, int to) const {
+  TPSC_CUDA_CHECK(cudaEventSynchronize(static_cast<cudaEvent_t>(ev_.at(to))));
+  float ms = 0.f;
+  TPSC_CUDA_CHECK(cudaEventElapsedTime(&ms, static_cast<cudaEvent_t>(ev_.at(from)),
+                                       static_cast<cudaEvent_t>(ev_.at(to))));
+  return ms;
+}
+
 void copy_to_device(void* dst, const void* src, std::size_t bytes, void* stream) {
   if (bytes == 0) return;
   TPSC_CUDA_CHECK(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyHostToDevice, as_stream(stream)));

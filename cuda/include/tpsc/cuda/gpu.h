@@ -81,6 +81,20 @@ class PinnedBuffer {
   std::size_t cap_ = 0;
 };
 
+// CUDA events recorded on a stream, for per-stage device times.
+class EventTimer {
+ public:
+  explicit EventTimer(int events);
+  ~EventTimer();
+  EventTimer(const EventTimer&) = delete;
+  EventTimer& operator=(const EventTimer&) = delete;
+  void record(int i, void* stream);
+  double elapsed_ms(int from, int to) const;  // waits for event `to`
+
+ private:
+  std::vector<void*> ev_;
+};
+
 void copy_to_device(void* dst, const void* src, std::size_t bytes, void* stream);
 void copy_to_host(void* dst, const void* src, std::size_t bytes, void* stream);
 void sync(void* stream);
@@ -142,7 +156,7 @@ struct LikelihoodParams {
   float radius = 0.01f;
   float beta = 0.5f;
   float sigma = 0.01f;
-  float alpha_c = 0.0f;  // D = (1 - alpha_c) D_p + alpha_c D_c
+  double alpha_c = 0.0;  // D = (1 - alpha_c) D_p + alpha_c D_c
   bool color = false;    // compute D_c (color and fused models)
   int hue_bins = 8, sat_bins = 8;
 };
