@@ -1,0 +1,74 @@
+# A/B in one run: one source feeds two filter branches that differ ONLY in their likelihood
+# model (a: D_p, b: D_f with colour), each with its own crop (fed back from its own estimate),
+# voxel grid, normals, filter and evaluation sink, so both models see the very same frames and
+# the same random draws (same seed) and report side by side in metrics.json:
+#   tpsc run pipelines/ab_likelihood.yaml --out /tmp/ab
+#   -> nodes.eval_a.*, nodes.eval_b.*, /tmp/ab/eval_a/, /tmp/ab/eval_b/
+name: ab_likelihood
+description: "A/B: D_p vs D_f on the same frames"
+seed: 1
+frames: 150
+nodes:
+  - name: source
+    type: tpsc.synthetic
+    params: {object: juice, cameras: 3}
+  - name: fuse
+    type: tpsc.fuse
+  # --- branch a: point likelihood
+  - name: crop_a
+    type: tpsc.crop
+    params: {radius: 0.25}
+  - name: voxel_a
+    type: tpsc.voxel_grid
+    params: {leaf: 0.005}
+  - name: normals_a
+    type: tpsc.normals
+    params: {radius: 0.015}
+  - name: filter_a
+    type: tpsc.particle_filter
+    params:
+      particles: 500
+      init: groundtruth
+      likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
+  - name: eval_a
+    type: tpsc.evaluation
+  # --- branch b: fused likelihood (the only difference)
+  - name: crop_b
+    type: tpsc.crop
+    params: {radius: 0.25}
+  - name: voxel_b
+    type: tpsc.voxel_grid
+    params: {leaf: 0.005}
+  - name: normals_b
+    type: tpsc.normals
+    params: {radius: 0.015}
+  - name: filter_b
+    type: tpsc.particle_filter
+    params:
+      particles: 500
+      init: groundtruth
+      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+  - name: eval_b
+    type: tpsc.evaluation
+connections:
+  - {from: source.frame, to: fuse.frame}
+  - {from: fuse.cloud, to: crop_a.cloud}
+  - {from: filter_a.estimate, to: crop_a.estimate, delay: 1}
+  - {from: crop_a.cloud, to: voxel_a.cloud}
+  - {from: voxel_a.cloud, to: normals_a.cloud}
+  - {from: normals_a.cloud, to: filter_a.cloud}
+  - {from: source.model, to: filter_a.model}
+  - {from: source.groundtruth, to: filter_a.groundtruth}
+  - {from: filter_a.estimate, to: eval_a.estimate}
+  - {from: source.groundtruth, to: eval_a.groundtruth}
+  - {from: source.model, to: eval_a.model}
+  - {from: fuse.cloud, to: crop_b.cloud}
+  - {from: filter_b.estimate, to: crop_b.estimate, delay: 1}
+  - {from: crop_b.cloud, to: voxel_b.cloud}
+  - {from: voxel_b.cloud, to: normals_b.cloud}
+  - {from: normals_b.cloud, to: filter_b.cloud}
+  - {from: source.model, to: filter_b.model}
+  - {from: source.groundtruth, to: filter_b.groundtruth}
+  - {from: filter_b.estimate, to: eval_b.estimate}
+  - {from: source.groundtruth, to: eval_b.groundtruth}
+  - {from: source.model, to: eval_b.model}

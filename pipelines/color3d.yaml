@@ -1,0 +1,43 @@
+# The paper's "color+3D" tracker (method.md §7): fused D_f = (1-a) D_p + a D_c with a > 0, no
+# constraints, fixed K. Runs on the built-in synthetic scene with no data on disk:
+#   tpsc run pipelines/color3d.yaml --out /tmp/color3d
+# The filter starts from the ground truth of frame 0 (init: groundtruth); see docs/filter.md.
+name: color3d
+description: "color+3D: D_f (alpha_c 0.3), no constraints, 500 particles"
+seed: 1
+frames: 150
+nodes:
+  - name: source
+    type: tpsc.synthetic
+    params: {object: juice, cameras: 3}
+  - name: fuse
+    type: tpsc.fuse
+  - name: crop
+    type: tpsc.crop
+    params: {radius: 0.25}
+  - name: voxel
+    type: tpsc.voxel_grid
+    params: {leaf: 0.005}
+  - name: normals
+    type: tpsc.normals
+    params: {radius: 0.015}
+  - name: filter
+    type: tpsc.particle_filter
+    params:
+      particles: 500
+      init: groundtruth
+      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+  - name: evaluation
+    type: tpsc.evaluation
+connections:
+  - {from: source.frame, to: fuse.frame}
+  - {from: fuse.cloud, to: crop.cloud}
+  - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: crop.cloud, to: voxel.cloud}
+  - {from: voxel.cloud, to: normals.cloud}
+  - {from: normals.cloud, to: filter.cloud}
+  - {from: source.model, to: filter.model}
+  - {from: source.groundtruth, to: filter.groundtruth}
+  - {from: filter.estimate, to: evaluation.estimate}
+  - {from: source.groundtruth, to: evaluation.groundtruth}
+  - {from: source.model, to: evaluation.model}
