@@ -1,0 +1,127 @@
+// The built-in synthetic scene (docs/synthetic.md): a table and a floor, 1-3 Kinect-v2-like depth
+// cameras around the table, analytic ray casting of primitive bodies with per-face appearance, a
+// depth noise model and the paper's two-segment trajectory. Core of the `tpsc.synthetic` node.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tpsc/model/model.h"
+#include "tpsc/sdk/types.h"
+
+namespace tpsc::synthetic {
+
+// Depth sensor noise (Kinect v2-like). `scale` multiplies every stochastic term; scale = 0 gives
+// noise-free, unquantised depth (grazing-angle dropouts stay: they are geometry; set grazing_deg
+// to 90 to turn them off).
+struct NoiseModel {
+  double scale = 1.0;           // global noise scale (0 = off)
+  double axial = 1.0;           // scale of the axial sigma(z) below
+  double lateral_px = 0.3;      // std of the sub-pixel jitter of each ray [px]
+  double quantization = 0.001;  // depth step [m] (0 = off)
+  double dropout = 0.01;        // probability that a pixel returns nothing
+  double grazing_deg = 75.0;    // no return where the incidence angle exceeds this [deg]
+  double min_range = 0.5, max_range = 4.5;  // [m], camera z
+  // Axial standard deviation at depth z [m]: 1.5 mm + 1.5 mm (z - 0.5)^2.
+  static double axial_sigma(double z) { return 0.0015 + 0.0015 * (z - 0.5) * (z - 0.5); }
+};
+
+struct RenderOptions {
+  NoiseModel noise;
+  int stride = 1;          // render every stride-th pixel in x and y
+  double shading = 0.25;   // Lambert shading amount from an overhead light (0 = flat colours)
+};
+
+// A rigid body of the scene: primitives in its own frame, placed by world_from_body.
+struct Body {
+  std::string name;
+  std::vector<sdk::Primitive> primitives;
+  std::vector<model::Appearance> appearance;  // one per primitive
+  sdk::Pose world_from_body;
+  bool visible = true;
+};
+
+// Ray-casts `bodies` into every camera (OpenMP over cameras x rows). views[i] is in camera i's
+// frame (x right, y down, z forward), with rgb and viewpoints = {origin}, frame_id = camera name.
+// labels (optional): per view, the index of the body each point came from. Deterministic in
+// (seed, frame) whatever the thread count.
+void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cameras,
+            const RenderOptions& options, std::uint64_t seed, std::uint32_t frame,
+            std::vector<sdk::PointCloud>& views,
+            std::vector<std::vector<std::int32_t>>* labels = nullptr);
+
+// Optical-frame camera pose at `position` looking at `target`, world z up.
+sdk::Pose look_at(const sdk::Vec3& position, const sdk::Vec3& target);
+
+struct SceneOptions {
+  int cameras = 3;                // 1..3
+  int frames = 150;
+  double rate_hz = 30.0;
+  double table_height = 0.75;     // z of the table top [m]
+  std::array<double, 2> table_size{1.4, 0.9};
+  bool legs = true;
+  bool floor = true;
+  bool distractors = false;       // a box and a can standing on the table
+  bool occluder = false;          // a pole passing in front of camera 0 (frames 40%-60%)
+  double camera_distance = 1.4;   // horizontal distance of the cameras from the table centre [m]
+  double camera_height = 0.75;    // camera height above the table top [m]
+};
+
+// The paper's trajectory (method.md §9): segment 1 (frames [0, split)) a smooth 6-DoF motion from
+// above the table that ends resting on it; segment 2 a 3-DoF slide (x, y, yaw) with the resting
+// face on the table top. The resting orientation puts the primitive named by the model's first
+// environment constraint (e.g. bottom) face down; without one, the model's own orientation.
+class Trajectory {
+ public:
+  Trajectory(const model::Model& model, double table_height, int frames);
+  sdk::Pose pose(int frame) const;
+  int split() const { return split_; }  // first frame of segment 2
+  int segment(int frame) const { return frame < split_ ? 1 : 2; }
+  double rest_height() const { return rest_z_; }  // object origin z while on the table
+
+ private:
+  double lowest(const double R[9]) const;  // max over the surface of -(R p)_z
+  std::vector<sdk::Primitive> prims_;
+  std::vector<float> surface_;  // used when the model has no primitives
+  int frames_, split_;
+  double table_z_, rest_z_;
+  std::array<double, 4> rest_q_{0, 0, 0, 1};
+};
+
+class Scene {
+ public:
+  Scene(model::Model object, SceneOptions options);
+  const SceneOptions& options() const { return opt_; }
+  const model::Model& object() const { return object_; }
+  const std::vector<sdk::Camera>& cameras() const { return cameras_; }
+  const Trajectory& trajectory() const { return trajectory_; }
+  sdk::Pose object_pose(int frame) const { return trajectory_.pose(frame); }
+  double stamp(int frame) const { return frame / opt_.rate_hz; }
+  // Bodies at a frame; body 0 is the tracked object.
+  std::vector<Body> bodies(int frame) const;
+  // Renders one frame (index, stamp, cameras, views).
+  sdk::RgbdFrame render_frame(int frame, const RenderOptions& options, std::uint64_t seed,
+                              std::vector<std::vector<std::int32_t>>* labels = nullptr) const;
+  // Same, into `out`, reusing its buffers (no allocation once their capacity suffices).
+  void render_frame(int frame, const RenderOptions& options, std::uint64_t seed,
+                    sdk::RgbdFrame& out,
+                    std::vector<std::vector<std::int32_t>>* labels = nullptr) const;
+
+ private:
+  model::Model object_;
+  SceneOptions opt_;
+  std::vector<sdk::Camera> cameras_;
+  Trajectory trajectory_;
+  std::vector<Body> statics_;
+};
+
+// Writing a sequence (writer.cpp): cloud_%04d_cam%d.pcd (binary, x y z rgb, camera frame), and
+// TUM ground truth / camera files.
+void write_frame_pcd(const std::string& dir, const sdk::RgbdFrame& frame);
+void write_cameras_yaml(const std::string& path, const std::vector<sdk::Camera>& cameras);
+// One TUM line: "t tx ty tz qx qy qz qw".
+std::string tum_line(double stamp, const sdk::Pose& pose);
+
+}  // namespace tpsc::synthetic

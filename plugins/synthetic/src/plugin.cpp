@@ -1,0 +1,204 @@
+// Plugin tpsc_synthetic: node `tpsc.synthetic`, the built-in default scene (docs/synthetic.md).
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include "tpsc/model/model.h"
+#include "tpsc/sdk/sdk.h"
+#include "tpsc/synthetic/synthetic.h"
+
+namespace {
+
+using namespace tpsc;
+
+class SyntheticNode : public sdk::Node {
+ public:
+  static sdk::ComponentInfo info() {
+    using P = sdk::ParamSpec;
+    sdk::ComponentInfo i;
+    i.type = "tpsc.synthetic";
+    i.kind = sdk::ComponentKind::Source;
+    i.description =
+        "Built-in synthetic tabletop scene: 1-3 Kinect-v2-like depth cameras, analytic ray casting "
+        "of a primitive object on the paper's two-segment trajectory (6-DoF onto the table, then a "
+        "3-DoF slide), depth noise, optional distractors and occluder. Needs no data on disk.";
+    i.params = {
+        P::string("object", "juice",
+                  "built-in model (box, juice, milk, kinectbox, soda_can, ball, woodbox) or a "
+                  "model .yaml path"),
+        P::integer("cameras", 3, "number of cameras (1-3)").range(1, 3),
+        P::integer("frames", 150, "sequence length; the source is exhausted after it").at_least(1),
+        P::real("rate_hz", 30.0, "frame rate [Hz] (stamps = index / rate_hz)").range(0.1, 1000),
+        P::integer("seed", -1, "noise seed; -1 = the run's --seed").at_least(-1),
+        P::real("noise", 1.0, "global noise scale: 0 = noise-free, unquantised depth").range(0, 10),
+        P::real("axial_noise", 1.0,
+                "scale of the axial sigma(z) = 1.5 mm + 1.5 mm (z - 0.5)^2").range(0, 10),
+        P::real("lateral_noise_px", 0.3, "std of the per-ray sub-pixel jitter [px]").range(0, 5),
+        P::real("quantization", 0.001, "depth quantisation step [m] (0 = off)").range(0, 0.05),
+        P::real("dropout", 0.01, "probability of a random missing pixel").range(0, 1),
+        P::real("grazing_deg", 75.0,
+                "no return above this incidence angle [deg] (90 = off)").range(0, 90),
+        P::real("min_range", 0.5, "minimum depth [m]").range(0, 10),
+        P::real("max_range", 4.5, "maximum depth [m]").range(0.1, 100),
+        P::real("shading", 0.25, "Lambert shading amount (0 = flat face colours)").range(0, 1),
+        P::real("table_height", 0.75, "z of the table top [m]").range(0.1, 3),
+        P::list("table_size", {1.4, 0.9}, "table top size x, y [m]").size(2).range(0.3, 10),
+        P::boolean("legs", true, "render the table legs"),
+        P::boolean("floor", true, "render the floor (z = 0)"),
+        P::boolean("distractors", false, "a static box and can on the table"),
+        P::boolean("occluder", false, "a pole passing in front of camera 0 (frames 40%-60%)"),
+        P::real("camera_distance", 1.4,
+                "horizontal distance of the cameras from the table centre [m]").range(0.3, 10),
+        P::real("camera_height", 0.75, "camera height above the table top [m]").range(-1, 5),
+        P::integer("stride", 1, "render every stride-th pixel in x and y").range(1, 16),
+        P::boolean("write", false,
+                   "also write <out>/<node>/cloud_%04d_cam%d.pcd, groundtruth.txt (TUM), "
+                   "cameras.yaml"),
+    };
+    i.outputs = {
+        sdk::port<sdk::RgbdFrame>("frame",
+                                  "one cloud per camera, in its camera frame, with rgb, no normals"),
+        sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object of the tracked object"),
+        sdk::port<sdk::ObjectModel>("model", "the tracked object's model, same pointer every frame"),
+    };
+    i.factory = sdk::make_component<SyntheticNode>;
+    return i;
+  }
+
+  void configure(const sdk::Config& config) override {
+    const sdk::Params& p = config.params;
+    name_ = config.name;
+    model::Model m;
+    try {
+      std::string obj = p.get_string("object");
+      const bool is_path = obj.find('/') != std::string::npos ||
+                           (obj.size() > 5 && obj.compare(obj.size() - 5, 5, ".yaml") == 0);
+      if (is_path && obj[0] != '/' && !config.pipeline_dir.empty() &&
+          !std::filesystem::exists(obj))
+        obj = config.pipeline_dir + "/" + obj;
+      m = model::load_model(obj, config.data_path);
+    } catch (const model::ModelError& e) {
+      throw std::runtime_error(config.name + ": " + e.what());
+    }
+    synthetic::SceneOptions so;
+    so.cameras = static_cast<int>(p.get_int("cameras"));
+    so.frames = static_cast<int>(p.get_int("frames"));
+    so.rate_hz = p.get_double("rate_hz");
+    so.table_height = p.get_double("table_height");
+    const auto& ts = p.get_list("table_size");
+    so.table_size = {ts.at(0), ts.at(1)};
+    so.legs = p.get_bool("legs");
+    so.floor = p.get_bool("floor");
+    so.distractors = p.get_bool("distractors");
+    so.occluder = p.get_bool("occluder");
+    so.camera_distance = p.get_double("camera_distance");
+    so.camera_height = p.get_double("camera_height");
+    const double ext = std::max({m.object.half_extent[0], m.object.half_extent[1]});
+    if (2 * ext + 0.3 > std::min(so.table_size[0], so.table_size[1]) + 0.5)
+      config.log(sdk::LogLevel::Warn, config.name + ": object '" + m.object.name +
+                                          "' is large for the table; it may slide off the edge");
+    opt_.noise.scale = p.get_double("noise");
+    opt_.noise.axial = p.get_double("axial_noise");
+    opt_.noise.lateral_px = p.get_double("lateral_noise_px");
+    opt_.noise.quantization = p.get_double("quantization");
+    opt_.noise.dropout = p.get_double("dropout");
+    opt_.noise.grazing_deg = p.get_double("grazing_deg");
+    opt_.noise.min_range = p.get_double("min_range");
+    opt_.noise.max_range = p.get_double("max_range");
+    if (!(opt_.noise.max_range > opt_.noise.min_range))
+      throw std::invalid_argument(config.name + ": max_range must be > min_range");
+    opt_.shading = p.get_double("shading");
+    opt_.stride = static_cast<int>(p.get_int("stride"));
+    const std::int64_t s = p.get_int("seed");
+    seed_ = s >= 0 ? static_cast<std::uint64_t>(s) : config.seed;
+    model_ = std::make_shared<const sdk::ObjectModel>(m.object);
+    scene_ = std::make_unique<synthetic::Scene>(std::move(m), so);
+    write_ = p.get_bool("write");
+    if (write_) {
+      if (config.out_dir.empty())
+        throw std::invalid_argument(config.name + ": write: true needs an output directory (--out)");
+      dir_ = (std::filesystem::path(config.out_dir) / config.name).string();
+      std::error_code ec;
+      std::filesystem::create_directories(dir_, ec);
+      if (ec) throw std::runtime_error(dir_ + ": cannot create directory: " + ec.message());
+      synthetic::write_cameras_yaml(dir_ + "/cameras.yaml", scene_->cameras());
+      gt_.open(dir_ + "/groundtruth.txt");
+      if (!gt_) throw std::runtime_error(dir_ + "/groundtruth.txt: cannot write");
+      gt_ << "# timestamp tx ty tz qx qy qz qw (world_from_object, " << model_->name << ")\n";
+    }
+  }
+
+  bool process(sdk::FrameIO& io) override {
+    const int f = io.index;
+    if (f >= scene_->options().frames) return false;
+    const auto t0 = std::chrono::steady_clock::now();
+    // Reuse a frame buffer nobody downstream holds any more (no allocation, no page faults).
+    std::shared_ptr<sdk::RgbdFrame> frame;
+    for (auto& p : pool_)
+      if (p.use_count() == 1) {
+        frame = p;
+        break;
+      }
+    if (!frame) {
+      frame = std::make_shared<sdk::RgbdFrame>();
+      if (pool_.size() < 4) pool_.push_back(frame);
+    }
+    scene_->render_frame(f, opt_, seed_, *frame);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    render_ms_.push_back(ms);
+    std::size_t pts = 0;
+    for (const auto& v : frame->views) pts += v.size();
+    points_ += static_cast<double>(pts);
+    sdk::GroundTruth gt;
+    gt.index = f;
+    gt.stamp = frame->stamp;
+    gt.valid = true;
+    gt.object = model_->name;
+    gt.world_from_object = scene_->object_pose(f);
+    if (write_) {
+      synthetic::write_frame_pcd(dir_, *frame);
+      gt_ << synthetic::tum_line(gt.stamp, gt.world_from_object) << "\n";
+    }
+    io.output<sdk::RgbdFrame>("frame", std::shared_ptr<const sdk::RgbdFrame>(frame));
+    io.output<sdk::GroundTruth>("groundtruth", std::move(gt));
+    io.output<sdk::ObjectModel>("model", model_);
+    return true;
+  }
+
+  void finish(sdk::Report& report) override {
+    if (gt_.is_open()) gt_.flush();
+    if (!scene_) return;
+    report.set("object", model_->name);
+    report.set("cameras", static_cast<double>(scene_->cameras().size()));
+    report.set("frames", static_cast<double>(render_ms_.size()));
+    if (render_ms_.empty()) return;
+    double sum = 0, mx = 0;
+    for (double v : render_ms_) sum += v, mx = std::max(mx, v);
+    std::vector<double> sorted = render_ms_;
+    std::sort(sorted.begin(), sorted.end());
+    report.set("render_ms_mean", sum / render_ms_.size());
+    report.set("render_ms_median", sorted[sorted.size() / 2]);
+    report.set("render_ms_max", mx);
+    report.set("points_per_frame_mean", points_ / render_ms_.size());
+    if (write_) report.set("written_to", dir_);
+  }
+
+ private:
+  std::string name_, dir_;
+  synthetic::RenderOptions opt_;
+  std::uint64_t seed_ = 0;
+  std::unique_ptr<synthetic::Scene> scene_;
+  std::shared_ptr<const sdk::ObjectModel> model_;
+  bool write_ = false;
+  std::ofstream gt_;
+  std::vector<double> render_ms_;
+  std::vector<std::shared_ptr<sdk::RgbdFrame>> pool_;
+  double points_ = 0;
+};
+
+}  // namespace
+
+TPSC_PLUGIN("tpsc_synthetic", "1.0.0", registry) { registry.add(SyntheticNode::info()); }

@@ -1,0 +1,226 @@
+// The built-in tabletop scene and the paper's trajectory.
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "tpsc/synthetic/synthetic.h"
+
+namespace tpsc::synthetic {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+constexpr double kPi = 3.14159265358979323846;
+
+double quintic(double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  return t * t * t * (10.0 + t * (-15.0 + 6.0 * t));
+}
+
+sdk::Pose make_pose(const Vector3d& t, const Quaterniond& q0) {
+  const Quaterniond q = q0.normalized();
+  sdk::Pose p;
+  p.t = {t.x(), t.y(), t.z()};
+  p.q = {q.x(), q.y(), q.z(), q.w()};
+  return p;
+}
+
+model::Appearance solid(std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+  model::Appearance a;
+  a.color = {r, g, b};
+  return a;
+}
+
+Body box_body(const std::string& name, const sdk::Vec3& size, const model::Appearance& look,
+              const sdk::Vec3& centre, double yaw = 0.0) {
+  Body b;
+  b.name = name;
+  b.primitives = model::box_faces(size);
+  b.appearance.assign(b.primitives.size(), look);
+  b.world_from_body = make_pose(Vector3d(centre[0], centre[1], centre[2]),
+                                Quaterniond(Eigen::AngleAxisd(yaw, Vector3d::UnitZ())));
+  return b;
+}
+
+}  // namespace
+
+Trajectory::Trajectory(const model::Model& model, double table_height, int frames)
+    : prims_(model.object.primitives),
+      frames_(std::max(1, frames)),
+      split_(std::max(1, frames_ / 2)),
+      table_z_(table_height) {
+  if (prims_.empty()) surface_ = model.object.surface.xyz;
+  // Resting orientation: the first environment constraint's plane faces down.
+  Quaterniond rest = Quaterniond::Identity();
+  for (const auto& ec : model.object.environment) {
+    const int i = model::find_primitive(model.object, ec.model_primitive);
+    if (i < 0 || prims_[i].kind != sdk::PrimitiveKind::Plane) continue;
+    const auto& d = prims_[i].direction;
+    rest = Quaterniond::FromTwoVectors(Vector3d(d[0], d[1], d[2]).normalized(), -Vector3d::UnitZ());
+    break;
+  }
+  rest_q_ = {rest.x(), rest.y(), rest.z(), rest.w()};
+  const Matrix3d R = rest.toRotationMatrix();
+  const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+  rest_z_ = table_z_ + lowest(Rr);
+}
+
+double Trajectory::lowest(const double R[9]) const {
+  if (!prims_.empty()) return model::support(prims_, R, {0.0, 0.0, -1.0});
+  double best = 0;
+  for (std::size_t i = 0; i + 2 < surface_.size(); i += 3) {
+    const double z = R[6] * surface_[i] + R[7] * surface_[i + 1] + R[8] * surface_[i + 2];
+    best = std::max(best, -z);
+  }
+  return best;
+}
+
+sdk::Pose Trajectory::pose(int frame) const {
+  frame = std::clamp(frame, 0, frames_ - 1);
+  const Quaterniond rest(rest_q_[3], rest_q_[0], rest_q_[1], rest_q_[2]);
+  const Vector3d start(-0.15, 0.10, 0.0), end(0.0, -0.05, 0.0);
+  const double yaw_end = 0.3;
+  auto rz = [](double a) { return Quaterniond(Eigen::AngleAxisd(a, Vector3d::UnitZ())); };
+  if (frame < split_) {
+    // Segment 1: 6-DoF, from 0.30 m above the resting height down onto the table.
+    const double tau = split_ > 1 ? static_cast<double>(frame) / (split_ - 1) : 1.0;
+    const double s = quintic(tau), bump = std::sin(kPi * tau);
+    const double roll = 0.45 * (1 - s) + 0.15 * bump;
+    const double pitch = -0.35 * (1 - s) + 0.12 * std::sin(2 * kPi * tau);
+    const double yaw = -0.5 + (yaw_end + 0.5) * s;
+    const Quaterniond q = rz(yaw) * Quaterniond(Eigen::AngleAxisd(pitch, Vector3d::UnitY())) *
+                          Quaterniond(Eigen::AngleAxisd(roll, Vector3d::UnitX())) * rest;
+    const Matrix3d R = q.normalized().toRotationMatrix();
+    const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+    Vector3d p = start + (end - start) * s + 0.06 * bump * Vector3d(0.6, 0.8, 0.0);
+    p.z() = table_z_ + lowest(Rr) + 0.30 * (1 - s) + 0.04 * bump;
+    return make_pose(p, q);
+  }
+  // Segment 2: 3-DoF slide (x, y, yaw) resting on the table.
+  const int n2 = frames_ - split_;
+  const double tau = n2 > 1 ? static_cast<double>(frame - split_) / (n2 - 1) : 0.0;
+  const double phi = quintic(tau);
+  const Vector3d p(end.x() + 0.10 * std::sin(2 * kPi * phi),
+                   end.y() + 0.05 * (1 - std::cos(2 * kPi * phi)), rest_z_);
+  const double yaw = yaw_end + 0.9 * phi;
+  return make_pose(p, rz(yaw) * rest);
+}
+
+Scene::Scene(model::Model object, SceneOptions options)
+    : object_(std::move(object)),
+      opt_(options),
+      trajectory_(object_, options.table_height, options.frames) {
+  if (opt_.cameras < 1 || opt_.cameras > 3)
+    throw std::invalid_argument("cameras must be 1, 2 or 3, got " + std::to_string(opt_.cameras));
+  if (!(opt_.rate_hz > 0)) throw std::invalid_argument("rate_hz must be > 0");
+  const double h = opt_.table_height;
+  const sdk::Vec3 target{0.0, 0.0, h + 0.1};
+  const double az[3] = {-90.0, 30.0, 150.0};
+  for (int i = 0; i < opt_.cameras; ++i) {
+    sdk::Camera c;
+    c.name = "cam" + std::to_string(i);
+    const double a = az[i] * kPi / 180.0;
+    c.world_from_camera = look_at({opt_.camera_distance * std::cos(a),
+                                   opt_.camera_distance * std::sin(a), h + opt_.camera_height},
+                                  target);
+    cameras_.push_back(c);
+  }
+  // Table: a 4 cm slab (top face at table_height) on four cylindrical legs.
+  const double L = opt_.table_size[0], W = opt_.table_size[1], slab = 0.04;
+  model::Appearance top = solid(188, 182, 170);
+  statics_.push_back(box_body("table", {L, W, slab}, top, {0, 0, h - slab / 2}));
+  statics_.back().appearance[1] = solid(150, 146, 138);  // underside
+  for (std::size_t i = 2; i < 6; ++i) statics_.back().appearance[i] = solid(120, 100, 80);
+  if (opt_.legs) {
+    for (int i = 0; i < 4; ++i) {
+      Body leg;
+      leg.name = "leg" + std::to_string(i);
+      sdk::Primitive m = model::cylinder_faces(0.025, h - slab)[0];  // mantle only
+      leg.primitives = {m};
+      leg.appearance = {solid(70, 70, 75)};
+      const double x = (i & 1 ? 1 : -1) * (L / 2 - 0.07), y = (i & 2 ? 1 : -1) * (W / 2 - 0.07);
+      leg.world_from_body = make_pose(Vector3d(x, y, (h - slab) / 2), Quaterniond::Identity());
+      statics_.push_back(leg);
+    }
+  }
+  if (opt_.floor) {
+    Body floor;
+    floor.name = "floor";
+    sdk::Primitive p;
+    p.kind = sdk::PrimitiveKind::Plane;
+    p.name = "floor";
+    p.point = {0, 0, 0};
+    p.direction = {0, 0, 1};
+    model::Appearance look;
+    look.texture = model::TextureKind::Checker;
+    look.color = {110, 110, 115};
+    look.color2 = {90, 90, 95};
+    look.period = 1.0;
+    floor.primitives = {p};
+    floor.appearance = {look};
+    statics_.push_back(floor);
+  }
+  if (opt_.distractors) {
+    const double hx = L / 2 - 0.18, hy = W / 2 - 0.15;
+    statics_.push_back(box_body("distractor_box", {0.08, 0.12, 0.10}, solid(40, 120, 200),
+                                {hx, hy, h + 0.05}, 0.4));
+    Body can;
+    can.name = "distractor_can";
+    can.primitives = model::cylinder_faces(0.033, 0.122);
+    can.appearance = {solid(30, 160, 60), solid(190, 190, 195), solid(170, 170, 175)};
+    can.world_from_body = make_pose(Vector3d(-hx, hy, h + 0.061), Quaterniond::Identity());
+    statics_.push_back(can);
+  }
+}
+
+std::vector<Body> Scene::bodies(int frame) const {
+  std::vector<Body> out;
+  out.reserve(statics_.size() + 2);
+  Body obj;
+  obj.name = object_.object.name;
+  obj.primitives = object_.object.primitives;
+  obj.appearance = object_.appearance;
+  obj.world_from_body = object_pose(frame);
+  out.push_back(std::move(obj));
+  for (const auto& b : statics_) out.push_back(b);
+  if (opt_.occluder) {
+    const int n = std::max(1, opt_.frames);
+    const double a = 0.4 * n, b = 0.6 * n;
+    if (frame >= a && frame <= b) {
+      // A vertical pole, half way between camera 0 and the object, sweeping across the view.
+      const double tau = b > a ? (frame - a) / (b - a) : 0.5;
+      const auto& cp = cameras_[0].world_from_camera.t;
+      const auto& op = out[0].world_from_body.t;
+      const Vector3d c(cp[0], cp[1], cp[2]), o(op[0], op[1], op[2]);
+      Vector3d dir = o - c;
+      dir.z() = 0;
+      const Vector3d side = Vector3d::UnitZ().cross(dir).normalized();
+      Vector3d centre = c + 0.5 * (o - c) + (-0.25 + 0.5 * tau) * side;
+      centre.z() = o.z() + 0.05;
+      out.push_back(box_body("occluder", {0.06, 0.06, 0.5}, solid(205, 160, 130),
+                             {centre.x(), centre.y(), centre.z()}));
+    }
+  }
+  return out;
+}
+
+sdk::RgbdFrame Scene::render_frame(int frame, const RenderOptions& options, std::uint64_t seed,
+                                   std::vector<std::vector<std::int32_t>>* labels) const {
+  sdk::RgbdFrame f;
+  render_frame(frame, options, seed, f, labels);
+  return f;
+}
+
+void Scene::render_frame(int frame, const RenderOptions& options, std::uint64_t seed,
+                         sdk::RgbdFrame& f, std::vector<std::vector<std::int32_t>>* labels) const {
+  f.index = frame;
+  f.stamp = stamp(frame);
+  f.cameras = cameras_;
+  render(bodies(frame), cameras_, options, seed, static_cast<std::uint32_t>(frame), f.views,
+         labels);
+  for (auto& v : f.views) v.stamp = f.stamp;
+}
+
+}  // namespace tpsc::synthetic
