@@ -1,0 +1,123 @@
+// The plugin tpsc_cuda through the framework (real .so, no mocks): registration, one-line
+// switching (same parameters as tpsc.particle_filter), and the graceful fallback. These run on CI
+// without a GPU too: there, configure must fail with "no CUDA device", or run on the CPU with
+// `fallback: cpu`.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <set>
+#include <string>
+
+#include "fixture.h"
+#include "tpsc/framework/host.h"
+#include "tpsc/sdk/cuda_likelihood.h"
+
+namespace {
+
+using namespace tpsc;
+
+const fw::PluginRegistry& registry() {
+  static fw::PluginRegistry r;
+  static bool loaded = false;
+  if (!loaded) {
+    r.load_directories(fw::PluginRegistry::default_search_path({}));
+    loaded = true;
+  }
+  return r;
+}
+
+TEST(CudaPlugin, RegistersTheGpuComponentsWithTheCpuFilterParameters) {
+  const auto* gpu = registry().find("tpsc.cuda.particle_filter");
+  const auto* cpu = registry().find("tpsc.particle_filter");
+  ASSERT_NE(gpu, nullptr) << "tpsc_cuda plugin not found on the plugin path";
+  ASSERT_NE(cpu, nullptr) << "tpsc_filter plugin not found on the plugin path";
+  EXPECT_EQ(gpu->kind, sdk::ComponentKind::Filter);
+  std::set<std::string> kg, kc;
+  for (const auto& p : gpu->params) kg.insert(p.key);
+  for (const auto& p : cpu->params) kc.insert(p.key);
+  for (const auto& k : kc) EXPECT_TRUE(kg.count(k)) << "missing parameter " << k;
+  EXPECT_TRUE(kg.count("fallback"));
+  for (const auto& p : gpu->params)
+    if (p.key == "likelihood") EXPECT_EQ(p.component_kind, "cuda_likelihood");
+  ASSERT_EQ(gpu->inputs.size(), cpu->inputs.size());
+  for (std::size_t i = 0; i < gpu->inputs.size(); ++i) {
+    EXPECT_EQ(gpu->inputs[i].name, cpu->inputs[i].name);
+    EXPECT_EQ(gpu->inputs[i].type, cpu->inputs[i].type);
+    EXPECT_EQ(gpu->inputs[i].optional, cpu->inputs[i].optional);
+  }
+  for (const char* t :
+       {"tpsc.cuda.likelihood.point", "tpsc.cuda.likelihood.color", "tpsc.cuda.likelihood.fused"}) {
+    const auto* l = registry().find(t);
+    ASSERT_NE(l, nullptr) << t;
+    EXPECT_EQ(l->kind, sdk::ComponentKind::CudaLikelihood) << t;
+  }
+}
+
+TEST(CudaPlugin, CpuLikelihoodParametersCarryOverUnchanged) {
+  // {alpha_c, structure, threads} as written for tpsc.likelihood.fused: accepted by the GPU model.
+  auto c = fw::create_component(registry(), "tpsc.cuda.likelihood.fused",
+                                "{alpha_c: 0.4, structure: hash, threads: 2, radius: 0.012}");
+  auto l = std::dynamic_pointer_cast<sdk::CudaLikelihood>(c);
+  ASSERT_TRUE(l);
+  EXPECT_DOUBLE_EQ(l->color_weight(), 0.4);
+  EXPECT_FLOAT_EQ(static_cast<float>(l->sigma()), 0.01f);
+}
+
+TEST(CudaPlugin, WithoutGpuConfigureFailsClearlyElseRunsOnTheGpu) {
+  std::string why;
+  const bool gpu = cuda::device_available(&why);
+  const std::string params = "{particles: 200, likelihood: tpsc.cuda.likelihood.point}";
+  if (gpu) {
+    EXPECT_NO_THROW(fw::create_component(registry(), "tpsc.cuda.particle_filter", params));
+  } else {
+    try {
+      fw::create_component(registry(), "tpsc.cuda.particle_filter", params);
+      FAIL() << "configure must fail without a GPU";
+    } catch (const fw::ConfigError& e) {  // exit code 2
+      EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("fallback: cpu"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
+  auto c = fw::create_component(registry(), "tpsc.cuda.particle_filter",
+                                "{particles: 300, fallback: cpu, seed: 3, "
+                                "likelihood: {type: tpsc.cuda.likelihood.fused, "
+                                "params: {alpha_c: 0.2}}}");
+  auto node = std::dynamic_pointer_cast<sdk::Node>(c);
+  ASSERT_TRUE(node);
+  auto model = std::make_shared<const sdk::ObjectModel>(test::box_model());
+  double worst = 0;
+  for (int f = 0; f < 8; ++f) {
+    const sdk::Pose pose = test::pose_rpy(0.002 * f, 0.0, 0.1, 0.0, 0.0, 0.5 + 0.01 * f);
+    sdk::FrameIO io;
+    io.index = f;
+    io.stamp = 0.1 * f;
+    auto cloud = std::make_shared<const sdk::PointCloud>(test::make_scene(pose, 40, 100, 500, f));
+    sdk::GroundTruth gt;
+    gt.valid = true;
+    gt.world_from_object = pose;
+    io.inputs()["cloud"] = {sdk::PortType<sdk::PointCloud>::name, cloud};
+    io.inputs()["model"] = {sdk::PortType<sdk::ObjectModel>::name, model};
+    io.inputs()["groundtruth"] = {sdk::PortType<sdk::GroundTruth>::name,
+                                  std::make_shared<const sdk::GroundTruth>(gt)};
+    node->process(io);
+    auto it = io.outputs().find("estimate");
+    ASSERT_NE(it, io.outputs().end());
+    const auto* e = static_cast<const sdk::Estimate*>(it->second.data.get());
+    double d = 0;
+    for (int k = 0; k < 3; ++k) d += std::pow(e->world_from_object.t[k] - pose.t[k], 2);
+    worst = std::max(worst, std::sqrt(d));
+  }
+  EXPECT_LT(worst, 0.01);
+  sdk::Report r;
+  node->finish(r);
+  bool has_device = false;
+  for (const auto& [k, v] : r.entries())
+    if (k == "device") has_device = true;
+  EXPECT_TRUE(has_device);
+}
+
+}  // namespace
