@@ -15,7 +15,6 @@ Structure parse_structure(const std::string& s) {
 bool SortedCells::setup(const float* xyz, std::size_t n, float r, float min_cell) {
   r_ = r;
   r2_ = r * r;
-  rr_ = r * 1.001f + 1e-7f;
   s_ = std::max(r, min_cell);
   inv_s_ = 1.0f / s_;
   pts_.clear();
@@ -58,6 +57,7 @@ inline bool finite3(const float* p) {
 
 void DenseGrid::build(const float* xyz, std::size_t n, float r, std::size_t max_cells) {
   start_.assign(1, 0);
+  near_.clear();
   mem_ = 0;
   if (!setup(xyz, n, r, r)) return;
   for (;;) {
@@ -94,7 +94,24 @@ void DenseGrid::build(const float* xyz, std::size_t n, float r, std::size_t max_
     const float* p = xyz + 3 * i;
     pts_[fill[cell[i]]++] = GridPoint{p[0], p[1], p[2], static_cast<std::uint32_t>(i)};
   }
-  mem_ = pts_.size() * sizeof(GridPoint) + start_.size() * sizeof(std::uint32_t);
+  // Dilate the occupancy by one cell along each axis in turn (separable).
+  near_.assign(ncells, 0);
+  for (std::size_t c = 0; c < ncells; ++c) near_[c] = start_[c + 1] > start_[c];
+  const std::size_t stride[3] = {1, static_cast<std::size_t>(nx_),
+                                 static_cast<std::size_t>(nx_) * ny_};
+  const int dims[3] = {nx_, ny_, nz_};
+  std::vector<std::uint8_t> tmp(ncells);
+  for (int a = 0; a < 3; ++a) {
+    for (std::size_t c = 0; c < ncells; ++c) {
+      const int i = static_cast<int>((c / stride[a]) % static_cast<std::size_t>(dims[a]));
+      std::uint8_t v = near_[c];
+      if (i > 0) v |= near_[c - stride[a]];
+      if (i + 1 < dims[a]) v |= near_[c + stride[a]];
+      tmp[c] = v;
+    }
+    near_.swap(tmp);
+  }
+  mem_ = pts_.size() * sizeof(GridPoint) + start_.size() * sizeof(std::uint32_t) + near_.size();
 }
 
 void HashGrid::build(const float* xyz, std::size_t n, float r) {

@@ -2,10 +2,12 @@
 // Both are built once per frame over the scene and answer "the true nearest scene point within
 // r" exactly, with the same tie-breaking rule, so they are interchangeable:
 //   - DenseGrid: a dense array of cell offsets over the scene's bounding box (cell size >= r),
-//     points sorted by cell (counting sort, stable), so that the three x-adjacent cells of a row
-//     are one contiguous range: a query scans at most 9 ranges.
+//     points sorted by cell (counting sort, stable).
 //   - HashGrid: a hashed uniform voxel grid (cell size r, open addressing), points sorted by
-//     cell; a query looks up at most 27 cells. Needs no bounding-box sized memory.
+//     cell. Needs no bounding-box sized memory, pays a hash probe per visited cell.
+// A query visits the 3x3x3 cells around it nearest-first (own cell, nearer neighbour, farther
+// neighbour per axis) and stops along an axis as soon as the gap to the next cell exceeds the
+// best squared distance found so far: on a surface sampled every few mm it visits ~2-4 cells.
 // Rule: q is "within r" of p iff d2 <= r*r with d2 = dx*dx + dy*dy + dz*dz in float
 // (dx = q.x - p.x); the nearest is the one with the smallest d2, ties to the smaller original
 // scene index. Non-finite scene points are ignored.
@@ -30,7 +32,18 @@ struct GridPoint {
   std::uint32_t index;  // into the scene cloud as given to build()
 };
 
+// Near-first visiting order along one axis: the query's own cell, then the nearer neighbour,
+// then the farther one, with the squared gap from the query to each (ascending), so that a
+// search can stop as soon as a gap exceeds the best distance found so far.
+struct AxisOrder {
+  int cell[3];
+  float gap2[3];
+};
+
 // Common part: points sorted by cell, the search radius and the grid geometry.
+#ifdef TPSC_LIK_STATS
+inline long stat_cells = 0, stat_points = 0;
+#endif
 class SortedCells {
  public:
   // Sorted points (slot order). slot -> original index: points()[slot].index.
@@ -41,7 +54,7 @@ class SortedCells {
 
  protected:
   std::vector<GridPoint> pts_;
-  float r_ = 0.01f, r2_ = 1e-4f, rr_ = 0.01f;  // rr_: radius widened by a tiny margin for cell ranges
+  float r_ = 0.01f, r2_ = 1e-4f;
   float s_ = 0.01f, inv_s_ = 100.0f, eps_ = 1e-7f;
   float ox_ = 0, oy_ = 0, oz_ = 0;  // grid origin (lower corner)
   int nx_ = 0, ny_ = 0, nz_ = 0;
@@ -51,6 +64,10 @@ class SortedCells {
   // Scan slots [b, e) for a better candidate.
   static inline void scan(const GridPoint* p, std::uint32_t b, std::uint32_t e, float px, float py,
                           float pz, float& best, std::uint32_t& bidx, int& bslot) {
+#ifdef TPSC_LIK_STATS
+    ++stat_cells;
+    stat_points += e - b;
+#endif
     for (std::uint32_t k = b; k < e; ++k) {
       const float dx = p[k].x - px, dy = p[k].y - py, dz = p[k].z - pz;
       const float d2 = dx * dx + dy * dy + dz * dz;
@@ -61,21 +78,24 @@ class SortedCells {
       }
     }
   }
-  // Cell range [lo, hi] along one axis that covers [c - rr, c + rr]; false if empty or NaN.
-  static inline bool axis_range(float c, float o, float inv_s, float rr, int n, int& lo, int& hi) {
-    const float f0 = (c - rr - o) * inv_s, f1 = (c + rr - o) * inv_s;
-    if (!(f0 < static_cast<float>(n)) || !(f1 >= 0.0f)) return false;
-    lo = f0 > 0.0f ? static_cast<int>(f0) : 0;
-    hi = static_cast<int>(f1);
-    if (hi > n - 1) hi = n - 1;
-    return lo <= hi;
-  }
-  // Squared distance from c to the cell interval [o + i s, o + (i + 1) s] along one axis.
-  inline float gap2(float c, float o, int i) const {
-    // widened by eps_ so that float rounding never prunes a cell that holds a candidate
-    const float lo = o + static_cast<float>(i) * s_ - eps_, hi = lo + s_ + 2.0f * eps_;
-    const float g = c < lo ? lo - c : (c > hi ? c - hi : 0.0f);
-    return g * g;
+  // Visiting order of the cells along one axis for a query at c (see AxisOrder). False when
+  // the query is farther than the cell size (>= r) outside the grid, or NaN. The gaps are
+  // shrunk by eps_ so that float rounding never skips a cell that holds a candidate.
+  inline bool axis_order(float c, float o, int n, AxisOrder& a) const {
+    const float u = (c - o) * inv_s_;
+    if (!(u > -1.0f - 1e-3f && u < static_cast<float>(n) + 1.0f + 1e-3f)) return false;
+    const int i = static_cast<int>(u + 2.0f) - 2;  // floor, u > -2
+    const float f = u - static_cast<float>(i);     // in [0, 1)
+    const bool up = f >= 0.5f;
+    a.cell[0] = i;
+    a.cell[1] = up ? i + 1 : i - 1;
+    a.cell[2] = up ? i - 1 : i + 1;
+    const float near = std::fmax(0.0f, (up ? 1.0f - f : f) * s_ - eps_);
+    const float far = std::fmax(0.0f, (up ? f : 1.0f - f) * s_ - eps_);
+    a.gap2[0] = 0.0f;
+    a.gap2[1] = near * near;
+    a.gap2[2] = far * far;
+    return true;
   }
   // Bounding box of the finite points; false when there is none. Sets radius fields.
   bool setup(const float* xyz, std::size_t n, float r, float min_cell);
@@ -87,24 +107,38 @@ class DenseGrid : public SortedCells {
   void build(const float* xyz, std::size_t n, float r, std::size_t max_cells = 1u << 24);
   // Slot of the nearest point within r, or -1; d2 receives its squared distance.
   inline int nearest(float px, float py, float pz, float& d2) const {
-    int x0, x1, y0, y1, z0, z1;
-    if (!axis_range(px, ox_, inv_s_, rr_, nx_, x0, x1) ||
-        !axis_range(py, oy_, inv_s_, rr_, ny_, y0, y1) ||
-        !axis_range(pz, oz_, inv_s_, rr_, nz_, z0, z1))
+    AxisOrder ax, ay, az;
+    if (!axis_order(px, ox_, nx_, ax) || !axis_order(py, oy_, ny_, ay) ||
+        !axis_order(pz, oz_, nz_, az))
+      return -1;
+    // Own cell inside the grid and no point in its 3x3x3 neighbourhood: nothing within r.
+    if (static_cast<unsigned>(ax.cell[0]) < static_cast<unsigned>(nx_) &&
+        static_cast<unsigned>(ay.cell[0]) < static_cast<unsigned>(ny_) &&
+        static_cast<unsigned>(az.cell[0]) < static_cast<unsigned>(nz_) &&
+        !near_[(static_cast<std::size_t>(az.cell[0]) * ny_ + ay.cell[0]) * nx_ + ax.cell[0]])
       return -1;
     float best = r2_;
     std::uint32_t bidx = std::numeric_limits<std::uint32_t>::max();
     int bslot = -1;
     const GridPoint* p = pts_.data();
     const std::uint32_t* st = start_.data();
-    for (int iz = z0; iz <= z1; ++iz) {
-      const float gz = gap2(pz, oz_, iz);
-      if (gz > best) continue;
-      for (int iy = y0; iy <= y1; ++iy) {
-        const float gy = gap2(py, oy_, iy);
-        if (gz + gy > best) continue;
+    for (int a = 0; a < 3; ++a) {
+      const float gz = az.gap2[a];
+      if (gz > best) break;
+      const int iz = az.cell[a];
+      if (static_cast<unsigned>(iz) >= static_cast<unsigned>(nz_)) continue;
+      for (int b = 0; b < 3; ++b) {
+        const float gzy = gz + ay.gap2[b];
+        if (gzy > best) break;
+        const int iy = ay.cell[b];
+        if (static_cast<unsigned>(iy) >= static_cast<unsigned>(ny_)) continue;
         const std::size_t row = (static_cast<std::size_t>(iz) * ny_ + iy) * nx_;
-        scan(p, st[row + x0], st[row + x1 + 1], px, py, pz, best, bidx, bslot);
+        for (int c = 0; c < 3; ++c) {
+          if (gzy + ax.gap2[c] > best) break;
+          const int ix = ax.cell[c];
+          if (static_cast<unsigned>(ix) >= static_cast<unsigned>(nx_)) continue;
+          scan(p, st[row + ix], st[row + ix + 1], px, py, pz, best, bidx, bslot);
+        }
       }
     }
     d2 = best;
@@ -113,30 +147,35 @@ class DenseGrid : public SortedCells {
 
  private:
   std::vector<std::uint32_t> start_;  // ncells + 1 offsets into pts_
+  std::vector<std::uint8_t> near_;    // per cell: 1 if its 3x3x3 neighbourhood holds a point
 };
 
 class HashGrid : public SortedCells {
  public:
   void build(const float* xyz, std::size_t n, float r);
   inline int nearest(float px, float py, float pz, float& d2) const {
-    int x0, x1, y0, y1, z0, z1;
-    if (!axis_range(px, ox_, inv_s_, rr_, nx_, x0, x1) ||
-        !axis_range(py, oy_, inv_s_, rr_, ny_, y0, y1) ||
-        !axis_range(pz, oz_, inv_s_, rr_, nz_, z0, z1))
+    AxisOrder ax, ay, az;
+    if (!axis_order(px, ox_, nx_, ax) || !axis_order(py, oy_, ny_, ay) ||
+        !axis_order(pz, oz_, nz_, az))
       return -1;
     float best = r2_;
     std::uint32_t bidx = std::numeric_limits<std::uint32_t>::max();
     int bslot = -1;
     const GridPoint* p = pts_.data();
-    for (int iz = z0; iz <= z1; ++iz) {
-      const float gz = gap2(pz, oz_, iz);
-      if (gz > best) continue;
-      for (int iy = y0; iy <= y1; ++iy) {
-        const float gy = gap2(py, oy_, iy);
-        if (gz + gy > best) continue;
-        for (int ix = x0; ix <= x1; ++ix) {
-          const float gx = gap2(px, ox_, ix);
-          if (gz + gy + gx > best) continue;
+    for (int a = 0; a < 3; ++a) {
+      const float gz = az.gap2[a];
+      if (gz > best) break;
+      const int iz = az.cell[a];
+      if (static_cast<unsigned>(iz) >= static_cast<unsigned>(nz_)) continue;
+      for (int b = 0; b < 3; ++b) {
+        const float gzy = gz + ay.gap2[b];
+        if (gzy > best) break;
+        const int iy = ay.cell[b];
+        if (static_cast<unsigned>(iy) >= static_cast<unsigned>(ny_)) continue;
+        for (int c = 0; c < 3; ++c) {
+          if (gzy + ax.gap2[c] > best) break;
+          const int ix = ax.cell[c];
+          if (static_cast<unsigned>(ix) >= static_cast<unsigned>(nx_)) continue;
           const Entry* en = find(key(ix, iy, iz));
           if (en) scan(p, en->start, en->end, px, py, pz, best, bidx, bslot);
         }

@@ -1,0 +1,302 @@
+// Behaviour of the CPU likelihood models (method.md §6) and their neighbour structures.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "tpsc/likelihood/color.h"
+#include "tpsc/likelihood/likelihood.h"
+#include "tpsc/likelihood/neighbours.h"
+#include "tpsc/preprocess/test_scene.h"
+
+namespace {
+
+using tpsc::lik::Likelihood;
+using tpsc::lik::Settings;
+using tpsc::lik::Structure;
+using tpsc::lik::Variant;
+namespace sdk = tpsc::sdk;
+
+const Eigen::Vector3d kT(0.1, -0.05, 0.3);
+const Eigen::Quaterniond kQ(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 0.3, 1).normalized()));
+
+// The model surface moved by (q, t): a noise-free scene that matches the model exactly there.
+sdk::PointCloud scene_from(const sdk::ObjectModel& m, const Eigen::Quaterniond& q,
+                           const Eigen::Vector3d& t) {
+  sdk::PointCloud s;
+  const auto& c = m.surface;
+  const Eigen::Matrix3d R = q.toRotationMatrix();
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const Eigen::Vector3d p = R * Eigen::Vector3d(c.xyz[3 * i], c.xyz[3 * i + 1], c.xyz[3 * i + 2]) + t;
+    const Eigen::Vector3d n =
+        R * Eigen::Vector3d(c.normal[3 * i], c.normal[3 * i + 1], c.normal[3 * i + 2]);
+    for (int k = 0; k < 3; ++k) {
+      s.xyz.push_back(static_cast<float>(p[k]));
+      s.normal.push_back(static_cast<float>(n[k]));
+      s.rgb.push_back(c.rgb[3 * i + k]);
+    }
+  }
+  // Cameras on several sides so that most faces are visible.
+  s.viewpoints = {{1.5f, 0.f, 1.f}, {-1.f, 1.2f, 1.f}, {-1.f, -1.2f, 1.f}};
+  return s;
+}
+
+sdk::ParticleSet one_particle(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
+  sdk::ParticleSet ps;
+  ps.resize(1);
+  for (int k = 0; k < 3; ++k) ps.t[k] = static_cast<float>(t[k]);
+  ps.q = {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()),
+          static_cast<float>(q.w())};
+  return ps;
+}
+
+tpsc::lik::ParticleDetail eval(const Likelihood& L, const Eigen::Quaterniond& q,
+                               const Eigen::Vector3d& t) {
+  const sdk::ParticleSet ps = one_particle(q, t);
+  return L.evaluate_one(ps.t.data(), ps.q.data());
+}
+
+class EveryStructure : public ::testing::TestWithParam<Structure> {
+ protected:
+  Settings settings() const {
+    Settings s;
+    s.structure = GetParam();
+    return s;
+  }
+};
+
+TEST_P(EveryStructure, PointDistanceIsZeroForModelOnMatchingNoiseFreeScene) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  Likelihood L(Variant::Point, settings());
+  L.set_model(model);
+  L.prepare(scene_from(model, kQ, kT));
+  const auto d = eval(L, kQ, kT);
+  EXPECT_GT(d.visible, 100);
+  EXPECT_NEAR(d.dp, 0.0, 1e-5);
+  EXPECT_NEAR(d.df, 0.0, 1e-5);
+}
+
+TEST_P(EveryStructure, PointDistanceRanksPosesByTranslationAndRotationError) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto dense = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.001);
+  Likelihood L(Variant::Point, settings());
+  L.set_model(model);
+  L.prepare(scene_from(dense, kQ, kT));
+  const Eigen::Vector3d dir = Eigen::Vector3d(1, -2, 1.5).normalized();
+  double prev = -1;
+  for (double mm : {0.0, 1.0, 2.0, 3.0, 5.0, 7.0, 9.0}) {
+    const double dp = eval(L, kQ, kT + dir * mm * 1e-3).dp;
+    EXPECT_GT(dp, prev) << "translation offset " << mm << " mm";
+    prev = dp;
+  }
+  prev = -1;
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, 1, -0.5).normalized();
+  for (double deg : {0.0, 1.0, 2.0, 4.0, 6.0, 9.0, 12.0}) {
+    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180, axis)) * kQ;
+    const double dp = eval(L, q, kT).dp;
+    EXPECT_GT(dp, prev) << "rotation offset " << deg << " deg";
+    prev = dp;
+  }
+  // Far away: nothing within r, e = 1 for every visible point.
+  EXPECT_DOUBLE_EQ(eval(L, kQ, kT + Eigen::Vector3d(1, 0, 0)).dp, 1.0);
+}
+
+TEST_P(EveryStructure, EmptySceneGivesDistanceOneForEveryParticle) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  for (Variant v : {Variant::Point, Variant::Color, Variant::Fused}) {
+    Likelihood L(v, settings());
+    L.set_model(model);
+    L.prepare(sdk::PointCloud{});
+    sdk::ParticleSet ps = one_particle(kQ, kT);
+    sdk::LikelihoodModel::Result r;
+    L.evaluate(ps, r);
+    ASSERT_EQ(r.distance.size(), 1u);
+    EXPECT_FLOAT_EQ(r.distance[0], 1.0f);
+    EXPECT_FLOAT_EQ(r.log_likelihood[0], -1.0f / L.settings().sigma);
+    EXPECT_GT(r.point_evaluations, 0u);  // visible points still count (camera at the origin)
+  }
+}
+
+TEST_P(EveryStructure, AllNaNSceneAndNaNParticleDoNotCrash) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  Likelihood L(Variant::Fused, settings());
+  L.set_model(model);
+  sdk::PointCloud s;
+  s.xyz.assign(30, std::numeric_limits<float>::quiet_NaN());
+  L.prepare(s);
+  EXPECT_EQ(L.scene_points(), 0u);
+  EXPECT_DOUBLE_EQ(eval(L, kQ, kT).df, 1.0);
+  L.prepare(scene_from(model, kQ, kT));
+  sdk::ParticleSet ps = one_particle(kQ, kT);
+  ps.t[0] = std::numeric_limits<float>::quiet_NaN();
+  sdk::LikelihoodModel::Result r;
+  L.evaluate(ps, r);
+  EXPECT_FLOAT_EQ(r.distance[0], 1.0f);
+}
+
+TEST_P(EveryStructure, VisibilityDropsBackFacingModelPoints) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  std::size_t top = 0;
+  for (std::size_t i = 0; i < model.surface.size(); ++i) top += model.surface.normal[3 * i + 2] > 0.5f;
+  Likelihood L(Variant::Point, settings());
+  L.set_model(model);
+  sdk::PointCloud scene = scene_from(model, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero());
+  scene.viewpoints = {{0.f, 0.f, 2.f}};  // straight above: only the top face faces it
+  L.prepare(scene);
+  const auto d = eval(L, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero());
+  EXPECT_EQ(static_cast<std::size_t>(d.visible), top);
+  // Turned upside down, the top face looks away and the bottom face is seen instead.
+  const auto flipped =
+      eval(L, Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
+           Eigen::Vector3d::Zero());
+  EXPECT_EQ(static_cast<std::size_t>(flipped.visible), top);
+  EXPECT_NEAR(flipped.dp, 0.0, 1e-5);  // the box is symmetric under this flip
+}
+
+TEST_P(EveryStructure, ColorDistanceIsZeroForIdenticalColoursAndLargerWhenRecoloured) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  Likelihood L(Variant::Color, settings());
+  L.set_model(model);
+  sdk::PointCloud scene = scene_from(model, kQ, kT);
+  L.prepare(scene);
+  const auto same = eval(L, kQ, kT);
+  EXPECT_GT(same.matched, 100);
+  EXPECT_NEAR(same.dc, 0.0, 1e-6);
+  // Recolour half of the scene points to grey, then all of them.
+  sdk::PointCloud half = scene, grey = scene;
+  for (std::size_t i = 0; i < scene.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      grey.rgb[3 * i + k] = 128;
+      if (i % 2 == 0) half.rgb[3 * i + k] = 128;
+    }
+  L.prepare(half);
+  const double dc_half = eval(L, kQ, kT).dc;
+  L.prepare(grey);
+  const double dc_grey = eval(L, kQ, kT).dc;
+  EXPECT_GT(dc_half, 0.2);
+  EXPECT_GT(dc_grey, dc_half);
+  EXPECT_LE(dc_grey, 1.0);
+}
+
+TEST_P(EveryStructure, FusedInterpolatesBetweenPointAndColourTerms) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  sdk::PointCloud scene = scene_from(model, kQ, kT);
+  for (std::size_t i = 0; i < scene.size(); i += 3) scene.rgb[3 * i] = 0;  // some colour error
+  const Eigen::Vector3d off = kT + Eigen::Vector3d(0.003, 0.002, 0.0);
+  Likelihood P(Variant::Point, settings()), C(Variant::Color, settings());
+  P.set_model(model);
+  C.set_model(model);
+  P.prepare(scene);
+  C.prepare(scene);
+  const double dp = eval(P, kQ, off).dp, dc = eval(C, kQ, off).dc;
+  EXPECT_GT(dp, 0.01);
+  EXPECT_GT(dc, 0.01);
+  for (double a : {0.0, 0.25, 0.7, 1.0}) {
+    Settings s = settings();
+    s.alpha_c = a;
+    Likelihood F(Variant::Fused, s);
+    F.set_model(model);
+    F.prepare(scene);
+    EXPECT_NEAR(eval(F, kQ, off).df, (1 - a) * dp + a * dc, 1e-6) << "alpha_c " << a;
+    F.set_alpha_c(0.5);
+    EXPECT_NEAR(eval(F, kQ, off).df, 0.5 * dp + 0.5 * dc, 1e-6);
+  }
+}
+
+TEST_P(EveryStructure, EvaluateIsDeterministicWhateverTheThreadCount) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const sdk::PointCloud scene = scene_from(model, kQ, kT);
+  sdk::ParticleSet ps;
+  ps.resize(300);
+  std::mt19937 rng(3);
+  std::normal_distribution<float> g(0.f, 1.f);
+  for (int i = 0; i < 300; ++i) {
+    for (int k = 0; k < 3; ++k) ps.t[3 * i + k] = static_cast<float>(kT[k]) + 0.01f * g(rng);
+    ps.q[4 * i] = static_cast<float>(kQ.x()) + 0.03f * g(rng);
+    ps.q[4 * i + 1] = static_cast<float>(kQ.y()) + 0.03f * g(rng);
+    ps.q[4 * i + 2] = static_cast<float>(kQ.z()) + 0.03f * g(rng);
+    ps.q[4 * i + 3] = static_cast<float>(kQ.w());
+  }
+  std::vector<sdk::LikelihoodModel::Result> res(3);
+  for (int th = 1; th <= 3; ++th) {
+    Settings s = settings();
+    s.threads = th;
+    Likelihood L(Variant::Fused, s);
+    L.set_model(model);
+    L.prepare(scene);
+    L.evaluate(ps, res[th - 1]);
+  }
+  for (int th = 1; th < 3; ++th) {
+    EXPECT_EQ(res[th].distance, res[0].distance);
+    EXPECT_EQ(res[th].log_likelihood, res[0].log_likelihood);
+    EXPECT_EQ(res[th].point_evaluations, res[0].point_evaluations);
+  }
+}
+
+TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 4; ++trial) {
+    const float r = trial < 2 ? 0.01f : 0.05f;
+    std::uniform_real_distribution<float> u(-0.2f, 0.3f);
+    std::vector<float> xyz;
+    const int n = 2000 + 3000 * trial;
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < 3; ++k) xyz.push_back(trial % 2 ? std::round(u(rng) * 200) / 200 : u(rng));
+    xyz[3 * 5] = std::numeric_limits<float>::quiet_NaN();               // ignored
+    for (int k = 0; k < 3; ++k) xyz[3 * 9 + k] = xyz[3 * 8 + k];         // a duplicate: tie
+    tpsc::lik::DenseGrid dg;
+    tpsc::lik::HashGrid hg;
+    const tpsc::lik::SortedCells* grid;
+    if (GetParam() == Structure::Dense) {
+      dg.build(xyz.data(), static_cast<std::size_t>(n), r);
+      grid = &dg;
+    } else {
+      hg.build(xyz.data(), static_cast<std::size_t>(n), r);
+      grid = &hg;
+    }
+    std::uniform_real_distribution<float> uq(-0.3f, 0.4f);  // some queries outside the bbox
+    int found = 0;
+    for (int i = 0; i < 4000; ++i) {
+      float q[3] = {uq(rng), uq(rng), uq(rng)};
+      if (i < 100)
+        for (int k = 0; k < 3; ++k) q[k] = xyz[3 * (8 + i % 2) + k] + (i % 4 == 0 ? 0.f : 0.001f);
+      float d_ref, d_got;
+      const int ref = tpsc::lik::brute_force_nearest(xyz.data(), static_cast<std::size_t>(n), r,
+                                                    q[0], q[1], q[2], d_ref);
+      const int slot = GetParam() == Structure::Dense ? dg.nearest(q[0], q[1], q[2], d_got)
+                                                      : hg.nearest(q[0], q[1], q[2], d_got);
+      const int got = slot < 0 ? -1 : static_cast<int>(grid->points()[slot].index);
+      ASSERT_EQ(got, ref) << "trial " << trial << " query " << i;
+      if (ref >= 0) {
+        EXPECT_EQ(d_got, d_ref);
+        ++found;
+      }
+    }
+    EXPECT_GT(found, 150);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Structures, EveryStructure,
+                         ::testing::Values(Structure::Dense, Structure::Hash),
+                         [](const auto& info) { return std::string(tpsc::lik::to_string(info.param)); });
+
+TEST(HueSaturationBins, FollowTheDocumentedFormula) {
+  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 0, 8, 8), 0 * 8 + 7);      // red: h 0, s 1
+  EXPECT_EQ(tpsc::lik::hs_bin(0, 255, 0, 8, 8), 2 * 8 + 7);      // green: h 120 -> bin 2
+  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 255, 8, 8), 5 * 8 + 7);      // blue: h 240 -> bin 5
+  EXPECT_EQ(tpsc::lik::hs_bin(255, 255, 255, 8, 8), 0);          // white: h 0, s 0
+  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 0, 8, 8), 0);                // black
+  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 1, 8, 8), 7 * 8 + 7);      // h just below 360
+  EXPECT_EQ(tpsc::lik::hs_bin(128, 64, 64, 8, 8), 0 * 8 + 4);    // s = 0.5 -> lower edge inclusive
+}
+
+TEST(LikelihoodSettings, RejectBadValuesWithAClearMessage) {
+  Settings s;
+  s.radius = 0;
+  EXPECT_THROW(Likelihood(Variant::Point, s), std::invalid_argument);
+  EXPECT_THROW(tpsc::lik::parse_structure("octree"), std::invalid_argument);
+}
+
+}  // namespace
