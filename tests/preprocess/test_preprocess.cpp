@@ -1,0 +1,222 @@
+// Behaviour of the preprocessing algorithms (method.md §8), with real PCL for the PCL variants.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "tpsc/preprocess/preprocess.h"
+#include "tpsc/preprocess/test_scene.h"
+
+namespace {
+
+namespace sdk = tpsc::sdk;
+namespace pre = tpsc::pre;
+const float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+sdk::Camera camera_at(const Eigen::Vector3d& eye, const Eigen::Quaterniond& q) {
+  sdk::Camera c;
+  c.world_from_camera.t = {eye.x(), eye.y(), eye.z()};
+  c.world_from_camera.q = {q.x(), q.y(), q.z(), q.w()};
+  return c;
+}
+
+void push(sdk::PointCloud& c, float x, float y, float z, std::uint8_t s = 0) {
+  c.xyz.insert(c.xyz.end(), {x, y, z});
+  c.rgb.insert(c.rgb.end(), {10, 20, 30});
+  c.sensor.push_back(s);
+}
+
+TEST(Fuse, PutsAPointSeenByTwoCamerasAtTheSameWorldPosition) {
+  const Eigen::Vector3d W(0.1, -0.2, 0.05);
+  const Eigen::Vector3d e0(1.0, 0.2, 0.8), e1(-0.7, 0.9, 1.1);
+  const Eigen::Quaterniond q0(Eigen::AngleAxisd(2.0, Eigen::Vector3d(0.1, 1, 0.3).normalized()));
+  const Eigen::Quaterniond q1(Eigen::AngleAxisd(-1.2, Eigen::Vector3d(1, 0.2, -0.4).normalized()));
+  sdk::RgbdFrame f;
+  f.cameras = {camera_at(e0, q0), camera_at(e1, q1)};
+  f.views.resize(2);
+  const Eigen::Vector3d p0 = q0.inverse() * (W - e0), p1 = q1.inverse() * (W - e1);
+  push(f.views[0], kNaN, kNaN, kNaN);  // an invalid pixel: dropped
+  push(f.views[0], float(p0.x()), float(p0.y()), float(p0.z()));
+  push(f.views[1], float(p1.x()), float(p1.y()), float(p1.z()));
+  sdk::PointCloud out;
+  pre::fuse(f, out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out.frame_id, "world");
+  for (int i = 0; i < 2; ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(out.xyz[3 * i + k], W[k], 1e-5) << i << " " << k;
+  EXPECT_EQ(out.sensor, (std::vector<std::uint8_t>{0, 1}));
+  ASSERT_EQ(out.viewpoints.size(), 2u);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(out.viewpoints[0][k], e0[k], 1e-6);
+    EXPECT_NEAR(out.viewpoints[1][k], e1[k], 1e-6);
+  }
+  EXPECT_EQ(out.rgb[3], 10);
+}
+
+TEST(Crop, KeepsPointsWithinTheRadiusAndDropsTheRestAndNonFinite) {
+  sdk::PointCloud c;
+  push(c, 0.f, 0.f, 0.f, 0);
+  push(c, 0.24f, 0.f, 0.f, 1);
+  push(c, 0.f, 0.26f, 0.f, 2);
+  push(c, kNaN, 0.f, 0.f, 0);
+  push(c, std::numeric_limits<float>::infinity(), 0.f, 0.f, 0);
+  push(c, 0.1f, 0.1f, 0.1f, 1);
+  c.viewpoints = {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}};
+  sdk::PointCloud out;
+  const float center[3] = {0.f, 0.f, 0.f};
+  pre::crop_sphere(c, center, 0.25f, out);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_FLOAT_EQ(out.xyz[3], 0.24f);
+  EXPECT_EQ(out.sensor, (std::vector<std::uint8_t>{0, 1, 1}));
+  EXPECT_EQ(out.viewpoints.size(), 3u);
+  EXPECT_EQ(out.rgb.size(), 9u);
+  // No centre: every finite point passes.
+  pre::crop_sphere(c, nullptr, 0.25f, out);
+  EXPECT_EQ(out.size(), 4u);
+}
+
+TEST(VoxelGrid, AveragesEachVoxelAndKeepsColoursNormalsAndSensor) {
+  sdk::PointCloud c;
+  push(c, 0.001f, 0.001f, 0.001f, 2);
+  push(c, 0.003f, 0.003f, 0.003f, 1);
+  push(c, 0.021f, 0.001f, 0.001f, 1);
+  c.rgb = {0, 100, 200, 10, 110, 210, 7, 7, 7};
+  c.normal = {0, 0, 1, 0, 1, 0, 1, 0, 0};
+  sdk::PointCloud out;
+  pre::voxel_grid(c, 0.01f, out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_NEAR(out.xyz[0], 0.002f, 1e-6);
+  EXPECT_EQ(out.rgb[0], 5);
+  EXPECT_EQ(out.rgb[2], 205);
+  EXPECT_NEAR(out.normal[1], std::sqrt(0.5f), 1e-6);
+  EXPECT_NEAR(out.normal[2], std::sqrt(0.5f), 1e-6);
+  EXPECT_EQ(out.sensor, (std::vector<std::uint8_t>{2, 1}));  // first point's sensor
+  EXPECT_NEAR(out.xyz[3], 0.021f, 1e-6);
+}
+
+TEST(VoxelGrid, OwnHashAndPclGiveOnePointPerOccupiedVoxel) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 0.1f);
+  sdk::PointCloud c;
+  for (int i = 0; i < 5000; ++i) push(c, u(rng), u(rng), u(rng));
+  sdk::PointCloud a, b;
+  pre::voxel_grid(c, 0.01f, a);
+  pre::voxel_grid_pcl(c, 0.01f, b);
+  EXPECT_GT(a.size(), 900u);
+  EXPECT_LE(a.size(), 1000u);
+  // PCL's grid is anchored at its own origin: counts agree to within a few percent.
+  EXPECT_NEAR(double(b.size()), double(a.size()), 0.05 * a.size());
+}
+
+// A plane z = 0 seen from above (sensor 0) for x < 0 and from below (sensor 1) for x >= 0.
+sdk::PointCloud two_sided_plane() {
+  sdk::PointCloud c;
+  c.viewpoints = {{0.f, 0.f, 1.f}, {0.f, 0.f, -1.f}};
+  std::mt19937 rng(2);
+  std::normal_distribution<float> noise(0.f, 0.0003f);
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j) {
+      const float x = -0.15f + i * 0.005f, y = -0.15f + j * 0.005f;
+      push(c, x, y, noise(rng), x < 0 ? 0 : 1);
+    }
+  return c;
+}
+
+void expect_normals_towards_sensor(const sdk::PointCloud& c) {
+  ASSERT_TRUE(c.has_normals());
+  ASSERT_GT(c.size(), 3000u);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const float want = c.sensor[i] == 0 ? 1.f : -1.f;
+    ASSERT_GT(c.normal[3 * i + 2] * want, 0.95f) << "point " << i;
+  }
+}
+
+TEST(Normals, OwnGridNormalsPointTowardsTheSensorThatSawThePoint) {
+  sdk::PointCloud c = two_sided_plane();
+  pre::normals_grid(c, pre::NormalOptions{});
+  expect_normals_towards_sensor(c);
+  sdk::PointCloud k = two_sided_plane();
+  pre::NormalOptions o;
+  o.k = 10;
+  pre::normals_grid(k, o);
+  expect_normals_towards_sensor(k);
+}
+
+TEST(Normals, PclNormalsPointTowardsTheSensorThatSawThePoint) {
+  sdk::PointCloud c = two_sided_plane();
+  pre::normals_pcl(c, pre::NormalOptions{});
+  expect_normals_towards_sensor(c);
+}
+
+TEST(Normals, IsolatedPointsWithoutNeighboursAreDropped) {
+  sdk::PointCloud c = two_sided_plane();
+  push(c, 5.f, 5.f, 5.f);
+  const std::size_t n = c.size();
+  pre::normals_grid(c, pre::NormalOptions{});
+  EXPECT_EQ(c.size(), n - 1);
+}
+
+TEST(Mls, SmoothsAPlaneAndOrientsItsNormals) {
+  sdk::PointCloud c = two_sided_plane(), out;
+  pre::mls(c, 0.02f, 2, out);
+  expect_normals_towards_sensor(out);
+  double rms = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) rms += out.xyz[3 * i + 2] * out.xyz[3 * i + 2];
+  EXPECT_LT(std::sqrt(rms / out.size()), 0.0002);  // noise was 0.3 mm
+}
+
+TEST(Preprocessing, EmptyAndAllNaNCloudsDoNotCrash) {
+  sdk::PointCloud nan;
+  for (int i = 0; i < 10; ++i) push(nan, kNaN, kNaN, kNaN);
+  for (const sdk::PointCloud& in : {sdk::PointCloud{}, nan}) {
+    sdk::PointCloud out;
+    const float center[3] = {0, 0, 0};
+    pre::crop_sphere(in, center, 0.25f, out);
+    EXPECT_TRUE(out.empty());
+    pre::voxel_grid(in, 0.005f, out);
+    EXPECT_TRUE(out.empty());
+    pre::voxel_grid_pcl(in, 0.005f, out);
+    EXPECT_TRUE(out.empty());
+    sdk::PointCloud a = in, b = in;
+    pre::normals_grid(a, pre::NormalOptions{});
+    EXPECT_TRUE(a.empty());
+    pre::normals_pcl(b, pre::NormalOptions{});
+    EXPECT_TRUE(b.empty());
+    pre::mls(in, 0.02f, 2, out);
+    EXPECT_TRUE(out.empty());
+  }
+  sdk::RgbdFrame f;
+  sdk::PointCloud out;
+  pre::fuse(f, out);
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(Preprocessing, ChainOnTheTestSceneGivesOrientedNormalsAroundTheObject) {
+  tpsc::pre::testing::BoxScene sc;
+  sc.width = 256;
+  sc.height = 212;
+  sc.cameras = 3;
+  const sdk::RgbdFrame f = tpsc::pre::testing::render(sc);
+  sdk::PointCloud fused, crop, vox;
+  pre::fuse(f, fused);
+  EXPECT_GT(fused.size(), 50000u);
+  const float c[3] = {0.f, 0.f, 0.035f};
+  pre::crop_sphere(fused, c, 0.25f, crop);
+  pre::voxel_grid(crop, 0.005f, vox);
+  pre::normals_grid(vox, pre::NormalOptions{});
+  ASSERT_GT(vox.size(), 1000u);
+  // Table points (z ~ 0, away from the box) have normals up (every camera is above the table).
+  int table = 0;
+  for (std::size_t i = 0; i < vox.size(); ++i) {
+    const float* p = &vox.xyz[3 * i];
+    if (std::fabs(p[2]) < 1e-3f && std::hypot(p[0], p[1]) > 0.15f) {
+      EXPECT_GT(vox.normal[3 * i + 2], 0.9f);
+      ++table;
+    }
+  }
+  EXPECT_GT(table, 100);
+}
+
+}  // namespace
