@@ -102,7 +102,7 @@ sdk::Pose Trajectory::pose(int frame) const {
   const int n2 = frames_ - split_;
   const double tau = n2 > 1 ? static_cast<double>(frame - split_) / (n2 - 1) : 0.0;
   const double phi = quintic(tau);
-  const Vector3d p(end.x() + 0.10 * std::sin(2 * kPi * phi),
+  const Vector3d p(end.x() + 0.08 * std::sin(2 * kPi * phi),
                    end.y() + 0.05 * (1 - std::cos(2 * kPi * phi)), rest_z_);
   const double yaw = yaw_end + 0.9 * phi;
   return make_pose(p, rz(yaw) * rest);
