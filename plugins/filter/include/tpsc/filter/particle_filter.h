@@ -72,7 +72,7 @@ struct FilterOptions {
   double init_spread_r = 0.03;
   // Tracking state: best likelihood (exp(-D^2/sigma) of the best particle) and ESS (fraction
   // of K) thresholds.
-  double degraded_likelihood = 1e-6;
+  double degraded_likelihood = 1e-8;
   double lost_likelihood = 1e-20;
   double degraded_ess = 0.0;
   double lost_ess = 0.0;
