@@ -39,7 +39,9 @@ TEST(CudaPlugin, RegistersTheGpuComponentsWithTheCpuFilterParameters) {
   for (const auto& k : kc) EXPECT_TRUE(kg.count(k)) << "missing parameter " << k;
   EXPECT_TRUE(kg.count("fallback"));
   for (const auto& p : gpu->params)
-    if (p.key == "likelihood") EXPECT_EQ(p.component_kind, "cuda_likelihood");
+    if (p.key == "likelihood") {
+      EXPECT_EQ(p.component_kind, "cuda_likelihood");
+    }
   ASSERT_EQ(gpu->inputs.size(), cpu->inputs.size());
   for (std::size_t i = 0; i < gpu->inputs.size(); ++i) {
     EXPECT_EQ(gpu->inputs[i].name, cpu->inputs[i].name);
@@ -83,9 +85,10 @@ TEST(CudaPlugin, WithoutGpuConfigureFailsClearlyElseRunsOnTheGpu) {
 
 TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
   auto c = fw::create_component(registry(), "tpsc.cuda.particle_filter",
-                                "{particles: 300, fallback: cpu, seed: 3, "
+                                "{particles: 300, fallback: cpu, "
                                 "likelihood: {type: tpsc.cuda.likelihood.fused, "
-                                "params: {alpha_c: 0.2}}}");
+                                "params: {alpha_c: 0.2}}}",
+                                3);
   auto node = std::dynamic_pointer_cast<sdk::Node>(c);
   ASSERT_TRUE(node);
   auto model = std::make_shared<const sdk::ObjectModel>(test::box_model());
