@@ -1,0 +1,634 @@
+#include "tpsc/primitives/detector.h"
+
+#include <pcl/console/print.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "tpsc/sdk/pcl_interop.h"
+
+namespace tpsc::primitives {
+namespace {
+
+using sdk::PclCloud;
+using sdk::PclPoint;
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+sdk::Vec3 v3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+Eigen::Vector3d pt(const PclCloud& c, std::uint32_t i) {
+  const PclPoint& p = c[i];
+  return Eigen::Vector3d(p.x, p.y, p.z);
+}
+Eigen::Vector3d nrm(const PclCloud& c, std::uint32_t i) {
+  const PclPoint& p = c[i];
+  return Eigen::Vector3d(p.normal_x, p.normal_y, p.normal_z);
+}
+
+// PCL prints an error for every failed segmentation; silence it around our calls.
+struct QuietPcl {
+  pcl::console::VERBOSITY_LEVEL old = pcl::console::getVerbosityLevel();
+  QuietPcl() { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); }
+  ~QuietPcl() { pcl::console::setVerbosityLevel(old); }
+};
+
+// Least squares plane (PCA) of points `idx`: normal (unit), centroid.
+bool pca_plane(const PclCloud& c, const std::vector<std::uint32_t>& idx, Eigen::Vector3d& n,
+               Eigen::Vector3d& centroid) {
+  if (idx.size() < 3) return false;
+  centroid.setZero();
+  for (auto i : idx) centroid += pt(c, i);
+  centroid /= static_cast<double>(idx.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (auto i : idx) {
+    const Eigen::Vector3d d = pt(c, i) - centroid;
+    cov += d * d.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  if (es.info() != Eigen::Success) return false;
+  n = es.eigenvectors().col(0);
+  return n.allFinite() && n.norm() > 0.5;
+}
+
+// Points of `pool` within `thr` of plane (n, d) whose normals (if any) are within `cos_ang`.
+void plane_inliers(const PclCloud& c, bool normals, const std::vector<std::uint32_t>& pool,
+                   const Eigen::Vector3d& n, double d, double thr, double cos_ang,
+                   std::vector<std::uint32_t>& out) {
+  out.clear();
+  for (auto i : pool) {
+    if (std::fabs(n.dot(pt(c, i)) + d) > thr) continue;
+    if (normals && std::fabs(n.dot(nrm(c, i))) < cos_ang) continue;
+    out.push_back(i);
+  }
+}
+
+// A bounded plane primitive from its inliers: refined normal, centre and in-plane extent.
+// `orient`: the normal is flipped to agree with it (zero: with the inliers' mean normal, or
+// towards `viewpoint`).
+bool make_plane(const PclCloud& c, bool normals, const std::vector<std::uint32_t>& inl,
+                const Eigen::Vector3d& orient, const Eigen::Vector3d& viewpoint,
+                sdk::Primitive& out) {
+  Eigen::Vector3d n, centroid;
+  if (!pca_plane(c, inl, n, centroid)) return false;
+  Eigen::Vector3d ref = orient;
+  if (ref.squaredNorm() == 0.0) {
+    if (normals) {
+      ref.setZero();
+      for (auto i : inl) ref += nrm(c, i);
+    }
+    if (ref.squaredNorm() < 1e-12) ref = viewpoint - centroid;
+  }
+  if (n.dot(ref) < 0) n = -n;
+  // In-plane principal axes of the inliers.
+  Eigen::Vector3d a = n.unitOrthogonal(), b = n.cross(a);
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  double rms2 = 0;
+  for (auto i : inl) {
+    const Eigen::Vector3d d = pt(c, i) - centroid;
+    const Eigen::Vector2d q(a.dot(d), b.dot(d));
+    cov += q * q.transpose();
+    rms2 += std::pow(n.dot(d), 2);
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+  const Eigen::Vector2d e = es.eigenvectors().col(1);  // largest spread first
+  Eigen::Vector3d u = (e.x() * a + e.y() * b).normalized();
+  if (u.x() + 1e-3 * u.y() < 0) u = -u;  // deterministic sign
+  const Eigen::Vector3d v = n.cross(u);
+  double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
+  for (auto i : inl) {
+    const Eigen::Vector3d d = pt(c, i) - centroid;
+    umin = std::min(umin, u.dot(d));
+    umax = std::max(umax, u.dot(d));
+    vmin = std::min(vmin, v.dot(d));
+    vmax = std::max(vmax, v.dot(d));
+  }
+  const Eigen::Vector3d centre = centroid + 0.5 * (umin + umax) * u + 0.5 * (vmin + vmax) * v;
+  out.kind = sdk::PrimitiveKind::Plane;
+  out.point = v3(centre);
+  out.direction = v3(n);
+  out.u = v3(u);
+  out.v = v3(v);
+  out.half_u = std::max(1e-4, 0.5 * (umax - umin));
+  out.half_v = std::max(1e-4, 0.5 * (vmax - vmin));
+  out.fit_rms = std::sqrt(rms2 / static_cast<double>(inl.size()));
+  out.inliers = static_cast<int>(inl.size());
+  out.inlier_indices = inl;
+  return true;
+}
+
+void cylinder_inliers(const PclCloud& c, bool normals, const std::vector<std::uint32_t>& pool,
+                      const Eigen::Vector3d& p0, const Eigen::Vector3d& a, double r, double thr,
+                      double cos_ang, std::vector<std::uint32_t>& out) {
+  out.clear();
+  for (auto i : pool) {
+    const Eigen::Vector3d d = pt(c, i) - p0;
+    const Eigen::Vector3d radial = d - d.dot(a) * a;
+    const double rho = radial.norm();
+    if (std::fabs(rho - r) > thr || rho < 1e-9) continue;
+    if (normals && std::fabs(nrm(c, i).dot(radial) / rho) < cos_ang) continue;
+    out.push_back(i);
+  }
+}
+
+// Refines a cylinder on its inliers: the axis is the direction the normals are orthogonal to
+// (smallest eigenvector of Σ n nᵀ), the axis point the least-squares intersection of the normal
+// lines, the radius the mean distance to the axis.
+bool refine_cylinder(const PclCloud& c, const std::vector<std::uint32_t>& inl, Eigen::Vector3d& p0,
+                     Eigen::Vector3d& a, double& r) {
+  if (inl.size() < 10) return false;
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (auto i : inl) {
+    const Eigen::Vector3d n = nrm(c, i);
+    S += n * n.transpose();
+    mean += pt(c, i);
+  }
+  mean /= static_cast<double>(inl.size());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+  if (es.info() != Eigen::Success) return false;
+  Eigen::Vector3d a1 = es.eigenvectors().col(0);
+  if (a1.dot(a) < 0) a1 = -a1;
+  // Σ (I − n nᵀ − a aᵀ)(x − p) = 0 in the plane ⟂ a; pin the axial coordinate to the mean.
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  const Eigen::Matrix3d Pa = Eigen::Matrix3d::Identity() - a1 * a1.transpose();
+  for (auto i : inl) {
+    Eigen::Vector3d n = Pa * nrm(c, i);
+    const double nn = n.norm();
+    if (nn < 1e-6) continue;
+    n /= nn;
+    const Eigen::Matrix3d Q = Pa - n * n.transpose();
+    M += Q;
+    rhs += Q * pt(c, i);
+  }
+  const double w = static_cast<double>(inl.size());
+  M += w * a1 * a1.transpose();
+  rhs += w * a1 * a1.dot(mean);
+  const Eigen::Vector3d x = M.ldlt().solve(rhs);
+  if (!x.allFinite() || !a1.allFinite()) return false;
+  double sum = 0;
+  for (auto i : inl) {
+    const Eigen::Vector3d d = pt(c, i) - x;
+    sum += (d - d.dot(a1) * a1).norm();
+  }
+  p0 = x;
+  a = a1;
+  r = sum / w;
+  return std::isfinite(r);
+}
+
+bool make_cylinder(const PclCloud& c, const std::vector<std::uint32_t>& inl,
+                   const Eigen::Vector3d& p0, const Eigen::Vector3d& a, double r,
+                   sdk::Primitive& p) {
+  if (inl.empty()) return false;
+  double hmin = 1e30, hmax = -1e30, rms2 = 0;
+  for (auto i : inl) {
+    const Eigen::Vector3d d = pt(c, i) - p0;
+    const double h = d.dot(a);
+    hmin = std::min(hmin, h);
+    hmax = std::max(hmax, h);
+    rms2 += std::pow((d - h * a).norm() - r, 2);
+  }
+  p = sdk::Primitive{};
+  p.kind = sdk::PrimitiveKind::Cylinder;
+  const double mid = 0.5 * (hmin + hmax);
+  p.point = v3(p0 + mid * a);
+  p.direction = v3(a);
+  p.radius = r;
+  p.h_min = hmin - mid;
+  p.h_max = hmax - mid;
+  p.u = v3(a.unitOrthogonal());
+  p.v = v3(a.cross(a.unitOrthogonal()));
+  p.fit_rms = std::sqrt(rms2 / static_cast<double>(inl.size()));
+  p.inliers = static_cast<int>(inl.size());
+  p.inlier_indices = inl;
+  return true;
+}
+
+}  // namespace
+
+bool fit_plane(const std::vector<float>& xyz, const std::vector<std::uint32_t>& indices,
+               std::array<double, 3>& normal, std::array<double, 3>& centroid, double& rms) {
+  if (indices.size() < 3) return false;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  auto P = [&](std::uint32_t i) {
+    return Eigen::Vector3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  };
+  for (auto i : indices) c += P(i);
+  c /= static_cast<double>(indices.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (auto i : indices) cov += (P(i) - c) * (P(i) - c).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  if (es.info() != Eigen::Success) return false;
+  const Eigen::Vector3d n = es.eigenvectors().col(0);
+  rms = std::sqrt(std::max(0.0, es.eigenvalues()[0]) / static_cast<double>(indices.size()));
+  normal = v3(n);
+  centroid = v3(c);
+  return n.allFinite();
+}
+
+struct PrimitiveDetector::Impl {
+  PclCloud::Ptr cloud{new PclCloud};
+  PclCloud::Ptr sub{new PclCloud};
+  pcl::search::KdTree<PclPoint>::Ptr tree{new pcl::search::KdTree<PclPoint>};
+  std::vector<std::uint32_t> valid, region, pool, inl, inl2;
+  std::vector<int> sub_map;
+
+  // Copies at most `max_points` of `from` (evenly strided) into `sub`, remembering the mapping.
+  void subsample(const std::vector<std::uint32_t>& from, int max_points) {
+    sub->clear();
+    sub_map.clear();
+    const std::size_t n = from.size();
+    const std::size_t m =
+        std::min<std::size_t>(n, static_cast<std::size_t>(std::max(1, max_points)));
+    sub->reserve(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t i = (k * n) / m;
+      sub->push_back((*cloud)[from[i]]);
+      sub_map.push_back(static_cast<int>(from[i]));
+    }
+    sub->width = static_cast<std::uint32_t>(sub->size());
+    sub->height = 1;
+  }
+
+  // Normal-aided RANSAC on `sub` (method "fast"): a plane hypothesis is one point and its normal,
+  // a cylinder hypothesis two points with normals; scoring uses dot products only.
+  bool fast_plane(double thr, double cos_ang, int iterations, std::mt19937& rng,
+                  Eigen::Vector3d& n_best, double& d_best, const Eigen::Vector3f* axis = nullptr,
+                  double cos_axis = 0.0) {
+    const int m = static_cast<int>(sub->size());
+    if (m < 10) return false;
+    std::uniform_int_distribution<int> pick(0, m - 1);
+    int best = 0;
+    const float t = static_cast<float>(thr), ca = static_cast<float>(cos_ang);
+    for (int it = 0; it < iterations; ++it) {
+      const PclPoint& s = (*sub)[static_cast<std::size_t>(pick(rng))];
+      const Eigen::Vector3f n(s.normal_x, s.normal_y, s.normal_z);
+      if (axis && std::fabs(n.dot(*axis)) < cos_axis) continue;
+      const float d = -n.dot(s.getVector3fMap());
+      int count = 0;
+      for (const PclPoint& q : *sub) {
+        const float e = n.x() * q.x + n.y() * q.y + n.z() * q.z + d;
+        const float cn = n.x() * q.normal_x + n.y() * q.normal_y + n.z() * q.normal_z;
+        count += (e < t && e > -t && (cn > ca || cn < -ca));
+      }
+      if (count > best) {
+        best = count;
+        n_best = n.cast<double>();
+        d_best = d;
+      }
+    }
+    return best >= 3;
+  }
+
+  bool fast_cylinder(const DetectorOptions& o, double cos_ang, std::mt19937& rng,
+                     Eigen::Vector3d& p_best, Eigen::Vector3d& a_best, double& r_best) {
+    const int m = static_cast<int>(sub->size());
+    if (m < 10) return false;
+    std::uniform_int_distribution<int> pick(0, m - 1);
+    int best = 0;
+    const float t = static_cast<float>(o.distance_threshold), ca = static_cast<float>(cos_ang);
+    const float sr2 = static_cast<float>(o.sample_radius * o.sample_radius);
+    for (int it = 0; it < o.max_iterations; ++it) {
+      const PclPoint& s1 = (*sub)[static_cast<std::size_t>(pick(rng))];
+      // The second sample near the first (same surface more likely), when sample_radius > 0.
+      const PclPoint* s2 = nullptr;
+      for (int tries = 0; tries < 8 && !s2; ++tries) {
+        const PclPoint& q = (*sub)[static_cast<std::size_t>(pick(rng))];
+        if (&q == &s1) continue;
+        if (sr2 > 0 && (q.getVector3fMap() - s1.getVector3fMap()).squaredNorm() > 4 * sr2) continue;
+        s2 = &q;
+      }
+      if (!s2) continue;
+      const Eigen::Vector3f p1 = s1.getVector3fMap(), p2 = s2->getVector3fMap();
+      const Eigen::Vector3f n1(s1.normal_x, s1.normal_y, s1.normal_z);
+      const Eigen::Vector3f n2(s2->normal_x, s2->normal_y, s2->normal_z);
+      Eigen::Vector3f a = n1.cross(n2);
+      if (a.norm() < 0.05f) continue;  // normals nearly parallel: no axis
+      a.normalize();
+      // Closest points of the normal lines p1 + s n1, p2 + u n2.
+      const Eigen::Vector3f w0 = p1 - p2;
+      const float b = n1.dot(n2), dd = n1.dot(w0), e = n2.dot(w0);
+      const float den = 1.f - b * b;
+      if (den < 1e-6f) continue;
+      const float sc = (b * e - dd) / den, uc = (e - b * dd) / den;
+      const Eigen::Vector3f centre = 0.5f * ((p1 + sc * n1) + (p2 + uc * n2));
+      const Eigen::Vector3f r1v = (p1 - centre) - (p1 - centre).dot(a) * a;
+      const float r = r1v.norm();
+      if (r < o.radius_min || r > o.radius_max) continue;
+      int count = 0;
+      for (const PclPoint& q : *sub) {
+        const Eigen::Vector3f d = q.getVector3fMap() - centre;
+        const Eigen::Vector3f radial = d - d.dot(a) * a;
+        const float rho = radial.norm();
+        const float cn =
+            q.normal_x * radial.x() + q.normal_y * radial.y() + q.normal_z * radial.z();
+        count += (std::fabs(rho - r) < t && std::fabs(cn) > ca * rho);
+      }
+      if (count > best) {
+        best = count;
+        p_best = centre.cast<double>();
+        a_best = a.cast<double>();
+        r_best = r;
+      }
+    }
+    return best >= 3;
+  }
+
+  // One RANSAC run on `sub`; false when nothing was found.
+  bool ransac(int model, bool normals, const DetectorOptions& o, double thr, int iterations,
+              const Eigen::Vector3f* axis, double eps_angle, Eigen::VectorXf& coef) {
+    if (sub->size() < 10) return false;
+    QuietPcl quiet;
+    pcl::PointIndices inliers;
+    pcl::ModelCoefficients mc;
+    const bool local = o.sample_radius > 0 && model != pcl::SACMODEL_NORMAL_PARALLEL_PLANE &&
+                       model != pcl::SACMODEL_PERPENDICULAR_PLANE;
+    if (local) tree->setInputCloud(sub);
+    if (normals) {
+      pcl::SACSegmentationFromNormals<PclPoint, PclPoint> seg;
+      seg.setModelType(model);
+      seg.setMethodType(pcl::SAC_RANSAC);
+      seg.setDistanceThreshold(thr);
+      seg.setNormalDistanceWeight(o.normal_distance_weight);
+      seg.setMaxIterations(iterations);
+      seg.setProbability(o.probability);
+      seg.setOptimizeCoefficients(model == pcl::SACMODEL_CYLINDER);
+      if (model == pcl::SACMODEL_CYLINDER) seg.setRadiusLimits(o.radius_min, o.radius_max);
+      if (axis) {
+        seg.setAxis(*axis);
+        seg.setEpsAngle(eps_angle);
+      }
+      if (local) seg.setSamplesMaxDist(o.sample_radius, tree);
+      seg.setInputCloud(sub);
+      seg.setInputNormals(sub);
+      seg.segment(inliers, mc);
+    } else {
+      pcl::SACSegmentation<PclPoint> seg;
+      seg.setModelType(model);
+      seg.setMethodType(pcl::SAC_RANSAC);
+      seg.setDistanceThreshold(thr);
+      seg.setMaxIterations(iterations);
+      seg.setProbability(o.probability);
+      seg.setOptimizeCoefficients(false);
+      if (axis) {
+        seg.setAxis(*axis);
+        seg.setEpsAngle(eps_angle);
+      }
+      if (local) seg.setSamplesMaxDist(o.sample_radius, tree);
+      seg.setInputCloud(sub);
+      seg.segment(inliers, mc);
+    }
+    if (inliers.indices.empty() || mc.values.empty()) return false;
+    coef = Eigen::Map<const Eigen::VectorXf>(mc.values.data(),
+                                             static_cast<Eigen::Index>(mc.values.size()));
+    return coef.allFinite();
+  }
+};
+
+PrimitiveDetector::PrimitiveDetector(DetectorOptions options)
+    : options_(std::move(options)), impl_(std::make_unique<Impl>()) {}
+PrimitiveDetector::~PrimitiveDetector() = default;
+
+sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
+                                            const std::array<double, 3>* centre, int frame) {
+  const auto t0 = Clock::now();
+  const DetectorOptions& o = options_;
+  Impl& im = *impl_;
+  stats_ = DetectorStats{};
+  sdk::PrimitiveSet out;
+  out.frame_id = cloud.frame_id;
+  out.stamp = cloud.stamp;
+
+  const bool normals = cloud.has_normals();
+  sdk::to_pcl(cloud, *im.cloud);
+  for (auto& p : *im.cloud)
+    p.curvature = 0.f;  // to_pcl keeps the sensor index there; PCL's
+                        // normal models read it as curvature
+  const PclCloud& c = *im.cloud;
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  if (!cloud.viewpoints.empty()) {
+    for (const auto& vp : cloud.viewpoints) viewpoint += Eigen::Vector3d(vp[0], vp[1], vp[2]);
+    viewpoint /= static_cast<double>(cloud.viewpoints.size());
+  }
+  im.valid.clear();
+  for (std::uint32_t i = 0; i < c.size(); ++i) {
+    const PclPoint& p = c[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
+    if (normals &&
+        !(std::isfinite(p.normal_x) && std::isfinite(p.normal_y) && std::isfinite(p.normal_z)))
+      continue;
+    im.valid.push_back(i);
+  }
+  const double cos_ang = std::cos(o.max_normal_angle);
+  Eigen::Vector3d up(o.up[0], o.up[1], o.up[2]);
+  if (up.norm() > 1e-9)
+    up.normalize();
+  else
+    up.setZero();
+
+  // 1. The support plane: detected on the first frame, refreshed every support_refresh frames.
+  bool fresh_support = false;
+  std::vector<std::uint32_t> fresh;
+  if (o.support &&
+      (!support_ || (o.support_refresh > 0 && frame - support_frame_ >= o.support_refresh) ||
+       frame < support_frame_)) {
+    const auto ts = Clock::now();
+    stats_.support_refreshed = true;
+    im.subsample(im.valid, o.support_max_points);
+    Eigen::VectorXf coef;
+    const Eigen::Vector3f axis = up.cast<float>();
+    const bool have_up = up.squaredNorm() > 0;
+    int model = normals
+                    ? (have_up ? pcl::SACMODEL_NORMAL_PARALLEL_PLANE : pcl::SACMODEL_NORMAL_PLANE)
+                    : (have_up ? pcl::SACMODEL_PERPENDICULAR_PLANE : pcl::SACMODEL_PLANE);
+    ++stats_.attempts;
+    Eigen::Vector3d n;
+    double d = 0;
+    bool ok = false;
+    if (o.method == "fast" && normals) {
+      std::mt19937 rng(0x5u + static_cast<std::uint32_t>(frame));
+      ok = im.fast_plane(o.support_distance_threshold, cos_ang, o.support_iterations, rng, n, d,
+                         have_up ? &axis : nullptr, std::cos(o.support_max_tilt));
+    } else if (im.ransac(model, normals, o, o.support_distance_threshold, o.support_iterations,
+                         have_up ? &axis : nullptr, o.support_max_tilt, coef) &&
+               coef.size() >= 4 && coef.head<3>().norm() > 1e-9) {
+      const double nn = coef.head<3>().norm();
+      n = coef.head<3>().cast<double>() / nn;
+      d = coef[3] / nn;
+      ok = true;
+    }
+    if (ok) {
+      plane_inliers(c, normals, im.valid, n, d, o.support_distance_threshold, cos_ang, im.inl);
+      Eigen::Vector3d n2 = n, cen;
+      if (pca_plane(c, im.inl, n2, cen)) {
+        if (n2.dot(n) < 0) n2 = -n2;
+        plane_inliers(c, normals, im.valid, n2, -n2.dot(cen), o.support_distance_threshold, cos_ang,
+                      im.inl);
+      }
+      sdk::Primitive sp;
+      const bool tilt_ok = !have_up || std::fabs(n2.dot(up)) >= std::cos(o.support_max_tilt);
+      if (static_cast<int>(im.inl.size()) >= o.support_min_inliers && tilt_ok &&
+          make_plane(c, normals, im.inl, have_up ? up : Eigen::Vector3d::Zero(), viewpoint, sp)) {
+        sp.name = "support";
+        fresh = sp.inlier_indices;
+        sp.inlier_indices.clear();  // indices are only valid for this frame's cloud
+        support_ = std::move(sp);
+        support_frame_ = frame;
+        fresh_support = true;
+      }
+    }
+    stats_.ms_support = ms_since(ts);
+  }
+  if (support_) {
+    out.items.push_back(*support_);
+    if (fresh_support) out.items.back().inlier_indices = std::move(fresh);
+  }
+
+  // 2. The region around the predicted position, without the support's points (and below it).
+  im.region.clear();
+  Eigen::Vector3d cen = Eigen::Vector3d::Zero();
+  const bool limit = centre && o.region_radius > 0;
+  if (centre) cen = Eigen::Vector3d((*centre)[0], (*centre)[1], (*centre)[2]);
+  Eigen::Vector3d sn = Eigen::Vector3d::Zero();
+  double sd = 0;
+  if (support_) {
+    sn = Eigen::Vector3d(support_->direction[0], support_->direction[1], support_->direction[2]);
+    sd = -sn.dot(Eigen::Vector3d(support_->point[0], support_->point[1], support_->point[2]));
+  }
+  const double r2 = o.region_radius * o.region_radius;
+  for (auto i : im.valid) {
+    const Eigen::Vector3d p = pt(c, i);
+    if (limit && (p - cen).squaredNorm() > r2) continue;
+    if (support_ && sn.dot(p) + sd < o.support_distance_threshold) continue;
+    im.region.push_back(i);
+  }
+  stats_.region_points = static_cast<int>(im.region.size());
+
+  // 3. Iterative extraction: per round, the best plane and the best cylinder hypothesis of the
+  // subsample are scored on the whole remaining region; the one explaining more points wins
+  // (a plane strip on a cylinder loses to the cylinder, a cylinder on a flat face to the plane);
+  // a cylinder must explain cylinder_preference times the plane's points (rounded box edges).
+  im.pool = im.region;
+  int planes = 0, cylinders = 0;
+  bool try_planes = o.planes, try_cyl = o.cylinders && normals;
+  const bool fast = o.method == "fast" && normals;
+  for (int k = 0; k < o.max_primitives && static_cast<int>(im.pool.size()) >= o.min_inliers &&
+                  (try_planes || try_cyl);
+       ++k) {
+    im.subsample(im.pool, o.max_points);
+    stats_.sample_points = std::max(stats_.sample_points, static_cast<int>(im.sub->size()));
+    std::mt19937 rng(
+        static_cast<std::uint32_t>(0x9E3779B9u * static_cast<std::uint32_t>(frame + 1) +
+                                   7919u * static_cast<std::uint32_t>(k)));
+    sdk::Primitive best_plane, best_cyl;
+    bool have_plane = false, have_cyl = false;
+    if (try_planes) {
+      ++stats_.attempts;
+      Eigen::Vector3d n;
+      double d = 0;
+      bool ok = false;
+      if (fast) {
+        ok = im.fast_plane(o.distance_threshold, cos_ang, o.max_iterations, rng, n, d);
+      } else {
+        Eigen::VectorXf coef;
+        ok = im.ransac(normals ? pcl::SACMODEL_NORMAL_PLANE : pcl::SACMODEL_PLANE, normals, o,
+                       o.distance_threshold, o.max_iterations, nullptr, 0.0, coef) &&
+             coef.size() >= 4 && coef.head<3>().norm() > 1e-9;
+        if (ok) {
+          const double nn = coef.head<3>().norm();
+          n = coef.head<3>().cast<double>() / nn;
+          d = coef[3] / nn;
+        }
+      }
+      if (ok) {
+        plane_inliers(c, normals, im.pool, n, d, o.distance_threshold, cos_ang, im.inl);
+        Eigen::Vector3d n2, cc;
+        if (pca_plane(c, im.inl, n2, cc)) {
+          plane_inliers(c, normals, im.pool, n2, -n2.dot(cc), o.distance_threshold, cos_ang,
+                        im.inl2);
+          if (im.inl2.size() >= im.inl.size()) std::swap(im.inl, im.inl2);
+        }
+        have_plane = static_cast<int>(im.inl.size()) >= o.min_inliers &&
+                     make_plane(c, normals, im.inl, Eigen::Vector3d::Zero(), viewpoint, best_plane);
+      }
+      if (!have_plane) try_planes = false;  // the largest plane left is too small
+    }
+    if (try_cyl) {
+      ++stats_.attempts;
+      Eigen::Vector3d p0, a;
+      double r = 0;
+      bool ok = false;
+      if (fast) {
+        ok = im.fast_cylinder(o, cos_ang, rng, p0, a, r);
+      } else {
+        Eigen::VectorXf coef;
+        ok = im.ransac(pcl::SACMODEL_CYLINDER, normals, o, o.distance_threshold, o.max_iterations,
+                       nullptr, 0.0, coef) &&
+             coef.size() >= 7 && coef.segment<3>(3).norm() > 1e-9;
+        if (ok) {
+          p0 = coef.head<3>().cast<double>();
+          a = coef.segment<3>(3).cast<double>().normalized();
+          r = coef[6];
+        }
+      }
+      if (ok && r >= o.radius_min && r <= o.radius_max) {
+        cylinder_inliers(c, normals, im.pool, p0, a, r, o.distance_threshold, cos_ang, im.inl);
+        // Refine on all inliers (axis from the normals, centre and radius by least squares).
+        Eigen::Vector3d p1 = p0, a1 = a;
+        double r1 = r;
+        if (refine_cylinder(c, im.inl, p1, a1, r1) && r1 >= o.radius_min && r1 <= o.radius_max) {
+          cylinder_inliers(c, normals, im.pool, p1, a1, r1, o.distance_threshold, cos_ang, im.inl2);
+          if (im.inl2.size() >= im.inl.size()) {
+            std::swap(im.inl, im.inl2);
+            p0 = p1;
+            a = a1;
+            r = r1;
+          }
+        }
+        if ((up.squaredNorm() > 0 ? a.dot(up) : a.z()) < 0) a = -a;
+        have_cyl = static_cast<int>(im.inl.size()) >= o.min_inliers &&
+                   make_cylinder(c, im.inl, p0, a, r, best_cyl);
+      }
+      if (!have_cyl && !have_plane) try_cyl = false;
+    }
+    bool found = false;
+    if (have_cyl &&
+        (!have_plane || best_cyl.inliers > o.cylinder_preference * best_plane.inliers)) {
+      best_cyl.name = "cylinder" + std::to_string(cylinders++);
+      out.items.push_back(std::move(best_cyl));
+      found = true;
+    } else if (have_plane) {
+      best_plane.name = "plane" + std::to_string(planes++);
+      out.items.push_back(std::move(best_plane));
+      found = true;
+    }
+    if (!found) break;
+    // Remove the inliers from the pool.
+    const auto& used = out.items.back().inlier_indices;
+    std::vector<std::uint32_t> rest;
+    rest.reserve(im.pool.size());
+    std::size_t j = 0;  // both sorted ascending
+    for (auto i : im.pool) {
+      while (j < used.size() && used[j] < i) ++j;
+      if (j < used.size() && used[j] == i) continue;
+      rest.push_back(i);
+    }
+    im.pool.swap(rest);
+  }
+  stats_.ms_total = ms_since(t0);
+  return out;
+}
+
+}  // namespace tpsc::primitives

@@ -1,0 +1,181 @@
+// Plugin tpsc_primitives: node tpsc.primitive_detector (planes, cylinders, cached support).
+#include "tpsc/sdk/plugin.h"
+
+#include <algorithm>
+#include <array>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "tpsc/primitives/detector.h"
+
+namespace {
+
+using tpsc::sdk::ComponentInfo;
+using tpsc::sdk::ComponentKind;
+using tpsc::sdk::FrameIO;
+using tpsc::sdk::ParamSpec;
+using tpsc::sdk::port;
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+class DetectorNode final : public tpsc::sdk::Node {
+ public:
+  void configure(const tpsc::sdk::Config& c) override {
+    const auto& p = c.params;
+    tpsc::primitives::DetectorOptions o;
+    o.planes = p.get_bool("planes");
+    o.cylinders = p.get_bool("cylinders");
+    o.method = p.get_string("method");
+    o.region_radius = p.get_double("radius");
+    o.distance_threshold = p.get_double("distance_threshold");
+    o.normal_distance_weight = p.get_double("normal_distance_weight");
+    o.max_normal_angle = p.get_double("max_normal_angle_deg") * kDeg;
+    o.max_iterations = static_cast<int>(p.get_int("max_iterations"));
+    o.probability = p.get_double("probability");
+    o.max_primitives = static_cast<int>(p.get_int("max_primitives"));
+    o.min_inliers = static_cast<int>(p.get_int("min_inliers"));
+    o.max_points = static_cast<int>(p.get_int("max_points"));
+    o.sample_radius = p.get_double("sample_radius");
+    o.radius_min = p.get_double("radius_min");
+    o.radius_max = p.get_double("radius_max");
+    o.cylinder_preference = p.get_double("cylinder_preference");
+    if (o.radius_min >= o.radius_max)
+      throw std::invalid_argument("radius_min must be below radius_max");
+    o.support = p.get_bool("support");
+    const auto& up = p.get_list("up");
+    o.up = {up[0], up[1], up[2]};
+    o.support_max_tilt = p.get_double("support_max_tilt_deg") * kDeg;
+    o.support_distance_threshold = p.get_double("support_distance_threshold");
+    o.support_min_inliers = static_cast<int>(p.get_int("support_min_inliers"));
+    o.support_max_points = static_cast<int>(p.get_int("support_max_points"));
+    o.support_refresh = static_cast<int>(p.get_int("support_refresh"));
+    keep_indices_ = p.get_bool("inlier_indices");
+    detector_ = std::make_unique<tpsc::primitives::PrimitiveDetector>(o);
+    log_ = c.log;
+  }
+
+  bool process(FrameIO& io) override {
+    auto cloud = io.input<tpsc::sdk::PointCloud>("cloud");
+    auto est = io.input<tpsc::sdk::Estimate>("estimate");
+    tpsc::sdk::PrimitiveSet out;
+    out.stamp = io.stamp;
+    if (cloud) {
+      if (!cloud->has_normals() && !warned_normals_) {
+        warned_normals_ = true;
+        log_(tpsc::sdk::LogLevel::Warn,
+             "frame " + std::to_string(io.index) +
+                 ": input cloud has no normals; only planes are detected (add tpsc.normals)");
+      }
+      std::array<double, 3> c{};
+      const std::array<double, 3>* centre = nullptr;
+      if (est && est->state != tpsc::sdk::TrackState::Lost) {
+        c = est->world_from_object.t;
+        centre = &c;
+      }
+      out = detector_->detect(*cloud, centre, io.index);
+      if (!keep_indices_)
+        for (auto& p : out.items) p.inlier_indices.clear();
+      const auto& s = detector_->stats();
+      ++frames_;
+      ms_sum_ += s.ms_total;
+      ms_max_ = std::max(ms_max_, s.ms_total);
+      if (!s.support_refreshed) {
+        ++steady_frames_;
+        steady_ms_sum_ += s.ms_total;
+      }
+      region_sum_ += s.region_points;
+      prim_sum_ += static_cast<double>(out.items.size());
+    }
+    io.output<tpsc::sdk::PrimitiveSet>("primitives", std::move(out));
+    return true;
+  }
+
+  void finish(tpsc::sdk::Report& r) override {
+    if (frames_ == 0) return;
+    const double n = static_cast<double>(frames_);
+    r.set("frames", n);
+    r.set("detect_ms_mean", ms_sum_ / n);
+    r.set("detect_ms_max", ms_max_);
+    if (steady_frames_ > 0)
+      r.set("detect_ms_mean_cached_support", steady_ms_sum_ / static_cast<double>(steady_frames_));
+    r.set("region_points_mean", region_sum_ / n);
+    r.set("primitives_mean", prim_sum_ / n);
+    r.set("support", detector_->support() ? "found" : "none");
+  }
+
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.primitive_detector";
+    i.kind = ComponentKind::PrimitiveDetector;
+    i.description =
+        "detects planes and cylinders (PCL sample consensus with normals, iterative extraction) "
+        "with inliers, RMS fitting error and bounded extent, in a region around the predicted "
+        "position; the support plane (largest near-horizontal plane, \"support\") is cached";
+    i.params = {
+        ParamSpec::string("method", "fast",
+                          "fast (normal-aided RANSAC, own kernels) | pcl "
+                          "(pcl::SACSegmentationFromNormals)")
+            .one_of({"fast", "pcl"}),
+        ParamSpec::boolean("planes", true, "detect planes"),
+        ParamSpec::boolean("cylinders", true, "detect cylinders (needs normals)"),
+        ParamSpec::real("radius", 0.2, "region around the predicted position [m] (0 = all)")
+            .range(0.0, 100.0),
+        ParamSpec::real("distance_threshold", 0.005, "inlier distance [m]").range(1e-4, 0.1),
+        ParamSpec::real("normal_distance_weight", 0.1,
+                        "weight of the normals' angular distance in PCL's models")
+            .range(0.0, 1.0),
+        ParamSpec::real("max_normal_angle_deg", 20.0, "inlier normal tolerance [deg]")
+            .range(0.1, 90.0),
+        ParamSpec::integer("max_iterations", 60, "RANSAC iterations per model").range(1, 100000),
+        ParamSpec::real("probability", 0.99, "RANSAC success probability").range(0.5, 0.99999),
+        ParamSpec::integer("max_primitives", 6, "object primitives per frame").range(0, 64),
+        ParamSpec::integer("min_inliers", 60, "minimum inliers of a primitive").range(3, 1000000),
+        ParamSpec::integer("max_points", 500, "RANSAC subsample of the region").range(10, 10000000),
+        ParamSpec::real("sample_radius", 0.04,
+                        "minimal samples drawn within this radius [m] (0 = anywhere)")
+            .range(0.0, 10.0),
+        ParamSpec::real("radius_min", 0.01, "minimum cylinder radius [m]").range(1e-4, 10.0),
+        ParamSpec::real("radius_max", 0.12, "maximum cylinder radius [m]").range(1e-4, 10.0),
+        ParamSpec::real("cylinder_preference", 1.5,
+                        "a cylinder must explain this many times the plane's inliers")
+            .range(0.0, 100.0),
+        ParamSpec::boolean("support", true, "detect and cache the support plane"),
+        ParamSpec::list("up", {0.0, 0.0, 1.0},
+                        "world up (the support's normal); [0,0,0]: the largest plane")
+            .size(3),
+        ParamSpec::real("support_max_tilt_deg", 20.0, "support normal within this of up [deg]")
+            .range(0.1, 90.0),
+        ParamSpec::real("support_distance_threshold", 0.008, "support inlier distance [m]")
+            .range(1e-4, 0.2),
+        ParamSpec::integer("support_min_inliers", 300, "minimum inliers of the support")
+            .range(3, 100000000),
+        ParamSpec::integer("support_max_points", 3000, "RANSAC subsample for the support")
+            .range(10, 100000000),
+        ParamSpec::integer("support_refresh", 30,
+                           "frames between support refreshes (0: detect once)")
+            .range(0, 1000000),
+        ParamSpec::boolean("inlier_indices", false, "output the inlier indices of each primitive"),
+    };
+    i.inputs = {port<tpsc::sdk::PointCloud>("cloud", "world-frame cloud with normals"),
+                port<tpsc::sdk::Estimate>(
+                    "estimate", "previous frame's estimate (delay: 1): the region's centre", true)};
+    i.outputs = {
+        port<tpsc::sdk::PrimitiveSet>("primitives", "support first, then planes, cylinders")};
+    i.factory = tpsc::sdk::make_component<DetectorNode>;
+    return i;
+  }
+
+ private:
+  std::unique_ptr<tpsc::primitives::PrimitiveDetector> detector_;
+  bool keep_indices_ = false, warned_normals_ = false;
+  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ = [](tpsc::sdk::LogLevel,
+                                                                         const std::string&) {};
+  std::uint64_t frames_ = 0, steady_frames_ = 0;
+  double ms_sum_ = 0, ms_max_ = 0, steady_ms_sum_ = 0, region_sum_ = 0, prim_sum_ = 0;
+};
+
+}  // namespace
+
+TPSC_PLUGIN("tpsc_primitives", "0.1.0", registry) { registry.add(DetectorNode::info()); }
