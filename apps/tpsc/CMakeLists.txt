@@ -13,5 +13,8 @@ foreach(_lib tpsc_model_core tpsc_eval_core)
     target_link_libraries(tpsc PRIVATE ${_lib})
   endif()
 endforeach()
+if(TARGET tpsc_sequence_core)
+  target_link_libraries(tpsc PRIVATE tpsc_sequence_core)  # model fit, make-sequence, compare
+endif()
 target_link_libraries(tpsc PRIVATE tpsc_pcl)
 install(TARGETS tpsc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

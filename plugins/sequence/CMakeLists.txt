@@ -5,7 +5,8 @@ add_library(tpsc_sequence_core STATIC
   src/cloud_io.cpp
   src/sequence.cpp
   src/fit.cpp
-  src/builder.cpp)
+  src/builder.cpp
+  src/model_io.cpp)
 target_include_directories(tpsc_sequence_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tpsc_sequence_core PUBLIC tpsc_sdk PRIVATE tpsc_pcl yaml-cpp tpsc_warnings)
 

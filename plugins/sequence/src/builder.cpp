@@ -267,6 +267,46 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     return false;
   if (!save_pcd((fs::path(o.out_dir) / "model.pcd").string(), model, error)) return false;
   {
+    // The model file: fitted faces (normals towards the camera's position in the object frame at
+    // rest), plus the unseen bottom face on the table and its environment constraint.
+    const Eigen::Vector3d cam_in_obj = -rest_t + world_from_camera.translation();
+    FitOptions mo;
+    mo.viewpoint =
+        std::array<float, 3>{static_cast<float>(cam_in_obj.x()), static_cast<float>(cam_in_obj.y()),
+                             static_cast<float>(cam_in_obj.z())};
+    FitResult mr;
+    if (!fit_primitives(model, mo, mr, error)) {
+      error = o.scene + ": label " + std::to_string(o.label) + ": " + error;
+      return false;
+    }
+    double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
+    for (std::size_t i = 0; i < model.size(); ++i) {
+      xmin = std::min(xmin, static_cast<double>(model.xyz[3 * i]));
+      xmax = std::max(xmax, static_cast<double>(model.xyz[3 * i]));
+      ymin = std::min(ymin, static_cast<double>(model.xyz[3 * i + 1]));
+      ymax = std::max(ymax, static_cast<double>(model.xyz[3 * i + 1]));
+    }
+    sdk::Primitive bottom;
+    bottom.kind = sdk::PrimitiveKind::Plane;
+    bottom.name = "bottom";
+    bottom.point = {0.5 * (xmin + xmax), 0.5 * (ymin + ymax), 0.0};
+    bottom.direction = {0, 0, -1};
+    bottom.u = {1, 0, 0};
+    bottom.v = {0, -1, 0};
+    bottom.half_u = 0.5 * (xmax - xmin);
+    bottom.half_v = 0.5 * (ymax - ymin);
+    mr.primitives.push_back(bottom);
+    out.model_primitives = mr.primitives;
+    sdk::EnvironmentConstraint env;
+    env.model_primitive = "bottom";
+    env.scene_primitive = "support";
+    const sdk::PointCloud surface = downsample(mr.cloud, 0.005);
+    if (!write_model_yaml((fs::path(o.out_dir) / "model.yaml").string(),
+                          "label" + std::to_string(o.label),
+                          o.scene + " label " + std::to_string(o.label), mr, surface, error, {env}))
+      return false;
+  }
+  {
     std::ofstream c(fs::path(o.out_dir) / "cameras.yaml");
     char buf[512];
     const auto& p = out.world_from_camera;

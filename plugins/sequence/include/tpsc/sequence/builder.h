@@ -42,9 +42,13 @@ struct BuildResult {
   std::vector<std::string> frames;  // written files
   sdk::Primitive table;             // in the world frame
   double table_rms = 0.0;           // RMS of the table's inliers [m]
+  std::vector<sdk::Primitive> model_primitives;  // fitted + the unseen bottom face, object frame
 };
 
-// Builds the sequence in memory and writes it to options.out_dir (when not empty).
+// Builds the sequence in memory and writes it to options.out_dir (when not empty), including
+// model.yaml: the primitives fitted to the object's points, plus the face the scan never saw (the
+// contact face `bottom`, z = 0 in the object frame) and the environment constraint
+// {model: bottom, scene: support, type: coincident}.
 bool build_sequence(const BuildOptions& options, BuildResult& out, std::string& error);
 
 }  // namespace tpsc::seq

@@ -45,3 +45,26 @@ bool fit_primitives(const sdk::PointCloud& in, const FitOptions& options, FitRes
                     std::string& error);
 
 }  // namespace tpsc::seq
+
+namespace tpsc::seq {
+
+// Writes a model file in the format of docs/models.md: the fitted primitives (`primitives:` list,
+// each with the mean colour of its inliers) and the surface sample `surface` (saved as a PCD next
+// to the YAML, `<stem>.surface.pcd`, referenced as surface.file). The object frame is the frame of
+// the cloud. A commented `environment:` block shows where to declare constraints by hand.
+bool write_model_yaml(const std::string& path, const std::string& name, const std::string& source,
+                      const FitResult& fit, const sdk::PointCloud& surface, std::string& error,
+                      const std::vector<sdk::EnvironmentConstraint>& environment = {});
+
+// Area-weighted sampling of a triangle mesh (PLY, OBJ, STL; PCL/VTK io) at about one point per
+// spacing^2, with face normals and vertex colours where the mesh has them.
+bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out, std::string& error);
+
+// A cloud or a mesh by extension: .pcd (cloud), .obj/.stl (mesh), .ply (a mesh when it has faces).
+bool load_cloud_or_mesh(const std::string& path, double mesh_spacing, sdk::PointCloud& out,
+                        std::string& error);
+
+// Voxel-grid downsampling (averages position, colour and normal; normals renormalized).
+sdk::PointCloud downsample(const sdk::PointCloud& in, double leaf);
+
+}  // namespace tpsc::seq
