@@ -66,6 +66,7 @@ class CudaFilterNode : public sdk::Node {
     if (cuda::device_available(&why)) {
       gpu_ = std::make_unique<cuda_plugin::CudaParticleFilter>(o, lik);
       device_ = cuda::device_description();
+      mem_free_at_start_ = cuda::mem_info().free;  // after the context exists
       log_(sdk::LogLevel::Info, name_ + ": on " + device_);
       return;
     }
@@ -171,6 +172,9 @@ class CudaFilterNode : public sdk::Node {
       r.set("ms.estimate", estimate_ms_ / frames_);
       r.set("ms.step", step_ms_ / frames_);
       r.set("point_evaluations", static_cast<double>(gpu_->point_evaluations()));
+      const cuda::MemInfo m = cuda::mem_info();
+      r.set("gpu_memory_mb", (static_cast<double>(mem_free_at_start_) - m.free) / 1048576.0);
+      r.set("gpu_memory_in_use_mb", static_cast<double>(m.total - m.free) / 1048576.0);
     }
     r.set("color_weight_max", color_max_seen_);
   }
@@ -181,6 +185,7 @@ class CudaFilterNode : public sdk::Node {
   std::unique_ptr<cuda_plugin::CudaParticleFilter> gpu_;
   std::unique_ptr<filter::ParticleFilter> cpu_;
   std::string device_;
+  std::size_t mem_free_at_start_ = 0;
   const sdk::ObjectModel* model_seen_ = nullptr;
   std::string init_;
   double initial_pose_[6] = {};

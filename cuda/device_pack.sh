@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Builds the CUDA targets here (no GPU needed) and packs what cuda/device_check.sh runs on a GPU
+# machine into .devcarry/ (git-ignored): executables, plugins, and the shared libraries they need
+# that are not part of the C library or the CUDA driver. Then, with the device tool:
+#   run(command="bash cuda/device_check.sh", carry=[".devcarry"])
+set -eu
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+B=${TPSC_BUILD:-$ROOT/build-cuda}
+JOBS=${JOBS:-1}
+cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON \
+      -DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_CUDA_COMPILER_LAUNCHER=ccache >/dev/null
+targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
+[ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation"
+cmake --build "$B" -j"$JOBS" --target $targets
+grep -q '^/.devcarry/' "$ROOT/.git/info/exclude" 2>/dev/null || echo '/.devcarry/' >> "$ROOT/.git/info/exclude"
+D="$ROOT/.devcarry"
+rm -rf "$D"; mkdir -p "$D/bin" "$D/plugins" "$D/lib"
+cp "$B"/tests/cuda/tpsc_cuda_tests "$B"/tests/cuda/tpsc_cuda_plugin_tests "$B"/tests/cuda/tpsc_cuda_bench "$D/bin/"
+[ -x "$B/apps/tpsc/tpsc" ] && [ "${WITH_PIPELINE:-1}" = 1 ] && cp "$B/apps/tpsc/tpsc" "$D/bin/"
+for p in tpsc_cuda tpsc_filter tpsc_likelihood; do cp "$B/plugins/$p.so" "$D/plugins/"; done
+if [ "${WITH_PIPELINE:-1}" = 1 ]; then
+  for p in tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation; do
+    [ -f "$B/plugins/$p.so" ] && cp "$B/plugins/$p.so" "$D/plugins/"
+  done
+fi
+strip --strip-unneeded "$D"/bin/* "$D"/plugins/*.so 2>/dev/null || true
+# Shared libraries: everything ldd resolves except glibc's own and the CUDA driver.
+for f in "$D"/bin/* "$D"/plugins/*.so; do ldd "$f" | awk '/=> \//{print $3}'; done | sort -u |
+  grep -vE '/(libc|libm|libdl|libpthread|librt|ld-linux[^/]*|libcuda|libnvidia[^/]*)\.so' |
+  while read -r l; do cp -L "$l" "$D/lib/"; done
+strip --strip-unneeded "$D"/lib/* 2>/dev/null || true
+du -sh "$D" "$D"/*

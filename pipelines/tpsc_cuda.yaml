@@ -1,0 +1,59 @@
+# Full TPSC (color+3D+PSC, method.md §7) with the particle filter and the likelihood on the GPU:
+# the chain of pipelines/tpsc.yaml with `tpsc.particle_filter` -> `tpsc.cuda.particle_filter`
+# and `tpsc.likelihood.fused` -> `tpsc.cuda.likelihood.fused` (same parameters). Runs on the
+# built-in synthetic scene:
+#   tpsc run pipelines/tpsc_cuda.yaml --out /tmp/tpsc_cuda
+# Without a GPU it fails at configuration ("no CUDA device: ...", exit 2); with
+# `--set filter.fallback=cpu` it runs the CPU filter instead and says so. docs/cuda.md.
+name: tpsc_cuda
+description: "full TPSC on the GPU: D_f (alpha_c 0.3) + primitive shape constraints, 500 particles"
+seed: 1
+frames: 150
+nodes:
+  - name: source
+    type: tpsc.synthetic
+    params: {object: juice, cameras: 3}
+  - name: fuse
+    type: tpsc.fuse
+  - name: crop
+    type: tpsc.crop
+    params: {radius: 0.25}
+  - name: voxel
+    type: tpsc.voxel_grid
+    params: {leaf: 0.005}
+  - name: normals
+    type: tpsc.normals
+    params: {radius: 0.015}
+  - name: detector
+    type: tpsc.primitive_detector
+  - name: solver
+    type: tpsc.constraint_solver
+  - name: filter
+    type: tpsc.cuda.particle_filter
+    params:
+      particles: 500
+      adapt_particles: true
+      min_particles: 150
+      max_particles: 500
+      init: groundtruth
+      likelihood: {type: tpsc.cuda.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+  - name: evaluation
+    type: tpsc.evaluation
+connections:
+  - {from: source.frame, to: fuse.frame}
+  - {from: fuse.cloud, to: crop.cloud}
+  - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: crop.cloud, to: voxel.cloud}
+  - {from: voxel.cloud, to: normals.cloud}
+  - {from: normals.cloud, to: detector.cloud}
+  - {from: filter.estimate, to: detector.estimate, delay: 1}
+  - {from: detector.primitives, to: solver.primitives}
+  - {from: source.model, to: solver.model}
+  - {from: filter.estimate, to: solver.estimate, delay: 1}
+  - {from: normals.cloud, to: filter.cloud}
+  - {from: solver.constraints, to: filter.constraints}
+  - {from: source.model, to: filter.model}
+  - {from: source.groundtruth, to: filter.groundtruth}
+  - {from: filter.estimate, to: evaluation.estimate}
+  - {from: source.groundtruth, to: evaluation.groundtruth}
+  - {from: source.model, to: evaluation.model}
