@@ -132,8 +132,11 @@ std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::Prim
         } else if (mp.kind == sdk::PrimitiveKind::Sphere || mp.kind == sdk::PrimitiveKind::Point) {
           const Eigen::Vector3d ns = unit_or_zero(vec(sp.direction));
           signed_offset = ns.dot(mm.p - vec(sp.point));
-          const double expect =
-              (mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0) + std::fabs(e.distance);
+          // coincident: the sphere touches the plane (centre at its radius); distance: the
+          // centre at the declared distance.
+          const double expect = e.type == "distance"
+                                    ? std::fabs(e.distance)
+                                    : (mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0);
           offset = std::fabs(std::fabs(signed_offset) - expect);
           ok = !ns.isZero() && offset <= o.max_distance &&
                faces_overlap(mm.p, ns.unitOrthogonal(), ns.cross(ns.unitOrthogonal()), 1e-3, 1e-3,
@@ -176,8 +179,9 @@ std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::Prim
         }
       } else if (mp.kind == sdk::PrimitiveKind::Sphere || mp.kind == sdk::PrimitiveKind::Point) {
         c.type = ConstraintType::PointOnPlane;
-        c.distance = side * ((mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0) +
-                             std::fabs(e.distance));
+        c.distance = side * (e.type == "distance"
+                                 ? std::fabs(e.distance)
+                                 : (mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0));
       } else {
         c.type = ConstraintType::LineParallel;
       }

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <random>
 
 #include "tpsc/sdk/pcl_interop.h"
@@ -23,6 +24,13 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// CPU time of the calling thread [ms]: timings that a loaded machine does not inflate.
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
 sdk::Vec3 v3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -139,6 +147,31 @@ void cylinder_inliers(const PclCloud& c, bool normals, const std::vector<std::ui
     if (normals && std::fabs(nrm(c, i).dot(radial) / rho) < cos_ang) continue;
     out.push_back(i);
   }
+}
+
+// On a refresh, the support seen now and the cached one are the same plane when their normals
+// and offsets agree: the extent becomes the union of both (the crop follows the object, so each
+// refresh sees another part of the table).
+void merge_extent(const sdk::Primitive& old, sdk::Primitive& now) {
+  const Eigen::Vector3d n(now.direction[0], now.direction[1], now.direction[2]);
+  const Eigen::Vector3d n0(old.direction[0], old.direction[1], old.direction[2]);
+  const Eigen::Vector3d c(now.point[0], now.point[1], now.point[2]);
+  const Eigen::Vector3d c0(old.point[0], old.point[1], old.point[2]);
+  if (n.dot(n0) < std::cos(3.0 * M_PI / 180.0) || std::fabs(n.dot(c0 - c)) > 0.01) return;
+  const Eigen::Vector3d u(now.u[0], now.u[1], now.u[2]), v(now.v[0], now.v[1], now.v[2]);
+  const Eigen::Vector3d u0(old.u[0], old.u[1], old.u[2]), v0(old.v[0], old.v[1], old.v[2]);
+  double umin = -now.half_u, umax = now.half_u, vmin = -now.half_v, vmax = now.half_v;
+  for (int su = -1; su <= 1; su += 2)
+    for (int sv = -1; sv <= 1; sv += 2) {
+      const Eigen::Vector3d corner = c0 + su * old.half_u * u0 + sv * old.half_v * v0 - c;
+      umin = std::min(umin, u.dot(corner));
+      umax = std::max(umax, u.dot(corner));
+      vmin = std::min(vmin, v.dot(corner));
+      vmax = std::max(vmax, v.dot(corner));
+    }
+  now.point = v3(c + 0.5 * (umin + umax) * u + 0.5 * (vmin + vmax) * v);
+  now.half_u = 0.5 * (umax - umin);
+  now.half_v = 0.5 * (vmax - vmin);
 }
 
 // Refines a cylinder on its inliers: the axis is the direction the normals are orthogonal to
@@ -404,6 +437,7 @@ PrimitiveDetector::~PrimitiveDetector() = default;
 sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
                                             const std::array<double, 3>* centre, int frame) {
   const auto t0 = Clock::now();
+  const double cpu0 = thread_cpu_ms();
   const DetectorOptions& o = options_;
   Impl& im = *impl_;
   stats_ = DetectorStats{};
@@ -480,8 +514,10 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
       sdk::Primitive sp;
       const bool tilt_ok = !have_up || std::fabs(n2.dot(up)) >= std::cos(o.support_max_tilt);
       if (static_cast<int>(im.inl.size()) >= o.support_min_inliers && tilt_ok &&
-          make_plane(c, normals, im.inl, have_up ? up : Eigen::Vector3d::Zero(), viewpoint, sp)) {
+          make_plane(c, normals, im.inl, have_up ? up : Eigen::Vector3d::Zero(), viewpoint, sp) &&
+          std::min(sp.half_u, sp.half_v) >= o.support_min_half_extent) {
         sp.name = "support";
+        if (support_) merge_extent(*support_, sp);
         fresh = sp.inlier_indices;
         sp.inlier_indices.clear();  // indices are only valid for this frame's cloud
         support_ = std::move(sp);
@@ -628,6 +664,7 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     im.pool.swap(rest);
   }
   stats_.ms_total = ms_since(t0);
+  stats_.cpu_ms_total = thread_cpu_ms() - cpu0;
   return out;
 }
 

@@ -49,6 +49,7 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.support_max_tilt = p.get_double("support_max_tilt_deg") * kDeg;
     o.support_distance_threshold = p.get_double("support_distance_threshold");
     o.support_min_inliers = static_cast<int>(p.get_int("support_min_inliers"));
+    o.support_min_half_extent = p.get_double("support_min_half_extent");
     o.support_max_points = static_cast<int>(p.get_int("support_max_points"));
     o.support_refresh = static_cast<int>(p.get_int("support_refresh"));
     keep_indices_ = p.get_bool("inlier_indices");
@@ -80,6 +81,7 @@ class DetectorNode final : public tpsc::sdk::Node {
       const auto& s = detector_->stats();
       ++frames_;
       ms_sum_ += s.ms_total;
+      cpu_sum_ += s.cpu_ms_total;
       ms_max_ = std::max(ms_max_, s.ms_total);
       if (!s.support_refreshed) {
         ++steady_frames_;
@@ -98,6 +100,7 @@ class DetectorNode final : public tpsc::sdk::Node {
     r.set("frames", n);
     r.set("detect_ms_mean", ms_sum_ / n);
     r.set("detect_ms_max", ms_max_);
+    r.set("detect_cpu_ms_mean", cpu_sum_ / n);
     if (steady_frames_ > 0)
       r.set("detect_ms_mean_cached_support", steady_ms_sum_ / static_cast<double>(steady_frames_));
     r.set("region_points_mean", region_sum_ / n);
@@ -149,8 +152,11 @@ class DetectorNode final : public tpsc::sdk::Node {
             .range(0.1, 90.0),
         ParamSpec::real("support_distance_threshold", 0.008, "support inlier distance [m]")
             .range(1e-4, 0.2),
-        ParamSpec::integer("support_min_inliers", 300, "minimum inliers of the support")
+        ParamSpec::integer("support_min_inliers", 1500, "minimum inliers of the support")
             .range(3, 100000000),
+        ParamSpec::real("support_min_half_extent", 0.1,
+                        "minimum half size of the support [m] (smaller: an object face)")
+            .range(0.0, 100.0),
         ParamSpec::integer("support_max_points", 3000, "RANSAC subsample for the support")
             .range(10, 100000000),
         ParamSpec::integer("support_refresh", 30,
@@ -173,7 +179,7 @@ class DetectorNode final : public tpsc::sdk::Node {
   std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ = [](tpsc::sdk::LogLevel,
                                                                          const std::string&) {};
   std::uint64_t frames_ = 0, steady_frames_ = 0;
-  double ms_sum_ = 0, ms_max_ = 0, steady_ms_sum_ = 0, region_sum_ = 0, prim_sum_ = 0;
+  double ms_sum_ = 0, cpu_sum_ = 0, ms_max_ = 0, steady_ms_sum_ = 0, region_sum_ = 0, prim_sum_ = 0;
 };
 
 }  // namespace

@@ -40,14 +40,16 @@ struct DetectorOptions {
   std::array<double, 3> up{0.0, 0.0, 1.0};  // world up; zero: the largest plane of any direction
   double support_max_tilt = 0.35;           // normal within this of `up` [rad] (20°)
   double support_distance_threshold = 0.008;
-  int support_min_inliers = 300;
+  int support_min_inliers = 1500;
+  double support_min_half_extent = 0.1;  // smaller planes are object faces, not the support [m]
   int support_max_points = 3000;
   int support_iterations = 200;
   int support_refresh = 30;  // frames between refreshes (0: detect once)
 };
 
 struct DetectorStats {
-  double ms_total = 0.0;
+  double ms_total = 0.0;      // wall clock
+  double cpu_ms_total = 0.0;  // CPU time of the calling thread
   double ms_support = 0.0;
   int region_points = 0;
   int sample_points = 0;

@@ -1,0 +1,59 @@
+# The paper's "3D+PSC" tracker (method.md §7): point term D_p alone, with primitive shape
+# constraints: scene planes/cylinders are detected around the previous estimate, associated with
+# the model's primitives (and its environment constraint, bottom on the support), solved exactly
+# into a projection subspace; the filter projects every particle onto it, adapts the noise to the
+# free/controlled directions and the particle count (150-500) to the free DoF. See docs/constraints.md.
+#   tpsc run pipelines/3d_psc.yaml --out /tmp/3d_psc
+name: 3d_psc
+description: "3D+PSC: D_p + primitive shape constraints, adaptive K 150-500"
+seed: 1
+frames: 150
+nodes:
+  - name: source
+    type: tpsc.synthetic
+    params: {object: juice, cameras: 3}
+  - name: fuse
+    type: tpsc.fuse
+  - name: crop
+    type: tpsc.crop
+    params: {radius: 0.25}
+  - name: voxel
+    type: tpsc.voxel_grid
+    params: {leaf: 0.005}
+  - name: normals
+    type: tpsc.normals
+    params: {radius: 0.015}
+  - name: detector
+    type: tpsc.primitive_detector
+    params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
+  - name: solver
+    type: tpsc.constraint_solver
+    params: {max_angle_deg: 15, max_distance: 0.015}
+  - name: filter
+    type: tpsc.particle_filter
+    params:
+      adapt_particles: true
+      min_particles: 150
+      max_particles: 500
+      init: groundtruth
+      likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
+  - name: evaluation
+    type: tpsc.evaluation
+connections:
+  - {from: source.frame, to: fuse.frame}
+  - {from: fuse.cloud, to: crop.cloud}
+  - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: crop.cloud, to: voxel.cloud}
+  - {from: voxel.cloud, to: normals.cloud}
+  - {from: normals.cloud, to: detector.cloud}
+  - {from: filter.estimate, to: detector.estimate, delay: 1}
+  - {from: detector.primitives, to: solver.primitives}
+  - {from: source.model, to: solver.model}
+  - {from: filter.estimate, to: solver.estimate, delay: 1}
+  - {from: normals.cloud, to: filter.cloud}
+  - {from: solver.constraints, to: filter.constraints}
+  - {from: source.model, to: filter.model}
+  - {from: source.groundtruth, to: filter.groundtruth}
+  - {from: filter.estimate, to: evaluation.estimate}
+  - {from: source.groundtruth, to: evaluation.groundtruth}
+  - {from: source.model, to: evaluation.model}
