@@ -54,15 +54,19 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 }
 
 std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
+  // Allowed distance grows with the word: none for 1-2 characters (anything would be "close").
+  const std::size_t n = word.size();
+  const std::size_t allowed = n <= 2 ? 0 : n <= 4 ? 1 : std::max<std::size_t>(2, n / 3);
   std::string best;
-  std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;
+  std::size_t best_d = allowed + 1;
   for (const auto& c : candidates) {
     std::size_t d = edit_distance(word, c);
     // "voxel_grid" for "tpsc.voxel_grid": a missing namespace counts as close.
-    if (c.size() > word.size() && !word.empty() &&
-        c.compare(c.size() - word.size(), word.size(), word) == 0 &&
-        c[c.size() - word.size() - 1] == '.')
-      d = 1;
+    if (c.size() > n && n > 0 && c.compare(c.size() - n, n, word) == 0 &&
+        c[c.size() - n - 1] == '.')
+      d = std::min<std::size_t>(d, 1);
+    // "alpha" for "alpha_c": a prefix counts as close.
+    if (n >= 3 && c.size() > n && c.compare(0, n, word) == 0) d = std::min<std::size_t>(d, 1);
     if (d < best_d) {
       best_d = d;
       best = c;

@@ -1,0 +1,1 @@
+# expect: the pipeline is empty

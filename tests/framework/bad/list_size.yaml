@@ -1,0 +1,6 @@
+# expect-line: 6
+# expect: parameter 'min' expects 3 numbers, got 2
+nodes:
+  - name: source
+    type: tpsc.passthrough
+    params: {min: [0, 0]}

@@ -1,0 +1,6 @@
+# expect-line: 6
+# expect: YAML syntax error
+nodes:
+  - name: source
+    type: tpsc.test_cloud
+    params: {frames: [1, 2}

@@ -1,0 +1,6 @@
+# expect-line: 6
+# expect: node 'source' (tpsc.test_cloud): unknown parameter 'pionts' (did you mean 'points'?)
+nodes:
+  - name: source
+    type: tpsc.test_cloud
+    params: {frames: 3, pionts: 100}

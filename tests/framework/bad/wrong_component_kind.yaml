@@ -1,0 +1,9 @@
+# expect-line: 7
+# expect: component 'filter.likelihood' (tpsc.passthrough): 'tpsc.passthrough' is a preprocessor component, expected a likelihood
+nodes:
+  - {name: source, type: fixture.counter}
+  - name: filter
+    type: fixture.filter
+    params: {likelihood: tpsc.passthrough}
+connections:
+  - {from: source.cloud, to: filter.cloud}

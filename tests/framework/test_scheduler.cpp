@@ -1,0 +1,208 @@
+// The scheduler: order, routing, delayed edges, frame limits, failures, finish(), metrics.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+using tpsc::test::registry;
+using tpsc::test::write_file;
+
+namespace {
+
+nlohmann::json run(const std::string& name, const std::string& yaml,
+                   tpsc::fw::RunOptions opt = {}) {
+  opt.quiet = true;
+  opt.progress = false;
+  auto p = tpsc::fw::Pipeline::load(write_file(name, yaml), registry(), opt);
+  return nlohmann::json::parse(p.run().metrics_json);
+}
+
+const char* kDelayed = R"(name: delayed
+nodes:
+  - {name: rec, type: fixture.recorder}
+  - {name: src, type: fixture.counter, params: {frames: 4}}
+connections:
+  - {from: src.cloud, to: rec.a}
+  - {from: src.cloud, to: rec.b, delay: 1}
+)";
+
+}  // namespace
+
+TEST(Scheduler, DelayedEdgeDeliversThePreviousFrameAndNullOnFrameZero) {
+  const auto j = run("delayed.yaml", kDelayed);
+  EXPECT_EQ(j["frames"], 4);
+  EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2");
+}
+
+TEST(Scheduler, FeedbackCycleWithDelayRuns) {
+  const auto j = run("feedback.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 3}}
+  - {name: rec, type: fixture.recorder}
+  - {name: pass, type: fixture.fail, params: {fail_frame: 0, fail_in: none}}
+connections:
+  - {from: src.cloud, to: rec.a}
+  - {from: pass.cloud, to: rec.b}
+  - {from: pass.cloud, to: pass.cloud, delay: 1}
+)");
+  // pass echoes its own previous output: nothing ever enters the loop, so b stays null.
+  EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/null 2:2/null");
+}
+
+TEST(Scheduler, SourceExhaustionEndsTheRun) {
+  const auto j = run("exhaust.yaml", kDelayed);
+  EXPECT_EQ(j["frames"], 4);
+  EXPECT_EQ(j["stages"]["src"]["calls"], 4);
+  EXPECT_EQ(j["stages"]["rec"]["calls"], 4);
+}
+
+TEST(Scheduler, FramesOptionStopsEarly) {
+  tpsc::fw::RunOptions opt;
+  opt.frames = 2;
+  const auto j = run("frames.yaml", kDelayed, opt);
+  EXPECT_EQ(j["frames"], 2);
+  EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/0");
+}
+
+TEST(Scheduler, SeedOptionReachesEveryComponent) {
+  const std::string yaml = R"(seed: 5
+nodes:
+  - {name: src, type: fixture.counter, params: {frames: 1}}
+  - {name: f, type: fixture.filter}
+connections:
+  - {from: src.cloud, to: f.cloud}
+)";
+  EXPECT_EQ(run("seed1.yaml", yaml)["nodes"]["f"]["seed"], 5);
+  tpsc::fw::RunOptions opt;
+  opt.seed = 99;
+  const auto j = run("seed2.yaml", yaml, opt);
+  EXPECT_EQ(j["seed"], 99);
+  EXPECT_EQ(j["nodes"]["f"]["seed"], 99);
+}
+
+TEST(Scheduler, HeldComponentsAreConfiguredReportedAndOverridable) {
+  const std::string yaml = R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 2}}
+  - name: f
+    type: fixture.filter
+    params: {likelihood: {type: fixture.likelihood, params: {alpha_c: 0.25}}}
+connections:
+  - {from: src.cloud, to: f.cloud}
+)";
+  auto j = run("held1.yaml", yaml);
+  EXPECT_DOUBLE_EQ(j["nodes"]["f"]["alpha_c"].get<double>(), 0.25);
+  EXPECT_EQ(j["nodes"]["f"]["likelihood"]["configured"], 1);
+  EXPECT_EQ(j["nodes"]["f"]["likelihood_type"], "fixture.likelihood");
+  EXPECT_EQ(j["nodes"]["f"]["nested"]["raw"]["ok"], true);  // dotted keys nest, raw JSON kept
+  tpsc::fw::RunOptions opt;
+  opt.overrides = {"f.likelihood.alpha_c=0.75"};
+  j = run("held2.yaml", yaml, opt);
+  EXPECT_DOUBLE_EQ(j["nodes"]["f"]["alpha_c"].get<double>(), 0.75);
+}
+
+TEST(Scheduler, MetricsHaveTheDocumentedShape) {
+  const std::string out = tpsc::test::tmp_dir("metrics");
+  tpsc::fw::RunOptions opt;
+  opt.out_dir = out + "/nested/dir";  // created on demand
+  const auto j = run("metrics.yaml", kDelayed, opt);
+  for (const char* k : {"pipeline", "seed", "frames", "wall_s", "fps", "stages", "nodes"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["pipeline"], "delayed");
+  for (const char* k : {"type", "total_ms", "mean_ms", "median_ms", "max_ms"})
+    EXPECT_TRUE(j["stages"]["src"].contains(k)) << k;
+  EXPECT_EQ(j["stages"]["src"]["type"], "fixture.counter");
+  const auto file = nlohmann::json::parse(tpsc::test::read_file(out + "/nested/dir/metrics.json"));
+  EXPECT_EQ(file, j);
+  EXPECT_EQ(tpsc::test::read_file(out + "/nested/dir/rec.log"), "0:0/null 1:1/0 2:2/1 3:3/2\n");
+}
+
+TEST(Scheduler, PluginExceptionNamesNodeAndFrameAndFinishStillRuns) {
+  const std::string out = tpsc::test::tmp_dir("failing");
+  tpsc::fw::RunOptions opt;
+  opt.out_dir = out;
+  opt.quiet = true;
+  opt.progress = false;
+  auto p = tpsc::fw::Pipeline::load(write_file("fail.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 10}}
+  - {name: boom, type: fixture.fail, params: {fail_frame: 3}}
+  - {name: rec, type: fixture.recorder}
+connections:
+  - {from: src.cloud, to: boom.cloud}
+  - {from: boom.cloud, to: rec.a}
+)"),
+                                    registry(), opt);
+  try {
+    p.run();
+    FAIL() << "no exception";
+  } catch (const tpsc::fw::RuntimeError& e) {
+    EXPECT_STREQ(e.what(), "node 'boom' (type fixture.fail) failed on frame 3: boom at frame 3");
+  }
+  // The sink was flushed, metrics were written.
+  EXPECT_EQ(tpsc::test::read_file(out + "/rec.log"), "0:0/null 1:1/null 2:2/null\n");
+  const auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["frames"], 3);
+  EXPECT_EQ(j["nodes"]["boom"]["finished"], 1);
+}
+
+TEST(Scheduler, FinishFailureIsARuntimeErrorAfterEveryFinishRan) {
+  const std::string out = tpsc::test::tmp_dir("finish_fail");
+  tpsc::fw::RunOptions opt;
+  opt.out_dir = out;
+  opt.quiet = true;
+  auto p = tpsc::fw::Pipeline::load(write_file("finish_fail.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 2}}
+  - {name: boom, type: fixture.fail, params: {fail_frame: 0, fail_in: finish}}
+  - {name: rec, type: fixture.recorder}
+connections:
+  - {from: src.cloud, to: boom.cloud}
+  - {from: boom.cloud, to: rec.a}
+)"),
+                                    registry(), opt);
+  EXPECT_THROW(p.run(), tpsc::fw::RuntimeError);
+  EXPECT_EQ(tpsc::test::read_file(out + "/rec.log"), "0:0/null 1:1/null\n");
+}
+
+TEST(Scheduler, ConfigureFailureStopsBeforeTheFirstFrame) {
+  tpsc::fw::RunOptions opt;
+  opt.quiet = true;
+  auto p = tpsc::fw::Pipeline::load(write_file("cfg_fail.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 2}}
+  - {name: boom, type: fixture.fail, params: {fail_frame: 0, fail_in: invalid}}
+connections:
+  - {from: src.cloud, to: boom.cloud}
+)"),
+                                    registry(), opt);
+  try {
+    p.run();
+    FAIL() << "no exception";
+  } catch (const tpsc::fw::ConfigError& e) {
+    EXPECT_NE(
+        std::string(e.what()).find("node 'boom' (fixture.fail): fail_frame and fail_in disagree"),
+        std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Scheduler, StopFlagInterruptsAndFinishes) {
+  std::atomic<bool> stop{true};
+  tpsc::fw::RunOptions opt;
+  opt.stop = &stop;
+  opt.quiet = true;
+  auto p = tpsc::fw::Pipeline::load(write_file("stop.yaml", kDelayed), registry(), opt);
+  EXPECT_THROW(p.run(), tpsc::fw::RuntimeError);
+}
+
+TEST(Scheduler, TestCloudIsDeterministicPerSeed) {
+  auto a = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 50}", 3);
+  auto b = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 50}", 3);
+  auto c = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 50}", 4);
+  auto cloud = [](std::shared_ptr<tpsc::sdk::Component> n) {
+    tpsc::sdk::FrameIO io;
+    io.index = 2;
+    dynamic_cast<tpsc::sdk::Node&>(*n).process(io);
+    return static_cast<const tpsc::sdk::PointCloud*>(io.outputs().at("cloud").data.get())->xyz;
+  };
+  EXPECT_EQ(cloud(a), cloud(b));
+  EXPECT_NE(cloud(a), cloud(c));
+}
