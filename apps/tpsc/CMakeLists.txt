@@ -16,5 +16,11 @@ endforeach()
 if(TARGET tpsc_sequence_core)
   target_link_libraries(tpsc PRIVATE tpsc_sequence_core)  # model fit, make-sequence, compare
 endif()
+# Any other library a command needs: from a plugins/ folder (added before apps/), write
+#   set_property(GLOBAL APPEND PROPERTY TPSC_CLI_LIBRARIES tpsc_<name>_core)
+get_property(_tpsc_cli_libs GLOBAL PROPERTY TPSC_CLI_LIBRARIES)
+if(_tpsc_cli_libs)
+  target_link_libraries(tpsc PRIVATE ${_tpsc_cli_libs})
+endif()
 target_link_libraries(tpsc PRIVATE tpsc_pcl)
 install(TARGETS tpsc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
