@@ -2,14 +2,14 @@
 // built-in lookup and the tpsc.model node.
 #include <dlfcn.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
-#include <unistd.h>
-#include <algorithm>
 
 #include "tpsc/model/model.h"
 #include "tpsc/sdk/sdk.h"
@@ -23,9 +23,9 @@ const std::vector<std::string> kBuiltins = {"box",      "juice", "milk",   "kine
                                             "soda_can", "ball",  "woodbox"};
 
 fs::path temp_dir() {
-  const fs::path d = fs::temp_directory_path() /
-                     ("tpsc_model_test_" + std::to_string(::getpid()) + "_" +
-                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  const fs::path d =
+      fs::temp_directory_path() / ("tpsc_model_test_" + std::to_string(::getpid()) + "_" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
   fs::create_directories(d);
   return d;
 }
@@ -45,7 +45,9 @@ std::string error_of(const std::string& yaml, const std::string& name = "bad.yam
   return "";
 }
 
-double dot(const sdk::Vec3& a, const sdk::Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double dot(const sdk::Vec3& a, const sdk::Vec3& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 // Distance of p from the bounded surface of a primitive.
 double distance_to(const sdk::Primitive& pr, const double p[3]) {
@@ -71,8 +73,10 @@ double distance_to(const sdk::Primitive& pr, const double p[3]) {
       const double along = std::max({0.0, pr.h_min - h, h - pr.h_max});
       return std::hypot(radial, along);
     }
-    case sdk::PrimitiveKind::Sphere: return std::fabs(std::sqrt(dot(d, d)) - pr.radius);
-    default: return 1e9;
+    case sdk::PrimitiveKind::Sphere:
+      return std::fabs(std::sqrt(dot(d, d)) - pr.radius);
+    default:
+      return 1e9;
   }
 }
 
@@ -135,9 +139,9 @@ TEST(ModelShorthand, BoxExpandsIntoSixNamedFacesWithOutwardNormals) {
     EXPECT_NEAR(dot(c, f.direction), 1.0, 1e-12) << f.name;
   }
   EXPECT_EQ(got, names);
-  EXPECT_NEAR(faces[0].point[2], 0.15, 1e-12);   // top
-  EXPECT_NEAR(faces[2].point[0], 0.10, 1e-12);   // front
-  EXPECT_NEAR(faces[4].point[1], 0.05, 1e-12);   // left
+  EXPECT_NEAR(faces[0].point[2], 0.15, 1e-12);  // top
+  EXPECT_NEAR(faces[2].point[0], 0.10, 1e-12);  // front
+  EXPECT_NEAR(faces[4].point[1], 0.05, 1e-12);  // left
 }
 
 TEST(ModelShorthand, CylinderExpandsIntoMantleTopAndBottomDiscs) {
@@ -198,7 +202,8 @@ TEST(ModelYamlErrors, BadValueNamesFileAndLine) {
   const std::string e = error_of("name: x\ncylinder:\n  radius: -0.03\n  height: 0.1\n");
   EXPECT_NE(e.find("bad.yaml:3:11: radius must be > 0"), std::string::npos) << e;
   const std::string e2 = error_of("name: x\nbox:\n  size: [0.1, abc, 0.1]\n");
-  EXPECT_NE(e2.find("bad.yaml:3:15: box size must be a number, got 'abc'"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("bad.yaml:3:15: box size must be a number, got 'abc'"), std::string::npos)
+      << e2;
   const std::string e3 = error_of("box:\n  size: [0.1, 0.1]\n");
   EXPECT_NE(e3.find("bad.yaml:2:9: box size must be a list of 3 numbers"), std::string::npos) << e3;
 }
@@ -206,16 +211,15 @@ TEST(ModelYamlErrors, BadValueNamesFileAndLine) {
 TEST(ModelYamlErrors, BadColourTextureAndFaceAreRejectedWithTheirLine) {
   EXPECT_NE(error_of("box:\n  size: [1, 1, 1]\n  color: [300, 0, 0]\n").find("bad.yaml:3:10:"),
             std::string::npos);
-  const std::string e = error_of(
-      "box:\n  size: [1, 1, 1]\n  faces:\n    roof: [1, 2, 3]\n");
+  const std::string e = error_of("box:\n  size: [1, 1, 1]\n  faces:\n    roof: [1, 2, 3]\n");
   EXPECT_NE(e.find("bad.yaml:4:5: unknown face 'roof'"), std::string::npos) << e;
   const std::string t = error_of("sphere:\n  radius: 1\n  texture: {type: plaid}\n");
   EXPECT_NE(t.find("bad.yaml:3:19: unknown texture type 'plaid'"), std::string::npos) << t;
 }
 
 TEST(ModelYamlErrors, EnvironmentMustNameAModelPrimitive) {
-  const std::string e = error_of(
-      "box: {size: [1, 1, 1]}\nenvironment:\n  - {model: base, scene: support}\n");
+  const std::string e =
+      error_of("box: {size: [1, 1, 1]}\nenvironment:\n  - {model: base, scene: support}\n");
   EXPECT_NE(e.find("bad.yaml:3:13: unknown model primitive 'base'"), std::string::npos) << e;
   const std::string t = error_of(
       "box: {size: [1, 1, 1]}\nenvironment:\n  - {model: bottom, scene: support, type: glued}\n");
@@ -243,8 +247,8 @@ TEST(ModelYamlErrors, SyntaxErrorAndMissingFileAreOneLine) {
 }
 
 TEST(ModelYamlErrors, DuplicatePrimitiveNamesAreRejected) {
-  const std::string e = error_of(
-      "box: {size: [1, 1, 1]}\nprimitives:\n  - {name: top, type: sphere, radius: 0.1}\n");
+  const std::string e =
+      error_of("box: {size: [1, 1, 1]}\nprimitives:\n  - {name: top, type: sphere, radius: 0.1}\n");
   EXPECT_NE(e.find("bad.yaml:3:12: duplicate primitive name 'top'"), std::string::npos) << e;
 }
 
@@ -310,9 +314,9 @@ TEST(ModelSymmetry, AppearanceAroundTheAxisBreaksItUnlessTheRuleIsShape) {
     mantle: {texture: {type: stripes, axis: u, period: 0.02, color: [0, 0, 0]}}
 )";
   EXPECT_TRUE(model::parse_model(yaml, "s.yaml").object.symmetry_rotation_axes.empty());
-  EXPECT_EQ(model::parse_model(yaml + "symmetry: shape\n", "s.yaml")
-                .object.symmetry_rotation_axes.size(),
-            1u);
+  EXPECT_EQ(
+      model::parse_model(yaml + "symmetry: shape\n", "s.yaml").object.symmetry_rotation_axes.size(),
+      1u);
   EXPECT_EQ(model::parse_model(yaml + "symmetry: [[0, 0, 1]]\n", "s.yaml")
                 .object.symmetry_rotation_axes.size(),
             1u);
@@ -325,7 +329,9 @@ TEST(ModelSymmetry, AppearanceAroundTheAxisBreaksItUnlessTheRuleIsShape) {
 )";
   EXPECT_EQ(model::parse_model(band, "b.yaml").object.symmetry_rotation_axes.size(), 1u);
   // The same band on the caps (texture for all faces) is not invariant on a disc.
-  const std::string all = "cylinder:\n  radius: 0.03\n  height: 0.1\n  texture: {type: band, axis: v, from: 0, to: 0.02}\n";
+  const std::string all =
+      "cylinder:\n  radius: 0.03\n  height: 0.1\n  texture: {type: band, axis: v, from: 0, to: "
+      "0.02}\n";
   EXPECT_TRUE(model::parse_model(all, "a.yaml").object.symmetry_rotation_axes.empty());
 }
 
@@ -363,7 +369,8 @@ TEST(ModelSurface, SamplingIsDeterministicAndSpacingControlsDensity) {
   EXPECT_EQ(a.size(), 6u * 20 * 20);
   const auto c = model::sample_surface(prims, {}, 0.02);
   EXPECT_EQ(c.size(), 6u * 10 * 10);
-  const model::Model m = model::parse_model("sphere: {radius: 0.1}\nsurface: {points: 3000}\n", "p");
+  const model::Model m =
+      model::parse_model("sphere: {radius: 0.1}\nsurface: {points: 3000}\n", "p");
   EXPECT_NEAR(static_cast<double>(m.object.surface.size()), 3000.0, 150.0);
 }
 
@@ -392,7 +399,8 @@ TEST(ModelLookup, FindModelSearchesTheDataPathFirst) {
   // Without it, the repository's models/.
   EXPECT_EQ(fs::path(model::find_model("juice", {})).filename(), "juice.yaml");
   EXPECT_EQ(model::find_model("nope", {d.string()}), "");
-  EXPECT_EQ(model::load_model(std::string(TPSC_TEST_MODELS_DIR) + "/ball.yaml").object.name, "ball");
+  EXPECT_EQ(model::load_model(std::string(TPSC_TEST_MODELS_DIR) + "/ball.yaml").object.name,
+            "ball");
 }
 
 TEST(ModelLookup, EmbeddedCopiesMatchTheFiles) {

@@ -1,12 +1,13 @@
-// Render timing of the built-in scene (not a test): tpsc_synthetic_bench [object] [frames] [cameras] [clean|clutter] [noise] [shading]
-// Prints the mean/median ms per frame and points per frame; threads from OMP_NUM_THREADS.
+// Render timing of the built-in scene (not a test): tpsc_synthetic_bench [object] [frames]
+// [cameras] [clean|clutter] [noise] [shading] Prints the mean/median ms per frame and points per
+// frame; threads from OMP_NUM_THREADS.
 #include <omp.h>
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -33,16 +34,18 @@ int main(int argc, char** argv) {
   for (int f = 0; f < frames; ++f) {
     const auto t0 = std::chrono::steady_clock::now();
     scene.render_frame(f, opt, 1, fr);  // buffers reused, as the tpsc.synthetic node does
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     for (const auto& v : fr.views) points += static_cast<double>(v.size());
   }
   const double cpu_ms = 1000.0 * (std::clock() - cpu0) / CLOCKS_PER_SEC / frames;
   double sum = 0;
   for (double v : ms) sum += v;
   std::sort(ms.begin(), ms.end());
-  std::printf("object %s, %d cameras, %d frames, %d threads: render mean %.2f ms, median %.2f ms, "
-              "max %.2f ms per frame (wall), %.2f ms CPU per frame, %.0f points per frame\n",
-              object.c_str(), so.cameras, frames, omp_get_max_threads(), sum / frames,
-              ms[ms.size() / 2], ms.back(), cpu_ms, points / frames);
+  std::printf(
+      "object %s, %d cameras, %d frames, %d threads: render mean %.2f ms, median %.2f ms, "
+      "max %.2f ms per frame (wall), %.2f ms CPU per frame, %.0f points per frame\n",
+      object.c_str(), so.cameras, frames, omp_get_max_threads(), sum / frames, ms[ms.size() / 2],
+      ms.back(), cpu_ms, points / frames);
   return 0;
 }

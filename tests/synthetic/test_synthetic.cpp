@@ -5,11 +5,11 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <algorithm>
-#include <array>
 #include <iterator>
 #include <set>
 #include <sstream>
@@ -94,8 +94,10 @@ double distance_to(const sdk::Primitive& pr, const Vector3d& p) {
       const double radial = (d - h * n).norm() - pr.radius;
       return std::hypot(radial, std::max({0.0, pr.h_min - h, h - pr.h_max}));
     }
-    case sdk::PrimitiveKind::Sphere: return std::fabs(d.norm() - pr.radius);
-    default: return 1e9;
+    case sdk::PrimitiveKind::Sphere:
+      return std::fabs(d.norm() - pr.radius);
+    default:
+      return 1e9;
   }
 }
 
@@ -118,7 +120,8 @@ synthetic::SceneOptions scene_options(int cameras = 3, int frames = 150) {
 
 }  // namespace
 
-// ---- ray casting ---------------------------------------------------------------------------------
+// ---- ray casting
+// ---------------------------------------------------------------------------------
 
 TEST(SyntheticRayCast, PlaneFacingTheCameraHitsAtItsAnalyticDepthInEveryPixel) {
   std::vector<sdk::PointCloud> views;
@@ -251,7 +254,8 @@ TEST(SyntheticNoise, LateralJitterSpreadsDepthOnASlantedPlane) {
   o.noise.lateral_px = 0.5;
   const double a = 45.0 * M_PI / 180;
   std::vector<sdk::PointCloud> noisy, clean;
-  const std::vector<synthetic::Body> b = {body({infinite_plane({2, 0, 0}, {-std::cos(a), 0, std::sin(a)})})};
+  const std::vector<synthetic::Body> b = {
+      body({infinite_plane({2, 0, 0}, {-std::cos(a), 0, std::sin(a)})})};
   synthetic::render(b, {camera({0, 0, 0}, {1, 0, 0})}, o, 1, 0, noisy);
   synthetic::render(b, {camera({0, 0, 0}, {1, 0, 0})}, noise_off(), 1, 0, clean);
   ASSERT_EQ(noisy[0].size(), clean[0].size());
@@ -336,7 +340,8 @@ TEST(SyntheticTrajectory, SegmentTwoSlidesWithTheBottomFaceOnTheTable) {
       ASSERT_NEAR(z.z(), 1.0, 1e-12);
       // Lowest point on the table top.
       const Matrix3d R = rot(p);
-      const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+      const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
+                            R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
       ASSERT_NEAR(p.t[2] - model::support(m.object.primitives, Rr, {0, 0, -1}), 0.75, 1e-12);
       if (bottom >= 0) {
         const sdk::Primitive b = model::transform(m.object.primitives[bottom], p);
@@ -360,7 +365,8 @@ TEST(SyntheticTrajectory, SegmentOneMovesIn6DofAboveTheTableAndEndsResting) {
     for (int f = 0; f < tr.split(); ++f) {
       const sdk::Pose p = tr.pose(f);
       const Matrix3d R = rot(p);
-      const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+      const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
+                            R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
       const double lowest = p.t[2] - model::support(m.object.primitives, Rr, {0, 0, -1});
       ASSERT_GE(lowest, 0.75 - 1e-12) << "frame " << f << " goes through the table";
       max_tilt = std::max(max_tilt, std::acos(std::min(1.0, (R * Vector3d::UnitZ()).z())));
@@ -400,7 +406,8 @@ TEST(SyntheticScene, ObjectPointsLieOnTheModelSurfaceMovedByTheGroundTruth) {
           if (labels[c][i] != 0) continue;
           const Vector3d o = apply_inv(gt, apply(cam, point(fr.views[c], i)));
           double d = 1e9;
-          for (const auto& pr : scene.object().object.primitives) d = std::min(d, distance_to(pr, o));
+          for (const auto& pr : scene.object().object.primitives)
+            d = std::min(d, distance_to(pr, o));
           ASSERT_LT(d, 2e-5) << "frame " << f << " camera " << c;
           ++n;
         }
@@ -505,7 +512,8 @@ TEST(SyntheticScene, CamerasAreKinectV2LikeAndLookAtTheTable) {
     EXPECT_GT(z.dot(to.normalized()), 0.999);
     EXPECT_GT(c.world_from_camera.t[2], 0.75);
   }
-  EXPECT_THROW(synthetic::Scene(model::load_model("juice"), scene_options(4)), std::invalid_argument);
+  EXPECT_THROW(synthetic::Scene(model::load_model("juice"), scene_options(4)),
+               std::invalid_argument);
 }
 
 TEST(SyntheticWriter, WritesPcdFramesTumGroundTruthAndCameras) {

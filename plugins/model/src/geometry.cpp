@@ -14,13 +14,19 @@ constexpr double kPi = 3.14159265358979323846;
 Vector3d ev(const sdk::Vec3& v) { return Vector3d(v[0], v[1], v[2]); }
 sdk::Vec3 sv(const Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-bool is_disc(const sdk::Primitive& p) { return p.kind == sdk::PrimitiveKind::Plane && p.radius > 0; }
+bool is_disc(const sdk::Primitive& p) {
+  return p.kind == sdk::PrimitiveKind::Plane && p.radius > 0;
+}
 bool bounded(const sdk::Primitive& p) {
   switch (p.kind) {
-    case sdk::PrimitiveKind::Plane: return p.radius > 0 || (p.half_u > 0 && p.half_v > 0);
-    case sdk::PrimitiveKind::Cylinder: return p.h_max > p.h_min && p.radius > 0;
-    case sdk::PrimitiveKind::Sphere: return p.radius > 0;
-    default: return false;
+    case sdk::PrimitiveKind::Plane:
+      return p.radius > 0 || (p.half_u > 0 && p.half_v > 0);
+    case sdk::PrimitiveKind::Cylinder:
+      return p.h_max > p.h_min && p.radius > 0;
+    case sdk::PrimitiveKind::Sphere:
+      return p.radius > 0;
+    default:
+      return false;
   }
 }
 
@@ -54,10 +60,14 @@ Eigen::Matrix3d rot(const double R[9]) {
 
 const char* to_string(TextureKind k) {
   switch (k) {
-    case TextureKind::Solid: return "solid";
-    case TextureKind::Stripes: return "stripes";
-    case TextureKind::Checker: return "checker";
-    case TextureKind::Band: return "band";
+    case TextureKind::Solid:
+      return "solid";
+    case TextureKind::Stripes:
+      return "stripes";
+    case TextureKind::Checker:
+      return "checker";
+    case TextureKind::Band:
+      return "band";
   }
   return "?";
 }
@@ -66,9 +76,9 @@ std::vector<sdk::Primitive> box_faces(const sdk::Vec3& size) {
   const double hx = size[0] / 2, hy = size[1] / 2, hz = size[2] / 2;
   const Vector3d X = Vector3d::UnitX(), Y = Vector3d::UnitY(), Z = Vector3d::UnitZ();
   // u x v = outward normal for every face.
-  return {plane("top", hz * Z, Z, X, hx, hy),          plane("bottom", -hz * Z, -Z, X, hx, hy),
-          plane("front", hx * X, X, Y, hy, hz),        plane("back", -hx * X, -X, -Y, hy, hz),
-          plane("left", hy * Y, Y, -X, hx, hz),        plane("right", -hy * Y, -Y, X, hx, hz)};
+  return {plane("top", hz * Z, Z, X, hx, hy),   plane("bottom", -hz * Z, -Z, X, hx, hy),
+          plane("front", hx * X, X, Y, hy, hz), plane("back", -hx * X, -X, -Y, hy, hz),
+          plane("left", hy * Y, Y, -X, hx, hz), plane("right", -hy * Y, -Y, X, hx, hz)};
 }
 
 std::vector<sdk::Primitive> cylinder_faces(double radius, double height) {
@@ -129,7 +139,8 @@ std::array<double, 2> texture_coords(const sdk::Primitive& prim, const sdk::Vec3
       const double lat = std::asin(std::clamp(d.dot(n) / r, -1.0, 1.0));
       return {prim.radius * lon, prim.radius * lat};
     }
-    default: return {d.dot(u), d.dot(ev(prim.v))};
+    default:
+      return {d.dot(u), d.dot(ev(prim.v))};
   }
 }
 
@@ -151,7 +162,8 @@ Rgb shade(const Appearance& look, const sdk::Primitive& prim, const sdk::Vec3& p
       const double s = tc[look.axis == 1 ? 1 : 0];
       return (s >= look.from && s <= look.to) ? look.color2 : look.color;
     }
-    default: return look.color;
+    default:
+      return look.color;
   }
 }
 
@@ -163,9 +175,14 @@ double surface_area(const std::vector<sdk::Primitive>& prims) {
       case sdk::PrimitiveKind::Plane:
         a += is_disc(p) ? kPi * p.radius * p.radius : 4 * p.half_u * p.half_v;
         break;
-      case sdk::PrimitiveKind::Cylinder: a += 2 * kPi * p.radius * (p.h_max - p.h_min); break;
-      case sdk::PrimitiveKind::Sphere: a += 4 * kPi * p.radius * p.radius; break;
-      default: break;
+      case sdk::PrimitiveKind::Cylinder:
+        a += 2 * kPi * p.radius * (p.h_max - p.h_min);
+        break;
+      case sdk::PrimitiveKind::Sphere:
+        a += 4 * kPi * p.radius * p.radius;
+        break;
+      default:
+        break;
     }
   }
   return a;
@@ -247,8 +264,8 @@ sdk::PointCloud sample_surface(const std::vector<sdk::Primitive>& prims,
                                ? (ev(pr.u) - ev(pr.u).dot(n) * n).normalized()
                                : perpendicular(n);
         const Vector3d w = n.cross(u);
-        const int m = std::max(
-            4, static_cast<int>(std::lround(4 * kPi * pr.radius * pr.radius / (spacing * spacing))));
+        const int m = std::max(4, static_cast<int>(std::lround(4 * kPi * pr.radius * pr.radius /
+                                                               (spacing * spacing))));
         const double golden = kPi * (3.0 - std::sqrt(5.0));
         for (int k = 0; k < m; ++k) {
           const double z = 1.0 - (2.0 * k + 1.0) / m;
@@ -259,7 +276,8 @@ sdk::PointCloud sample_surface(const std::vector<sdk::Primitive>& prims,
         }
         break;
       }
-      default: break;
+      default:
+        break;
     }
   }
   return out;
@@ -299,7 +317,8 @@ double support(const std::vector<sdk::Primitive>& prims, const double R_in[9],
           const Vector3d dp = d - d.dot(n) * n;
           s = c.dot(d) + p.radius * dp.norm();
         } else {
-          s = c.dot(d) + p.half_u * std::fabs(ev(p.u).dot(d)) + p.half_v * std::fabs(ev(p.v).dot(d));
+          s = c.dot(d) + p.half_u * std::fabs(ev(p.u).dot(d)) +
+              p.half_v * std::fabs(ev(p.v).dot(d));
         }
         break;
       case sdk::PrimitiveKind::Cylinder: {
@@ -308,8 +327,11 @@ double support(const std::vector<sdk::Primitive>& prims, const double R_in[9],
         s = c.dot(d) + ends + p.radius * dp.norm();
         break;
       }
-      case sdk::PrimitiveKind::Sphere: s = c.dot(d) + p.radius * d.norm(); break;
-      default: break;
+      case sdk::PrimitiveKind::Sphere:
+        s = c.dot(d) + p.radius * d.norm();
+        break;
+      default:
+        break;
     }
     best = std::max(best, s);
   }
@@ -343,7 +365,8 @@ bool invariant(const sdk::Primitive& p, const Appearance* look, const Vector3d& 
       if (!unbounded && !(p.radius > 0 && on_axis(c))) return false;
       return !look || look->texture == TextureKind::Solid;
     }
-    default: return false;
+    default:
+      return false;
   }
 }
 

@@ -1,4 +1,6 @@
 // Model file parsing (docs/models.md) and built-in model lookup.
+#include "tpsc/model/model.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
@@ -8,8 +10,6 @@
 #include <fstream>
 #include <set>
 #include <sstream>
-
-#include "tpsc/model/model.h"
 
 namespace tpsc::model {
 namespace detail {
@@ -130,11 +130,16 @@ void texture(const Ctx& c, const YAML::Node& n, Appearance& a) {
   keys(c, n, "texture", {"type", "color", "period", "axis", "from", "to"});
   if (!n["type"]) fail(c, n, "texture needs a type (solid, stripes, checker, band)");
   const std::string t = str(c, n["type"], "texture type");
-  if (t == "solid") a.texture = TextureKind::Solid;
-  else if (t == "stripes") a.texture = TextureKind::Stripes;
-  else if (t == "checker") a.texture = TextureKind::Checker;
-  else if (t == "band") a.texture = TextureKind::Band;
-  else fail(c, n["type"], "unknown texture type '" + t + "' (solid, stripes, checker, band)");
+  if (t == "solid")
+    a.texture = TextureKind::Solid;
+  else if (t == "stripes")
+    a.texture = TextureKind::Stripes;
+  else if (t == "checker")
+    a.texture = TextureKind::Checker;
+  else if (t == "band")
+    a.texture = TextureKind::Band;
+  else
+    fail(c, n["type"], "unknown texture type '" + t + "' (solid, stripes, checker, band)");
   if (n["color"]) a.color2 = color(c, n["color"], "texture color");
   if (n["period"]) a.period = positive(c, n["period"], "texture period");
   if (n["axis"]) a.axis = axis_of(c, n["axis"]);
@@ -202,7 +207,8 @@ sdk::Primitive primitive(const Ctx& c, const YAML::Node& n, Appearance& look) {
       const sdk::Vec3 g = unit3(c, n[key], key);
       u = Eigen::Vector3d(g[0], g[1], g[2]);
       u -= u.dot(d) * d;
-      if (u.norm() < 1e-6) fail(c, n[key], std::string(key) + " must not be parallel to the normal/axis");
+      if (u.norm() < 1e-6)
+        fail(c, n[key], std::string(key) + " must not be parallel to the normal/axis");
     } else {
       u = std::fabs(d.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
       u -= u.dot(d) * d;
@@ -213,8 +219,8 @@ sdk::Primitive primitive(const Ctx& c, const YAML::Node& n, Appearance& look) {
     p.v = {v.x(), v.y(), v.z()};
   };
   if (type == "plane") {
-    keys(c, n, "plane primitive", {"name", "type", "point", "normal", "u", "half_size", "radius",
-                                   "color", "texture"});
+    keys(c, n, "plane primitive",
+         {"name", "type", "point", "normal", "u", "half_size", "radius", "color", "texture"});
     p.kind = sdk::PrimitiveKind::Plane;
     if (!n["point"] || !n["normal"]) fail(c, n, "plane needs point and normal");
     p.point = vec3(c, n["point"], "point");
@@ -247,8 +253,8 @@ sdk::Primitive primitive(const Ctx& c, const YAML::Node& n, Appearance& look) {
       p.h_max = h[1];
     }
   } else if (type == "sphere") {
-    keys(c, n, "sphere primitive", {"name", "type", "center", "radius", "pole", "u", "color",
-                                    "texture"});
+    keys(c, n, "sphere primitive",
+         {"name", "type", "center", "radius", "pole", "u", "color", "texture"});
     p.kind = sdk::PrimitiveKind::Sphere;
     if (!n["radius"]) fail(c, n, "sphere needs a radius");
     p.point = n["center"] ? vec3(c, n["center"], "center") : sdk::Vec3{0, 0, 0};
@@ -263,9 +269,11 @@ sdk::Primitive primitive(const Ctx& c, const YAML::Node& n, Appearance& look) {
 }
 
 Model parse(const Ctx& c, const YAML::Node& root) {
-  if (!root.IsMap()) fail(c, root, "a model file must be a map (name, box|cylinder|sphere|primitives, ...)");
-  keys(c, root, "model", {"name", "description", "box", "cylinder", "sphere", "primitives",
-                          "surface", "environment", "symmetry"});
+  if (!root.IsMap())
+    fail(c, root, "a model file must be a map (name, box|cylinder|sphere|primitives, ...)");
+  keys(c, root, "model",
+       {"name", "description", "box", "cylinder", "sphere", "primitives", "surface", "environment",
+        "symmetry"});
   Model m;
   m.source = c.file;
   if (root["name"]) m.object.name = str(c, root["name"], "name");
@@ -303,7 +311,8 @@ Model parse(const Ctx& c, const YAML::Node& root) {
     all = f;
     ++shorthands;
   }
-  if (shorthands > 1) fail(c, root, "use at most one of box, cylinder, sphere (add more shapes under primitives)");
+  if (shorthands > 1)
+    fail(c, root, "use at most one of box, cylinder, sphere (add more shapes under primitives)");
   if (root["primitives"]) {
     const YAML::Node ps = root["primitives"];
     if (!ps.IsSequence()) fail(c, ps, "primitives must be a list");
@@ -328,7 +337,8 @@ Model parse(const Ctx& c, const YAML::Node& root) {
     if (s["spacing"]) spacing = positive(c, s["spacing"], "surface spacing");
     if (s["points"]) {
       const double v = num(c, s["points"], "surface points");
-      if (v < 1 || v != std::floor(v)) fail(c, s["points"], "surface points must be a positive integer");
+      if (v < 1 || v != std::floor(v))
+        fail(c, s["points"], "surface points must be a positive integer");
       target = static_cast<int>(v);
     }
     if (s["file"]) {
@@ -357,17 +367,19 @@ Model parse(const Ctx& c, const YAML::Node& root) {
       if (find_primitive(m.object, ec.model_primitive) < 0) {
         std::string names;
         for (const auto& p : m.object.primitives) names += (names.empty() ? "" : ", ") + p.name;
-        fail(c, e["model"], "unknown model primitive '" + ec.model_primitive + "' (primitives: " +
-                                (names.empty() ? "none" : names) + ")");
+        fail(c, e["model"],
+             "unknown model primitive '" + ec.model_primitive +
+                 "' (primitives: " + (names.empty() ? "none" : names) + ")");
       }
       if (e["type"]) {
         ec.type = str(c, e["type"], "type");
         if (ec.type != "coincident" && ec.type != "distance" && ec.type != "parallel")
-          fail(c, e["type"], "constraint type must be coincident, distance or parallel, got '" +
-                                 ec.type + "'");
+          fail(c, e["type"],
+               "constraint type must be coincident, distance or parallel, got '" + ec.type + "'");
       }
       if (e["distance"]) ec.distance = num(c, e["distance"], "distance");
-      if (ec.type == "distance" && !e["distance"]) fail(c, e, "a distance constraint needs distance");
+      if (ec.type == "distance" && !e["distance"])
+        fail(c, e, "a distance constraint needs distance");
       m.object.environment.push_back(ec);
     }
   }
@@ -377,10 +389,12 @@ Model parse(const Ctx& c, const YAML::Node& root) {
     if (s.IsScalar()) {
       m.symmetry_rule = s.Scalar();
       if (m.symmetry_rule != "auto" && m.symmetry_rule != "shape" && m.symmetry_rule != "none")
-        fail(c, s, "symmetry must be auto, shape, none or a list of axes, got '" + s.Scalar() + "'");
+        fail(c, s,
+             "symmetry must be auto, shape, none or a list of axes, got '" + s.Scalar() + "'");
     } else if (s.IsSequence()) {
       m.symmetry_rule = "explicit";
-      for (const auto& a : s) m.object.symmetry_rotation_axes.push_back(unit3(c, a, "symmetry axis"));
+      for (const auto& a : s)
+        m.object.symmetry_rotation_axes.push_back(unit3(c, a, "symmetry axis"));
     } else {
       fail(c, s, "symmetry must be auto, shape, none or a list of axes");
     }
@@ -432,7 +446,8 @@ std::vector<std::string> search_dirs(const std::vector<std::string>& data_path) 
     std::size_t start = 0;
     while (start <= s.size()) {
       const std::size_t end = s.find(':', start);
-      const std::string d = s.substr(start, end == std::string::npos ? std::string::npos : end - start);
+      const std::string d =
+          s.substr(start, end == std::string::npos ? std::string::npos : end - start);
       if (!d.empty()) {
         dirs.push_back(d);
         dirs.push_back((fs::path(d) / "models").string());

@@ -24,7 +24,8 @@ class ModelNode : public sdk::Node {
                                "woodbox) or a path to a model .yaml; ignored when file is set"),
         sdk::ParamSpec::string("file", "", "model YAML file (relative to the pipeline file)"),
     };
-    i.outputs = {sdk::port<sdk::ObjectModel>("model", "the object model, same pointer every frame")};
+    i.outputs = {
+        sdk::port<sdk::ObjectModel>("model", "the object model, same pointer every frame")};
     i.factory = sdk::make_component<ModelNode>;
     return i;
   }

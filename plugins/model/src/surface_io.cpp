@@ -44,10 +44,11 @@ sdk::PointCloud load_surface_cloud(const std::string& path) {
     throw ModelError(path + ": unsupported surface file type '" + ext + "' (use .pcd or .ply)");
   }
   if (rc < 0) throw ModelError(path + ": cannot read surface file");
-  const bool normals = has_field(blob, "normal_x") && has_field(blob, "normal_y") &&
-                       has_field(blob, "normal_z");
-  const bool colors = has_field(blob, "rgb") || has_field(blob, "rgba") ||
-                      (has_field(blob, "red") && has_field(blob, "green") && has_field(blob, "blue"));
+  const bool normals =
+      has_field(blob, "normal_x") && has_field(blob, "normal_y") && has_field(blob, "normal_z");
+  const bool colors =
+      has_field(blob, "rgb") || has_field(blob, "rgba") ||
+      (has_field(blob, "red") && has_field(blob, "green") && has_field(blob, "blue"));
   pcl::PointCloud<pcl::PointXYZRGBNormal> cloud;
   {
     // Missing optional fields are expected; keep PCL from printing about each.

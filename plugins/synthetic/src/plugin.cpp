@@ -33,13 +33,13 @@ class SyntheticNode : public sdk::Node {
         P::real("rate_hz", 30.0, "frame rate [Hz] (stamps = index / rate_hz)").range(0.1, 1000),
         P::integer("seed", -1, "noise seed; -1 = the run's --seed").at_least(-1),
         P::real("noise", 1.0, "global noise scale: 0 = noise-free, unquantised depth").range(0, 10),
-        P::real("axial_noise", 1.0,
-                "scale of the axial sigma(z) = 1.5 mm + 1.5 mm (z - 0.5)^2").range(0, 10),
+        P::real("axial_noise", 1.0, "scale of the axial sigma(z) = 1.5 mm + 1.5 mm (z - 0.5)^2")
+            .range(0, 10),
         P::real("lateral_noise_px", 0.3, "std of the per-ray sub-pixel jitter [px]").range(0, 5),
         P::real("quantization", 0.001, "depth quantisation step [m] (0 = off)").range(0, 0.05),
         P::real("dropout", 0.01, "probability of a random missing pixel").range(0, 1),
-        P::real("grazing_deg", 75.0,
-                "no return above this incidence angle [deg] (90 = off)").range(0, 90),
+        P::real("grazing_deg", 75.0, "no return above this incidence angle [deg] (90 = off)")
+            .range(0, 90),
         P::real("min_range", 0.5, "minimum depth [m]").range(0, 10),
         P::real("max_range", 4.5, "maximum depth [m]").range(0.1, 100),
         P::real("shading", 0.25, "Lambert shading amount (0 = flat face colours)").range(0, 1),
@@ -50,7 +50,8 @@ class SyntheticNode : public sdk::Node {
         P::boolean("distractors", false, "a static box and can on the table"),
         P::boolean("occluder", false, "a pole passing in front of camera 0 (frames 40%-60%)"),
         P::real("camera_distance", 1.4,
-                "horizontal distance of the cameras from the table centre [m]").range(0.3, 10),
+                "horizontal distance of the cameras from the table centre [m]")
+            .range(0.3, 10),
         P::real("camera_height", 0.75, "camera height above the table top [m]").range(-1, 5),
         P::integer("stride", 1, "render every stride-th pixel in x and y").range(1, 16),
         P::boolean("write", false,
@@ -58,10 +59,11 @@ class SyntheticNode : public sdk::Node {
                    "cameras.yaml"),
     };
     i.outputs = {
-        sdk::port<sdk::RgbdFrame>("frame",
-                                  "one cloud per camera, in its camera frame, with rgb, no normals"),
+        sdk::port<sdk::RgbdFrame>(
+            "frame", "one cloud per camera, in its camera frame, with rgb, no normals"),
         sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object of the tracked object"),
-        sdk::port<sdk::ObjectModel>("model", "the tracked object's model, same pointer every frame"),
+        sdk::port<sdk::ObjectModel>("model",
+                                    "the tracked object's model, same pointer every frame"),
     };
     i.factory = sdk::make_component<SyntheticNode>;
     return i;
@@ -75,8 +77,7 @@ class SyntheticNode : public sdk::Node {
       std::string obj = p.get_string("object");
       const bool is_path = obj.find('/') != std::string::npos ||
                            (obj.size() > 5 && obj.compare(obj.size() - 5, 5, ".yaml") == 0);
-      if (is_path && obj[0] != '/' && !config.pipeline_dir.empty() &&
-          !std::filesystem::exists(obj))
+      if (is_path && obj[0] != '/' && !config.pipeline_dir.empty() && !std::filesystem::exists(obj))
         obj = config.pipeline_dir + "/" + obj;
       m = model::load_model(obj, config.data_path);
     } catch (const model::ModelError& e) {
@@ -118,7 +119,8 @@ class SyntheticNode : public sdk::Node {
     write_ = p.get_bool("write");
     if (write_) {
       if (config.out_dir.empty())
-        throw std::invalid_argument(config.name + ": write: true needs an output directory (--out)");
+        throw std::invalid_argument(config.name +
+                                    ": write: true needs an output directory (--out)");
       dir_ = (std::filesystem::path(config.out_dir) / config.name).string();
       std::error_code ec;
       std::filesystem::create_directories(dir_, ec);

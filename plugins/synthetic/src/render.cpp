@@ -31,10 +31,10 @@ struct WorldPrim {
 
 struct CamPrim {
   const WorldPrim* w = nullptr;
-  Vector3d po;        // p - o
-  double npo = 0;     // n · (p - o)
-  Vector3d wp;        // cylinder: component of (o - p) perpendicular to the axis; sphere: o - c
-  double c = 0;       // cylinder |wp|^2 - r^2, sphere |o - c|^2 - r^2
+  Vector3d po;     // p - o
+  double npo = 0;  // n · (p - o)
+  Vector3d wp;     // cylinder: component of (o - p) perpendicular to the axis; sphere: o - c
+  double c = 0;    // cylinder |wp|^2 - r^2, sphere |o - c|^2 - r^2
   int x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // inclusive pixel rectangle
 };
 
@@ -81,7 +81,8 @@ std::vector<Vector3d> bound_corners(const WorldPrim& w) {
     case kSphere:
       box(w.p, w.r * Vector3d::UnitX(), w.r * Vector3d::UnitY(), w.r * Vector3d::UnitZ());
       break;
-    default: break;
+    default:
+      break;
   }
   return c;
 }
@@ -136,7 +137,8 @@ std::vector<WorldPrim> world_prims(const std::vector<Body>& bodies) {
           w.kind = kSphere;
           perpendicular_frame(w);
           break;
-        default: continue;
+        default:
+          continue;
       }
       if (w.kind == kRect && std::max(w.hu, w.hv) > 4 * std::min(w.hu, w.hv) &&
           std::max(w.hu, w.hv) > 0.1) {
@@ -170,8 +172,7 @@ struct CameraSetup {
   std::vector<std::vector<int>> rows;  // per rendered row: indices of prims whose rect covers it
 };
 
-CameraSetup setup_camera(const sdk::Camera& cam, const std::vector<WorldPrim>& prims,
-                         int stride) {
+CameraSetup setup_camera(const sdk::Camera& cam, const std::vector<WorldPrim>& prims, int stride) {
   CameraSetup s;
   s.o = ev(cam.world_from_camera.t);
   s.R = rotation(cam.world_from_camera);
@@ -304,7 +305,8 @@ inline int cast(const CameraSetup& s, const std::vector<int>& cand, int x, const
         best = idx;
         break;
       }
-      default: break;
+      default:
+        break;
     }
   }
   return best;
@@ -355,7 +357,8 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
   const Vector3d light = Vector3d(0.3, 0.2, 1.0).normalized();
   const double shading = std::clamp(opt.shading, 0.0, 1.0);
 
-  // Dense per-camera buffers of the rendered (strided) grid, filled in parallel, compacted in order.
+  // Dense per-camera buffers of the rendered (strided) grid, filled in parallel, compacted in
+  // order.
   const int ncam = static_cast<int>(cameras.size());
   std::vector<int> cols(ncam), nrows(ncam), row_offset(ncam + 1, 0);
   for (int c = 0; c < ncam; ++c) {
@@ -379,7 +382,8 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
     }
     buf[c] = scratch[c].data.get();
   }
-  const std::uint64_t frame_key = mix64(seed * 0x9E3779B97F4A7C15ull + 0x5EED) ^ mix64(frame + 1ull);
+  const std::uint64_t frame_key =
+      mix64(seed * 0x9E3779B97F4A7C15ull + 0x5EED) ^ mix64(frame + 1ull);
 
   const int total_rows = row_offset[ncam];
 #pragma omp parallel for schedule(dynamic, 8)
@@ -391,13 +395,15 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
     const std::vector<int>& cand = s.rows[r];
     Pixel* out = &buf[c][static_cast<std::size_t>(r) * cols[c]];
     const double yv = r * stride;
-    const std::uint64_t row_key = mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
+    const std::uint64_t row_key =
+        mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
     for (int k = 0; k < cols[c]; ++k) {
       Pixel& px = out[k];
       px.z = 0;
       px.label = -1;
       const int x = k * stride;
-      const std::uint64_t pk = row_key + 4ull * static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
+      const std::uint64_t pk =
+          row_key + 4ull * static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
       if (dropout > 0 && uniform_from(mix64(pk)) < dropout) continue;
       double u = x, v = yv;
       if (lateral > 0) {
@@ -413,7 +419,9 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
       const double cosi = -n.dot(d) / d.norm();
       if (cosi < cos_graze) continue;
       double z = t;
-      if (axial > 0) z += axial * NoiseModel::axial_sigma(t) * normal_from(mix64(pk + 3 * 0x9E3779B97F4A7C15ull));
+      if (axial > 0)
+        z +=
+            axial * NoiseModel::axial_sigma(t) * normal_from(mix64(pk + 3 * 0x9E3779B97F4A7C15ull));
       if (quant > 0) z = static_cast<double>(static_cast<std::int64_t>(z / quant + 0.5)) * quant;
       if (z < nm.min_range || z > nm.max_range) continue;
       const WorldPrim& w = *s.prims[hit].w;

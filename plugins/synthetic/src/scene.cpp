@@ -63,7 +63,8 @@ Trajectory::Trajectory(const model::Model& model, double table_height, int frame
   }
   rest_q_ = {rest.x(), rest.y(), rest.z(), rest.w()};
   const Matrix3d R = rest.toRotationMatrix();
-  const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+  const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
+                        R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
   rest_z_ = table_z_ + lowest(Rr);
 }
 
@@ -93,7 +94,8 @@ sdk::Pose Trajectory::pose(int frame) const {
     const Quaterniond q = rz(yaw) * Quaterniond(Eigen::AngleAxisd(pitch, Vector3d::UnitY())) *
                           Quaterniond(Eigen::AngleAxisd(roll, Vector3d::UnitX())) * rest;
     const Matrix3d R = q.normalized().toRotationMatrix();
-    const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
+    const double Rr[9] = {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
+                          R(1, 2), R(2, 0), R(2, 1), R(2, 2)};
     Vector3d p = start + (end - start) * s + 0.06 * bump * Vector3d(0.6, 0.8, 0.0);
     p.z() = table_z_ + lowest(Rr) + 0.30 * (1 - s) + 0.04 * bump;
     return make_pose(p, q);

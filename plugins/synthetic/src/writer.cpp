@@ -41,7 +41,8 @@ void write_frame_pcd(const std::string& dir, const sdk::RgbdFrame& frame) {
       if (!out) throw std::runtime_error(path + ": cannot write");
       continue;
     }
-    if (pcl::io::savePCDFileBinary(path, cloud) < 0) throw std::runtime_error(path + ": cannot write");
+    if (pcl::io::savePCDFileBinary(path, cloud) < 0)
+      throw std::runtime_error(path + ": cannot write");
   }
 }
 

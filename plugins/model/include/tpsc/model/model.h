@@ -51,17 +51,17 @@ struct Appearance {
   TextureKind texture = TextureKind::Solid;
   Rgb color;
   Rgb color2{40, 40, 40};
-  double period = 0.02;  // Stripes, Checker [m]
-  int axis = 0;          // Stripes, Band: 0 = a (u), 1 = b (v)
+  double period = 0.02;         // Stripes, Checker [m]
+  int axis = 0;                 // Stripes, Band: 0 = a (u), 1 = b (v)
   double from = 0.0, to = 0.0;  // Band [m]
 };
 
 // A model as loaded: what crosses the plugin boundary (`object`) plus what only renderers need.
 struct Model {
-  sdk::ObjectModel object;              // name, primitives, surface, environment, symmetry
-  std::vector<Appearance> appearance;   // one per object.primitives entry, same order
-  std::string source;                   // the file it was read from ("builtin:<name>" if embedded)
-  std::string symmetry_rule = "auto";   // auto | shape | none | explicit (see analyse_symmetry)
+  sdk::ObjectModel object;             // name, primitives, surface, environment, symmetry
+  std::vector<Appearance> appearance;  // one per object.primitives entry, same order
+  std::string source;                  // the file it was read from ("builtin:<name>" if embedded)
+  std::string symmetry_rule = "auto";  // auto | shape | none | explicit (see analyse_symmetry)
 };
 
 // ---- Loading -----------------------------------------------------------------------------------
@@ -76,8 +76,8 @@ Model parse_model(const std::string& yaml_text, const std::string& source_name,
                   const std::string& base_dir = ".");
 
 // Path of the built-in model `name`: the first of <dir>/<name>.yaml and <dir>/models/<name>.yaml
-// over `data_path`, then the source tree's models/ (build tree) and the installed share/tpsc/models.
-// Returns an empty string when none exists.
+// over `data_path`, then the source tree's models/ (build tree) and the installed
+// share/tpsc/models. Returns an empty string when none exists.
 std::string find_model(const std::string& name, const std::vector<std::string>& data_path);
 
 // Names of the built-in models (those embedded in the library at build time from models/*.yaml).

@@ -30,8 +30,8 @@ struct NoiseModel {
 
 struct RenderOptions {
   NoiseModel noise;
-  int stride = 1;          // render every stride-th pixel in x and y
-  double shading = 0.25;   // Lambert shading amount from an overhead light (0 = flat colours)
+  int stride = 1;         // render every stride-th pixel in x and y
+  double shading = 0.25;  // Lambert shading amount from an overhead light (0 = flat colours)
 };
 
 // A rigid body of the scene: primitives in its own frame, placed by world_from_body.
@@ -56,17 +56,17 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
 sdk::Pose look_at(const sdk::Vec3& position, const sdk::Vec3& target);
 
 struct SceneOptions {
-  int cameras = 3;                // 1..3
+  int cameras = 3;  // 1..3
   int frames = 150;
   double rate_hz = 30.0;
-  double table_height = 0.75;     // z of the table top [m]
+  double table_height = 0.75;  // z of the table top [m]
   std::array<double, 2> table_size{1.4, 0.9};
   bool legs = true;
   bool floor = true;
-  bool distractors = false;       // a box and a can standing on the table
-  bool occluder = false;          // a pole passing in front of camera 0 (frames 40%-60%)
-  double camera_distance = 1.4;   // horizontal distance of the cameras from the table centre [m]
-  double camera_height = 0.75;    // camera height above the table top [m]
+  bool distractors = false;      // a box and a can standing on the table
+  bool occluder = false;         // a pole passing in front of camera 0 (frames 40%-60%)
+  double camera_distance = 1.4;  // horizontal distance of the cameras from the table centre [m]
+  double camera_height = 0.75;   // camera height above the table top [m]
 };
 
 // The paper's trajectory (method.md §9): segment 1 (frames [0, split)) a smooth 6-DoF motion from
