@@ -83,6 +83,10 @@ class SyntheticNode : public sdk::Node {
     } catch (const model::ModelError& e) {
       throw std::runtime_error(config.name + ": " + e.what());
     }
+    if (m.object.primitives.empty())
+      throw std::invalid_argument(
+          config.name + ": model '" + m.object.name + "' (" + m.source +
+          ") has no primitives; the synthetic scene renders primitives only");
     synthetic::SceneOptions so;
     so.cameras = static_cast<int>(p.get_int("cameras"));
     so.frames = static_cast<int>(p.get_int("frames"));
