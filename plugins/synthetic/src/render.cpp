@@ -416,8 +416,10 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
       Vector3d n;
       const int hit = cast(s, cand, x, d, t, n);
       if (hit < 0) continue;
-      const double cosi = -n.dot(d) / d.norm();
-      if (cosi < cos_graze) continue;
+      if (cos_graze > 0) {  // incidence > grazing_deg  <=>  cos(incidence) < cos_graze
+        const double nd = -n.dot(d);
+        if (nd < 0 || nd * nd < cos_graze * cos_graze * d.squaredNorm()) continue;
+      }
       double z = t;
       if (axial > 0)
         z +=
