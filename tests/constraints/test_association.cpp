@@ -266,3 +266,26 @@ TEST(Association, FacesOverlapIsTheSeparatingAxisTestOfTwoRectangles) {
   // Unbounded (half size 0) overlaps everything along that axis.
   EXPECT_TRUE(faces_overlap(c, u, v, 0.0, 0.1, {5.0, 0, 0}, u, v, 0.1, 0.1, 0.0));
 }
+
+TEST(Association, BallRestingOnTheSupportGetsAPointOnPlaneRow) {
+  sdk::ObjectModel ball;
+  ball.name = "ball";
+  sdk::Primitive sphere;
+  sphere.kind = sdk::PrimitiveKind::Sphere;
+  sphere.name = "sphere";
+  sphere.radius = 0.055;
+  ball.primitives = {sphere};
+  ball.symmetry_rotation_axes = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  ball.environment = {sdk::EnvironmentConstraint{"sphere", "support", "distance", 0.055}};
+  sdk::PrimitiveSet scene;
+  scene.items = {table()};
+  const auto resting = pose_at({0.1, 0.1, kTable + 0.056});
+  const auto cs = associate(ball, scene, resting);
+  ASSERT_EQ(cs.size(), 1u);
+  EXPECT_EQ(cs[0].type, ConstraintType::PointOnPlane);
+  const auto s = solve(cs, &resting, ball.symmetry_rotation_axes, {});
+  EXPECT_EQ(s.free_translation, 2);
+  EXPECT_EQ(s.free_rotation, 0);  // every rotation of a ball is a symmetry
+  EXPECT_NEAR(s.row_c[0], kTable + 0.055, 1e-12);
+  EXPECT_TRUE(associate(ball, scene, pose_at({0.1, 0.1, kTable + 0.1})).empty());
+}

@@ -1,0 +1,93 @@
+// The detector and solver plugins loaded through the framework (no mocks), and the shipped
+// constraint pipelines end to end on the built-in synthetic scene.
+#include <gtest/gtest.h>
+
+#include <boost/filesystem.hpp>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tpsc/framework/host.h"
+
+using namespace tpsc;
+namespace bfs = boost::filesystem;
+
+namespace {
+
+const fw::PluginRegistry& registry() {
+  static fw::PluginRegistry* reg = [] {
+    auto* r = new fw::PluginRegistry();
+    r->load_directories({TPSC_BUILD_PLUGIN_DIR});
+    return r;
+  }();
+  return *reg;
+}
+
+bool have_chain() {
+  for (const char* t : {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
+                        "tpsc.normals", "tpsc.likelihood.point", "tpsc.likelihood.fused",
+                        "tpsc.particle_filter", "tpsc.evaluation", "tpsc.primitive_detector",
+                        "tpsc.constraint_solver"})
+    if (!registry().find(t)) return false;
+  return true;
+}
+
+std::string tmp_dir(const std::string& name) {
+  const auto p = bfs::path(::testing::TempDir()) / ("tpsc_psc_" + name);
+  bfs::remove_all(p);
+  bfs::create_directories(p);
+  return p.string();
+}
+
+nlohmann::json run_pipeline(const std::string& file, const std::string& out,
+                            std::vector<std::string> overrides, int frames) {
+  fw::RunOptions o;
+  o.overrides = std::move(overrides);
+  o.frames = frames;
+  o.seed = 1;
+  o.out_dir = out;
+  o.progress = false;
+  o.quiet = true;
+  auto p = fw::Pipeline::load(file, registry(), o);
+  const fw::RunResult r = p.run();
+  return nlohmann::json::parse(r.metrics_json);
+}
+
+const std::string kPipelines = std::string(TPSC_SOURCE_DIR) + "/pipelines/";
+
+}  // namespace
+
+TEST(PscPlugins, DetectorAndSolverAreRegisteredWithTheirPorts) {
+  const auto* det = registry().find("tpsc.primitive_detector");
+  const auto* sol = registry().find("tpsc.constraint_solver");
+  if (!det || !sol) GTEST_SKIP() << "tpsc_primitives / tpsc_constraints not built";
+  EXPECT_EQ(det->kind, sdk::ComponentKind::PrimitiveDetector);
+  EXPECT_EQ(sol->kind, sdk::ComponentKind::ConstraintSolver);
+  ASSERT_EQ(det->outputs.size(), 1u);
+  EXPECT_EQ(det->outputs[0].type, "PrimitiveSet");
+  ASSERT_EQ(sol->outputs.size(), 1u);
+  EXPECT_EQ(sol->outputs[0].name, "constraints");
+  EXPECT_EQ(sol->outputs[0].type, "ConstraintSet");
+}
+
+TEST(PscEndToEnd, ThreeDPscFindsTheSupportAndConstrainsTheTrackedBox) {
+  if (!have_chain()) GTEST_SKIP() << "plugins of the chain not built";
+  const auto m = run_pipeline(kPipelines + "3d_psc.yaml", tmp_dir("3d_psc"),
+                              {"source.object=box", "evaluation.plots=false"}, 150);
+  const auto& n = m["nodes"];
+  EXPECT_EQ(n["detector"]["support"].get<std::string>(), "found");
+  EXPECT_GT(n["solver"]["constrained_frames"].get<double>(), 100.0);
+  EXPECT_LT(n["solver"]["free_dof_mean"].get<double>(), 6.0);
+  EXPECT_GT(n["solver"]["active_frames"]["bottom coincident support"].get<double>(), 30.0);
+  EXPECT_DOUBLE_EQ(n["evaluation"]["tracked_fraction"].get<double>(), 1.0);
+}
+
+TEST(PscEndToEnd, FullTpscTracksTheJuiceCarton) {
+  if (!have_chain()) GTEST_SKIP() << "plugins of the chain not built";
+  const auto m = run_pipeline(kPipelines + "tpsc.yaml", tmp_dir("tpsc"),
+                              {"evaluation.plots=false"}, 150);
+  const auto& e = m["nodes"]["evaluation"];
+  EXPECT_DOUBLE_EQ(e["tracked_fraction"].get<double>(), 1.0);
+  EXPECT_LT(e["rms_mm"]["x"].get<double>(), 10.0);
+  EXPECT_LT(e["rms_mm"]["y"].get<double>(), 10.0);
+  EXPECT_LT(e["rms_mm"]["z"].get<double>(), 10.0);
+}
