@@ -386,100 +386,107 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
       mix64(seed * 0x9E3779B97F4A7C15ull + 0x5EED) ^ mix64(frame + 1ull);
 
   const int total_rows = row_offset[ncam];
-#pragma omp parallel for schedule(dynamic, 8)
-  for (int gr = 0; gr < total_rows; ++gr) {
-    int c = 0;
-    while (gr >= row_offset[c + 1]) ++c;
-    const int r = gr - row_offset[c];
-    const CameraSetup& s = setups[c];
-    const std::vector<int>& cand = s.rows[r];
-    Pixel* out = &buf[c][static_cast<std::size_t>(r) * cols[c]];
-    const double yv = r * stride;
-    const std::uint64_t row_key =
-        mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
-    for (int k = 0; k < cols[c]; ++k) {
-      Pixel& px = out[k];
-      px.z = 0;
-      px.label = -1;
-      const int x = k * stride;
-      const std::uint64_t pk =
-          row_key + 4ull * static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
-      if (dropout > 0 && uniform_from(mix64(pk)) < dropout) continue;
-      double u = x, v = yv;
-      if (lateral > 0) {
-        u += lateral * normal_from(mix64(pk + 0x9E3779B97F4A7C15ull));
-        v += lateral * normal_from(mix64(pk + 2 * 0x9E3779B97F4A7C15ull));
-      }
-      const Vector3d dc((u - s.K.cx) / s.K.fx, (v - s.K.cy) / s.K.fy, 1.0);
-      const Vector3d d = s.R * dc;
-      double t;
-      Vector3d n;
-      const int hit = cast(s, cand, x, d, t, n);
-      if (hit < 0) continue;
-      if (cos_graze > 0) {  // incidence > grazing_deg  <=>  cos(incidence) < cos_graze
-        const double nd = -n.dot(d);
-        if (nd < 0 || nd * nd < cos_graze * cos_graze * d.squaredNorm()) continue;
-      }
-      double z = t;
-      if (axial > 0)
-        z +=
-            axial * NoiseModel::axial_sigma(t) * normal_from(mix64(pk + 3 * 0x9E3779B97F4A7C15ull));
-      if (quant > 0) z = static_cast<double>(static_cast<std::int64_t>(z / quant + 0.5)) * quant;
-      if (z < nm.min_range || z > nm.max_range) continue;
-      const WorldPrim& w = *s.prims[hit].w;
-      model::Rgb col = w.look ? w.look->color : model::Rgb{};
-      if (w.look && w.look->texture != model::TextureKind::Solid) {
-        const Vector3d q = s.o + t * d;
-        col = model::shade(*w.look, w.world, {q.x(), q.y(), q.z()});
-      }
-      const double f = (1.0 - shading) + shading * std::max(0.0, n.dot(light));
-      px.z = static_cast<float>(z);
-      px.rgb[0] = static_cast<std::uint8_t>(col.r * f + 0.5);
-      px.rgb[1] = static_cast<std::uint8_t>(col.g * f + 0.5);
-      px.rgb[2] = static_cast<std::uint8_t>(col.b * f + 0.5);
-      px.label = w.body;
-    }
-  }
-
   views.resize(ncam);
   if (labels) labels->resize(ncam);
-#pragma omp parallel for schedule(static, 1)
-  for (int c = 0; c < ncam; ++c) {
-    const CameraSetup& s = setups[c];
-    sdk::PointCloud& pc = views[c];
-    pc.frame_id = cameras[c].name;
-    pc.xyz.clear();
-    pc.rgb.clear();
-    pc.normal.clear();
-    pc.sensor.clear();
-    pc.viewpoints = {{0.f, 0.f, 0.f}};
-    std::size_t n = 0;
-    const std::size_t npx = static_cast<std::size_t>(cols[c]) * nrows[c];
-    for (std::size_t k = 0; k < npx; ++k) n += buf[c][k].z > 0;
-    pc.xyz.resize(3 * n);
-    pc.rgb.resize(3 * n);
-    std::vector<std::int32_t>* lab = labels ? &(*labels)[c] : nullptr;
-    if (lab) lab->resize(n);
-    std::size_t i = 0;
-    for (int r = 0; r < nrows[c]; ++r) {
+  // One parallel region per frame (casting, then compaction per camera), and none for small
+  // frames: on a busy machine every region costs a thread wake-up.
+  std::size_t rays = 0;
+  for (int c = 0; c < ncam; ++c) rays += static_cast<std::size_t>(cols[c]) * nrows[c];
+#pragma omp parallel if (rays > 60000)
+  {
+#pragma omp for schedule(dynamic, 8)
+    for (int gr = 0; gr < total_rows; ++gr) {
+      int c = 0;
+      while (gr >= row_offset[c + 1]) ++c;
+      const int r = gr - row_offset[c];
+      const CameraSetup& s = setups[c];
+      const std::vector<int>& cand = s.rows[r];
+      Pixel* out = &buf[c][static_cast<std::size_t>(r) * cols[c]];
       const double yv = r * stride;
-      const double yn = (yv - s.K.cy) / s.K.fy;
-      const Pixel* row = &buf[c][static_cast<std::size_t>(r) * cols[c]];
+      const std::uint64_t row_key =
+          mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
       for (int k = 0; k < cols[c]; ++k) {
-        const Pixel& p = row[k];
-        if (!(p.z > 0)) continue;
-        const double xn = (k * stride - s.K.cx) / s.K.fx;
-        pc.xyz[3 * i] = static_cast<float>(xn * p.z);
-        pc.xyz[3 * i + 1] = static_cast<float>(yn * p.z);
-        pc.xyz[3 * i + 2] = p.z;
-        pc.rgb[3 * i] = p.rgb[0];
-        pc.rgb[3 * i + 1] = p.rgb[1];
-        pc.rgb[3 * i + 2] = p.rgb[2];
-        if (lab) (*lab)[i] = p.label;
-        ++i;
+        Pixel& px = out[k];
+        px.z = 0;
+        px.label = -1;
+        const int x = k * stride;
+        const std::uint64_t pk =
+            row_key + 4ull * static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
+        if (dropout > 0 && uniform_from(mix64(pk)) < dropout) continue;
+        double u = x, v = yv;
+        if (lateral > 0) {
+          u += lateral * normal_from(mix64(pk + 0x9E3779B97F4A7C15ull));
+          v += lateral * normal_from(mix64(pk + 2 * 0x9E3779B97F4A7C15ull));
+        }
+        const Vector3d dc((u - s.K.cx) / s.K.fx, (v - s.K.cy) / s.K.fy, 1.0);
+        const Vector3d d = s.R * dc;
+        double t;
+        Vector3d n;
+        const int hit = cast(s, cand, x, d, t, n);
+        if (hit < 0) continue;
+        if (cos_graze > 0) {  // incidence > grazing_deg  <=>  cos(incidence) < cos_graze
+          const double nd = -n.dot(d);
+          if (nd < 0 || nd * nd < cos_graze * cos_graze * d.squaredNorm()) continue;
+        }
+        double z = t;
+        if (axial > 0)
+          z += axial * NoiseModel::axial_sigma(t) *
+               normal_from(mix64(pk + 3 * 0x9E3779B97F4A7C15ull));
+        if (quant > 0) z = static_cast<double>(static_cast<std::int64_t>(z / quant + 0.5)) * quant;
+        if (z < nm.min_range || z > nm.max_range) continue;
+        const WorldPrim& w = *s.prims[hit].w;
+        model::Rgb col = w.look ? w.look->color : model::Rgb{};
+        if (w.look && w.look->texture != model::TextureKind::Solid) {
+          const Vector3d q = s.o + t * d;
+          col = model::shade(*w.look, w.world, {q.x(), q.y(), q.z()});
+        }
+        const double f = (1.0 - shading) + shading * std::max(0.0, n.dot(light));
+        px.z = static_cast<float>(z);
+        px.rgb[0] = static_cast<std::uint8_t>(col.r * f + 0.5);
+        px.rgb[1] = static_cast<std::uint8_t>(col.g * f + 0.5);
+        px.rgb[2] = static_cast<std::uint8_t>(col.b * f + 0.5);
+        px.label = w.body;
       }
     }
-  }
+
+#pragma omp for schedule(static, 1)
+    for (int c = 0; c < ncam; ++c) {
+      const CameraSetup& s = setups[c];
+      sdk::PointCloud& pc = views[c];
+      pc.frame_id = cameras[c].name;
+      pc.xyz.clear();
+      pc.rgb.clear();
+      pc.normal.clear();
+      pc.sensor.clear();
+      pc.viewpoints = {{0.f, 0.f, 0.f}};
+      std::size_t n = 0;
+      const std::size_t npx = static_cast<std::size_t>(cols[c]) * nrows[c];
+      for (std::size_t k = 0; k < npx; ++k) n += buf[c][k].z > 0;
+      pc.xyz.resize(3 * n);
+      pc.rgb.resize(3 * n);
+      std::vector<std::int32_t>* lab = labels ? &(*labels)[c] : nullptr;
+      if (lab) lab->resize(n);
+      std::size_t i = 0;
+      for (int r = 0; r < nrows[c]; ++r) {
+        const double yv = r * stride;
+        const double yn = (yv - s.K.cy) / s.K.fy;
+        const Pixel* row = &buf[c][static_cast<std::size_t>(r) * cols[c]];
+        for (int k = 0; k < cols[c]; ++k) {
+          const Pixel& p = row[k];
+          if (!(p.z > 0)) continue;
+          const double xn = (k * stride - s.K.cx) / s.K.fx;
+          pc.xyz[3 * i] = static_cast<float>(xn * p.z);
+          pc.xyz[3 * i + 1] = static_cast<float>(yn * p.z);
+          pc.xyz[3 * i + 2] = p.z;
+          pc.rgb[3 * i] = p.rgb[0];
+          pc.rgb[3 * i + 1] = p.rgb[1];
+          pc.rgb[3 * i + 2] = p.rgb[2];
+          if (lab) (*lab)[i] = p.label;
+          ++i;
+        }
+      }
+    }
+  }  // omp parallel
 }
 
 }  // namespace tpsc::synthetic
