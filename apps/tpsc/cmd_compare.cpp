@@ -1,0 +1,188 @@
+// tpsc compare --sequence DIR [--model M.yaml] [--particles N] [--frames N] [--out DIR]
+// Runs TPSC (pipelines/pcd_sequence.yaml) and PCL's tracker (pipelines/pcl_baseline.yaml) on the
+// same recorded sequence and prints ms/frame and RMS errors of both, and their ratios.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "common.h"
+
+namespace {
+namespace fs = std::filesystem;
+
+struct CompareArgs {
+  std::string sequence, path, cameras, groundtruth, model, out;
+  std::string tpsc_pipeline, pcl_pipeline;
+  int particles = 300;
+  int frames = -1;
+  std::vector<std::string> sets_tpsc, sets_pcl;
+  bool json = false;
+};
+
+struct Outcome {
+  double filter_ms = 0, chain_ms = 0, source_ms = 0, wall_ms = 0;
+  double rms_mm[3] = {0, 0, 0}, rms_deg[3] = {0, 0, 0};
+  double tracked = 0, kmax = 0, kavg = 0;
+  int frames = 0;
+};
+
+double num(const nlohmann::json& j, std::initializer_list<const char*> path) {
+  const nlohmann::json* c = &j;
+  for (const char* k : path) {
+    if (!c->is_object() || !c->contains(k)) return std::nan("");
+    c = &(*c)[k];
+  }
+  return c->is_number() ? c->get<double>() : std::nan("");
+}
+
+std::string find_pipeline(const std::string& name) {
+  for (const fs::path& base : {fs::path("pipelines"), fs::path(TPSC_SOURCE_DIR) / "pipelines"})
+    if (fs::exists(base / name)) return (base / name).string();
+  return (fs::path(TPSC_SOURCE_DIR) / "pipelines" / name).string();
+}
+
+Outcome run_one(const std::string& pipeline, const std::vector<std::string>& sets, int frames,
+                const std::string& out) {
+  tpsc::fw::RunOptions opt;
+  opt.overrides = sets;
+  if (frames >= 0) opt.frames = frames;
+  opt.out_dir = out;
+  opt.quiet = true;
+  opt.progress = false;
+  auto p = tpsc::fw::Pipeline::load(pipeline, tpsc::cli::registry(), opt);
+  const tpsc::fw::RunResult r = p.run();
+  Outcome o;
+  o.frames = r.frames;
+  o.wall_ms = r.frames ? 1e3 * r.wall_s / r.frames : 0;
+  for (const auto& s : r.stages) {
+    if (s.node == "filter") o.filter_ms = s.mean_ms;
+    if (s.node == "source") o.source_ms = s.mean_ms;
+    // The tracking chain: everything between reading the file and scoring.
+    if (s.node != "source" && s.node != "evaluation" && s.node != "model") o.chain_ms += s.mean_ms;
+  }
+  const auto j = nlohmann::json::parse(r.metrics_json);
+  const auto& ev = j["nodes"]["evaluation"];
+  o.rms_mm[0] = num(ev, {"rms_mm", "x"});
+  o.rms_mm[1] = num(ev, {"rms_mm", "y"});
+  o.rms_mm[2] = num(ev, {"rms_mm", "z"});
+  o.rms_deg[0] = num(ev, {"rms_deg", "roll"});
+  o.rms_deg[1] = num(ev, {"rms_deg", "pitch"});
+  o.rms_deg[2] = num(ev, {"rms_deg", "yaw"});
+  o.tracked = num(ev, {"tracked_fraction"});
+  o.kmax = num(j["nodes"]["filter"], {"particles", "max"});
+  o.kavg = num(j["nodes"]["filter"], {"particles", "avg"});
+  return o;
+}
+
+tpsc::cli::CommandRegistrar reg("compare", [](CLI::App& app, int& rc) {
+  auto a = std::make_shared<CompareArgs>();
+  auto* sub = app.add_subcommand(
+      "compare",
+      "Run TPSC and PCL's tracker on the same recorded sequence; print ms/frame, RMS and ratios");
+  sub->add_option("--sequence", a->sequence,
+                  "A `tpsc make-sequence` directory (cameras.yaml, groundtruth.txt, model.yaml)");
+  sub->add_option("--path", a->path, "Frames directory or list file (instead of --sequence)");
+  sub->add_option("--cameras", a->cameras, "Cameras file (default: <sequence>/cameras.yaml)");
+  sub->add_option("--groundtruth", a->groundtruth,
+                  "Ground truth (default: <sequence>/groundtruth.txt)");
+  sub->add_option("--model", a->model, "Model file (default: <sequence>/model.yaml)");
+  sub->add_option("--particles", a->particles,
+                  "Maximum particle count of both trackers (default 300)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--frames", a->frames, "Stop after N frames");
+  sub->add_option("--out", a->out, "Output directory (tpsc/ and pcl/ run folders)");
+  sub->add_option("--tpsc-pipeline", a->tpsc_pipeline,
+                  "TPSC pipeline (default pipelines/pcd_sequence.yaml)");
+  sub->add_option("--pcl-pipeline", a->pcl_pipeline,
+                  "PCL pipeline (default pipelines/pcl_baseline.yaml)");
+  sub->add_option("--set-tpsc", a->sets_tpsc, "Extra override for the TPSC run (repeatable)")
+      ->take_all();
+  sub->add_option("--set-pcl", a->sets_pcl, "Extra override for the PCL run (repeatable)")
+      ->take_all();
+  sub->add_flag("--json", a->json, "Print the comparison as JSON");
+  sub->callback([a, &rc] {
+    tpsc::cli::guarded(rc, [&] {
+      const fs::path dir = a->sequence;
+      auto pick = [&](const std::string& given, const char* file) {
+        if (!given.empty() || a->sequence.empty()) return given;
+        return fs::exists(dir / file) ? (dir / file).string() : std::string();
+      };
+      const std::string cameras = pick(a->cameras, "cameras.yaml");
+      const std::string gt = pick(a->groundtruth, "groundtruth.txt");
+      const std::string model = pick(a->model, "model.yaml");
+      if (a->path.empty() && cameras.empty())
+        throw std::invalid_argument(
+            "compare: give --sequence DIR (with cameras.yaml) or --path FRAMES");
+      if (gt.empty())
+        throw std::invalid_argument(
+            "compare: no ground truth (--groundtruth or <sequence>/groundtruth.txt)");
+      if (model.empty())
+        throw std::invalid_argument("compare: no model (--model or <sequence>/model.yaml)");
+      std::vector<std::string> common{"source.groundtruth=" + gt,
+                                      "model.file=" + fs::absolute(model).string()};
+      if (!a->path.empty()) common.push_back("source.path=" + a->path);
+      if (!cameras.empty()) common.push_back("source.cameras=" + cameras);
+      std::vector<std::string> st = common, sp = common;
+      const std::string k = std::to_string(a->particles);
+      st.push_back("filter.max_particles=" + k);
+      if (a->particles < 150) st.push_back("filter.min_particles=" + k);
+      sp.push_back("filter.max_particles=" + k);
+      sp.push_back("filter.particles=" + k);
+      st.insert(st.end(), a->sets_tpsc.begin(), a->sets_tpsc.end());
+      sp.insert(sp.end(), a->sets_pcl.begin(), a->sets_pcl.end());
+      const std::string out_t = a->out.empty() ? "" : (fs::path(a->out) / "tpsc").string();
+      const std::string out_p = a->out.empty() ? "" : (fs::path(a->out) / "pcl").string();
+      const Outcome t =
+          run_one(a->tpsc_pipeline.empty() ? find_pipeline("pcd_sequence.yaml") : a->tpsc_pipeline,
+                  st, a->frames, out_t);
+      const Outcome p =
+          run_one(a->pcl_pipeline.empty() ? find_pipeline("pcl_baseline.yaml") : a->pcl_pipeline,
+                  sp, a->frames, out_p);
+      if (a->json) {
+        auto obj = [](const Outcome& o) {
+          return nlohmann::json{{"frames", o.frames},
+                                {"filter_ms", o.filter_ms},
+                                {"chain_ms", o.chain_ms},
+                                {"end_to_end_ms", o.wall_ms},
+                                {"rms_mm", {o.rms_mm[0], o.rms_mm[1], o.rms_mm[2]}},
+                                {"rms_deg", {o.rms_deg[0], o.rms_deg[1], o.rms_deg[2]}},
+                                {"tracked_fraction", o.tracked},
+                                {"particles_max", o.kmax}};
+        };
+        nlohmann::json j{{"tpsc", obj(t)},
+                         {"pcl", obj(p)},
+                         {"speedup_filter", t.filter_ms > 0 ? p.filter_ms / t.filter_ms : 0.0},
+                         {"speedup_chain", t.chain_ms > 0 ? p.chain_ms / t.chain_ms : 0.0}};
+        std::printf("%s\n", j.dump(2).c_str());
+        return static_cast<int>(tpsc::cli::kOk);
+      }
+      std::printf("sequence: %s (%d frames), max particles %d\n",
+                  a->sequence.empty() ? a->path.c_str() : a->sequence.c_str(), t.frames,
+                  a->particles);
+      std::printf("%-22s %12s %12s %10s\n", "", "tpsc", "pcl", "pcl/tpsc");
+      auto row = [](const char* name, double x, double y, const char* fmt_unit) {
+        std::printf("%-22s %12.3f %12.3f %10.2f  %s\n", name, x, y, x > 0 ? y / x : 0.0, fmt_unit);
+      };
+      row("filter ms/frame", t.filter_ms, p.filter_ms, "");
+      row("chain ms/frame", t.chain_ms, p.chain_ms, "(all stages but source, evaluation)");
+      row("end-to-end ms/frame", t.wall_ms, p.wall_ms, "(incl. reading the PCD files)");
+      const char* ax[3] = {"x", "y", "z"};
+      const char* rx[3] = {"roll", "pitch", "yaw"};
+      char name[32];
+      for (int i = 0; i < 3; ++i) {
+        std::snprintf(name, sizeof name, "RMS %s [mm]", ax[i]);
+        row(name, t.rms_mm[i], p.rms_mm[i], "");
+      }
+      for (int i = 0; i < 3; ++i) {
+        std::snprintf(name, sizeof name, "RMS %s [deg]", rx[i]);
+        row(name, t.rms_deg[i], p.rms_deg[i], "");
+      }
+      row("tracked fraction", t.tracked, p.tracked, "");
+      row("particles max", t.kmax, p.kmax, "");
+      return static_cast<int>(tpsc::cli::kOk);
+    });
+  });
+});
+
+}  // namespace

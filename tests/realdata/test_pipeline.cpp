@@ -1,0 +1,192 @@
+// The real-data plugins through the host (the real .so files): tpsc.sequence as a node, on_error
+// skip/stop, the fitted model file loading in tpsc.model, and TPSC and PCL's tracker on a built
+// real-object sequence (pipelines/pcd_sequence.yaml and pipelines/pcl_baseline.yaml).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "realdata_common.h"
+#include "tpsc/framework/host.h"
+#include "tpsc/model/model.h"
+#include "tpsc/sequence/builder.h"
+
+namespace fs = std::filesystem;
+using namespace tpsc;
+
+namespace {
+fw::PluginRegistry& plugins() {
+  static fw::PluginRegistry* r = [] {
+    auto* reg = new fw::PluginRegistry;
+    reg->load_directories(fw::PluginRegistry::default_search_path({}));
+    return reg;
+  }();
+  return *r;
+}
+std::shared_ptr<sdk::Node> make(const std::string& type, const std::string& params) {
+  return std::dynamic_pointer_cast<sdk::Node>(fw::create_component(plugins(), type, params));
+}
+double at(const nlohmann::json& j, std::initializer_list<const char*> path) {
+  const nlohmann::json* c = &j;
+  for (const char* k : path) c = &(*c).at(k);
+  return c->get<double>();
+}
+}  // namespace
+
+TEST(RealSequencePlugin, GrabberSequenceRunsThroughTheSourceNode) {
+  const std::string dir = realdata::dir() + "/pcl/grabber_sequence";
+  if (!fs::exists(dir)) GTEST_SKIP() << "real data not found at " << dir;
+  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  auto node = make("tpsc.sequence", "{path: '" + dir + "', require_color: true, on_error: stop}");
+  ASSERT_TRUE(node);
+  std::vector<double> stamps;
+  for (int i = 0; i < 5; ++i) {
+    sdk::FrameIO io;
+    io.index = i;
+    if (!node->process(io)) break;
+    auto f = std::static_pointer_cast<const sdk::RgbdFrame>(io.outputs().at("frame").data);
+    ASSERT_EQ(f->views.size(), 1u);
+    EXPECT_GT(f->views[0].size(), 100000u);
+    EXPECT_EQ(io.outputs().count("groundtruth"), 0u);  // none given
+    stamps.push_back(f->stamp);
+  }
+  ASSERT_EQ(stamps.size(), 3u);
+  EXPECT_NEAR(stamps[1] - stamps[0], 0.254, 0.03);
+  EXPECT_NEAR(stamps[2] - stamps[1], 0.264, 0.03);
+}
+
+TEST(RealSequencePlugin, BadFrameIsSkippedOrStopsTheRunByConfiguration) {
+  const std::string src =
+      realdata::dir() + "/pcl/grabber_sequence/frame_20121214T142255.814212.pcd";
+  if (!fs::exists(src)) GTEST_SKIP() << "real data not found at " << src;
+  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  realdata::TempDir tmp("plugin_errors");
+  fs::copy_file(src, tmp.path / "cloud0000.pcd");
+  realdata::copy_prefix(src, tmp.path / "cloud0001.pcd", 1000);  // truncated
+  fs::copy_file(src, tmp.path / "cloud0002.pcd");
+  {
+    auto node = make("tpsc.sequence", "{path: '" + tmp.path.string() + "', on_error: skip}");
+    int delivered = 0;
+    for (int i = 0; i < 5; ++i) {
+      sdk::FrameIO io;
+      io.index = i;
+      if (!node->process(io)) break;
+      ++delivered;
+    }
+    EXPECT_EQ(delivered, 2);
+    sdk::Report r;
+    node->finish(r);
+    bool named = false;
+    for (const auto& [k, v] : r.entries())
+      if (k == "first_error") named = v.find("cloud0001.pcd: truncated") != std::string::npos;
+    EXPECT_TRUE(named);
+  }
+  {
+    auto node = make("tpsc.sequence", "{path: '" + tmp.path.string() + "', on_error: stop}");
+    sdk::FrameIO io0;
+    EXPECT_TRUE(node->process(io0));
+    sdk::FrameIO io1;
+    try {
+      node->process(io1);
+      ADD_FAILURE() << "on_error: stop did not stop";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("cloud0001.pcd: truncated"), std::string::npos)
+          << e.what();
+    }
+  }
+  // An empty directory fails at configuration, naming it.
+  realdata::TempDir empty("plugin_empty");
+  try {
+    make("tpsc.sequence", "{path: '" + empty.path.string() + "'}");
+    ADD_FAILURE() << "empty directory accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("empty directory"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(empty.path.string()), std::string::npos) << e.what();
+  }
+}
+
+// Builds one short real-object sequence for the tracking tests (once).
+const fs::path& built_sequence() {
+  static realdata::TempDir* dir = nullptr;
+  if (!dir) {
+    dir = new realdata::TempDir("tracking_seq");
+    seq::BuildOptions o;
+    o.scene = realdata::dir() + "/mosd/test0.pcd";
+    o.label = 20;
+    o.out_dir = dir->path.string();
+    o.frames_free = 20;
+    o.frames_slide = 20;
+    seq::BuildResult r;
+    std::string err;
+    if (!seq::build_sequence(o, r, err)) throw std::runtime_error(err);
+  }
+  return dir->path;
+}
+
+TEST(RealTracking, FittedModelFileLoadsInTheModelLibrary) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  const fs::path& d = built_sequence();
+  const model::Model m = model::load_model_file((d / "model.yaml").string());
+  EXPECT_GE(m.object.primitives.size(), 3u);  // two or more fitted faces and the declared bottom
+  EXPECT_GT(m.object.surface.size(), 300u);
+  EXPECT_TRUE(m.object.surface.has_colors());
+  ASSERT_EQ(m.object.environment.size(), 1u);
+  EXPECT_EQ(m.object.environment[0].model_primitive, "bottom");
+}
+
+namespace {
+nlohmann::json run_pipeline(const std::string& file, const std::vector<std::string>& extra,
+                            const fs::path& out) {
+  const fs::path& d = built_sequence();
+  fw::RunOptions opt;
+  opt.overrides = {"source.cameras=" + (d / "cameras.yaml").string(),
+                   "source.groundtruth=" + (d / "groundtruth.txt").string(),
+                   "model.file=" + (d / "model.yaml").string()};
+  opt.overrides.insert(opt.overrides.end(), extra.begin(), extra.end());
+  opt.out_dir = out.string();
+  opt.quiet = true;
+  opt.progress = false;
+  auto p = fw::Pipeline::load(std::string(TPSC_SOURCE_DIR) + "/pipelines/" + file, plugins(), opt);
+  const fw::RunResult r = p.run();
+  return nlohmann::json::parse(r.metrics_json);
+}
+bool have(std::initializer_list<const char*> types) {
+  for (const char* t : types)
+    if (!plugins().find(t)) return false;
+  return true;
+}
+}  // namespace
+
+TEST(RealTracking, TpscTracksAMovedRealBoxWithinMillimetres) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
+             "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
+             "tpsc.particle_filter", "tpsc.evaluation"}))
+    GTEST_SKIP() << "pipeline plugins not built";
+  realdata::TempDir out("tpsc_run");
+  const auto j = run_pipeline("pcd_sequence.yaml", {}, out.path);
+  const auto& ev = j.at("nodes").at("evaluation");
+  std::printf("tpsc: %s\n", ev.dump().c_str());
+  EXPECT_EQ(at(ev, {"frames"}), 40);
+  for (const char* a : {"x", "y", "z"}) EXPECT_LT(at(ev, {"rms_mm", a}), 5.0) << a;
+  for (const char* a : {"roll", "pitch", "yaw"}) EXPECT_LT(at(ev, {"rms_deg", a}), 3.0) << a;
+  EXPECT_GT(at(ev, {"tracked_fraction"}), 0.95);
+}
+
+TEST(RealTracking, PclBaselineRunsOnTheSameSequence) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
+             "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
+             "tpsc.pcl_tracker", "tpsc.evaluation"}))
+    GTEST_SKIP() << "pipeline plugins not built";
+  realdata::TempDir out("pcl_run");
+  const auto j = run_pipeline("pcl_baseline.yaml",
+                              {"filter.particles=100", "filter.max_particles=100"}, out.path);
+  const auto& ev = j.at("nodes").at("evaluation");
+  std::printf("pcl: %s\n", ev.dump().c_str());
+  EXPECT_EQ(at(ev, {"frames"}), 40);
+  EXPECT_LT(at(ev, {"rms_mm", "x"}),
+            100.0);  // it runs and follows roughly; accuracy is compared by tpsc compare
+  EXPECT_TRUE(fs::exists(out.path / "evaluation" / "trajectory.txt"));
+}
