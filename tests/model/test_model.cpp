@@ -96,12 +96,16 @@ TEST(ModelBuiltins, EveryBuiltinLoadsWithASurfaceOf500To1500Points) {
   }
 }
 
-TEST(ModelBuiltins, AllButTheBallRestOnTheirBottomFace) {
+TEST(ModelBuiltins, BoxesAndCanRestOnTheirBottomFaceTheBallKeepsItsCentreARadiusAbove) {
   for (const auto& name : kBuiltins) {
     SCOPED_TRACE(name);
     const model::Model m = model::load_model(name);
     if (name == "ball") {
-      EXPECT_TRUE(m.object.environment.empty());
+      ASSERT_EQ(m.object.environment.size(), 1u);
+      EXPECT_EQ(m.object.environment[0].model_primitive, "sphere");
+      EXPECT_EQ(m.object.environment[0].scene_primitive, "support");
+      EXPECT_EQ(m.object.environment[0].type, "distance");
+      EXPECT_NEAR(m.object.environment[0].distance, 0.055, 1e-12);
       continue;
     }
     ASSERT_EQ(m.object.environment.size(), 1u);
