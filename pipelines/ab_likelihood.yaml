@@ -29,6 +29,7 @@ nodes:
     params:
       particles: 500
       init: groundtruth
+      velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
       likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
   - name: eval_a
     type: tpsc.evaluation
@@ -47,7 +48,8 @@ nodes:
     params:
       particles: 500
       init: groundtruth
-      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+      velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
+      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.1}}
   - name: eval_b
     type: tpsc.evaluation
 connections:

@@ -3,7 +3,7 @@
 #   tpsc run pipelines/color3d.yaml --out /tmp/color3d
 # The filter starts from the ground truth of frame 0 (init: groundtruth); see docs/filter.md.
 name: color3d
-description: "color+3D: D_f (alpha_c 0.3), no constraints, 500 particles"
+description: "color+3D: D_f (alpha_c 0.1), no constraints, 500 particles"
 seed: 1
 frames: 150
 nodes:
@@ -26,7 +26,8 @@ nodes:
     params:
       particles: 500
       init: groundtruth
-      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+      velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
+      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.1}}
   - name: evaluation
     type: tpsc.evaluation
 connections:

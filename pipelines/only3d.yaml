@@ -26,6 +26,7 @@ nodes:
     params:
       particles: 500
       init: groundtruth
+      velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
       likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
   - name: evaluation
     type: tpsc.evaluation

@@ -178,6 +178,8 @@ void ParticleFilter::initialize(const sdk::Pose& pose) {
   likelihood_->set_color_weight(alpha_c_);
   noise_gain_ = particle_gain_ = 1.0;
   good_streak_ = 0;
+  have_prev_ = false;
+  for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
   initialized_ = true;
 }
 
@@ -233,11 +235,23 @@ void ParticleFilter::predict(int frame, const sdk::Subspace& sub) {
   float* Q = particles_.q.data();
   const std::uint64_t seed = opt_.seed;
   const auto stream = static_cast<std::uint32_t>(frame);
+  const double g = opt_.velocity;
+  const double vt[3] = {g * vel_t_[0], g * vel_t_[1], g * vel_t_[2]};
+  const double vr[3] = {g * vel_r_[0], g * vel_r_[1], g * vel_r_[2]};
+  double vq[4];
+  geom::quat_from_rotvec(vr, vq);
+  const bool drift = g > 0.0;
 #pragma omp parallel for schedule(static)
   for (long i = 0; i < n; ++i) {
     double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
     double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
     geom::quat_normalize(q);
+    if (drift) {
+      double qd[4];
+      geom::quat_mul(vq, q, qd);
+      for (int k = 0; k < 4; ++k) q[k] = qd[k];
+      for (int k = 0; k < 3; ++k) t[k] += vt[k];
+    }
     // s <- f_proj(s) + w   (eq. 2), w from the adapted covariance (eq. 3).
     geom::project_pose(sub, t, q);
     float xi[8];
@@ -381,6 +395,28 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
   else
     e.state = sdk::TrackState::Tracking;
   e.color_weight = alpha_c_;  // the weight this frame was evaluated with
+  // Velocity of the estimate (used only with velocity > 0).
+  if (e.state == sdk::TrackState::Lost) {
+    have_prev_ = false;
+    for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
+  } else {
+    if (have_prev_) {
+      const auto& p = prev_;
+      const auto& c = e.world_from_object;
+      const Eigen::Quaterniond qp(p.q[3], p.q[0], p.q[1], p.q[2]),
+          qc(c.q[3], c.q[0], c.q[1], c.q[2]);
+      Eigen::Quaterniond dq = qc * qp.conjugate();
+      const double dqa[4] = {dq.x(), dq.y(), dq.z(), dq.w()};
+      double w[3];
+      geom::rotvec_from_quat(dqa, w);
+      for (int k = 0; k < 3; ++k) {
+        vel_t_[k] = 0.6 * (c.t[k] - p.t[k]) + 0.4 * vel_t_[k];
+        vel_r_[k] = 0.6 * w[k] + 0.4 * vel_r_[k];
+      }
+    }
+    prev_ = e.world_from_object;
+    have_prev_ = true;
+  }
   // 6. Adaptation for the next frame.
   adapt(e.state);
   return e;

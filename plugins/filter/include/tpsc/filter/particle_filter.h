@@ -68,6 +68,10 @@ struct FilterOptions {
   // Process noise w_def (per axis standard deviation, per frame), and the initial spread.
   double noise_t = 0.004;
   double noise_r = 0.03;
+  // (beyond) Constant-velocity drift: each particle is moved by `velocity` times the smoothed
+  // frame-to-frame motion of the estimate before the projection and the noise. 0 = the paper's
+  // pure Brownian motion. Reset to zero while the track is lost.
+  double velocity = 0.0;
   double init_spread_t = 0.005;
   double init_spread_r = 0.03;
   // Tracking state: best likelihood (exp(-D^2/sigma) of the best particle) and ESS (fraction
@@ -137,6 +141,11 @@ class ParticleFilter {
   double noise_gain_ = 1.0, particle_gain_ = 1.0;
   int good_streak_ = 0;
   FilterTimings last_;
+  // Velocity model state.
+  bool have_prev_ = false;
+  sdk::Pose prev_;
+  double vel_t_[3] = {0, 0, 0};
+  double vel_r_[3] = {0, 0, 0};  // world-frame rotation vector per frame
 };
 
 }  // namespace tpsc::filter
