@@ -33,7 +33,7 @@ nodes:
     params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
   - name: solver
     type: tpsc.constraint_solver
-    params: {max_angle_deg: 15, max_distance: 0.015}
+    params: {max_angle_deg: 15, max_distance: 0.006}  # 6 mm: contact only once it touches
   - name: filter
     type: tpsc.particle_filter
     params:

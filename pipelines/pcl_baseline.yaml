@@ -3,9 +3,8 @@
 # (its constraints input is ignored; the detector/solver stay so that both graphs do equal work
 # upstream). Same --set keys as pcd_sequence.yaml (docs/real-data.md):
 #   tpsc make-sequence ../shared/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
-#   tpsc run pipelines/pcd_sequence.yaml --set source.cameras=/tmp/seq/cameras.yaml \
+#   tpsc run pipelines/pcl_baseline.yaml --set source.cameras=/tmp/seq/cameras.yaml \
 #       --set source.groundtruth=/tmp/seq/groundtruth.txt --set model.file=/tmp/seq/model.yaml --out /tmp/run
-# tpsc run pipelines/pcl_baseline.yaml ... the same --set lines ...
 # A plain directory of frames: --set source.path=DIR (and source.camera_pose=[x,y,z,qx,qy,qz,qw]
 # when the camera is not at the world origin). The filter starts from the ground truth's first
 # pose (init: groundtruth); without ground truth use --set filter.init=pose
@@ -36,7 +35,7 @@ nodes:
     params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
   - name: solver
     type: tpsc.constraint_solver
-    params: {max_angle_deg: 15, max_distance: 0.015}
+    params: {max_angle_deg: 15, max_distance: 0.006}  # 6 mm: contact only once it touches
   - name: filter
     type: tpsc.pcl_tracker
     params:
