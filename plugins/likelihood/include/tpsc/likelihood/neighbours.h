@@ -68,14 +68,14 @@ class SortedCells {
     ++stat_cells;
     stat_points += e - b;
 #endif
+    // Branch-free selects: which candidate wins is unpredictable, a branch would mispredict.
     for (std::uint32_t k = b; k < e; ++k) {
       const float dx = p[k].x - px, dy = p[k].y - py, dz = p[k].z - pz;
       const float d2 = dx * dx + dy * dy + dz * dz;
-      if (d2 < best || (d2 == best && p[k].index < bidx)) {
-        best = d2;
-        bidx = p[k].index;
-        bslot = static_cast<int>(k);
-      }
+      const bool better = (d2 < best) | ((d2 == best) & (p[k].index < bidx));
+      best = better ? d2 : best;
+      bidx = better ? p[k].index : bidx;
+      bslot = better ? static_cast<int>(k) : bslot;
     }
   }
   // Visiting order of the cells along one axis for a query at c (see AxisOrder). False when
@@ -90,8 +90,10 @@ class SortedCells {
     a.cell[0] = i;
     a.cell[1] = up ? i + 1 : i - 1;
     a.cell[2] = up ? i - 1 : i + 1;
-    const float near = std::fmax(0.0f, (up ? 1.0f - f : f) * s_ - eps_);
-    const float far = std::fmax(0.0f, (up ? f : 1.0f - f) * s_ - eps_);
+    float near = (up ? 1.0f - f : f) * s_ - eps_;
+    float far = (up ? f : 1.0f - f) * s_ - eps_;
+    near = near > 0.0f ? near : 0.0f;
+    far = far > 0.0f ? far : 0.0f;
     a.gap2[0] = 0.0f;
     a.gap2[1] = near * near;
     a.gap2[2] = far * far;
