@@ -18,6 +18,12 @@ if [ -n "${TPSC_BUILD:-}" ]; then
 else
   BIN="$ROOT/.devcarry/bin"; APP="$ROOT/.devcarry/bin"; PLUG="$ROOT/.devcarry/plugins"
   LIB="$ROOT/.devcarry/lib"
+  if [ ! -d "$LIB" ] && [ -f "$ROOT/.devcarry/lib.tar.xz" ]; then
+    mkdir -p /tmp/devcarry
+    python3 -c "import tarfile,sys; tarfile.open(sys.argv[1]).extractall(sys.argv[2])" \
+        "$ROOT/.devcarry/lib.tar.xz" /tmp/devcarry
+    LIB=/tmp/devcarry/lib
+  fi
 fi
 export LD_LIBRARY_PATH="${LIB}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export TPSC_PLUGIN_PATH="$PLUG"

@@ -28,5 +28,8 @@ strip --strip-unneeded "$D"/bin/* "$D"/plugins/*.so 2>/dev/null || true
 for f in "$D"/bin/* "$D"/plugins/*.so; do ldd "$f" | awk '/=> \//{print $3}'; done | sort -u |
   grep -vE '/(libc|libm|libdl|libpthread|librt|ld-linux[^/]*|libcuda|libnvidia[^/]*)\.so' |
   while read -r l; do cp -L "$l" "$D/lib/"; done
-strip --strip-unneeded "$D"/lib/* 2>/dev/null || true
+# Compressed: the PCL/VTK closure of the pipeline plugins is ~160 MB raw, ~23 MB as .tar.xz
+# (the device tool carries at most 64 MiB); device_check.sh unpacks it to /tmp.
+tar -C "$D" -cf - lib | xz -T2 -6 > "$D/lib.tar.xz"
+rm -rf "$D/lib"
 du -sh "$D" "$D"/*

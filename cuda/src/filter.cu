@@ -44,13 +44,19 @@ struct Result {
 };
 
 __global__ void k_predict(float* __restrict__ T, float* __restrict__ Q, int n,
-                          const sdk::Subspace sub, double nt, double nr, unsigned long long seed,
-                          unsigned stream) {
+                          const sdk::Subspace sub, const Drift drift, double nt, double nr,
+                          unsigned long long seed, unsigned stream) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= n) return;
   double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
   double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
   geom::quat_normalize(q);
+  if (drift.on) {  // constant-velocity drift before the projection (CPU filter, velocity > 0)
+    double qd[4];
+    geom::quat_mul(drift.q, q, qd);
+    for (int k = 0; k < 4; ++k) q[k] = qd[k];
+    for (int k = 0; k < 3; ++k) t[k] += drift.t[k];
+  }
   geom::project_pose(sub, t, q);
   float xi[8];
   rng::normal4(seed, stream, static_cast<unsigned>(i), 0, xi);
@@ -299,12 +305,12 @@ void ParticleFilterGpu::get_weights(std::vector<double>& w) const {
 }
 
 void ParticleFilterGpu::predict(const sdk::Subspace& sub, double w_t, double w_r,
-                                std::uint64_t seed, std::uint32_t frame) {
+                                std::uint64_t seed, std::uint32_t frame, const Drift& drift) {
   Impl& m = *impl_;
   if (m.n == 0) return;
   k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(m.t.as<float>(), m.q.as<float>(),
-                                                        static_cast<int>(m.n), sub, w_t, w_r,
-                                                        seed, frame);
+                                                        static_cast<int>(m.n), sub, drift, w_t,
+                                                        w_r, seed, frame);
   TPSC_CUDA_CHECK(cudaGetLastError());
 }
 

@@ -97,6 +97,9 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
   if (!(cell > 0.0f)) throw std::invalid_argument("SceneGrid: cell size must be > 0");
   Impl& m = *impl_;
   cudaStream_t s = as_stream(stream);
+  // The previous frame's kernels may still read these buffers (and the staging buffer may still
+  // be in flight): wait before anything is reallocated or overwritten.
+  TPSC_CUDA_CHECK(cudaStreamSynchronize(s));
   const std::size_t n = cloud.size();
   if (n > 0x7FFFFFFFu) throw std::invalid_argument("SceneGrid: cloud too large");
   m.n_in = n;
@@ -117,7 +120,6 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
   // One upload: xyz | normal | rgb packed into pinned memory.
   const std::size_t bx = 3 * n * sizeof(float), bn = m.normals ? bx : 0,
                     bc = m.colors ? 3 * n : 0;
-  TPSC_CUDA_CHECK(cudaStreamSynchronize(s));  // the staging buffer may still be in flight
   m.host_stage.reserve(bx + bn + bc);
   char* h = m.host_stage.as<char>();
   std::memcpy(h, cloud.xyz.data(), bx);
@@ -202,6 +204,7 @@ std::size_t DeviceModel::size() const { return impl_->n; }
 void DeviceModel::upload(const sdk::PointCloud& c, int hue_bins, int sat_bins, void* stream) {
   require_device();
   Impl& m = *impl_;
+  TPSC_CUDA_CHECK(cudaStreamSynchronize(as_stream(stream)));  // buffers may still be in use
   const std::size_t n = c.size();
   m.normals = c.has_normals();
   const bool colors = c.has_colors();

@@ -102,7 +102,9 @@ std::vector<sdk::Pose> trajectory(int frames) {
 void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames) {
   const sdk::ObjectModel model = test::box_model();
   const auto gt = trajectory(frames);
-  auto glik = std::make_shared<cuda_plugin::CudaLikelihoodModel>(v);
+  cuda::LikelihoodParams lp;
+  lp.alpha_c = 0.3;  // fused: the pipelines' colour weight
+  auto glik = std::make_shared<cuda_plugin::CudaLikelihoodModel>(v, lp);
   cuda_plugin::CudaParticleFilter gpu(o, glik);
   auto clik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(cuda_plugin::to_cpu(v),
                                                                   glik->cpu_settings());
@@ -146,6 +148,7 @@ TEST(CudaParity, SameSequenceGivesTheSameTrajectory) {
   filter::FilterOptions o;
   o.seed = 5;
   o.particles = 400;
+  o.velocity = 0.8;  // the constant-velocity drift as well
   compare_trajectories(o, Variant::Fused, 25);
 }
 

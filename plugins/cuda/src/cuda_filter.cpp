@@ -80,6 +80,8 @@ void CudaParticleFilter::initialize(const sdk::Pose& pose) {
   likelihood_->set_color_weight(alpha_c_);
   noise_gain_ = particle_gain_ = 1.0;
   good_streak_ = 0;
+  have_prev_ = false;
+  for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
   initialized_ = true;
 }
 
@@ -147,8 +149,16 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
   ev_->record(kResampled, s);
 
   // 2./3. Prediction with projection and the adapted noise.
+  cuda::Drift drift;
+  drift.on = opt_.velocity > 0.0 ? 1 : 0;
+  {
+    const double g = opt_.velocity;
+    const double vr[3] = {g * vel_r_[0], g * vel_r_[1], g * vel_r_[2]};
+    for (int k = 0; k < 3; ++k) drift.t[k] = g * vel_t_[k];
+    geom::quat_from_rotvec(vr, drift.q);
+  }
   gpu_->predict(sub, opt_.noise_t * noise_gain_, opt_.noise_r * noise_gain_, opt_.seed,
-                static_cast<std::uint32_t>(frame));
+                static_cast<std::uint32_t>(frame), drift);
   ev_->record(kPredicted, s);
 
   // 5. Weighting (the CPU filter's cleaning of non-finite points, then one upload).
@@ -219,6 +229,28 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
   else
     e.state = sdk::TrackState::Tracking;
   e.color_weight = alpha_c_;
+  // Velocity of the estimate (used only with velocity > 0), as in filter::ParticleFilter.
+  if (e.state == sdk::TrackState::Lost) {
+    have_prev_ = false;
+    for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
+  } else {
+    if (have_prev_) {
+      const auto& p = prev_;
+      const auto& c = e.world_from_object;
+      const Eigen::Quaterniond qp(p.q[3], p.q[0], p.q[1], p.q[2]),
+          qc(c.q[3], c.q[0], c.q[1], c.q[2]);
+      const Eigen::Quaterniond dq = qc * qp.conjugate();
+      const double dqa[4] = {dq.x(), dq.y(), dq.z(), dq.w()};
+      double w[3];
+      geom::rotvec_from_quat(dqa, w);
+      for (int k = 0; k < 3; ++k) {
+        vel_t_[k] = 0.6 * (c.t[k] - p.t[k]) + 0.4 * vel_t_[k];
+        vel_r_[k] = 0.6 * w[k] + 0.4 * vel_r_[k];
+      }
+    }
+    prev_ = e.world_from_object;
+    have_prev_ = true;
+  }
   adapt(e.state);
 
   last_.resample_ms = ev_->elapsed_ms(kStart, kResampled);

@@ -36,6 +36,7 @@ class CudaFilterNode : public sdk::Node {
     o.kld_delta = p.get_double("kld_delta");
     o.noise_t = p.get_double("noise_t");
     o.noise_r = p.get_double("noise_r");
+    o.velocity = p.get_double("velocity");
     o.init_spread_t = p.get_double("init_spread_t");
     o.init_spread_r = p.get_double("init_spread_r");
     o.degraded_likelihood = p.get_double("degraded_likelihood");
@@ -230,6 +231,10 @@ std::vector<ParamSpec> filter_params() {
           .range(0, 1),
       ParamSpec::real("noise_r", d.noise_r, "process noise w_def, rotation [rad/frame, 1 sigma]")
           .range(0, 3.2),
+      ParamSpec::real("velocity", d.velocity,
+                      "(beyond) constant-velocity drift gain: 0 = Brownian motion (paper), 1 = "
+                      "move particles by the smoothed last estimate motion")
+          .range(0, 1.5),
       ParamSpec::real("init_spread_t", d.init_spread_t, "initial particle spread [m, 1 sigma]")
           .range(0, 1),
       ParamSpec::real("init_spread_r", d.init_spread_r, "initial particle spread [rad, 1 sigma]")

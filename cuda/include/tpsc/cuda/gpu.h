@@ -182,6 +182,14 @@ struct EstimateStats {
   double ess = 0;                // (sum w)^2 / sum w^2
 };
 
+// Constant-velocity drift applied to every particle before the projection (the CPU filter's
+// `velocity` option): q <- dq * q, t <- t + dt.
+struct Drift {
+  int on = 0;
+  double t[3] = {0, 0, 0};
+  double q[4] = {0, 0, 0, 1};
+};
+
 // Particles on the device and the filter's stages (method.md §5), all on one stream.
 class ParticleFilterGpu {
  public:
@@ -207,7 +215,7 @@ class ParticleFilterGpu {
   // s <- project(s) then + noise (eq. 2, 3) with the CPU filter's draws: normal4(seed, frame,
   // particle, slots 0 and 1), in double precision as on the CPU.
   void predict(const sdk::Subspace& sub, double w_t, double w_r, std::uint64_t seed,
-               std::uint32_t frame);
+               std::uint32_t frame, const Drift& drift = Drift{});
   // After the likelihood filled d_log_likelihood/d_distance (weighted) or without weighting
   // (uniform weights): weights exp(ll - max) and the sums of the estimate, enqueued with their one
   // download; estimate() waits for it.

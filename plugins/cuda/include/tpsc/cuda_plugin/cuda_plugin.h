@@ -117,6 +117,11 @@ class CudaParticleFilter {
   double noise_gain_ = 1.0, particle_gain_ = 1.0;
   int good_streak_ = 0;
   GpuTimings last_;
+  // Velocity model state (filter::ParticleFilter's, option velocity > 0).
+  bool have_prev_ = false;
+  sdk::Pose prev_;
+  double vel_t_[3] = {0, 0, 0};
+  double vel_r_[3] = {0, 0, 0};
 };
 
 }  // namespace tpsc::cuda_plugin
