@@ -39,11 +39,11 @@ log "plugin tests"
 "$BIN/tpsc_cuda_plugin_tests" --gtest_color=no 2>&1 | tee "$OUT/plugin_tests.log" | grep -E "^\[ *(OK|FAILED|SKIPPED|PASSED) " | tee -a "$OUT/summary.txt"
 
 log "benchmark (GPU vs CPU, 300k-point frame, 1000 model points)"
-timeout 240 "$BIN/tpsc_cuda_bench" 500,10000,100000 300000 20 2>&1 | tee "$OUT/bench.log" | tee -a "$OUT/summary.txt"
+timeout 150 "$BIN/tpsc_cuda_bench" 500,10000,100000 300000 20 2>&1 | tee "$OUT/bench.log" | tee -a "$OUT/summary.txt"
 
 if [ -x "$APP/tpsc" ]; then
   log "tpsc bench-cuda + GPU pipeline"
-  timeout 120 "$APP/tpsc" bench-cuda --particles 500,10000 --cpu-max-particles 10000 \
+  timeout 90 "$APP/tpsc" bench-cuda --particles 500,10000 --cpu-max-particles 10000 \
       --frames 10 --pipeline "$ROOT/pipelines/tpsc_cuda.yaml" --pipeline-frames 100 \
       2>&1 | tee "$OUT/bench_cuda_cli.log" | tail -30 | tee -a "$OUT/summary.txt"
   # The same full-TPSC pipeline on the CPU (filter and likelihood swapped back): trajectories.
@@ -51,7 +51,7 @@ if [ -x "$APP/tpsc" ]; then
       "$ROOT/pipelines/tpsc_cuda.yaml" > /tmp/tpsc_cpu.yaml
   for p in "$ROOT/pipelines/tpsc_cuda.yaml" /tmp/tpsc_cpu.yaml; do
     n=$(basename "$p" .yaml)
-    timeout 150 "$APP/tpsc" run "$p" --frames 100 --out "/tmp/run_$n" > "$OUT/run_$n.log" 2>&1
+    timeout 80 "$APP/tpsc" run "$p" --frames 100 --out "/tmp/run_$n" > "$OUT/run_$n.log" 2>&1
     echo "-- tpsc run $n: rc=$?" | tee -a "$OUT/summary.txt"
     tail -14 "$OUT/run_$n.log" | tee -a "$OUT/summary.txt"
   done
