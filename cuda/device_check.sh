@@ -34,9 +34,9 @@ nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.max.sm --format=c
 nproc | sed 's/^/cores: /' | tee -a "$OUT/summary.txt"
 
 log "kernel + parity tests"
-"$BIN/tpsc_cuda_tests" --gtest_color=no 2>&1 | tee "$OUT/tests.log" | grep -E "^\[ *(OK|FAILED|SKIPPED|PASSED) |parity|predict" | tee -a "$OUT/summary.txt"
+timeout 150 "$BIN/tpsc_cuda_tests" --gtest_color=no 2>&1 | tee "$OUT/tests.log" | grep -E "^\[ *(OK|FAILED|SKIPPED|PASSED) |parity|predict" | tee -a "$OUT/summary.txt"
 log "plugin tests"
-"$BIN/tpsc_cuda_plugin_tests" --gtest_color=no 2>&1 | tee "$OUT/plugin_tests.log" | grep -E "^\[ *(OK|FAILED|SKIPPED|PASSED) " | tee -a "$OUT/summary.txt"
+timeout 60 "$BIN/tpsc_cuda_plugin_tests" --gtest_color=no 2>&1 | tee "$OUT/plugin_tests.log" | grep -E "^\[ *(OK|FAILED|SKIPPED|PASSED) " | tee -a "$OUT/summary.txt"
 
 log "benchmark (GPU vs CPU, 300k-point frame, 1000 model points)"
 timeout 150 "$BIN/tpsc_cuda_bench" 500,10000,100000 300000 20 2>&1 | tee "$OUT/bench.log" | tee -a "$OUT/summary.txt"
