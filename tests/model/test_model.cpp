@@ -9,10 +9,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 
 #include "tpsc/model/model.h"
 #include "tpsc/sdk/sdk.h"
+
+namespace tpsc::model::detail {
+// The copies of models/*.yaml embedded at build time (generated builtin_models.cpp).
+const std::vector<std::pair<const char*, const char*>>& embedded_models();
+}  // namespace tpsc::model::detail
 
 namespace fs = std::filesystem;
 using namespace tpsc;
@@ -411,6 +417,11 @@ TEST(ModelLookup, EmbeddedCopiesMatchTheFiles) {
   const auto names = model::builtin_model_names();
   for (const auto& n : kBuiltins)
     EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+  for (const auto& e : tpsc::model::detail::embedded_models()) {
+    std::ifstream in(std::string(TPSC_TEST_MODELS_DIR) + "/" + e.first + ".yaml");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text, e.second) << e.first << ": rebuild to refresh the embedded copy";
+  }
 }
 
 TEST(ModelGeometry, SupportGivesTheLowestPointOfARotatedBox) {

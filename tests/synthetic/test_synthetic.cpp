@@ -310,7 +310,7 @@ TEST(SyntheticDeterminism, SameSeedGivesIdenticalCloudsWhateverTheThreadCount) {
   }
 }
 
-TEST(SyntheticDeterminism, DifferentSeedOrFrameGivesDifferentNoise) {
+TEST(SyntheticDeterminism, DifferentSeedGivesDifferentNoiseAndNoiseOffIgnoresTheSeed) {
   const synthetic::Scene scene(model::load_model("juice"), scene_options(1));
   const synthetic::RenderOptions o;
   const sdk::RgbdFrame a = scene.render_frame(20, o, 7);

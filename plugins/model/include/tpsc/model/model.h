@@ -101,8 +101,9 @@ sdk::Primitive sphere_primitive(double radius, const std::string& name = "sphere
 // Moves primitives by a pose (point, direction, u, v rotated/translated).
 sdk::Primitive transform(const sdk::Primitive& p, const sdk::Pose& pose);
 
-// Recomputes the derived parts of a model from its primitives and appearance: the surface sample
-// (spacing <= 0: automatic, about `target_points` points), half_extent and — unless the rule is
+// Fills in the derived parts of a model from its primitives and appearance: the surface sample if
+// the model has none yet (spacing <= 0: automatic, about `target_points` points; a loaded model
+// cloud is kept — clear object.surface to resample), half_extent and — unless the rule is
 // "explicit" — the symmetry axes.
 void finalize(Model& model, double spacing = 0.0, int target_points = 1000);
 
