@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "realdata_common.h"
 #include "tpsc/sequence/cloud_io.h"
@@ -108,5 +109,40 @@ TEST(RealFit, CylinderLabelsOfMosdTest31GiveUprightCylindersOfPlausibleRadius) {
     EXPECT_LT(c.fit_rms, 0.003);
     EXPECT_GT(c.h_max - c.h_min, 0.1) << "label " << label;
     EXPECT_GT(c.inliers, static_cast<int>(0.4 * static_cast<double>(r.cloud.size())));
+  }
+}
+
+TEST(RealFit, ObjMeshIsSampledWithOutwardNormalsAndFitsIntoSixFaces) {
+  realdata::TempDir tmp("mesh");
+  // A 0.1 m cube wound inside out (every face normal inward): the sampler turns them outward.
+  std::ofstream f(tmp.path / "cube.obj");
+  f << "v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nv 0 0 0.1\nv 0.1 0 0.1\nv 0.1 0.1 0.1\nv 0 0.1 "
+       "0.1\n"
+       "f 2 3 4 1\nf 8 7 6 5\nf 5 6 2 1\nf 6 7 3 2\nf 7 8 4 3\nf 8 5 1 4\n";
+  f.close();
+  sdk::PointCloud c;
+  std::string err;
+  ASSERT_TRUE(seq::load_cloud_or_mesh((tmp.path / "cube.obj").string(), 0.004, c, err)) << err;
+  EXPECT_NEAR(static_cast<double>(c.size()), 0.06 / (0.004 * 0.004), 200.0);
+  ASSERT_TRUE(c.has_normals());
+  std::size_t outward = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    double d = 0;
+    for (int k = 0; k < 3; ++k) d += (c.xyz[3 * i + k] - 0.05) * c.normal[3 * i + k];
+    outward += d > 0;
+  }
+  EXPECT_GT(static_cast<double>(outward), 0.99 * static_cast<double>(c.size()));
+  seq::FitOptions o;
+  o.cylinders = false;
+  o.min_inliers = 100;
+  seq::FitResult r;
+  ASSERT_TRUE(seq::fit_primitives(c, o, r, err)) << err;
+  EXPECT_EQ(r.primitives.size(), 6u);
+  for (const auto& p : r.primitives) {
+    EXPECT_NEAR(std::max(p.half_u, p.half_v), 0.05, 0.006) << p.name;
+    // Outward: the face centre minus the cube centre points along the normal.
+    double d = 0;
+    for (int k = 0; k < 3; ++k) d += (p.point[k] - 0.05) * p.direction[k];
+    EXPECT_NEAR(d, 0.05, 0.005) << p.name;
   }
 }

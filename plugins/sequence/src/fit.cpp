@@ -70,8 +70,36 @@ void describe_plane(const sdk::PointCloud& c, const Eigen::Vector4d& coef,
     ss += e * e;
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-  Eigen::Vector3d u = es.eigenvectors().col(2);
-  u = (u - u.dot(n) * n).normalized();
+  Eigen::Vector3d u0 = es.eigenvectors().col(2);
+  u0 = (u0 - u0.dot(n) * n).normalized();
+  const Eigen::Vector3d v0 = n.cross(u0);
+  // The bounding rectangle of least area over in-plane rotations (PCA alone is ill-defined for
+  // square faces): 1-degree steps over 90 degrees.
+  std::vector<Eigen::Vector2d> q2;
+  q2.reserve(cand.inliers.size());
+  for (int i : cand.inliers) {
+    const Eigen::Vector3d q =
+        Eigen::Vector3d(c.xyz[3 * i], c.xyz[3 * i + 1], c.xyz[3 * i + 2]) - mean;
+    q2.emplace_back(q.dot(u0), q.dot(v0));
+  }
+  double best = 1e300, best_a = 0;
+  for (int step = 0; step < 90; ++step) {
+    const double a = step * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
+    double a0 = 1e9, a1 = -1e9, b0 = 1e9, b1 = -1e9;
+    for (const auto& q : q2) {
+      const double x = ca * q.x() + sa * q.y(), y = -sa * q.x() + ca * q.y();
+      a0 = std::min(a0, x);
+      a1 = std::max(a1, x);
+      b0 = std::min(b0, y);
+      b1 = std::max(b1, y);
+    }
+    const double area = (a1 - a0) * (b1 - b0);
+    if (area < best) {
+      best = area;
+      best_a = a;
+    }
+  }
+  const Eigen::Vector3d u = (std::cos(best_a) * u0 + std::sin(best_a) * v0).normalized();
   const Eigen::Vector3d v = n.cross(u);
   double umin = 1e9, umax = -1e9, vmin = 1e9, vmax = -1e9;
   for (int i : cand.inliers) {

@@ -166,7 +166,18 @@ bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out,
   bool colors = false;
   for (const auto& fl : mesh.cloud.fields)
     if (fl.name == "rgb" || fl.name == "rgba") colors = true;
-  pcl::fromPCLPointCloud2(mesh.cloud, v);
+  if (colors) {
+    pcl::fromPCLPointCloud2(mesh.cloud, v);
+  } else {
+    pcl::PointCloud<pcl::PointXYZ> xyz;
+    pcl::fromPCLPointCloud2(mesh.cloud, xyz);
+    v.resize(xyz.size());
+    for (std::size_t i = 0; i < xyz.size(); ++i) {
+      v[i].x = xyz[i].x;
+      v[i].y = xyz[i].y;
+      v[i].z = xyz[i].z;
+    }
+  }
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   const double cell = spacing * spacing;
