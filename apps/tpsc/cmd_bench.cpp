@@ -7,6 +7,7 @@
 // compares them on the same scene, model and particles.
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -25,6 +26,14 @@ namespace {
 namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 using Clock = std::chrono::steady_clock;
+
+// Process CPU time [ms]: on a shared machine evaluations per CPU-second say what the code does
+// when it gets the cores, wall-clock rates say what it got.
+double cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -251,6 +260,7 @@ struct Row {
   int particles = 0;
   double visible = 0;  // per particle
   double evals_per_s = 0, ms_per_eval = 0, prepare_ms = 0;
+  double evals_per_cpu_s = 0;  // per CPU-second (all threads' CPU time)
   double mean_distance = 0;
   std::string error;
 };
@@ -323,6 +333,7 @@ std::vector<Row> bench_likelihood(const fw::PluginRegistry& reg, const BenchArgs
           int reps = 0;
           std::uint64_t evals = 0;
           t0 = Clock::now();
+          const double c0 = cpu_ms();
           double el = 0;
           do {
             L.evaluate(ps, res);
@@ -333,6 +344,8 @@ std::vector<Row> bench_likelihood(const fw::PluginRegistry& reg, const BenchArgs
           r.ms_per_eval = el / reps;
           r.visible = double(res.point_evaluations) / n;
           r.evals_per_s = double(evals) / (el / 1e3);
+          const double cpu = cpu_ms() - c0;
+          r.evals_per_cpu_s = cpu > 0 ? double(evals) / (cpu / 1e3) : 0.0;
           double s = 0;
           for (float d : res.distance) s += d;
           r.mean_distance = res.distance.empty() ? 0 : s / res.distance.size();
@@ -466,7 +479,8 @@ int run_bench(const BenchArgs& a_in) {
         continue;
       }
       j += ",\"visible_points\":" + jnum(r.visible) + ",\"evaluations_per_s\":" +
-           jnum(r.evals_per_s) + ",\"ms_per_evaluate\":" + jnum(r.ms_per_eval) +
+           jnum(r.evals_per_s) + ",\"evaluations_per_cpu_s\":" + jnum(r.evals_per_cpu_s) +
+           ",\"ms_per_evaluate\":" + jnum(r.ms_per_eval) +
            ",\"prepare_ms\":" + jnum(r.prepare_ms) + ",\"mean_distance\":" +
            jnum(r.mean_distance) + "}";
     }
@@ -509,17 +523,17 @@ int run_bench(const BenchArgs& a_in) {
     }
     std::printf(" total %.2f ms; synthetic sensor render %.2f ms (apart)\n", tot, w.render_ms);
   }
-  std::printf("\n%-28s %-9s %9s %9s %12s %12s %10s\n", "likelihood", "structure", "particles",
-              "visible", "evals/s", "ms/evaluate", "prepare ms");
+  std::printf("\n%-28s %-9s %9s %9s %12s %12s %12s %10s\n", "likelihood", "structure",
+              "particles", "visible", "evals/s", "evals/cpu-s", "ms/evaluate", "prepare ms");
   for (const Row& r : rows) {
     if (!r.error.empty()) {
       std::printf("%-28s %-9s %9d  error: %s\n", r.type.c_str(), r.structure.c_str(), r.particles,
                   r.error.c_str());
       continue;
     }
-    std::printf("%-28s %-9s %9d %9.0f %12.3g %12.3f %10.3f\n", r.type.c_str(),
-                r.structure.c_str(), r.particles, r.visible, r.evals_per_s, r.ms_per_eval,
-                r.prepare_ms);
+    std::printf("%-28s %-9s %9d %9.0f %12.3g %12.3g %12.3f %10.3f\n", r.type.c_str(),
+                r.structure.c_str(), r.particles, r.visible, r.evals_per_s, r.evals_per_cpu_s,
+                r.ms_per_eval, r.prepare_ms);
   }
   if (!prow.empty()) {
     std::printf("\npipeline %s, %d frames per run (ms per frame, mean)\n", a.pipeline.c_str(),
