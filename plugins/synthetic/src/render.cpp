@@ -172,7 +172,8 @@ struct CameraSetup {
   std::vector<std::vector<int>> rows;  // per rendered row: indices of prims whose rect covers it
 };
 
-CameraSetup setup_camera(const sdk::Camera& cam, const std::vector<WorldPrim>& prims, int stride) {
+CameraSetup setup_camera(const sdk::Camera& cam, const std::vector<WorldPrim>& prims, int stride,
+                         double jitter_px) {
   CameraSetup s;
   s.o = ev(cam.world_from_camera.t);
   s.R = rotation(cam.world_from_camera);
@@ -218,8 +219,8 @@ CameraSetup setup_camera(const sdk::Camera& cam, const std::vector<WorldPrim>& p
         umin = vmin = -1e9;
         umax = vmax = 1e9;
       }
-      // Margin for the lateral jitter (a few px) and rounding.
-      const double m = 3.0;
+      // Margin for rounding and the lateral jitter (5 sigma).
+      const double m = 3.0 + 5.0 * jitter_px;
       c.x0 = static_cast<int>(std::max(0.0, std::floor(umin - m)));
       c.x1 = static_cast<int>(std::min(W - 1.0, std::ceil(umax + m)));
       c.y0 = static_cast<int>(std::max(0.0, std::floor(vmin - m)));
@@ -345,7 +346,8 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
   const std::vector<WorldPrim> prims = world_prims(bodies);
   std::vector<CameraSetup> setups;
   setups.reserve(cameras.size());
-  for (const auto& cam : cameras) setups.push_back(setup_camera(cam, prims, stride));
+  const double jitter = opt.noise.scale > 0 ? opt.noise.lateral_px * opt.noise.scale : 0.0;
+  for (const auto& cam : cameras) setups.push_back(setup_camera(cam, prims, stride, jitter));
 
   const NoiseModel& nm = opt.noise;
   const bool noisy = nm.scale > 0;
