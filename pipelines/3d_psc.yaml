@@ -36,6 +36,7 @@ nodes:
       min_particles: 150
       max_particles: 500
       init: groundtruth
+      velocity: 0.8          # (beyond) constant-velocity drift before the projection (docs/filter.md)
       likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
   - name: evaluation
     type: tpsc.evaluation

@@ -6,7 +6,7 @@
 # free/controlled directions and the particle count (150-500) to the free DoF. See docs/constraints.md.
 #   tpsc run pipelines/tpsc.yaml --out /tmp/tpsc
 name: tpsc
-description: "color+3D+PSC (full TPSC): D_f (alpha_c 0.3) + primitive shape constraints, adaptive K 150-500"
+description: "color+3D+PSC (full TPSC): D_f (alpha_c 0.1) + primitive shape constraints, adaptive K 150-500"
 seed: 1
 frames: 150
 nodes:
@@ -37,7 +37,8 @@ nodes:
       min_particles: 150
       max_particles: 500
       init: groundtruth
-      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+      velocity: 0.8          # (beyond) constant-velocity drift before the projection (docs/filter.md)
+      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.1}}
   - name: evaluation
     type: tpsc.evaluation
 connections:

@@ -230,16 +230,19 @@ TEST(RealData, DetectionOnACroppedVoxelizedNeighbourhoodTakesAboutAMillisecond) 
   const std::array<double, 3> c{centre.x(), centre.y(), centre.z()};
   det.detect(in, &c, 1);  // warm-up
   const int runs = 50;
-  double total = 0, worst = 0;
+  double total = 0, worst = 0, wall = 0;
   std::size_t prims = 0;
   for (int k = 0; k < runs; ++k) {
     const auto set = det.detect(in, &c, 2 + k);
-    total += det.stats().ms_total;
-    worst = std::max(worst, det.stats().ms_total);
+    total += det.stats().cpu_ms_total;
+    wall += det.stats().ms_total;
+    worst = std::max(worst, det.stats().cpu_ms_total);
     prims = set.items.size();
   }
-  std::printf("detect: %zu points in, %d in the region, %zu primitives, %.3f ms mean, %.3f max\n",
-              in.size(), det.stats().region_points, prims, total / runs, worst);
+  std::printf(
+      "detect: %zu points in, %d in the region, %zu primitives, CPU %.3f ms mean, %.3f max "
+      "(wall %.3f ms mean)\n",
+      in.size(), det.stats().region_points, prims, total / runs, worst, wall / runs);
   EXPECT_GE(prims, 2u);
   EXPECT_LT(total / runs, 10.0);  // generous bound for a loaded CI machine; the target is ~1 ms
 }
@@ -325,4 +328,37 @@ TEST(Detector, EmptyAndNonFiniteInputGiveNoPrimitives) {
     cloud.normal.insert(cloud.normal.end(), {0.f, 0.f, 1.f});
   }
   EXPECT_TRUE(det.detect(cloud, nullptr, 1).items.empty());
+}
+
+TEST(Detector, AHorizontalObjectFaceIsNotTakenForTheSupport) {
+  // The top of a 20 x 15 cm box in the air (the crop around a lifted object holds no table).
+  sdk::PointCloud cloud;
+  for (float x = -0.1f; x <= 0.1f; x += 0.005f)
+    for (float y = -0.075f; y <= 0.075f; y += 0.005f) {
+      cloud.xyz.insert(cloud.xyz.end(), {x, y, 1.05f});
+      cloud.normal.insert(cloud.normal.end(), {0, 0, 1});
+    }
+  PrimitiveDetector det;
+  const auto set = det.detect(cloud, nullptr, 0);
+  EXPECT_FALSE(det.support().has_value());
+  ASSERT_EQ(set.items.size(), 1u);  // found as an object plane instead
+  EXPECT_EQ(set.items[0].name, "plane0");
+}
+
+TEST(Detector, ALargeTopFaceAboveThePredictedCentreIsNotTheSupport) {
+  // A lifted 40 x 30 cm crate: its top face is large enough for a table, but lies above the
+  // predicted centre of the object.
+  sdk::PointCloud cloud;
+  for (float x = -0.2f; x <= 0.2f; x += 0.005f)
+    for (float y = -0.15f; y <= 0.15f; y += 0.005f) {
+      cloud.xyz.insert(cloud.xyz.end(), {x, y, 1.125f});
+      cloud.normal.insert(cloud.normal.end(), {0, 0, 1});
+    }
+  PrimitiveDetector det;
+  const std::array<double, 3> centre{0.0, 0.0, 1.0};
+  det.detect(cloud, &centre, 0);
+  EXPECT_FALSE(det.support().has_value());
+  const std::array<double, 3> under{0.0, 0.0, 1.3};  // an object standing on it
+  det.detect(cloud, &under, 1);
+  EXPECT_TRUE(det.support().has_value());
 }

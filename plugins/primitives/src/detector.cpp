@@ -149,6 +149,24 @@ void cylinder_inliers(const PclCloud& c, bool normals, const std::vector<std::ui
   }
 }
 
+// The support lies below the predicted object centre (a lifted box's top face is no table).
+bool below(const sdk::Primitive& sp, const std::array<double, 3>* centre, double clearance) {
+  if (!centre) return true;
+  const Eigen::Vector3d n(sp.direction[0], sp.direction[1], sp.direction[2]);
+  const Eigen::Vector3d p(sp.point[0], sp.point[1], sp.point[2]);
+  const Eigen::Vector3d c((*centre)[0], (*centre)[1], (*centre)[2]);
+  return n.dot(c - p) >= clearance;
+}
+
+bool same_plane(const sdk::Primitive& a, const sdk::Primitive& b, double max_deg,
+                double max_offset) {
+  const Eigen::Vector3d na(a.direction[0], a.direction[1], a.direction[2]);
+  const Eigen::Vector3d nb(b.direction[0], b.direction[1], b.direction[2]);
+  const Eigen::Vector3d pa(a.point[0], a.point[1], a.point[2]);
+  const Eigen::Vector3d pb(b.point[0], b.point[1], b.point[2]);
+  return na.dot(nb) >= std::cos(max_deg * M_PI / 180.0) && std::fabs(na.dot(pb - pa)) <= max_offset;
+}
+
 // On a refresh, the support seen now and the cached one are the same plane when their normals
 // and offsets agree: the extent becomes the union of both (the crop follows the object, so each
 // refresh sees another part of the table).
@@ -473,6 +491,8 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     up.setZero();
 
   // 1. The support plane: detected on the first frame, refreshed every support_refresh frames.
+  // A cached support above the predicted object centre was an object face: forget it.
+  if (support_ && !below(*support_, centre, o.support_clearance)) support_.reset();
   bool fresh_support = false;
   std::vector<std::uint32_t> fresh;
   if (o.support &&
@@ -515,7 +535,10 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
       const bool tilt_ok = !have_up || std::fabs(n2.dot(up)) >= std::cos(o.support_max_tilt);
       if (static_cast<int>(im.inl.size()) >= o.support_min_inliers && tilt_ok &&
           make_plane(c, normals, im.inl, have_up ? up : Eigen::Vector3d::Zero(), viewpoint, sp) &&
-          std::min(sp.half_u, sp.half_v) >= o.support_min_half_extent) {
+          std::min(sp.half_u, sp.half_v) >= o.support_min_half_extent &&
+          below(sp, centre, o.support_clearance) &&
+          (!support_ || same_plane(*support_, sp, 5.0, 0.03) ||
+           !below(*support_, centre, o.support_clearance))) {
         sp.name = "support";
         if (support_) merge_extent(*support_, sp);
         fresh = sp.inlier_indices;

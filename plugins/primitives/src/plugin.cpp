@@ -50,6 +50,7 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.support_distance_threshold = p.get_double("support_distance_threshold");
     o.support_min_inliers = static_cast<int>(p.get_int("support_min_inliers"));
     o.support_min_half_extent = p.get_double("support_min_half_extent");
+    o.support_clearance = p.get_double("support_clearance");
     o.support_max_points = static_cast<int>(p.get_int("support_max_points"));
     o.support_refresh = static_cast<int>(p.get_int("support_refresh"));
     keep_indices_ = p.get_bool("inlier_indices");
@@ -154,6 +155,9 @@ class DetectorNode final : public tpsc::sdk::Node {
             .range(1e-4, 0.2),
         ParamSpec::integer("support_min_inliers", 1500, "minimum inliers of the support")
             .range(3, 100000000),
+        ParamSpec::real("support_clearance", 0.01,
+                        "the predicted object centre lies at least this above the support [m]")
+            .range(-100.0, 100.0),
         ParamSpec::real("support_min_half_extent", 0.1,
                         "minimum half size of the support [m] (smaller: an object face)")
             .range(0.0, 100.0),

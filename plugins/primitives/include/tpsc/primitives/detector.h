@@ -42,6 +42,7 @@ struct DetectorOptions {
   double support_distance_threshold = 0.008;
   int support_min_inliers = 1500;
   double support_min_half_extent = 0.1;  // smaller planes are object faces, not the support [m]
+  double support_clearance = 0.01;       // the predicted centre lies at least this above it [m]
   int support_max_points = 3000;
   int support_iterations = 200;
   int support_refresh = 30;  // frames between refreshes (0: detect once)
