@@ -7,9 +7,9 @@
 // compares them on the same scene, model and particles.
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 #include <sstream>
@@ -75,8 +75,8 @@ float uni(std::uint64_t seed, std::uint32_t stream, std::uint32_t i) {
 Workload sampled_workload(int n, int m, std::uint64_t seed) {
   Workload w;
   const float hx = 0.1f, hy = 0.05f, hz = 0.035f;
-  const float area[6] = {4 * hy * hz, 4 * hy * hz, 4 * hx * hz, 4 * hx * hz, 4 * hx * hy,
-                         4 * hx * hy};
+  const float area[6] = {4 * hy * hz, 4 * hy * hz, 4 * hx * hz,
+                         4 * hx * hz, 4 * hx * hy, 4 * hx * hy};
   const std::uint8_t col[6][3] = {{220, 40, 40},  {40, 200, 60},  {40, 80, 220},
                                   {230, 210, 40}, {200, 60, 200}, {40, 200, 200}};
   float total = 0;
@@ -149,8 +149,8 @@ Workload sampled_workload(int n, int m, std::uint64_t seed) {
 }
 
 // Runs one node on `in` (port name -> packet), returns its outputs.
-std::map<std::string, sdk::FrameIO::Packet> run_node(sdk::Node& node, int index,
-                                                     std::map<std::string, sdk::FrameIO::Packet> in) {
+std::map<std::string, sdk::FrameIO::Packet> run_node(
+    sdk::Node& node, int index, std::map<std::string, sdk::FrameIO::Packet> in) {
   sdk::FrameIO io;
   io.index = index;
   io.inputs() = std::move(in);
@@ -183,7 +183,8 @@ Workload synthetic_workload(const fw::PluginRegistry& reg, int model_points, int
     auto t0 = Clock::now();
     auto src = run_node(*source, f, {});
     w.render_ms += ms_since(t0);
-    if (!src.count("frame") || !src.count("groundtruth")) throw fw::RuntimeError("tpsc.synthetic gave no frame");
+    if (!src.count("frame") || !src.count("groundtruth"))
+      throw fw::RuntimeError("tpsc.synthetic gave no frame");
     const auto gt = std::static_pointer_cast<const sdk::GroundTruth>(src["groundtruth"].data);
     const auto frame = std::static_pointer_cast<const sdk::RgbdFrame>(src["frame"].data);
     raw = 0;
@@ -449,8 +450,8 @@ int run_bench(const BenchArgs& a_in) {
   const auto rows = bench_likelihood(reg, a, w);
   // Pipeline.
   if (a.pipeline.empty() && !a.no_pipeline) {
-    for (const std::string& cand :
-         {std::string("pipelines/color3d.yaml"), std::string(TPSC_SOURCE_DIR) + "/pipelines/color3d.yaml"})
+    for (const std::string& cand : {std::string("pipelines/color3d.yaml"),
+                                    std::string(TPSC_SOURCE_DIR) + "/pipelines/color3d.yaml"})
       if (std::filesystem::exists(cand)) {
         a.pipeline = cand;
         break;
@@ -460,29 +461,30 @@ int run_bench(const BenchArgs& a_in) {
   if (!a.no_pipeline && !a.pipeline.empty()) prow = bench_pipeline(reg, a);
 
   if (a.json) {
-    std::string j = "{\"scene\":" + jstr(w.description) + ",\"scene_points\":" +
-                    std::to_string(w.scene.size()) +
+    std::string j = "{\"scene\":" + jstr(w.description) +
+                    ",\"scene_points\":" + std::to_string(w.scene.size()) +
                     ",\"model_points\":" + std::to_string(w.model.surface.size());
     if (!w.preprocess_ms.empty()) {
       j += ",\"render_ms\":" + jnum(w.render_ms) + ",\"preprocess_ms\":{";
       for (std::size_t i = 0; i < w.preprocess_ms.size(); ++i)
-        j += (i ? "," : "") + jstr(w.preprocess_ms[i].first) + ":" + jnum(w.preprocess_ms[i].second);
+        j +=
+            (i ? "," : "") + jstr(w.preprocess_ms[i].first) + ":" + jnum(w.preprocess_ms[i].second);
       j += "}";
     }
     j += ",\"likelihood\":[";
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
-      j += std::string(i ? "," : "") + "{\"type\":" + jstr(r.type) + ",\"structure\":" +
-           jstr(r.structure) + ",\"particles\":" + std::to_string(r.particles);
+      j += std::string(i ? "," : "") + "{\"type\":" + jstr(r.type) +
+           ",\"structure\":" + jstr(r.structure) + ",\"particles\":" + std::to_string(r.particles);
       if (!r.error.empty()) {
         j += ",\"error\":" + jstr(r.error) + "}";
         continue;
       }
-      j += ",\"visible_points\":" + jnum(r.visible) + ",\"evaluations_per_s\":" +
-           jnum(r.evals_per_s) + ",\"evaluations_per_cpu_s\":" + jnum(r.evals_per_cpu_s) +
-           ",\"ms_per_evaluate\":" + jnum(r.ms_per_eval) +
-           ",\"prepare_ms\":" + jnum(r.prepare_ms) + ",\"mean_distance\":" +
-           jnum(r.mean_distance) + "}";
+      j += ",\"visible_points\":" + jnum(r.visible) +
+           ",\"evaluations_per_s\":" + jnum(r.evals_per_s) +
+           ",\"evaluations_per_cpu_s\":" + jnum(r.evals_per_cpu_s) +
+           ",\"ms_per_evaluate\":" + jnum(r.ms_per_eval) + ",\"prepare_ms\":" + jnum(r.prepare_ms) +
+           ",\"mean_distance\":" + jnum(r.mean_distance) + "}";
     }
     j += "]";
     if (!prow.empty()) {
@@ -495,14 +497,14 @@ int run_bench(const BenchArgs& a_in) {
           continue;
         }
         j += ",\"frames\":" + std::to_string(r.frames) + ",\"source_ms\":" + jnum(r.source_ms) +
-             ",\"preprocess_ms\":" + jnum(r.preprocess_ms) + ",\"tracking_ms\":" +
-             jnum(r.rest_ms) + ",\"ms_per_frame_without_source\":" +
-             jnum(r.preprocess_ms + r.rest_ms) + ",\"stages\":[";
+             ",\"preprocess_ms\":" + jnum(r.preprocess_ms) + ",\"tracking_ms\":" + jnum(r.rest_ms) +
+             ",\"ms_per_frame_without_source\":" + jnum(r.preprocess_ms + r.rest_ms) +
+             ",\"stages\":[";
         for (std::size_t k = 0; k < r.stages.size(); ++k) {
           const auto& s = r.stages[k];
-          j += std::string(k ? "," : "") + "{\"node\":" + jstr(s.node) + ",\"type\":" +
-               jstr(s.type) + ",\"mean_ms\":" + jnum(s.mean_ms) + ",\"median_ms\":" +
-               jnum(s.median_ms) + "}";
+          j += std::string(k ? "," : "") + "{\"node\":" + jstr(s.node) +
+               ",\"type\":" + jstr(s.type) + ",\"mean_ms\":" + jnum(s.mean_ms) +
+               ",\"median_ms\":" + jnum(s.median_ms) + "}";
         }
         j += "]}";
       }
@@ -523,8 +525,8 @@ int run_bench(const BenchArgs& a_in) {
     }
     std::printf(" total %.2f ms; synthetic sensor render %.2f ms (apart)\n", tot, w.render_ms);
   }
-  std::printf("\n%-28s %-9s %9s %9s %12s %12s %12s %10s\n", "likelihood", "structure",
-              "particles", "visible", "evals/s", "evals/cpu-s", "ms/evaluate", "prepare ms");
+  std::printf("\n%-28s %-9s %9s %9s %12s %12s %12s %10s\n", "likelihood", "structure", "particles",
+              "visible", "evals/s", "evals/cpu-s", "ms/evaluate", "prepare ms");
   for (const Row& r : rows) {
     if (!r.error.empty()) {
       std::printf("%-28s %-9s %9d  error: %s\n", r.type.c_str(), r.structure.c_str(), r.particles,
@@ -544,10 +546,11 @@ int run_bench(const BenchArgs& a_in) {
         continue;
       }
       const double e2e = r.preprocess_ms + r.rest_ms;
-      std::printf("particles %5d: end-to-end %.2f ms (%.1f frames/s) = preprocessing %.2f ms "
-                  "(%.0f %%) + tracking %.2f ms; source render %.2f ms apart\n",
-                  r.particles, e2e, e2e > 0 ? 1e3 / e2e : 0.0, r.preprocess_ms,
-                  e2e > 0 ? 100 * r.preprocess_ms / e2e : 0.0, r.rest_ms, r.source_ms);
+      std::printf(
+          "particles %5d: end-to-end %.2f ms (%.1f frames/s) = preprocessing %.2f ms "
+          "(%.0f %%) + tracking %.2f ms; source render %.2f ms apart\n",
+          r.particles, e2e, e2e > 0 ? 1e3 / e2e : 0.0, r.preprocess_ms,
+          e2e > 0 ? 100 * r.preprocess_ms / e2e : 0.0, r.rest_ms, r.source_ms);
       std::printf("   ");
       for (const auto& s : r.stages) std::printf(" %s %.2f", s.node.c_str(), s.mean_ms);
       std::printf("\n");

@@ -29,7 +29,8 @@ sdk::PointCloud scene_from(const sdk::ObjectModel& m, const Eigen::Quaterniond& 
   const auto& c = m.surface;
   const Eigen::Matrix3d R = q.toRotationMatrix();
   for (std::size_t i = 0; i < c.size(); ++i) {
-    const Eigen::Vector3d p = R * Eigen::Vector3d(c.xyz[3 * i], c.xyz[3 * i + 1], c.xyz[3 * i + 2]) + t;
+    const Eigen::Vector3d p =
+        R * Eigen::Vector3d(c.xyz[3 * i], c.xyz[3 * i + 1], c.xyz[3 * i + 2]) + t;
     const Eigen::Vector3d n =
         R * Eigen::Vector3d(c.normal[3 * i], c.normal[3 * i + 1], c.normal[3 * i + 2]);
     for (int k = 0; k < 3; ++k) {
@@ -139,10 +140,12 @@ TEST_P(EveryStructure, AllNaNSceneAndNaNParticleDoNotCrash) {
 TEST_P(EveryStructure, VisibilityDropsBackFacingModelPoints) {
   const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
   std::size_t top = 0;
-  for (std::size_t i = 0; i < model.surface.size(); ++i) top += model.surface.normal[3 * i + 2] > 0.5f;
+  for (std::size_t i = 0; i < model.surface.size(); ++i)
+    top += model.surface.normal[3 * i + 2] > 0.5f;
   Likelihood L(Variant::Point, settings());
   L.set_model(model);
-  sdk::PointCloud scene = scene_from(model, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero());
+  sdk::PointCloud scene =
+      scene_from(model, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero());
   scene.viewpoints = {{0.f, 0.f, 2.f}};  // straight above: only the top face faces it
   L.prepare(scene);
   const auto d = eval(L, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero());
@@ -243,9 +246,10 @@ TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
     std::vector<float> xyz;
     const int n = 2000 + 3000 * trial;
     for (int i = 0; i < n; ++i)
-      for (int k = 0; k < 3; ++k) xyz.push_back(trial % 2 ? std::round(u(rng) * 200) / 200 : u(rng));
-    xyz[3 * 5] = std::numeric_limits<float>::quiet_NaN();               // ignored
-    for (int k = 0; k < 3; ++k) xyz[3 * 9 + k] = xyz[3 * 8 + k];         // a duplicate: tie
+      for (int k = 0; k < 3; ++k)
+        xyz.push_back(trial % 2 ? std::round(u(rng) * 200) / 200 : u(rng));
+    xyz[3 * 5] = std::numeric_limits<float>::quiet_NaN();         // ignored
+    for (int k = 0; k < 3; ++k) xyz[3 * 9 + k] = xyz[3 * 8 + k];  // a duplicate: tie
     tpsc::lik::DenseGrid dg;
     tpsc::lik::HashGrid hg;
     const tpsc::lik::SortedCells* grid;
@@ -264,7 +268,7 @@ TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
         for (int k = 0; k < 3; ++k) q[k] = xyz[3 * (8 + i % 2) + k] + (i % 4 == 0 ? 0.f : 0.001f);
       float d_ref, d_got;
       const int ref = tpsc::lik::brute_force_nearest(xyz.data(), static_cast<std::size_t>(n), r,
-                                                    q[0], q[1], q[2], d_ref);
+                                                     q[0], q[1], q[2], d_ref);
       const int slot = GetParam() == Structure::Dense ? dg.nearest(q[0], q[1], q[2], d_got)
                                                       : hg.nearest(q[0], q[1], q[2], d_got);
       const int got = slot < 0 ? -1 : static_cast<int>(grid->points()[slot].index);
@@ -280,16 +284,18 @@ TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
 
 INSTANTIATE_TEST_SUITE_P(Structures, EveryStructure,
                          ::testing::Values(Structure::Dense, Structure::Hash),
-                         [](const auto& info) { return std::string(tpsc::lik::to_string(info.param)); });
+                         [](const auto& info) {
+                           return std::string(tpsc::lik::to_string(info.param));
+                         });
 
 TEST(HueSaturationBins, FollowTheDocumentedFormula) {
-  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 0, 8, 8), 0 * 8 + 7);      // red: h 0, s 1
-  EXPECT_EQ(tpsc::lik::hs_bin(0, 255, 0, 8, 8), 2 * 8 + 7);      // green: h 120 -> bin 2
-  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 255, 8, 8), 5 * 8 + 7);      // blue: h 240 -> bin 5
-  EXPECT_EQ(tpsc::lik::hs_bin(255, 255, 255, 8, 8), 0);          // white: h 0, s 0
-  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 0, 8, 8), 0);                // black
-  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 1, 8, 8), 7 * 8 + 7);      // h just below 360
-  EXPECT_EQ(tpsc::lik::hs_bin(128, 64, 64, 8, 8), 0 * 8 + 4);    // s = 0.5 -> lower edge inclusive
+  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 0, 8, 8), 0 * 8 + 7);    // red: h 0, s 1
+  EXPECT_EQ(tpsc::lik::hs_bin(0, 255, 0, 8, 8), 2 * 8 + 7);    // green: h 120 -> bin 2
+  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 255, 8, 8), 5 * 8 + 7);    // blue: h 240 -> bin 5
+  EXPECT_EQ(tpsc::lik::hs_bin(255, 255, 255, 8, 8), 0);        // white: h 0, s 0
+  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 0, 8, 8), 0);              // black
+  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 1, 8, 8), 7 * 8 + 7);    // h just below 360
+  EXPECT_EQ(tpsc::lik::hs_bin(128, 64, 64, 8, 8), 0 * 8 + 4);  // s = 0.5 -> lower edge inclusive
 }
 
 TEST(LikelihoodSettings, RejectBadValuesWithAClearMessage) {

@@ -22,7 +22,8 @@ const fw::PluginRegistry& registry() {
 }
 
 TEST(LikelihoodPlugin, DeclaresThreeLikelihoodComponents) {
-  for (const char* t : {"tpsc.likelihood.point", "tpsc.likelihood.color", "tpsc.likelihood.fused"}) {
+  for (const char* t :
+       {"tpsc.likelihood.point", "tpsc.likelihood.color", "tpsc.likelihood.fused"}) {
     const sdk::ComponentInfo* info = registry().find(t);
     ASSERT_NE(info, nullptr) << t;
     EXPECT_EQ(info->kind, sdk::ComponentKind::Likelihood);

@@ -83,8 +83,7 @@ void Likelihood::prepare(const sdk::PointCloud& scene) {
   for (std::size_t k = 0; k < pts.size(); ++k) {
     const std::size_t i = pts[k].index;
     if (scene_normals_) {
-      const float a = scene.normal[3 * i], b = scene.normal[3 * i + 1],
-                  c = scene.normal[3 * i + 2];
+      const float a = scene.normal[3 * i], b = scene.normal[3 * i + 1], c = scene.normal[3 * i + 2];
       // A non-finite scene normal is stored as the zero vector (normal term beta / 2).
       if (std::isfinite(a) && std::isfinite(b) && std::isfinite(c)) {
         snx_[k] = a;
@@ -92,10 +91,10 @@ void Likelihood::prepare(const sdk::PointCloud& scene) {
         snz_[k] = c;
       }
     }
-    sbin_[k] = static_cast<std::uint16_t>(
-        colors ? hs_bin(scene.rgb[3 * i], scene.rgb[3 * i + 1], scene.rgb[3 * i + 2], s_.hue_bins,
-                        s_.sat_bins)
-               : white);
+    sbin_[k] =
+        static_cast<std::uint16_t>(colors ? hs_bin(scene.rgb[3 * i], scene.rgb[3 * i + 1],
+                                                   scene.rgb[3 * i + 2], s_.hue_bins, s_.sat_bins)
+                                          : white);
   }
   vp_.clear();
   for (const auto& v : scene.viewpoints) vp_.insert(vp_.end(), v.begin(), v.end());
@@ -148,7 +147,8 @@ ParticleDetail Likelihood::particle(const Grid& grid, const float t[3], const fl
     if (model_normals_) {
       bool vis = false;
       for (int v = 0; v < nvp; ++v) {
-        const float f = nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz);
+        const float f =
+            nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz);
         if (f > 0.0f) {
           vis = true;
           break;
@@ -188,9 +188,15 @@ ParticleDetail Likelihood::particle(const Grid& grid, const float t[3], const fl
     }
   }
   switch (variant_) {
-    case Variant::Point: d.df = d.dp; break;
-    case Variant::Color: d.df = d.dc; break;
-    case Variant::Fused: d.df = (1.0 - s_.alpha_c) * d.dp + s_.alpha_c * d.dc; break;
+    case Variant::Point:
+      d.df = d.dp;
+      break;
+    case Variant::Color:
+      d.df = d.dc;
+      break;
+    case Variant::Fused:
+      d.df = (1.0 - s_.alpha_c) * d.dp + s_.alpha_c * d.dc;
+      break;
   }
   return d;
 }

@@ -79,9 +79,10 @@ void DenseGrid::build(const float* xyz, std::size_t n, float r, std::size_t max_
       cell[i] = ~0u;
       continue;
     }
-    const std::size_t c =
-        (static_cast<std::size_t>(cell_of(p[2], oz_, inv_s_, nz_)) * ny_ +
-         cell_of(p[1], oy_, inv_s_, ny_)) * nx_ + cell_of(p[0], ox_, inv_s_, nx_);
+    const std::size_t c = (static_cast<std::size_t>(cell_of(p[2], oz_, inv_s_, nz_)) * ny_ +
+                           cell_of(p[1], oy_, inv_s_, ny_)) *
+                              nx_ +
+                          cell_of(p[0], ox_, inv_s_, nx_);
     cell[i] = static_cast<std::uint32_t>(c);
     ++start_[c + 1];
     ++finite;

@@ -1,9 +1,10 @@
 // Plugin tpsc_likelihood: the CPU likelihood models as sdk::LikelihoodModel components.
+#include "tpsc/sdk/plugin.h"
+
 #include <memory>
 #include <string>
 
 #include "tpsc/likelihood/likelihood.h"
-#include "tpsc/sdk/plugin.h"
 
 namespace {
 
@@ -63,18 +64,17 @@ std::vector<ParamSpec> params(Variant v) {
                   .range(1e-4, 1.0));
   p.push_back(ParamSpec::real("beta", 0.5, "weight of the normal term (1 - n_m.n_I)/2 in e")
                   .range(0.0, 10.0));
-  p.push_back(
-      ParamSpec::real("sigma", 0.01, "log-likelihood = -D^2 / sigma").range(1e-9, 1e9));
+  p.push_back(ParamSpec::real("sigma", 0.01, "log-likelihood = -D^2 / sigma").range(1e-9, 1e9));
   if (v != Variant::Point) {
     p.push_back(ParamSpec::integer("hue_bins", 8, "hue bins of the colour histogram").range(1, 64));
     p.push_back(
         ParamSpec::integer("sat_bins", 8, "saturation bins of the colour histogram").range(1, 64));
   }
   if (v == Variant::Fused)
-    p.push_back(ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c")
-                    .range(0.0, 1.0));
-  p.push_back(ParamSpec::integer("threads", 0, "OpenMP threads for evaluate() (0 = all)")
-                  .range(0, 1024));
+    p.push_back(
+        ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c").range(0.0, 1.0));
+  p.push_back(
+      ParamSpec::integer("threads", 0, "OpenMP threads for evaluate() (0 = all)").range(0, 1024));
   p.push_back(ParamSpec::string("structure", "dense",
                                 "scene neighbour structure: dense (cell-offset grid over the "
                                 "bounding box) | hash (hashed voxel grid)")
@@ -99,6 +99,6 @@ TPSC_PLUGIN("tpsc_likelihood", "1.0.0", registry) {
                     "point term D_p: nearest scene point within r, normal agreement, visibility"));
   registry.add(info("tpsc.likelihood.color", Variant::Color,
                     "colour term D_c: hue/saturation histograms, Bhattacharyya distance"));
-  registry.add(info("tpsc.likelihood.fused", Variant::Fused,
-                    "fused D_f = (1 - alpha_c) D_p + alpha_c D_c"));
+  registry.add(
+      info("tpsc.likelihood.fused", Variant::Fused, "fused D_f = (1 - alpha_c) D_p + alpha_c D_c"));
 }

@@ -93,8 +93,7 @@ void mls(const sdk::PointCloud& in, float radius, int order, sdk::PointCloud& ou
     m.setPolynomialOrder(order);
     m.setComputeNormals(true);
     m.process(dst);
-    if (auto ci = m.getCorrespondingIndices())
-      corr.assign(ci->indices.begin(), ci->indices.end());
+    if (auto ci = m.getCorrespondingIndices()) corr.assign(ci->indices.begin(), ci->indices.end());
   }
   sdk::PointCloud o;
   o.frame_id = in.frame_id;

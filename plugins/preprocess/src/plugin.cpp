@@ -1,10 +1,11 @@
 // Plugin tpsc_preprocess: fuse, crop, voxel grid, normals, MLS as pipeline nodes.
+#include "tpsc/sdk/plugin.h"
+
 #include <chrono>
 #include <memory>
 #include <string>
 
 #include "tpsc/preprocess/preprocess.h"
-#include "tpsc/sdk/plugin.h"
 
 namespace {
 
@@ -82,7 +83,8 @@ class Crop final : public Counting {
       const float* c = nullptr;
       float p[3];
       if (est && est->state != tpsc::sdk::TrackState::Lost) {
-        for (int k = 0; k < 3; ++k) p[k] = static_cast<float>(est->world_from_object.t[static_cast<std::size_t>(k)]);
+        for (int k = 0; k < 3; ++k)
+          p[k] = static_cast<float>(est->world_from_object.t[static_cast<std::size_t>(k)]);
         c = p;
       } else if (has_center_) {
         c = center_;
@@ -101,13 +103,14 @@ class Crop final : public Counting {
         "keeps the finite points within `radius` of the predicted object position (the previous "
         "estimate; `center` or everything while there is none or the track is lost)";
     i.params = {ParamSpec::real("radius", 0.25, "crop sphere radius [m]").range(1e-3, 100.0),
-                ParamSpec::list("center", {}, "crop centre [m] while no estimate is available "
-                                              "(unset: pass everything through)")
+                ParamSpec::list("center", {},
+                                "crop centre [m] while no estimate is available "
+                                "(unset: pass everything through)")
                     .size(3)
                     .no_default()};
     i.inputs = {port<PointCloud>("cloud", "world-frame cloud"),
-                port<tpsc::sdk::Estimate>("estimate",
-                                          "previous frame's estimate (connect with delay: 1)", true)};
+                port<tpsc::sdk::Estimate>(
+                    "estimate", "previous frame's estimate (connect with delay: 1)", true)};
     i.outputs = {port<PointCloud>("cloud", "cropped cloud")};
     i.factory = tpsc::sdk::make_component<Crop>;
     return i;

@@ -1,3 +1,5 @@
+#include "tpsc/preprocess/preprocess.h"
+
 #include <omp.h>
 
 #include <Eigen/Core>
@@ -7,8 +9,6 @@
 #include <cmath>
 #include <limits>
 #include <vector>
-
-#include "tpsc/preprocess/preprocess.h"
 
 namespace tpsc::pre {
 namespace {
@@ -139,8 +139,8 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
       }
       if (any_normals) {
         Eigen::Vector3f nn = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
-        if (normals) nn = R * Eigen::Vector3f(in.normal[3 * i], in.normal[3 * i + 1],
-                                              in.normal[3 * i + 2]);
+        if (normals)
+          nn = R * Eigen::Vector3f(in.normal[3 * i], in.normal[3 * i + 1], in.normal[3 * i + 2]);
         out.normal[3 * m] = nn.x();
         out.normal[3 * m + 1] = nn.y();
         out.normal[3 * m + 2] = nn.z();
@@ -205,7 +205,8 @@ void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
     const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
     const std::uint64_t key = (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
     bool inserted;
-    const std::uint32_t id = map.find_or_insert(key, static_cast<std::uint32_t>(acc.size()), inserted);
+    const std::uint32_t id =
+        map.find_or_insert(key, static_cast<std::uint32_t>(acc.size()), inserted);
     if (inserted) {
       acc.push_back(Acc{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
       sen.push_back(sensors ? in.sensor[i] : 0);
@@ -310,9 +311,10 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   const std::size_t ncells = static_cast<std::size_t>(dim[0]) * dim[1] * dim[2];
   std::vector<std::uint32_t> start(ncells + 1, 0), cell(n), order(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t c =
-        (static_cast<std::size_t>(cell_axis(xyz[3 * i + 2], 2)) * dim[1] +
-         cell_axis(xyz[3 * i + 1], 1)) * dim[0] + cell_axis(xyz[3 * i], 0);
+    const std::size_t c = (static_cast<std::size_t>(cell_axis(xyz[3 * i + 2], 2)) * dim[1] +
+                           cell_axis(xyz[3 * i + 1], 1)) *
+                              dim[0] +
+                          cell_axis(xyz[3 * i], 0);
     cell[i] = static_cast<std::uint32_t>(c);
     ++start[c + 1];
   }

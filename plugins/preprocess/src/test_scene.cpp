@@ -11,8 +11,8 @@ namespace tpsc::pre::testing {
 
 std::array<std::uint8_t, 3> face_color(int face) {
   static const std::array<std::uint8_t, 3> c[6] = {{{220, 40, 40}},  {{40, 200, 60}},
-                                                  {{40, 80, 220}},  {{230, 210, 40}},
-                                                  {{200, 60, 200}}, {{40, 200, 200}}};
+                                                   {{40, 80, 220}},  {{230, 210, 40}},
+                                                   {{200, 60, 200}}, {{40, 200, 200}}};
   return c[face < 0 || face > 5 ? 0 : face];
 }
 std::array<std::uint8_t, 3> table_color() { return {{150, 120, 90}}; }
@@ -78,7 +78,9 @@ sdk::RgbdFrame render(const BoxScene& sc, int index) {
             best = t;
             col = table_color();
             // a faint checker texture so that colour is not constant
-            if ((static_cast<int>(std::floor(p.x() * 10)) + static_cast<int>(std::floor(p.y() * 10))) & 1)
+            if ((static_cast<int>(std::floor(p.x() * 10)) +
+                 static_cast<int>(std::floor(p.y() * 10))) &
+                1)
               for (auto& ch : col) ch = static_cast<std::uint8_t>(ch - 20);
           }
         }

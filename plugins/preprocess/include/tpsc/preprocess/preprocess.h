@@ -27,10 +27,10 @@ void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
 void voxel_grid_pcl(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
 
 struct NormalOptions {
-  float radius = 0.015f;  // neighbourhood radius [m]
-  int k = 0;              // > 0: the k nearest within radius instead of all within radius
-  int min_neighbours = 3; // fewer (the point itself included): the point is dropped
-  int threads = 0;        // 0: all OpenMP threads
+  float radius = 0.015f;   // neighbourhood radius [m]
+  int k = 0;               // > 0: the k nearest within radius instead of all within radius
+  int min_neighbours = 3;  // fewer (the point itself included): the point is dropped
+  int threads = 0;         // 0: all OpenMP threads
 };
 // Normals by PCA of the neighbourhood (own uniform grid, cell size = radius), oriented towards
 // the viewpoint of the sensor that saw each point. Points without a normal are dropped.

@@ -18,7 +18,7 @@ struct BoxScene {
   sdk::Pose world_from_box{{0.0, 0.0, 0.035}, {0.0, 0.0, 0.0, 1.0}};
   double camera_distance = 1.2;  // horizontal, from the table centre
   double camera_height = 0.9;
-  double noise = 0.0;            // axial noise sigma at 1 m [m], grows with z^2
+  double noise = 0.0;  // axial noise sigma at 1 m [m], grows with z^2
   std::uint64_t seed = 1;
 };
 
