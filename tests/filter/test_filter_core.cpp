@@ -317,7 +317,7 @@ std::vector<sdk::Estimate> run_track(std::uint64_t seed, int threads) {
   lik->s_t = 0.005;
   FilterOptions o;
   o.seed = seed;
-  o.particles = 400;
+  o.particles = 5000;  // above the filter's OpenMP threshold: the parallel path runs
   ParticleFilter f(o, lik);
   f.initialize(pose_at(0, 0, 0));
   std::vector<sdk::Estimate> out;

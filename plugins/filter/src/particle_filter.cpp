@@ -241,7 +241,7 @@ void ParticleFilter::predict(int frame, const sdk::Subspace& sub) {
   double vq[4];
   geom::quat_from_rotvec(vr, vq);
   const bool drift = g > 0.0;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= 4096)  // ~0.4 us per particle: threads only pay off for large K
   for (long i = 0; i < n; ++i) {
     double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
     double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
