@@ -33,6 +33,7 @@ struct LikeArgs {
   int variant;  // 0 point, 1 color, 2 fused
   double alpha;
   int nbins;
+  int group;  // warps per particle: 1, 2, 4, 8 or 16
   const float* t;
   const float* q;
   int n;
@@ -54,138 +55,161 @@ template <bool kColor>
 __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
   extern __shared__ float4 smem[];
   const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
+  // `group` warps share one particle (few particles: all SMs busy), each taking every group-th
+  // 32-point slice of the model; their partial sums are combined in a fixed order.
+  const int G = a.group, ppb = kWarps / a.group;
+  const int slot = warp / G, sub = warp % G;
   const int ms = a.model_smem ? a.m : 0;
   float4* s_pos = smem;
   float4* s_nrm = smem + ms;
-  float* Q = reinterpret_cast<float*>(smem + 2 * ms) + warp * (kQueue * 7);
-  unsigned* hist =
-      reinterpret_cast<unsigned*>(reinterpret_cast<float*>(smem + 2 * ms) + kWarps * kQueue * 7) +
-      warp * 2 * a.nbins;
+  float* qbase = reinterpret_cast<float*>(smem + 2 * ms);
+  float* Q = qbase + warp * (kQueue * 7);
+  double* s_sum = reinterpret_cast<double*>(qbase + kWarps * kQueue * 7);
+  int* s_vis = reinterpret_cast<int*>(s_sum + kWarps);
+  int* s_match = s_vis + kWarps;
+  unsigned* hist = reinterpret_cast<unsigned*>(s_match + kWarps) + slot * 2 * a.nbins;
   for (int i = threadIdx.x; i < ms; i += blockDim.x) {
     s_pos[i] = a.mpos[i];
     s_nrm[i] = a.mnrm[i];
   }
-  __syncthreads();
   const float4* mp = a.model_smem ? s_pos : a.mpos;
   const float4* mn = a.model_smem ? s_nrm : a.mnrm;
   const GridView& g = a.g;
   unsigned long long my_evals = 0;
 
-  for (int p = blockIdx.x * kWarps + warp; p < a.n; p += gridDim.x * kWarps) {
-    float q[4] = {a.q[4 * p], a.q[4 * p + 1], a.q[4 * p + 2], a.q[4 * p + 3]};
-    sdk::geom::quat_normalize(q);
-    float R[9];
-    sdk::geom::quat_to_matrix(q, R);
-    const float tx = a.t[3 * p], ty = a.t[3 * p + 1], tz = a.t[3 * p + 2];
-    __syncwarp();
+  for (int pbase = blockIdx.x * ppb; pbase < a.n; pbase += gridDim.x * ppb) {  // block-uniform
+    const int p = pbase + slot;
+    const bool valid = p < a.n;  // warp-uniform
+    __syncthreads();  // the model is staged; last iteration's histograms and partials are read
     if (kColor)
-      for (int b = lane; b < 2 * a.nbins; b += 32) hist[b] = 0u;
-    __syncwarp();
+      for (int b = sub * 32 + lane; b < 2 * a.nbins; b += G * 32) hist[b] = 0u;
+    __syncthreads();
     double sum = 0.0;
-    int visible = 0, matched = 0, qn = 0;
+    int visible = 0, matched = 0;
+    if (valid) {
+      float q[4] = {a.q[4 * p], a.q[4 * p + 1], a.q[4 * p + 2], a.q[4 * p + 3]};
+      sdk::geom::quat_normalize(q);
+      float R[9];
+      sdk::geom::quat_to_matrix(q, R);
+      const float tx = a.t[3 * p], ty = a.t[3 * p + 1], tz = a.t[3 * p + 2];
+      int qn = 0;
 
-    // Search the grid for one queued (visible) model point.
-    auto process = [&](float px, float py, float pz, float nx, float ny, float nz, int j) {
-      ++visible;
-      float d2;
-      const int k = grid_nearest(g, px, py, pz, a.r2, a.rr, &d2);
-      if (k < 0) {
-        sum += 1.0;
-        return;
-      }
-      const float4 sn = __ldg(&g.nrm[k]);
-      const float dot = nx * sn.x + ny * sn.y + nz * sn.z;
-      const float e = sqrtf(d2) * a.inv_r + a.half_beta * (1.0f - dot);
-      sum += e < 1.0f ? e : 1.0f;
-      if (kColor) {
-        ++matched;
-        atomicAdd(&hist[__float_as_int(mp[j].w)], 1u);
-        atomicAdd(&hist[a.nbins + __float_as_int(__ldg(&g.pos[k]).w)], 1u);
-      }
-    };
+      // Search the grid for one queued (visible) model point.
+      auto process = [&](float px, float py, float pz, float nx, float ny, float nz, int j) {
+        ++visible;
+        float d2;
+        const int k = grid_nearest(g, px, py, pz, a.r2, a.rr, &d2);
+        if (k < 0) {
+          sum += 1.0;
+          return;
+        }
+        const float4 sn = __ldg(&g.nrm[k]);
+        const float dot = nx * sn.x + ny * sn.y + nz * sn.z;
+        const float e = sqrtf(d2) * a.inv_r + a.half_beta * (1.0f - dot);
+        sum += e < 1.0f ? e : 1.0f;
+        if (kColor) {
+          ++matched;
+          atomicAdd(&hist[__float_as_int(mp[j].w)], 1u);
+          atomicAdd(&hist[a.nbins + __float_as_int(__ldg(&g.pos[k]).w)], 1u);
+        }
+      };
 
-    for (int base = 0; base < a.m; base += 32) {
-      const int j = base + lane;
-      bool vis = false;
-      float px = 0, py = 0, pz = 0, nx = 0, ny = 0, nz = 0;
-      if (j < a.m) {
-        const float4 P = mp[j], N = mn[j];
-        nx = R[0] * N.x + R[1] * N.y + R[2] * N.z;
-        ny = R[3] * N.x + R[4] * N.y + R[5] * N.z;
-        nz = R[6] * N.x + R[7] * N.y + R[8] * N.z;
-        px = R[0] * P.x + R[1] * P.y + R[2] * P.z + tx;
-        py = R[3] * P.x + R[4] * P.y + R[5] * P.z + ty;
-        pz = R[6] * P.x + R[7] * P.y + R[8] * P.z + tz;
-        if (a.model_normals) {
-          for (int v = 0; v < a.nvp; ++v) {
-            const float f = nx * (a.vp[v][0] - px) + ny * (a.vp[v][1] - py) +
-                            nz * (a.vp[v][2] - pz);
-            if (f > 0.0f) {
-              vis = true;
-              break;
+      for (int base = sub * 32; base < a.m; base += G * 32) {
+        const int j = base + lane;
+        bool vis = false;
+        float px = 0, py = 0, pz = 0, nx = 0, ny = 0, nz = 0;
+        if (j < a.m) {
+          const float4 P = mp[j], N = mn[j];
+          nx = R[0] * N.x + R[1] * N.y + R[2] * N.z;
+          ny = R[3] * N.x + R[4] * N.y + R[5] * N.z;
+          nz = R[6] * N.x + R[7] * N.y + R[8] * N.z;
+          px = R[0] * P.x + R[1] * P.y + R[2] * P.z + tx;
+          py = R[3] * P.x + R[4] * P.y + R[5] * P.z + ty;
+          pz = R[6] * P.x + R[7] * P.y + R[8] * P.z + tz;
+          if (a.model_normals) {
+            for (int v = 0; v < a.nvp; ++v) {
+              const float f = nx * (a.vp[v][0] - px) + ny * (a.vp[v][1] - py) +
+                              nz * (a.vp[v][2] - pz);
+              if (f > 0.0f) {
+                vis = true;
+                break;
+              }
             }
+          } else {
+            vis = true;
           }
-        } else {
-          vis = true;
+        }
+        const unsigned ball = __ballot_sync(0xffffffffu, vis);
+        if (vis) {
+          const int sl = qn + __popc(ball & ((1u << lane) - 1u));
+          Q[sl] = px;
+          Q[kQueue + sl] = py;
+          Q[2 * kQueue + sl] = pz;
+          Q[3 * kQueue + sl] = nx;
+          Q[4 * kQueue + sl] = ny;
+          Q[5 * kQueue + sl] = nz;
+          Q[6 * kQueue + sl] = __int_as_float(j);
+        }
+        qn += __popc(ball);
+        if (qn >= 32) {
+          __syncwarp();
+          const float ex = Q[lane], ey = Q[kQueue + lane], ez = Q[2 * kQueue + lane];
+          const float fx = Q[3 * kQueue + lane], fy = Q[4 * kQueue + lane],
+                      fz = Q[5 * kQueue + lane];
+          const int ej = __float_as_int(Q[6 * kQueue + lane]);
+          __syncwarp();
+          if (lane < qn - 32)
+            for (int f = 0; f < 7; ++f) Q[f * kQueue + lane] = Q[f * kQueue + 32 + lane];
+          qn -= 32;
+          __syncwarp();
+          process(ex, ey, ez, fx, fy, fz, ej);
         }
       }
-      const unsigned ball = __ballot_sync(0xffffffffu, vis);
-      if (vis) {
-        const int slot = qn + __popc(ball & ((1u << lane) - 1u));
-        Q[slot] = px;
-        Q[kQueue + slot] = py;
-        Q[2 * kQueue + slot] = pz;
-        Q[3 * kQueue + slot] = nx;
-        Q[4 * kQueue + slot] = ny;
-        Q[5 * kQueue + slot] = nz;
-        Q[6 * kQueue + slot] = __int_as_float(j);
-      }
-      qn += __popc(ball);
-      if (qn >= 32) {
-        __syncwarp();
-        const float ex = Q[lane], ey = Q[kQueue + lane], ez = Q[2 * kQueue + lane];
-        const float fx = Q[3 * kQueue + lane], fy = Q[4 * kQueue + lane],
-                    fz = Q[5 * kQueue + lane];
-        const int ej = __float_as_int(Q[6 * kQueue + lane]);
-        __syncwarp();
-        if (lane < qn - 32)
-          for (int f = 0; f < 7; ++f) Q[f * kQueue + lane] = Q[f * kQueue + 32 + lane];
-        qn -= 32;
-        __syncwarp();
-        process(ex, ey, ez, fx, fy, fz, ej);
-      }
-    }
-    __syncwarp();
-    if (lane < qn)
-      process(Q[lane], Q[kQueue + lane], Q[2 * kQueue + lane], Q[3 * kQueue + lane],
-              Q[4 * kQueue + lane], Q[5 * kQueue + lane], __float_as_int(Q[6 * kQueue + lane]));
-
-    sum = warp_sum(sum);
-    visible = warp_sum(visible);
-    const double dp = visible > 0 ? sum / visible : 1.0;
-    double dc = 1.0;
-    if (kColor) {
-      matched = warp_sum(matched);
       __syncwarp();
-      double bc = 0.0;
-      for (int b = lane; b < a.nbins; b += 32) {
-        const unsigned hm = hist[b], hs = hist[a.nbins + b];
-        if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
-      }
-      bc = warp_sum(bc);
-      if (matched > 0) {
-        bc /= matched;
-        dc = sqrt(fmax(0.0, 1.0 - bc));
-      }
+      if (lane < qn)
+        process(Q[lane], Q[kQueue + lane], Q[2 * kQueue + lane], Q[3 * kQueue + lane],
+                Q[4 * kQueue + lane], Q[5 * kQueue + lane], __float_as_int(Q[6 * kQueue + lane]));
+      sum = warp_sum(sum);
+      visible = warp_sum(visible);
+      if (kColor) matched = warp_sum(matched);
     }
-    const double df = a.variant == 0 ? dp
-                      : a.variant == 1 ? dc
-                                       : (1.0 - a.alpha) * dp + a.alpha * dc;
     if (lane == 0) {
-      const float D = static_cast<float>(df);
-      a.dist[p] = D;
-      a.ll[p] = -(D * D) * a.inv_sigma;
-      my_evals += static_cast<unsigned long long>(visible);
+      s_sum[warp] = sum;
+      s_vis[warp] = visible;
+      s_match[warp] = matched;
+    }
+    __syncthreads();
+    if (valid && sub == 0) {
+      double S = 0.0;
+      int V = 0, Mt = 0;
+      for (int w = warp; w < warp + G; ++w) {  // fixed order
+        S += s_sum[w];
+        V += s_vis[w];
+        Mt += s_match[w];
+      }
+      const double dp = V > 0 ? S / V : 1.0;
+      double dc = 1.0;
+      if (kColor) {
+        double bc = 0.0;
+        for (int b = lane; b < a.nbins; b += 32) {
+          const unsigned hm = hist[b], hs = hist[a.nbins + b];
+          if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
+        }
+        bc = warp_sum(bc);
+        if (Mt > 0) {
+          bc /= Mt;
+          dc = sqrt(fmax(0.0, 1.0 - bc));
+        }
+      }
+      const double df = a.variant == 0 ? dp
+                        : a.variant == 1 ? dc
+                                         : (1.0 - a.alpha) * dp + a.alpha * dc;
+      if (lane == 0) {
+        const float D = static_cast<float>(df);
+        a.dist[p] = D;
+        a.ll[p] = -(D * D) * a.inv_sigma;
+        my_evals += static_cast<unsigned long long>(V);
+      }
     }
   }
   if (lane == 0 && a.evals && my_evals) atomicAdd(a.evals, my_evals);
@@ -194,6 +218,7 @@ __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
 std::size_t smem_bytes(int ms, bool color, int nbins) {
   return 2 * static_cast<std::size_t>(ms) * sizeof(float4) +
          static_cast<std::size_t>(kWarps) * kQueue * 7 * sizeof(float) +
+         static_cast<std::size_t>(kWarps) * (sizeof(double) + 2 * sizeof(int)) +
          (color ? static_cast<std::size_t>(kWarps) * 2 * nbins * sizeof(unsigned) : 0);
 }
 
@@ -260,8 +285,16 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
                                            static_cast<int>(kSmemLimit)));
     attr_set[ci] = true;
   }
-  const int want = static_cast<int>((n + kWarps - 1) / kWarps);
-  const int blocks = want < 2 * sm_count() ? want : 2 * sm_count();
+  // Enough warps to fill every SM twice over: few particles are split across up to 16 warps.
+  const std::size_t target_warps = static_cast<std::size_t>(2 * sm_count() * kWarps);
+  int group = 1;
+  while (group < kWarps && n * static_cast<std::size_t>(group) < target_warps) group *= 2;
+  a.group = group;
+  const int ppb = kWarps / group;
+  const std::size_t want = (n + ppb - 1) / ppb;
+  const int blocks = want < static_cast<std::size_t>(2 * sm_count())
+                         ? static_cast<int>(want)
+                         : 2 * sm_count();
   cudaStream_t st = as_stream(stream);
   if (p.color)
     k_likelihood<true><<<blocks, kThreads, bytes, st>>>(a);

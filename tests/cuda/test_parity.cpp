@@ -34,7 +34,10 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
                         {Variant::Fused, true, false, "fused, scene without colours"}};
   for (const Case& c : cases) {
     const sdk::PointCloud scene = test::make_scene(pose, 60, 300, 20000, 4, c.normals, c.colors);
-    sdk::ParticleSet ps = test::particles_around(pose, 3000, 0.01, 0.08, 9);
+    // 5000 particles: one warp per particle; 3000: split over 2 warps (132 SMs); the filter
+    // tests below (200-400 particles) split each particle over 16 warps.
+    const std::size_t np = (&c == &cases[0]) ? 5000 : 3000;
+    sdk::ParticleSet ps = test::particles_around(pose, np, 0.01, 0.08, 9);
     ps.t[0] = 50.0f;  // far away: nothing within r, D = 1
     cuda::LikelihoodParams gp;
     gp.alpha_c = 0.3;
