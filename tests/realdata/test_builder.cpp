@@ -45,9 +45,12 @@ TEST(RealBuilder, MovedMosdBoxMatchesItsGroundTruthInEveryFrame) {
   EXPECT_TRUE(r.model.has_colors());
   EXPECT_TRUE(r.model.has_normals());
   // Segment 1 starts lifted; segment 2 lies on the table with roll = pitch = 0.
-  EXPECT_NEAR(r.groundtruth[0].pose.t[2], o.lift, 1e-9);
+  const double rest_z = r.groundtruth.back().pose.t[2];  // half the box's height
+  EXPECT_GT(rest_z, 0.03);
+  EXPECT_LT(rest_z, 0.2);
+  EXPECT_NEAR(r.groundtruth[0].pose.t[2], rest_z + o.lift, 1e-9);
   for (std::size_t i = 8; i < 14; ++i) {
-    EXPECT_NEAR(r.groundtruth[i].pose.t[2], 0.0, 1e-9);
+    EXPECT_NEAR(r.groundtruth[i].pose.t[2], rest_z, 1e-9);
     const Eigen::Matrix3d R = iso(r.groundtruth[i].pose).linear();
     EXPECT_NEAR(R(2, 2), 1.0, 1e-9) << "frame " << i;
   }

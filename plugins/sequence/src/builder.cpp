@@ -126,7 +126,15 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     cw += pw[i];
   }
   cw /= static_cast<double>(object.size());
-  const Eigen::Vector3d rest_t(cw.x(), cw.y(), 0.0);  // on the table, below the centroid
+  // Object origin at the centre of its bounding box in the world (table) axes, as the model
+  // library's shapes have it: half the object's height above the table.
+  Eigen::Vector3d lo = pw[0], hi = pw[0];
+  for (const auto& q : pw) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const Eigen::Vector3d rest_t(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()),
+                               0.5 * std::max(hi.z(), 0.0));
   sdk::PointCloud& model = out.model;
   model.frame_id = "object";
   model.rgb = object.rgb;
@@ -289,7 +297,7 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     sdk::Primitive bottom;
     bottom.kind = sdk::PrimitiveKind::Plane;
     bottom.name = "bottom";
-    bottom.point = {0.5 * (xmin + xmax), 0.5 * (ymin + ymax), 0.0};
+    bottom.point = {0.5 * (xmin + xmax), 0.5 * (ymin + ymax), -rest_t.z()};
     bottom.direction = {0, 0, -1};
     bottom.u = {1, 0, 0};
     bottom.v = {0, -1, 0};

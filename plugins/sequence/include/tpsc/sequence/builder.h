@@ -7,8 +7,9 @@
 //
 // Frames: the world frame is the table's: origin where the camera's optical axis meets the table,
 // z up (the table normal, towards the camera side), x along the camera's x projected onto the
-// table. The object frame, at rest, has the world's axes and its origin on the table below the
-// object's centroid; so at rest world_from_object is a pure translation.
+// table. The object frame, at rest, has the world's axes and its origin at the centre of the
+// object's bounding box (half its height above the table); at rest world_from_object is a pure
+// translation (x, y, h/2), and the declared bottom face lies at z = -h/2.
 #pragma once
 
 #include <cstdint>
@@ -47,7 +48,7 @@ struct BuildResult {
 
 // Builds the sequence in memory and writes it to options.out_dir (when not empty), including
 // model.yaml: the primitives fitted to the object's points, plus the face the scan never saw (the
-// contact face `bottom`, z = 0 in the object frame) and the environment constraint
+// contact face `bottom`, z = -h/2 in the object frame) and the environment constraint
 // {model: bottom, scene: support, type: coincident}.
 bool build_sequence(const BuildOptions& options, BuildResult& out, std::string& error);
 
