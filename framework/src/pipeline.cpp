@@ -59,8 +59,14 @@ bool valid_name(const std::string& s) {
 
 void check_keys(const YAML::Node& map, const std::vector<std::string>& allowed,
                 const std::string& file, const std::string& context) {
+  std::map<std::string, int> seen;
   for (auto it = map.begin(); it != map.end(); ++it) {
     const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
+    const Where kw = Where::of(file, it->first);
+    if (seen.count(key))
+      fail(kw,
+           fmt::format("{} key '{}' is given twice (first at line {})", context, key, seen[key]));
+    seen[key] = kw.line;
     if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
       fail(Where::of(file, it->first),
            fmt::format("unknown {} key '{}'{}; allowed: {}", context, key,
@@ -620,13 +626,13 @@ RunResult Pipeline::run() {
       const std::string msg =
           detail::one_line("component '" + c.name + "' failed in finish(): " + e.what());
       if (failure)
-        spdlog::error("{}", msg);
+        spdlog::warn("{}", msg);
       else if (finish_error.empty())
         finish_error = msg;
     } catch (...) {
       const std::string msg = "component '" + c.name + "' failed in finish(): unknown exception";
       if (failure)
-        spdlog::error("{}", msg);
+        spdlog::warn("{}", msg);
       else if (finish_error.empty())
         finish_error = msg;
     }
