@@ -359,6 +359,9 @@ TEST(Detector, ALargeTopFaceAboveThePredictedCentreIsNotTheSupport) {
   det.detect(cloud, &centre, 0);
   EXPECT_FALSE(det.support().has_value());
   const std::array<double, 3> under{0.0, 0.0, 1.3};  // an object standing on it
-  det.detect(cloud, &under, 1);
+  det.detect(cloud, &under, 1);  // no search: the next one is due support_retry frames later
+  EXPECT_FALSE(det.support().has_value());
+  EXPECT_FALSE(det.stats().support_refreshed);
+  det.detect(cloud, &under, DetectorOptions{}.support_retry);
   EXPECT_TRUE(det.support().has_value());
 }

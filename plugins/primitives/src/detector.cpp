@@ -495,9 +495,14 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
   if (support_ && !below(*support_, centre, o.support_clearance)) support_.reset();
   bool fresh_support = false;
   std::vector<std::uint32_t> fresh;
-  if (o.support &&
-      (!support_ || (o.support_refresh > 0 && frame - support_frame_ >= o.support_refresh) ||
-       frame < support_frame_)) {
+  // While none is found, it is searched for every support_retry frames (the crop around a lifted
+  // object holds no table; searching every frame would cost the most where it finds nothing).
+  if (frame < support_frame_ || frame < support_attempt_) support_frame_ = support_attempt_ = -1;
+  const bool retry = !support_ && (support_attempt_ < 0 ||
+                                   frame - support_attempt_ >= std::max(1, o.support_retry));
+  if (o.support && (retry || (support_ && o.support_refresh > 0 &&
+                              frame - support_frame_ >= o.support_refresh))) {
+    support_attempt_ = frame;
     const auto ts = Clock::now();
     stats_.support_refreshed = true;
     im.subsample(im.valid, o.support_max_points);

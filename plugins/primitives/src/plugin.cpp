@@ -53,6 +53,7 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.support_clearance = p.get_double("support_clearance");
     o.support_max_points = static_cast<int>(p.get_int("support_max_points"));
     o.support_refresh = static_cast<int>(p.get_int("support_refresh"));
+    o.support_retry = static_cast<int>(p.get_int("support_retry"));
     keep_indices_ = p.get_bool("inlier_indices");
     detector_ = std::make_unique<tpsc::primitives::PrimitiveDetector>(o);
     log_ = c.log;
@@ -166,6 +167,8 @@ class DetectorNode final : public tpsc::sdk::Node {
         ParamSpec::integer("support_refresh", 30,
                            "frames between support refreshes (0: detect once)")
             .range(0, 1000000),
+        ParamSpec::integer("support_retry", 5, "frames between searches while none is cached")
+            .range(1, 1000000),
         ParamSpec::boolean("inlier_indices", false, "output the inlier indices of each primitive"),
     };
     i.inputs = {port<tpsc::sdk::PointCloud>("cloud", "world-frame cloud with normals"),

@@ -46,6 +46,7 @@ struct DetectorOptions {
   int support_max_points = 3000;
   int support_iterations = 200;
   int support_refresh = 30;  // frames between refreshes (0: detect once)
+  int support_retry = 5;     // frames between searches while none is cached
 };
 
 struct DetectorStats {
@@ -83,6 +84,7 @@ class PrimitiveDetector {
   std::unique_ptr<Impl> impl_;
   std::optional<sdk::Primitive> support_;
   int support_frame_ = -1;
+  int support_attempt_ = -1;
   DetectorStats stats_;
 };
 
