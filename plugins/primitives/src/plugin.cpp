@@ -52,6 +52,7 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.support_min_half_extent = p.get_double("support_min_half_extent");
     o.support_clearance = p.get_double("support_clearance");
     o.support_max_points = static_cast<int>(p.get_int("support_max_points"));
+    o.support_iterations = static_cast<int>(p.get_int("support_iterations"));
     o.support_refresh = static_cast<int>(p.get_int("support_refresh"));
     o.support_retry = static_cast<int>(p.get_int("support_retry"));
     keep_indices_ = p.get_bool("inlier_indices");
@@ -162,11 +163,13 @@ class DetectorNode final : public tpsc::sdk::Node {
         ParamSpec::real("support_min_half_extent", 0.1,
                         "minimum half size of the support [m] (smaller: an object face)")
             .range(0.0, 100.0),
-        ParamSpec::integer("support_max_points", 3000, "RANSAC subsample for the support")
+        ParamSpec::integer("support_max_points", 1500, "RANSAC subsample for the support")
             .range(10, 100000000),
         ParamSpec::integer("support_refresh", 30,
                            "frames between support refreshes (0: detect once)")
             .range(0, 1000000),
+        ParamSpec::integer("support_iterations", 50, "RANSAC iterations for the support")
+            .range(1, 100000),
         ParamSpec::integer("support_retry", 5, "frames between searches while none is cached")
             .range(1, 1000000),
         ParamSpec::boolean("inlier_indices", false, "output the inlier indices of each primitive"),

@@ -43,8 +43,8 @@ struct DetectorOptions {
   int support_min_inliers = 1500;
   double support_min_half_extent = 0.1;  // smaller planes are object faces, not the support [m]
   double support_clearance = 0.01;       // the predicted centre lies at least this above it [m]
-  int support_max_points = 3000;
-  int support_iterations = 200;
+  int support_max_points = 1500;
+  int support_iterations = 50;
   int support_refresh = 30;  // frames between refreshes (0: detect once)
   int support_retry = 5;     // frames between searches while none is cached
 };
