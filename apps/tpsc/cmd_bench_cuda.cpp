@@ -63,8 +63,8 @@ Work make_work(int n, int m, std::uint64_t seed) {
   const float h[3] = {0.1f, 0.05f, 0.035f};
   const std::uint8_t col[6][3] = {{220, 40, 40},  {40, 200, 60},  {40, 80, 220},
                                   {230, 210, 40}, {200, 60, 200}, {40, 200, 200}};
-  const float area[6] = {h[1] * h[2], h[1] * h[2], h[0] * h[2], h[0] * h[2], h[0] * h[1],
-                         h[0] * h[1]};
+  const float area[6] = {h[1] * h[2], h[1] * h[2], h[0] * h[2],
+                         h[0] * h[2], h[0] * h[1], h[0] * h[1]};
   float total = 0;
   for (float a : area) total += a;
   auto box_point = [&](std::uint32_t stream, std::uint32_t i, float p[3], float nn[3]) {
@@ -238,9 +238,10 @@ int run(const Args& a) {
   for (int n : a.particles)
     if (n <= 0) throw std::invalid_argument("--particles: counts must be > 0");
   const Work w = make_work(a.scene_points, a.model_points, a.seed);
-  std::printf("bench-cuda: %zu scene points (box on a table in a room, 3 viewpoints), %zu model "
-              "points, r = 0.01 m\n",
-              w.scene.size(), w.model.surface.size());
+  std::printf(
+      "bench-cuda: %zu scene points (box on a table in a room, 3 viewpoints), %zu model "
+      "points, r = 0.01 m\n",
+      w.scene.size(), w.model.surface.size());
 
   auto gpu_c = fw::create_component(reg, "tpsc.cuda.likelihood.point", "{}", a.seed);
   auto gpu = std::dynamic_pointer_cast<sdk::CudaLikelihood>(gpu_c);
@@ -272,52 +273,55 @@ int run(const Args& a) {
     LikRow g, c;
     if (gpu_error.empty()) {
       g = time_likelihood(*gpu, ps, a.min_time);
-      std::printf("%-4s %9d %9.0f %14.4g %12.4f %10.4f   (host evaluate(): copies in/out "
-                  "included)\n",
-                  "GPU", n, g.visible, g.evals_per_s, g.ms, g.mean_d);
+      std::printf(
+          "%-4s %9d %9.0f %14.4g %12.4f %10.4f   (host evaluate(): copies in/out "
+          "included)\n",
+          "GPU", n, g.visible, g.evals_per_s, g.ms, g.mean_d);
     }
     if (n <= a.cpu_max_particles) {
       c = time_likelihood(*cpu, ps, a.min_time);
-      std::printf("%-4s %9d %9.0f %14.4g %12.4f %10.4f\n", "CPU", n, c.visible, c.evals_per_s,
-                  c.ms, c.mean_d);
+      std::printf("%-4s %9d %9.0f %14.4g %12.4f %10.4f\n", "CPU", n, c.visible, c.evals_per_s, c.ms,
+                  c.mean_d);
       if (gpu_error.empty())
         std::printf("     GPU/CPU throughput: %.1fx, |mean D GPU - CPU| = %.2g\n",
                     g.evals_per_s / c.evals_per_s, std::fabs(g.mean_d - c.mean_d));
     }
   }
 
-  std::printf("\nfilter step (resample + predict + upload/grid + likelihood + estimate), same "
-              "frame every step, %d frames after 3 warm-up\n",
-              a.frames);
+  std::printf(
+      "\nfilter step (resample + predict + upload/grid + likelihood + estimate), same "
+      "frame every step, %d frames after 3 warm-up\n",
+      a.frames);
   for (int n : a.particles) {
     if (gpu_error.empty()) {
       try {
-        const FilterRow r = time_filter(reg, "tpsc.cuda.particle_filter", "tpsc.cuda.likelihood.point",
-                                        w, n, a.frames, 3, a.seed);
+        const FilterRow r = time_filter(reg, "tpsc.cuda.particle_filter",
+                                        "tpsc.cuda.likelihood.point", w, n, a.frames, 3, a.seed);
         const auto& m = r.report;
         const double lik_ms = get(m, "ms.weight") - get(m, "ms.upload_grid");
         const double frames = get(m, "frames");
         const double evals = get(m, "point_evaluations") / frames;
-        std::printf("GPU %7d particles: %.3f ms/step host wall; device: resample %.3f, predict "
-                    "%.3f, upload+grid %.3f, likelihood %.3f (%.4g evals/s), estimate+download "
-                    "%.3f ms; filter step without the frame upload %.3f ms; GPU memory %.1f MB\n",
-                    n, r.step_ms, get(m, "ms.resample"), get(m, "ms.predict"),
-                    get(m, "ms.upload_grid"), lik_ms, evals / (lik_ms / 1e3),
-                    get(m, "ms.estimate"),
-                    get(m, "ms.resample") + get(m, "ms.predict") + lik_ms + get(m, "ms.estimate"),
-                    get(m, "gpu_memory_mb"));
+        std::printf(
+            "GPU %7d particles: %.3f ms/step host wall; device: resample %.3f, predict "
+            "%.3f, upload+grid %.3f, likelihood %.3f (%.4g evals/s), estimate+download "
+            "%.3f ms; filter step without the frame upload %.3f ms; GPU memory %.1f MB\n",
+            n, r.step_ms, get(m, "ms.resample"), get(m, "ms.predict"), get(m, "ms.upload_grid"),
+            lik_ms, evals / (lik_ms / 1e3), get(m, "ms.estimate"),
+            get(m, "ms.resample") + get(m, "ms.predict") + lik_ms + get(m, "ms.estimate"),
+            get(m, "gpu_memory_mb"));
       } catch (const std::exception& e) {
         std::printf("GPU %7d particles: error: %s\n", n, e.what());
       }
     }
     if (n <= a.cpu_max_particles) {
       try {
-        const FilterRow r = time_filter(reg, "tpsc.particle_filter", "tpsc.likelihood.point", w,
-                                        n, a.cpu_frames, 1, a.seed);
-        std::printf("CPU %7d particles: %.3f ms/step host wall (predict %.3f, weight %.3f, "
-                    "resample %.3f ms)\n",
-                    n, r.step_ms, get(r.report, "ms.predict"), get(r.report, "ms.weight"),
-                    get(r.report, "ms.resample"));
+        const FilterRow r = time_filter(reg, "tpsc.particle_filter", "tpsc.likelihood.point", w, n,
+                                        a.cpu_frames, 1, a.seed);
+        std::printf(
+            "CPU %7d particles: %.3f ms/step host wall (predict %.3f, weight %.3f, "
+            "resample %.3f ms)\n",
+            n, r.step_ms, get(r.report, "ms.predict"), get(r.report, "ms.weight"),
+            get(r.report, "ms.resample"));
       } catch (const std::exception& e) {
         std::printf("CPU %7d particles: error: %s\n", n, e.what());
       }
@@ -342,9 +346,10 @@ int run(const Args& a) {
       std::printf("  %-14s %-28s mean %.3f ms, median %.3f ms\n", s.node.c_str(), s.type.c_str(),
                   s.mean_ms, s.median_ms);
     }
-    std::printf("  sum of stage means: %.3f ms (%.1f frames/s); without the source %.3f ms "
-                "(%.1f frames/s)\n",
-                all, all > 0 ? 1e3 / all : 0.0, no_source, no_source > 0 ? 1e3 / no_source : 0.0);
+    std::printf(
+        "  sum of stage means: %.3f ms (%.1f frames/s); without the source %.3f ms "
+        "(%.1f frames/s)\n",
+        all, all > 0 ? 1e3 / all : 0.0, no_source, no_source > 0 ? 1e3 / no_source : 0.0);
   }
   return tpsc::cli::kOk;
 }

@@ -3,10 +3,9 @@
 // prediction with the adapted noise and the same Philox draws (seed, frame, particle, slot 0/1),
 // then after weighting a deterministic reduction for the estimate. Compiled with -fmad=false so
 // that the double-precision prediction rounds as on the CPU.
-#include <cub/device/device_scan.cuh>
-
 #include <cmath>
 #include <cstring>
+#include <cub/device/device_scan.cuh>
 #include <stdexcept>
 
 #include "internal.h"
@@ -121,8 +120,8 @@ __global__ void k_argmax_partial(const float* __restrict__ ll, int n, ArgMax* __
   si[threadIdx.x] = bi;
   __syncthreads();
   for (int s = blockDim.x / 2; s > 0; s >>= 1) {
-    if (threadIdx.x < s && better(sv[threadIdx.x + s], si[threadIdx.x + s], sv[threadIdx.x],
-                                  si[threadIdx.x])) {
+    if (threadIdx.x < s &&
+        better(sv[threadIdx.x + s], si[threadIdx.x + s], sv[threadIdx.x], si[threadIdx.x])) {
       sv[threadIdx.x] = sv[threadIdx.x + s];
       si[threadIdx.x] = si[threadIdx.x + s];
     }
@@ -214,8 +213,8 @@ struct ParticleFilterGpu::Impl {
   std::size_t n = 0;
   DeviceBuffer t, q, t2, q2, ll, dist, e, qw, cum, temp, part, result, evals;
   PinnedBuffer host_result;
-  bool uniform = true;     // weights uniform (after initialisation and after resampling)
-  bool reduced = false;    // a reduction is in flight / was done
+  bool uniform = true;   // weights uniform (after initialisation and after resampling)
+  bool reduced = false;  // a reduction is in flight / was done
   void ensure(std::size_t cap) {
     t.reserve(cap * 3 * sizeof(float));
     q.reserve(cap * 4 * sizeof(float));
@@ -255,8 +254,8 @@ unsigned long long* ParticleFilterGpu::d_evals() const {
 unsigned long long ParticleFilterGpu::read_evals() const {
   unsigned long long v = 0;
   if (impl_->evals.capacity() == 0) return 0;
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(&v, impl_->evals.data(), sizeof v, cudaMemcpyDeviceToHost,
-                                  impl_->stream));
+  TPSC_CUDA_CHECK(
+      cudaMemcpyAsync(&v, impl_->evals.data(), sizeof v, cudaMemcpyDeviceToHost, impl_->stream));
   TPSC_CUDA_CHECK(cudaStreamSynchronize(impl_->stream));
   return v;
 }
@@ -292,8 +291,7 @@ void ParticleFilterGpu::get_weights(std::vector<double>& w) const {
   w.assign(m.n, m.n ? 1.0 / static_cast<double>(m.n) : 0.0);
   if (m.uniform || !m.reduced || m.n == 0) return;
   Result r;
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(&r, m.result.data(), sizeof r, cudaMemcpyDeviceToHost,
-                                  m.stream));
+  TPSC_CUDA_CHECK(cudaMemcpyAsync(&r, m.result.data(), sizeof r, cudaMemcpyDeviceToHost, m.stream));
   TPSC_CUDA_CHECK(cudaMemcpyAsync(w.data(), m.e.data(), m.n * sizeof(double),
                                   cudaMemcpyDeviceToHost, m.stream));
   TPSC_CUDA_CHECK(cudaStreamSynchronize(m.stream));
@@ -308,9 +306,8 @@ void ParticleFilterGpu::predict(const sdk::Subspace& sub, double w_t, double w_r
                                 std::uint64_t seed, std::uint32_t frame, const Drift& drift) {
   Impl& m = *impl_;
   if (m.n == 0) return;
-  k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(m.t.as<float>(), m.q.as<float>(),
-                                                        static_cast<int>(m.n), sub, drift, w_t,
-                                                        w_r, seed, frame);
+  k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(
+      m.t.as<float>(), m.q.as<float>(), static_cast<int>(m.n), sub, drift, w_t, w_r, seed, frame);
   TPSC_CUDA_CHECK(cudaGetLastError());
 }
 
@@ -318,7 +315,8 @@ void ParticleFilterGpu::reduce(bool weighted) {
   Impl& m = *impl_;
   if (m.n == 0) return;
   const int nb = m.red_blocks();
-  ArgMax* pa = reinterpret_cast<ArgMax*>(m.part.as<char>() + kRedBlocksMax * kSums * sizeof(double));
+  ArgMax* pa =
+      reinterpret_cast<ArgMax*>(m.part.as<char>() + kRedBlocksMax * kSums * sizeof(double));
   double* ps = m.part.as<double>();
   Result* r = m.result.as<Result>();
   const int n = static_cast<int>(m.n);
@@ -329,8 +327,8 @@ void ParticleFilterGpu::reduce(bool weighted) {
   k_sums_final<<<1, 32, 0, m.stream>>>(ps, nb, m.t.as<float>(), m.q.as<float>(),
                                        weighted ? m.dist.as<float>() : nullptr, n, r);
   TPSC_CUDA_CHECK(cudaGetLastError());
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(m.host_result.data(), r, sizeof(Result), cudaMemcpyDeviceToHost,
-                                  m.stream));
+  TPSC_CUDA_CHECK(
+      cudaMemcpyAsync(m.host_result.data(), r, sizeof(Result), cudaMemcpyDeviceToHost, m.stream));
   m.uniform = false;  // decided on the device (Result::uniform)
   m.reduced = true;
 }
@@ -348,8 +346,8 @@ EstimateStats ParticleFilterGpu::estimate() {
   st.valid = !r.uniform;
   const double inv = s[0] > 0 ? 1.0 / s[0] : 0.0;
   for (int k = 0; k < 3; ++k) st.t[k] = s[2 + k] * inv;
-  const double M[16] = {s[5],  s[6],  s[7],  s[8],  s[6],  s[9],  s[10], s[11],
-                        s[7],  s[10], s[12], s[13], s[8],  s[11], s[13], s[14]};
+  const double M[16] = {s[5], s[6],  s[7],  s[8],  s[6], s[9],  s[10], s[11],
+                        s[7], s[10], s[12], s[13], s[8], s[11], s[13], s[14]};
   double Mn[16];
   for (int k = 0; k < 16; ++k) Mn[k] = M[k] * inv;
   principal_eigenvector4(Mn, st.q);
@@ -369,15 +367,14 @@ void ParticleFilterGpu::resample(std::size_t n_out, std::uint64_t seed, std::uin
   m.t2.reserve(n_out * 3 * sizeof(float));  // outputs: contents need not survive growth
   m.q2.reserve(n_out * 4 * sizeof(float));
   const int n = static_cast<int>(m.n);
-  k_quantize<<<blocks_for(m.n, 256), 256, 0, m.stream>>>(
-      m.e.as<double>(), m.result.as<Result>(), n, (m.uniform || !m.reduced) ? 1 : 0,
-      m.qw.as<unsigned long long>());
+  k_quantize<<<blocks_for(m.n, 256), 256, 0, m.stream>>>(m.e.as<double>(), m.result.as<Result>(), n,
+                                                         (m.uniform || !m.reduced) ? 1 : 0,
+                                                         m.qw.as<unsigned long long>());
   std::size_t bytes = 0;
   TPSC_CUDA_CHECK(cub::DeviceScan::InclusiveSum(nullptr, bytes, m.qw.as<unsigned long long>(),
                                                 m.cum.as<unsigned long long>(), n, m.stream));
   m.temp.reserve(bytes);
-  TPSC_CUDA_CHECK(cub::DeviceScan::InclusiveSum(m.temp.data(), bytes,
-                                                m.qw.as<unsigned long long>(),
+  TPSC_CUDA_CHECK(cub::DeviceScan::InclusiveSum(m.temp.data(), bytes, m.qw.as<unsigned long long>(),
                                                 m.cum.as<unsigned long long>(), n, m.stream));
   const double u = rng::uniform(seed, frame, 0);
   k_resample<<<blocks_for(n_out, 256), 256, 0, m.stream>>>(

@@ -1,9 +1,8 @@
 // Scene grid (built on the GPU every frame) and model upload.
-#include <cub/device/device_radix_sort.cuh>
-#include <cub/device/device_scan.cuh>
-
 #include <cmath>
 #include <cstring>
+#include <cub/device/device_radix_sort.cuh>
+#include <cub/device/device_scan.cuh>
 #include <stdexcept>
 
 #include "grid_query.cuh"
@@ -39,8 +38,8 @@ __global__ void k_gather(const float* __restrict__ xyz, const float* __restrict_
   const int j = blockIdx.x * blockDim.x + threadIdx.x;
   if (j >= n) return;
   const unsigned i = perm[j];
-  const int bin = rgb ? hs_bin(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], hue_bins, sat_bins)
-                      : white_bin;
+  const int bin =
+      rgb ? hs_bin(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], hue_bins, sat_bins) : white_bin;
   pos[j] = make_float4(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], __int_as_float(bin));
   float4 m = make_float4(0.f, 0.f, 0.f, 0.f);
   if (normal) {
@@ -87,8 +86,8 @@ bool SceneGrid::has_colors() const { return impl_->colors; }
 std::size_t SceneGrid::device_bytes() const {
   const Impl& m = *impl_;
   return m.raw.capacity() + m.keys.capacity() + m.keys_sorted.capacity() + m.vals.capacity() +
-         m.vals_sorted.capacity() + m.begin.capacity() + m.count.capacity() + m.pos.capacity() + m.nrm.capacity() +
-         m.temp.capacity();
+         m.vals_sorted.capacity() + m.begin.capacity() + m.count.capacity() + m.pos.capacity() +
+         m.nrm.capacity() + m.temp.capacity();
 }
 
 void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, int sat_bins,
@@ -107,7 +106,8 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
   m.normals = cloud.has_normals();
   m.colors = cloud.has_colors();
   m.viewpoints.clear();
-  for (const auto& v : cloud.viewpoints) m.viewpoints.insert(m.viewpoints.end(), v.begin(), v.end());
+  for (const auto& v : cloud.viewpoints)
+    m.viewpoints.insert(m.viewpoints.end(), v.begin(), v.end());
   unsigned bits = 12;
   while (bits < 30 && (std::size_t{1} << bits) < 2 * n) ++bits;
   m.table_bits = bits;
@@ -118,8 +118,7 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
     return;
   }
   // One upload: xyz | normal | rgb packed into pinned memory.
-  const std::size_t bx = 3 * n * sizeof(float), bn = m.normals ? bx : 0,
-                    bc = m.colors ? 3 * n : 0;
+  const std::size_t bx = 3 * n * sizeof(float), bn = m.normals ? bx : 0, bc = m.colors ? 3 * n : 0;
   m.host_stage.reserve(bx + bn + bc);
   char* h = m.host_stage.as<char>();
   std::memcpy(h, cloud.xyz.data(), bx);
@@ -144,11 +143,9 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
   TPSC_CUDA_CHECK(cudaMemsetAsync(count, 0, (table + 1) * sizeof(unsigned), s));
   const int threads = 256;
   const int ni = static_cast<int>(n);
-  k_keys<<<blocks_for(n, threads), threads, 0, s>>>(d_xyz, ni, 1.0f / cell,
-                                                    static_cast<unsigned>(table - 1),
-                                                    static_cast<unsigned>(table),
-                                                    m.keys.as<unsigned>(), m.vals.as<unsigned>(),
-                                                    count);
+  k_keys<<<blocks_for(n, threads), threads, 0, s>>>(
+      d_xyz, ni, 1.0f / cell, static_cast<unsigned>(table - 1), static_cast<unsigned>(table),
+      m.keys.as<unsigned>(), m.vals.as<unsigned>(), count);
   TPSC_CUDA_CHECK(cudaGetLastError());
   // Stable radix sort of (cell key, index) over bits + 1 bits (the sentinel is `table`).
   std::size_t sort_bytes = 0, scan_bytes = 0;
@@ -164,10 +161,9 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
   TPSC_CUDA_CHECK(cub::DeviceScan::ExclusiveSum(m.temp.data(), scan_bytes, count, begin,
                                                 static_cast<int>(table + 1), s));
   const int white = hs_bin(255, 255, 255, hue_bins, sat_bins);
-  k_gather<<<blocks_for(n, threads), threads, 0, s>>>(d_xyz, d_nrm, d_rgb, ni,
-                                                      m.vals_sorted.as<unsigned>(), hue_bins,
-                                                      sat_bins, white, m.pos.as<float4>(),
-                                                      m.nrm.as<float4>());
+  k_gather<<<blocks_for(n, threads), threads, 0, s>>>(
+      d_xyz, d_nrm, d_rgb, ni, m.vals_sorted.as<unsigned>(), hue_bins, sat_bins, white,
+      m.pos.as<float4>(), m.nrm.as<float4>());
   TPSC_CUDA_CHECK(cudaGetLastError());
 }
 
@@ -186,14 +182,13 @@ void SceneGrid::nearest(const std::vector<float>& queries, float radius, std::ve
   TPSC_CUDA_CHECK(cudaMemcpyAsync(dq.data(), queries.data(), nq * 3 * sizeof(float),
                                   cudaMemcpyHostToDevice, s));
   const float rr = radius * 1.001f + 1e-7f;
-  k_nearest<<<blocks_for(nq, 128), 128, 0, s>>>(impl_->view(), dq.as<float>(),
-                                                static_cast<int>(nq), radius * radius, rr,
-                                                di.as<int>(), dd.as<float>());
+  k_nearest<<<blocks_for(nq, 128), 128, 0, s>>>(impl_->view(), dq.as<float>(), static_cast<int>(nq),
+                                                radius * radius, rr, di.as<int>(), dd.as<float>());
   TPSC_CUDA_CHECK(cudaGetLastError());
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(index.data(), di.data(), nq * sizeof(int),
-                                  cudaMemcpyDeviceToHost, s));
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(distance.data(), dd.data(), nq * sizeof(float),
-                                  cudaMemcpyDeviceToHost, s));
+  TPSC_CUDA_CHECK(
+      cudaMemcpyAsync(index.data(), di.data(), nq * sizeof(int), cudaMemcpyDeviceToHost, s));
+  TPSC_CUDA_CHECK(
+      cudaMemcpyAsync(distance.data(), dd.data(), nq * sizeof(float), cudaMemcpyDeviceToHost, s));
   TPSC_CUDA_CHECK(cudaStreamSynchronize(s));
 }
 
@@ -221,9 +216,9 @@ void DeviceModel::upload(const sdk::PointCloud& c, int hue_bins, int sat_bins, v
       if (!std::isfinite(q[0]) || !std::isfinite(q[1]) || !std::isfinite(q[2])) continue;
       nn = make_float4(q[0], q[1], q[2], 0.f);
     }
-    const int bin = colors ? hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], hue_bins,
-                                    sat_bins)
-                           : hs_bin(255, 255, 255, hue_bins, sat_bins);
+    const int bin =
+        colors ? hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], hue_bins, sat_bins)
+               : hs_bin(255, 255, 255, hue_bins, sat_bins);
     float w;
     std::memcpy(&w, &bin, sizeof w);
     pos.push_back(make_float4(p[0], p[1], p[2], w));
@@ -233,10 +228,10 @@ void DeviceModel::upload(const sdk::PointCloud& c, int hue_bins, int sat_bins, v
   m.pos.reserve(m.n * sizeof(float4) + 16);
   m.nrm.reserve(m.n * sizeof(float4) + 16);
   cudaStream_t s = as_stream(stream);
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(m.pos.data(), pos.data(), m.n * sizeof(float4),
-                                  cudaMemcpyHostToDevice, s));
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(m.nrm.data(), nrm.data(), m.n * sizeof(float4),
-                                  cudaMemcpyHostToDevice, s));
+  TPSC_CUDA_CHECK(
+      cudaMemcpyAsync(m.pos.data(), pos.data(), m.n * sizeof(float4), cudaMemcpyHostToDevice, s));
+  TPSC_CUDA_CHECK(
+      cudaMemcpyAsync(m.nrm.data(), nrm.data(), m.n * sizeof(float4), cudaMemcpyHostToDevice, s));
   TPSC_CUDA_CHECK(cudaStreamSynchronize(s));  // the host vectors go out of scope
 }
 

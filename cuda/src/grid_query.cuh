@@ -23,8 +23,7 @@ __device__ __forceinline__ void scan_slots(const GridView& g, unsigned b, unsign
     const float4 P = __ldg(&g.pos[k]);
     const float dx = P.x - px, dy = P.y - py, dz = P.z - pz;
     const float d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 < best ||
-        (d2 == best && (bslot < 0 || __ldg(&g.orig[k]) < __ldg(&g.orig[bslot])))) {
+    if (d2 < best || (d2 == best && (bslot < 0 || __ldg(&g.orig[k]) < __ldg(&g.orig[bslot])))) {
       best = d2;
       bslot = static_cast<int>(k);
     }
@@ -50,8 +49,7 @@ __device__ __forceinline__ int grid_nearest(const GridView& g, float px, float p
       if (rem < 0.0f) continue;
       const float rx = sqrtf(rem) * 1.001f + 1e-7f;
       const int x0 = __float2int_rd((px - rx) * ic), x1 = __float2int_rd((px + rx) * ic);
-      const unsigned base =
-          static_cast<unsigned>(iy) * kHashY + static_cast<unsigned>(iz) * kHashZ;
+      const unsigned base = static_cast<unsigned>(iy) * kHashY + static_cast<unsigned>(iz) * kHashZ;
       const unsigned a = (base + static_cast<unsigned>(x0)) & mask;
       const unsigned last = a + static_cast<unsigned>(x1 - x0);
       if (last <= mask) {

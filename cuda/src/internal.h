@@ -15,9 +15,9 @@ namespace tpsc::cuda {
 
 [[noreturn]] void throw_cuda(cudaError_t e, const char* what, const char* file, int line);
 
-#define TPSC_CUDA_CHECK(x)                                                        \
-  do {                                                                            \
-    const cudaError_t tpsc_e_ = (x);                                              \
+#define TPSC_CUDA_CHECK(x)                                                                 \
+  do {                                                                                     \
+    const cudaError_t tpsc_e_ = (x);                                                       \
     if (tpsc_e_ != cudaSuccess) ::tpsc::cuda::throw_cuda(tpsc_e_, #x, __FILE__, __LINE__); \
   } while (0)
 
@@ -27,13 +27,14 @@ int sm_count();  // of the current device, cached
 
 // What the kernels see of the scene grid.
 struct GridView {
-  const float4* pos = nullptr;      // slot order: x y z, w = colour bin (int bits)
-  const float4* nrm = nullptr;      // slot order: normal (zero when absent or non-finite)
-  const unsigned* orig = nullptr;   // slot -> original cloud index
-  const unsigned* begin = nullptr;  // table + 1 offsets: cell key k holds slots [begin[k], begin[k+1])
-  unsigned mask = 0;                // table size - 1 (power of two)
+  const float4* pos = nullptr;     // slot order: x y z, w = colour bin (int bits)
+  const float4* nrm = nullptr;     // slot order: normal (zero when absent or non-finite)
+  const unsigned* orig = nullptr;  // slot -> original cloud index
+  const unsigned* begin =
+      nullptr;        // table + 1 offsets: cell key k holds slots [begin[k], begin[k+1])
+  unsigned mask = 0;  // table size - 1 (power of two)
   float cell = 0.01f, inv_cell = 100.0f;
-  int n = 0;                        // finite points
+  int n = 0;  // finite points
 };
 
 // Spatial hash of a cell: consecutive ix give consecutive keys, so an x row of cells is one
@@ -64,7 +65,8 @@ struct DeviceModel::Impl {
 #if defined(__CUDACC__)
 __host__ __device__
 #endif
-inline int hs_bin(unsigned r8, unsigned g8, unsigned b8, int hue_bins, int sat_bins) {
+    inline int
+    hs_bin(unsigned r8, unsigned g8, unsigned b8, int hue_bins, int sat_bins) {
   const double r = r8 / 255.0, g = g8 / 255.0, b = b8 / 255.0;
   const double mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
   const double mn = r < g ? (r < b ? r : b) : (g < b ? g : b);

@@ -128,8 +128,8 @@ __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
           pz = R[6] * P.x + R[7] * P.y + R[8] * P.z + tz;
           if (a.model_normals) {
             for (int v = 0; v < a.nvp; ++v) {
-              const float f = nx * (a.vp[v][0] - px) + ny * (a.vp[v][1] - py) +
-                              nz * (a.vp[v][2] - pz);
+              const float f =
+                  nx * (a.vp[v][0] - px) + ny * (a.vp[v][1] - py) + nz * (a.vp[v][2] - pz);
               if (f > 0.0f) {
                 vis = true;
                 break;
@@ -201,7 +201,7 @@ __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
           dc = sqrt(fmax(0.0, 1.0 - bc));
         }
       }
-      const double df = a.variant == 0 ? dp
+      const double df = a.variant == 0   ? dp
                         : a.variant == 1 ? dc
                                          : (1.0 - a.alpha) * dp + a.alpha * dc;
       if (lane == 0) {
@@ -292,9 +292,8 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.group = group;
   const int ppb = kWarps / group;
   const std::size_t want = (n + ppb - 1) / ppb;
-  const int blocks = want < static_cast<std::size_t>(2 * sm_count())
-                         ? static_cast<int>(want)
-                         : 2 * sm_count();
+  const int blocks =
+      want < static_cast<std::size_t>(2 * sm_count()) ? static_cast<int>(want) : 2 * sm_count();
   cudaStream_t st = as_stream(stream);
   if (p.color)
     k_likelihood<true><<<blocks, kThreads, bytes, st>>>(a);

@@ -39,8 +39,8 @@ Work make_work(int n, int m, std::uint64_t seed) {
   const float h[3] = {0.1f, 0.05f, 0.035f};
   const std::uint8_t col[6][3] = {{220, 40, 40},  {40, 200, 60},  {40, 80, 220},
                                   {230, 210, 40}, {200, 60, 200}, {40, 200, 200}};
-  const float area[6] = {h[1] * h[2], h[1] * h[2], h[0] * h[2], h[0] * h[2], h[0] * h[1],
-                         h[0] * h[1]};
+  const float area[6] = {h[1] * h[2], h[1] * h[2], h[0] * h[2],
+                         h[0] * h[2], h[0] * h[1], h[0] * h[1]};
   float total = 0;
   for (float a : area) total += a;
   auto box_point = [&](std::uint32_t stream, std::uint32_t i, float p[3], float nn[3]) {
@@ -148,10 +148,10 @@ void time_lik(const char* tag, L& lik, const sdk::ParticleSet& ps, double& evals
   double s = 0;
   for (float d : res.distance) s += d;
   mean_d = s / res.distance.size();
-  std::printf("%s %7zu particles: %9.1f visible/particle, %.4g evals/s, %.4f ms/evaluate, mean D "
-              "%.5f\n",
-              tag, ps.size(), double(res.point_evaluations) / ps.size(), evals_per_s, el / reps,
-              mean_d);
+  std::printf(
+      "%s %7zu particles: %9.1f visible/particle, %.4g evals/s, %.4f ms/evaluate, mean D "
+      "%.5f\n",
+      tag, ps.size(), double(res.point_evaluations) / ps.size(), evals_per_s, el / reps, mean_d);
 }
 
 }  // namespace
@@ -222,15 +222,16 @@ int main(int argc, char** argv) {
     const double evals = double(f.point_evaluations() - e0) / (3 + frames);
     const double lik_ms = (sum.weight_ms - sum.upload_grid_ms) / frames;
     const cuda::MemInfo m1 = cuda::mem_info();
-    std::printf("GPU filter %7d: host %.3f ms/step; device resample %.3f + predict %.3f + "
-                "likelihood %.3f (%.4g evals/s) + estimate/download %.3f = %.3f ms; frame "
-                "upload+grid %.3f ms; GPU memory in use %.1f MB (since start)\n",
-                n, sum.step_ms / frames, sum.resample_ms / frames, sum.predict_ms / frames, lik_ms,
-                evals / (lik_ms / 1e3), sum.estimate_ms / frames,
-                (sum.resample_ms + sum.predict_ms + sum.estimate_ms) / frames + lik_ms,
-                sum.upload_grid_ms / frames, (double(m0.free) - double(m1.free)) / 1048576.0);
+    std::printf(
+        "GPU filter %7d: host %.3f ms/step; device resample %.3f + predict %.3f + "
+        "likelihood %.3f (%.4g evals/s) + estimate/download %.3f = %.3f ms; frame "
+        "upload+grid %.3f ms; GPU memory in use %.1f MB (since start)\n",
+        n, sum.step_ms / frames, sum.resample_ms / frames, sum.predict_ms / frames, lik_ms,
+        evals / (lik_ms / 1e3), sum.estimate_ms / frames,
+        (sum.resample_ms + sum.predict_ms + sum.estimate_ms) / frames + lik_ms,
+        sum.upload_grid_ms / frames, (double(m0.free) - double(m1.free)) / 1048576.0);
     auto clik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(lik::Variant::Point,
-                                                                   gpu->cpu_settings());
+                                                                    gpu->cpu_settings());
     filter::ParticleFilter c(o, clik);
     c.set_model(w.model);
     c.initialize(w.pose);
@@ -238,8 +239,7 @@ int main(int argc, char** argv) {
     const int cf = n >= 100000 ? 2 : 5;
     t0 = Clock::now();
     for (int i = 1; i <= cf; ++i) c.step(i, 0.1 * i, &w.scene, nullptr);
-    std::printf("CPU filter %7d: host %.3f ms/step (grid build included)\n", n,
-                ms_since(t0) / cf);
+    std::printf("CPU filter %7d: host %.3f ms/step (grid build included)\n", n, ms_since(t0) / cf);
   }
   return 0;
 }

@@ -13,9 +13,9 @@
 #include "tpsc/sdk/geometry.h"
 #include "tpsc/sdk/types.h"
 
-#define TPSC_REQUIRE_GPU()                                                  \
-  do {                                                                      \
-    std::string why_;                                                       \
+#define TPSC_REQUIRE_GPU()                                                                \
+  do {                                                                                    \
+    std::string why_;                                                                     \
     if (!tpsc::cuda::device_available(&why_)) GTEST_SKIP() << "no CUDA device: " << why_; \
   } while (0)
 
@@ -36,7 +36,7 @@ inline sdk::PointCloud box_surface(float hx, float hy, float hz, int side, std::
   std::mt19937 g(seed);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   std::normal_distribution<float> nz(0.0f, 1.0f);
-  const std::uint8_t colors[6][3] = {{200, 40, 40}, {40, 200, 40}, {40, 40, 200},
+  const std::uint8_t colors[6][3] = {{200, 40, 40},  {40, 200, 40},  {40, 40, 200},
                                      {200, 200, 40}, {200, 40, 200}, {40, 200, 200}};
   const float h[3] = {hx, hy, hz};
   for (int f = 0; f < 6; ++f) {
@@ -119,8 +119,8 @@ inline sdk::PointCloud make_scene(const sdk::Pose& pose, int dense, int table_si
   return c;
 }
 
-inline sdk::ParticleSet particles_around(const sdk::Pose& pose, std::size_t n, double st,
-                                         double sr, std::uint32_t seed) {
+inline sdk::ParticleSet particles_around(const sdk::Pose& pose, std::size_t n, double st, double sr,
+                                         std::uint32_t seed) {
   sdk::ParticleSet ps;
   ps.resize(n);
   std::mt19937 g(seed);

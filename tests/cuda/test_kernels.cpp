@@ -85,8 +85,7 @@ struct FilterHarness {
     f.set_particles(p);
   }
   void set_ll(const std::vector<float>& ll) {
-    cuda::copy_to_device(f.d_log_likelihood(), ll.data(), ll.size() * sizeof(float),
-                         stream.get());
+    cuda::copy_to_device(f.d_log_likelihood(), ll.data(), ll.size() * sizeof(float), stream.get());
     std::vector<float> d(ll.size(), 0.5f);
     cuda::copy_to_device(f.d_distance(), d.data(), d.size() * sizeof(float), stream.get());
     stream.synchronize();
@@ -254,8 +253,10 @@ TEST(CudaFilter, PredictionUsesTheCpuDrawsAndProjection) {
       float T[3] = {p.t[3 * i], p.t[3 * i + 1], p.t[3 * i + 2]};
       float Q[4] = {p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]};
       cpu_predict(*sub, 0.004, 0.03, 77, 5, static_cast<std::uint32_t>(i), T, Q);
-      for (int k = 0; k < 3; ++k) max_dt = std::max(max_dt, double(std::fabs(T[k] - out.t[3 * i + k])));
-      for (int k = 0; k < 4; ++k) max_dq = std::max(max_dq, double(std::fabs(Q[k] - out.q[4 * i + k])));
+      for (int k = 0; k < 3; ++k)
+        max_dt = std::max(max_dt, double(std::fabs(T[k] - out.t[3 * i + k])));
+      for (int k = 0; k < 4; ++k)
+        max_dq = std::max(max_dq, double(std::fabs(Q[k] - out.q[4 * i + k])));
     }
     std::printf("predict parity (%s): max |dt| = %.3g m, max |dq| = %.3g\n",
                 sub->unconstrained() ? "free" : "on table", max_dt, max_dq);
@@ -263,7 +264,8 @@ TEST(CudaFilter, PredictionUsesTheCpuDrawsAndProjection) {
     EXPECT_LT(max_dq, 1e-6);
     if (sub == &on_table) {  // the constraint holds after projection: bottom at z = 0 +- noise
       double worst = 0;
-      for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, std::fabs(out.t[3 * i + 2] - 0.1));
+      for (std::size_t i = 0; i < n; ++i)
+        worst = std::max(worst, std::fabs(out.t[3 * i + 2] - 0.1));
       EXPECT_LT(worst, 0.01);
     }
   }

@@ -60,10 +60,11 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
       mean += rc.distance[i] / ps.size();
       if (d >= 1e-5) ++above;
     }
-    std::printf("parity %-32s max |dD| = %.3g, max |dlogL| = %.3g, mean D = %.3f, evals %llu / "
-                "%llu\n",
-                c.name, max_d, max_ll, mean, static_cast<unsigned long long>(rg.point_evaluations),
-                static_cast<unsigned long long>(rc.point_evaluations));
+    std::printf(
+        "parity %-32s max |dD| = %.3g, max |dlogL| = %.3g, mean D = %.3f, evals %llu / "
+        "%llu\n",
+        c.name, max_d, max_ll, mean, static_cast<unsigned long long>(rg.point_evaluations),
+        static_cast<unsigned long long>(rc.point_evaluations));
     EXPECT_EQ(above, 0) << c.name;
     EXPECT_EQ(rg.point_evaluations, rc.point_evaluations) << c.name;
     EXPECT_EQ(rg.distance[0], 1.0f) << c.name;
@@ -138,9 +139,10 @@ void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames)
     EXPECT_NEAR(eg.best_likelihood, ec.best_likelihood, 1e-3 * ec.best_likelihood + 1e-12)
         << "frame " << f;
   }
-  std::printf("trajectory parity over %d frames: max |dt| = %.3g mm, max angle = %.3g deg; "
-              "CPU error vs truth <= %.2f mm\n",
-              frames, worst_t * 1e3, worst_r * 180.0 / M_PI, err_t * 1e3);
+  std::printf(
+      "trajectory parity over %d frames: max |dt| = %.3g mm, max angle = %.3g deg; "
+      "CPU error vs truth <= %.2f mm\n",
+      frames, worst_t * 1e3, worst_r * 180.0 / M_PI, err_t * 1e3);
   EXPECT_LT(worst_t, 1e-3);
   EXPECT_LT(worst_r * 180.0 / M_PI, 0.1);
   EXPECT_LT(err_t, 0.02) << "both filters must actually track";

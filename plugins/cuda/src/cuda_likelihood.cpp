@@ -7,9 +7,12 @@ namespace tpsc::cuda_plugin {
 
 lik::Variant to_cpu(Variant v) {
   switch (v) {
-    case Variant::Point: return lik::Variant::Point;
-    case Variant::Color: return lik::Variant::Color;
-    case Variant::Fused: return lik::Variant::Fused;
+    case Variant::Point:
+      return lik::Variant::Point;
+    case Variant::Color:
+      return lik::Variant::Color;
+    case Variant::Fused:
+      return lik::Variant::Fused;
   }
   return lik::Variant::Point;
 }
@@ -35,9 +38,9 @@ void CudaLikelihoodModel::configure(const sdk::Config& config) {
   if (v_ == Variant::Color) p_.alpha_c = 1.0;
   p_.color = v_ != Variant::Point;
   if (p_.color && p_.hue_bins * p_.sat_bins > 256)
-    throw std::invalid_argument(config.name + ": hue_bins * sat_bins = " +
-                                std::to_string(p_.hue_bins * p_.sat_bins) +
-                                " > 256 is not supported on the GPU");
+    throw std::invalid_argument(
+        config.name + ": hue_bins * sat_bins = " + std::to_string(p_.hue_bins * p_.sat_bins) +
+        " > 256 is not supported on the GPU");
 }
 
 void CudaLikelihoodModel::ensure_device() {
@@ -62,8 +65,7 @@ void CudaLikelihoodModel::prepare(const sdk::PointCloud& scene) {
 }
 
 void CudaLikelihoodModel::evaluate_device(const float* d_t, const float* d_q, std::size_t n,
-                                          float* d_ll, float* d_dist,
-                                          unsigned long long* d_evals) {
+                                          float* d_ll, float* d_dist, unsigned long long* d_evals) {
   ensure_device();
   if (!have_model_) throw std::logic_error("CUDA likelihood: evaluate before set_model");
   cuda::evaluate_likelihood(*grid_, *model_, p_, d_t, d_q, n, d_ll, d_dist, d_evals,
@@ -101,9 +103,7 @@ void CudaLikelihoodModel::evaluate(const sdk::ParticleSet& particles,
   out.point_evaluations = evals;
 }
 
-double CudaLikelihoodModel::color_weight() const {
-  return v_ == Variant::Point ? 0.0 : p_.alpha_c;
-}
+double CudaLikelihoodModel::color_weight() const { return v_ == Variant::Point ? 0.0 : p_.alpha_c; }
 
 void CudaLikelihoodModel::set_color_weight(double a) {
   if (v_ != Variant::Fused) return;

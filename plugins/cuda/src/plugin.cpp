@@ -90,8 +90,10 @@ class CudaFilterNode : public sdk::Node {
   bool process(sdk::FrameIO& io) override {
     auto model = io.input<sdk::ObjectModel>("model");
     if (model && model.get() != model_seen_) {
-      if (gpu_) gpu_->set_model(*model);
-      else cpu_->set_model(*model);
+      if (gpu_)
+        gpu_->set_model(*model);
+      else
+        cpu_->set_model(*model);
       model_seen_ = model.get();
     }
     if (!model_seen_)
@@ -123,8 +125,10 @@ class CudaFilterNode : public sdk::Node {
         start.t = {initial_pose_[0], initial_pose_[1], initial_pose_[2]};
         start.q = {q.x(), q.y(), q.z(), q.w()};
       }
-      if (gpu_) gpu_->initialize(start);
-      else cpu_->initialize(start);
+      if (gpu_)
+        gpu_->initialize(start);
+      else
+        cpu_->initialize(start);
     }
     auto cloud = io.input<sdk::PointCloud>("cloud");
     auto cons = io.input<sdk::ConstraintSet>("constraints");
@@ -282,11 +286,11 @@ std::vector<ParamSpec> likelihood_params(Variant v) {
         ParamSpec::integer("sat_bins", 8, "saturation bins of the colour histogram").range(1, 64));
   }
   if (v == Variant::Fused)
-    p.push_back(ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c")
-                    .range(0.0, 1.0));
+    p.push_back(
+        ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c").range(0.0, 1.0));
   // Accepted so that a CPU likelihood's parameters carry over unchanged; unused on the GPU.
-  p.push_back(ParamSpec::integer("threads", 0, "ignored on the GPU (CPU compatibility)")
-                  .range(0, 1024));
+  p.push_back(
+      ParamSpec::integer("threads", 0, "ignored on the GPU (CPU compatibility)").range(0, 1024));
   p.push_back(ParamSpec::string("structure", "dense",
                                 "ignored on the GPU, which always builds its hashed uniform grid "
                                 "(CPU compatibility)")

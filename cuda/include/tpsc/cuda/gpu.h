@@ -179,7 +179,7 @@ struct EstimateStats {
   float best_distance = 1.0f;    // its D
   double best_t[3] = {0, 0, 0};
   double best_q[4] = {0, 0, 0, 1};
-  double ess = 0;                // (sum w)^2 / sum w^2
+  double ess = 0;  // (sum w)^2 / sum w^2
 };
 
 // Constant-velocity drift applied to every particle before the projection (the CPU filter's

@@ -86,7 +86,8 @@ struct GpuTimings {
 
 class CudaParticleFilter {
  public:
-  CudaParticleFilter(filter::FilterOptions options, std::shared_ptr<sdk::CudaLikelihood> likelihood);
+  CudaParticleFilter(filter::FilterOptions options,
+                     std::shared_ptr<sdk::CudaLikelihood> likelihood);
   ~CudaParticleFilter();
 
   void set_model(const sdk::ObjectModel& model) { likelihood_->set_model(model); }
