@@ -12,3 +12,5 @@ set_target_properties(tpsc_cuda_core PROPERTIES CXX_VISIBILITY_PRESET hidden
                                                 VISIBILITY_INLINES_HIDDEN ON)
 
 tpsc_add_plugin(tpsc_cuda SOURCES src/plugin.cpp LIBRARIES tpsc_cuda_core)
+# The fingerprint records CUDA on for this plugin (informational; the host does not require it).
+target_compile_definitions(tpsc_cuda PRIVATE TPSC_WITH_CUDA=1)
