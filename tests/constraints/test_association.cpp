@@ -289,3 +289,60 @@ TEST(Association, BallRestingOnTheSupportGetsAPointOnPlaneRow) {
   EXPECT_NEAR(s.row_c[0], kTable + 0.055, 1e-12);
   EXPECT_TRUE(associate(ball, scene, pose_at({0.1, 0.1, kTable + 0.1})).empty());
 }
+
+// A scene sphere (e.g. from the third-party example.sphere_detector) pins the ball's centre:
+// three rows, in the air or on the table, while radius and centre agree with the prediction.
+TEST(Association, ObservedSpherePinsTheBallCentreWhileRadiusAndCentreAgree) {
+  sdk::ObjectModel ball;
+  ball.name = "ball";
+  sdk::Primitive sphere;
+  sphere.kind = sdk::PrimitiveKind::Sphere;
+  sphere.name = "sphere";
+  sphere.radius = 0.055;
+  ball.primitives = {sphere};
+  ball.symmetry_rotation_axes = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  ball.environment = {sdk::EnvironmentConstraint{"sphere", "support", "distance", 0.055}};
+  sdk::Primitive seen = sphere;
+  seen.point = {0.104, 0.098, kTable + 0.2};
+  seen.radius = 0.0555;
+  seen.fit_rms = 0.002;
+  sdk::PrimitiveSet scene;
+  scene.items = {table(), seen};
+  const auto flying = pose_at({0.1, 0.1, kTable + 0.2});
+  const auto cs = associate(ball, scene, flying);
+  ASSERT_EQ(cs.size(), 1u);  // lifted off: no support row, only the observed sphere
+  EXPECT_EQ(cs[0].type, ConstraintType::PointCoincident);
+  EXPECT_EQ(cs[0].label, "sphere coincident sphere");
+  const auto s = solve(cs, &flying, ball.symmetry_rotation_axes, {});
+  EXPECT_EQ(s.free_translation, 0);
+  EXPECT_EQ(s.free_rotation, 0);
+  EXPECT_NEAR(s.sigma_t, 0.002, 1e-9);
+  // Every particle goes to the observed centre.
+  double c[3] = {0, 0, 0};
+  for (int i = 0; i < s.num_rows; ++i)
+    for (int k = 0; k < 3; ++k) c[k] += s.pinv[k][i] * s.row_c[i];
+  EXPECT_NEAR(c[0], 0.104, 1e-9);
+  EXPECT_NEAR(c[1], 0.098, 1e-9);
+  EXPECT_NEAR(c[2], kTable + 0.2, 1e-9);
+
+  // Resting on the table: the support row and the sphere both hold; z is kept once.
+  scene.items[1].point = {0.104, 0.098, kTable + 0.056};
+  const auto resting = pose_at({0.1, 0.1, kTable + 0.056});
+  const auto both = associate(ball, scene, resting);
+  ASSERT_EQ(both.size(), 2u);
+  SolveInfo info;
+  const auto s2 = solve(both, &resting, ball.symmetry_rotation_axes, {}, {}, &info);
+  EXPECT_EQ(s2.free_translation, 0);
+  EXPECT_EQ(info.duplicate_rows, 1);
+
+  // A sphere of another size, one too far from the prediction, or matching switched off: none.
+  scene.items[1].radius = 0.08;
+  EXPECT_EQ(associate(ball, scene, resting).size(), 1u);
+  scene.items[1].radius = 0.0555;
+  const auto far = associate(ball, scene, pose_at({0.1, 0.14, kTable + 0.056}));
+  ASSERT_EQ(far.size(), 1u);  // the support row only
+  EXPECT_EQ(far[0].type, ConstraintType::PointOnPlane);
+  AssociationOptions off;
+  off.match_spheres = false;
+  EXPECT_EQ(associate(ball, scene, resting, off).size(), 1u);
+}

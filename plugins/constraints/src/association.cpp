@@ -199,18 +199,27 @@ std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::Prim
   };
   std::vector<Cand> cands;
   for (std::size_t mi = 0; mi < model.primitives.size(); ++mi) {
-    if (env_models.count(static_cast<int>(mi))) continue;
     const sdk::Primitive& mp = model.primitives[mi];
     const bool plane = mp.kind == sdk::PrimitiveKind::Plane && o.match_planes;
     const bool cyl = mp.kind == sdk::PrimitiveKind::Cylinder && o.match_cylinders;
-    if (!plane && !cyl) continue;
+    const bool sph = mp.kind == sdk::PrimitiveKind::Sphere && o.match_spheres;
+    // A sphere's environment constraint (centre above the support) leaves its centre free in the
+    // plane; an observed scene sphere may pin it as well (the solver drops the duplicate row).
+    if (env_models.count(static_cast<int>(mi)) && !sph) continue;
+    if (!plane && !cyl && !sph) continue;
     const Moved mm = move(mp, R, t);
     for (std::size_t si = 0; si < scene.items.size(); ++si) {
       const sdk::Primitive& sp = scene.items[si];
       if (env_targets.count(sp.name) || sp.kind != mp.kind) continue;
       double angle = 0, offset = 0, signed_offset = 0;
-      const bool ok = plane ? plane_test(mp, mm, sp, false, 0.0, o, angle, offset, signed_offset)
-                            : cylinder_test(mp, mm, sp, o, angle, offset);
+      bool ok = false;
+      if (sph) {
+        offset = (mm.p - vec(sp.point)).norm();
+        ok = std::fabs(sp.radius - mp.radius) <= o.radius_tolerance && offset <= o.max_distance;
+      } else {
+        ok = plane ? plane_test(mp, mm, sp, false, 0.0, o, angle, offset, signed_offset)
+                   : cylinder_test(mp, mm, sp, o, angle, offset);
+      }
       if (ok)
         cands.push_back(Cand{static_cast<int>(mi), static_cast<int>(si),
                              angle / o.max_angle + offset / o.max_distance, angle, offset});
@@ -234,6 +243,11 @@ std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::Prim
     if (mp.kind == sdk::PrimitiveKind::Plane) {
       c.type = ConstraintType::PlaneCoincident;
       c.model_point = vec(mp.point);
+    } else if (mp.kind == sdk::PrimitiveKind::Sphere) {
+      c.type = ConstraintType::PointCoincident;  // centre on centre, rotation free
+      c.model_point = vec(mp.point);
+      c.fixed_dir = c.model_dir = Eigen::Vector3d::UnitZ();
+      c.sigma_r = 0.0;
     } else {
       c.type = ConstraintType::LineCoincident;
       c.model_point = vec(mp.point) + 0.5 * (mp.h_min + mp.h_max) * c.model_dir;

@@ -32,6 +32,7 @@ class ConstraintSolverNode final : public tpsc::sdk::Node {
     assoc_.radius_tolerance = p.get_double("radius_tolerance");
     assoc_.match_planes = p.get_bool("match_planes");
     assoc_.match_cylinders = p.get_bool("match_cylinders");
+    assoc_.match_spheres = p.get_bool("match_spheres");
     assoc_.environment = p.get_bool("environment");
     solver_.parallel_angle = p.get_double("parallel_angle_deg") * kDeg;
     solver_.max_pair_residual = p.get_double("max_pair_residual_deg") * kDeg;
@@ -118,10 +119,14 @@ class ConstraintSolverNode final : public tpsc::sdk::Node {
             .range(1e-4, 1.0),
         ParamSpec::real("extent_margin", 0.01, "association: slack of the extent overlap [m]")
             .range(0.0, 1.0),
-        ParamSpec::real("radius_tolerance", 0.01, "association: cylinder radius tolerance [m]")
+        ParamSpec::real("radius_tolerance", 0.01,
+                        "association: cylinder / sphere radius tolerance [m]")
             .range(0.0, 1.0),
         ParamSpec::boolean("match_planes", true, "match the object's faces to scene planes"),
         ParamSpec::boolean("match_cylinders", true, "match the object's cylinders to scene ones"),
+        ParamSpec::boolean("match_spheres", true,
+                           "match the object's spheres to scene spheres (e.g. from a third-party "
+                           "detector): centre on centre"),
         ParamSpec::boolean("environment", true, "apply the model's environment constraints"),
         ParamSpec::boolean("symmetry", true,
                            "move free directions along the model's symmetry axes to the "

@@ -16,9 +16,10 @@ struct AssociationOptions {
   double max_angle = 0.2618;       // 15°: direction agreement (normals, axes)
   double max_distance = 0.015;     // offset along the constrained direction [m]
   double extent_margin = 0.01;     // slack of the overlap test [m]
-  double radius_tolerance = 0.01;  // cylinders: |r_scene − r_model| [m]
+  double radius_tolerance = 0.01;  // cylinders, spheres: |r_scene − r_model| [m]
   bool match_planes = true;        // object faces ↔ scene planes
   bool match_cylinders = true;     // object cylinders ↔ scene cylinders (axes as lines)
+  bool match_spheres = true;       // object spheres ↔ scene spheres (centre on centre)
   bool environment = true;         // the model's declared environment constraints
   double min_extent = 0.01;        // lever arm floor for σ_R = fit_rms / extent [m]
 };
