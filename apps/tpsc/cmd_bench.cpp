@@ -324,10 +324,12 @@ std::vector<Row> bench_likelihood(const fw::PluginRegistry& reg, const BenchArgs
           continue;
         }
         try {
-          // prepare() once more, timed (the structure is rebuilt every frame).
-          auto t0 = Clock::now();
+          // prepare() once more untimed (first-touch page faults of a fresh structure), then
+          // the mean of 5 timed calls (the structure is rebuilt every frame).
           L.prepare(w.scene);
-          r.prepare_ms = ms_since(t0);
+          auto t0 = Clock::now();
+          for (int k = 0; k < 5; ++k) L.prepare(w.scene);
+          r.prepare_ms = ms_since(t0) / 5;
           const sdk::ParticleSet ps = make_particles(w.pose, n, a.seed);
           sdk::LikelihoodModel::Result res;
           L.evaluate(ps, res);  // warm-up

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -69,6 +70,7 @@ class EveryStructure : public ::testing::TestWithParam<Structure> {
 };
 
 TEST_P(EveryStructure, PointDistanceIsZeroForModelOnMatchingNoiseFreeScene) {
+  if (GetParam() == Structure::Field) GTEST_SKIP() << "field is approximate (see FieldOnly tests)";
   const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
   Likelihood L(Variant::Point, settings());
   L.set_model(model);
@@ -166,7 +168,8 @@ TEST_P(EveryStructure, ColorDistanceIsZeroForIdenticalColoursAndLargerWhenRecolo
   L.prepare(scene);
   const auto same = eval(L, kQ, kT);
   EXPECT_GT(same.matched, 100);
-  EXPECT_NEAR(same.dc, 0.0, 1e-6);
+  // field: near the box's edges a candidate may lie on the neighbouring face (another colour).
+  EXPECT_NEAR(same.dc, 0.0, GetParam() == Structure::Field ? 0.1 : 1e-6);
   // Recolour half of the scene points to grey, then all of them.
   sdk::PointCloud half = scene, grey = scene;
   for (std::size_t i = 0; i < scene.size(); ++i)
@@ -239,6 +242,7 @@ TEST_P(EveryStructure, EvaluateIsDeterministicWhateverTheThreadCount) {
 }
 
 TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
+  if (GetParam() == Structure::Field) GTEST_SKIP() << "field is approximate (see FieldOnly tests)";
   std::mt19937 rng(11);
   for (int trial = 0; trial < 4; ++trial) {
     const float r = trial < 2 ? 0.01f : 0.05f;
@@ -283,10 +287,166 @@ TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Structures, EveryStructure,
-                         ::testing::Values(Structure::Dense, Structure::Hash),
+                         ::testing::Values(Structure::Dense, Structure::Hash,
+                                           Structure::Field),
                          [](const auto& info) {
                            return std::string(tpsc::lik::to_string(info.param));
                          });
+
+// Random clouds as in NearestNeighbourMatchesBruteForceOnRandomClouds (trial % 2: on a 5 mm
+// lattice, many ties), the field's candidate against the brute-force nearest.
+std::vector<float> random_cloud(std::mt19937& rng, int n, bool lattice) {
+  std::uniform_real_distribution<float> u(-0.2f, 0.3f);
+  std::vector<float> xyz;
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) xyz.push_back(lattice ? std::round(u(rng) * 200) / 200 : u(rng));
+  xyz[3 * 5] = std::numeric_limits<float>::quiet_NaN();         // ignored
+  for (int k = 0; k < 3; ++k) xyz[3 * 9 + k] = xyz[3 * 8 + k];  // a duplicate: tie
+  return xyz;
+}
+
+TEST(FieldOnly, CandidateIsWithinCellDiagonalOfTheBruteForceNearest) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 6; ++trial) {
+    const float r = trial < 3 ? 0.01f : 0.05f;
+    const float h = trial % 3 == 0 ? r / 4 : (trial % 3 == 1 ? r / 2 : r);
+    const int n = 2000 + 2000 * trial;
+    const std::vector<float> xyz = random_cloud(rng, n, trial % 2 == 1);
+    tpsc::lik::FieldGrid f;
+    // trial 5: a small memory cap forces a larger cell (the bound then uses the actual one).
+    f.build(xyz.data(), static_cast<std::size_t>(n), r, h,
+            trial == 5 ? std::size_t{1} << 12 : std::size_t{64} << 20, 2);
+    if (trial == 5) {
+      EXPECT_TRUE(f.grown());
+    }
+    EXPECT_LE(f.memory_bytes(), trial == 5 ? std::size_t{1} << 12 : std::size_t{64} << 20);
+    EXPECT_EQ(f.slots(), static_cast<std::size_t>(n - 1));
+    // Slot -> point: finite points in input order.
+    std::vector<int> point_of_slot(f.slots());
+    for (int i = 0; i < n; ++i)
+      if (f.slot_of_point()[i] != tpsc::lik::FieldGrid::kNone)
+        point_of_slot[f.slot_of_point()[i]] = i;
+    const float diag = f.cell_size() * std::sqrt(3.0f);
+    std::uniform_real_distribution<float> uq(-0.3f, 0.4f);  // some queries outside the bbox
+    int found = 0, exact = 0;
+    for (int i = 0; i < 4000; ++i) {
+      float q[3] = {uq(rng), uq(rng), uq(rng)};
+      if (i < 100)
+        for (int k = 0; k < 3; ++k) q[k] = xyz[3 * (8 + i % 2) + k] + (i % 4 == 0 ? 0.f : 0.001f);
+      float d_ref;
+      const int ref = tpsc::lik::brute_force_nearest(xyz.data(), static_cast<std::size_t>(n), r,
+                                                     q[0], q[1], q[2], d_ref);
+      const std::uint32_t c = f.candidate(q[0], q[1], q[2]);
+      if (ref < 0) continue;
+      ++found;
+      ASSERT_NE(c, tpsc::lik::FieldGrid::kNone) << "trial " << trial << " query " << i;
+      ASSERT_LT(c, f.slots());
+      const float* p = &xyz[3 * point_of_slot[c]];
+      const float d = std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
+                                (p[2] - q[2]) * (p[2] - q[2]));
+      EXPECT_LE(d, std::sqrt(d_ref) + diag + 1e-6f) << "trial " << trial << " query " << i;
+      exact += point_of_slot[c] == ref;
+    }
+    EXPECT_GT(found, 150) << "trial " << trial;
+    EXPECT_GT(exact, 0) << "trial " << trial;
+  }
+  // Queries that are NaN or far outside: no candidate.
+  std::vector<float> one = {0.f, 0.f, 0.f};
+  tpsc::lik::FieldGrid f;
+  f.build(one.data(), 1, 0.01f, 0.005f, std::size_t{64} << 20, 1);
+  EXPECT_EQ(f.candidate(0.f, 0.f, 0.f), 0u);
+  EXPECT_EQ(f.candidate(std::nanf(""), 0.f, 0.f), tpsc::lik::FieldGrid::kNone);
+  EXPECT_EQ(f.candidate(1.f, 0.f, 0.f), tpsc::lik::FieldGrid::kNone);
+  EXPECT_EQ(f.candidate(-1e30f, 0.f, 0.f), tpsc::lik::FieldGrid::kNone);
+}
+
+TEST(FieldOnly, BuildIsIdenticalForAnyThreadCount) {
+  std::mt19937 rng(5);
+  const std::vector<float> xyz = random_cloud(rng, 6000, true);  // lattice: many ties
+  tpsc::lik::FieldGrid ref;
+  ref.build(xyz.data(), 6000, 0.01f, 0.005f, std::size_t{64} << 20, 1);
+  const std::size_t cells = static_cast<std::size_t>(ref.nx()) * ref.ny() * ref.nz();
+  ASSERT_GT(cells, 1000u);
+  for (int th : {2, 3, 7}) {
+    tpsc::lik::FieldGrid f;
+    f.build(xyz.data(), 6000, 0.01f, 0.005f, std::size_t{64} << 20, th);
+    ASSERT_EQ(f.nx(), ref.nx());
+    ASSERT_EQ(f.nz(), ref.nz());
+    EXPECT_TRUE(std::equal(f.cells(), f.cells() + cells, ref.cells())) << th << " threads";
+  }
+}
+
+TEST(FieldOnly, PointDistanceRanksPosesLikeTheExactGrid) {
+  // A voxel-grid-like scene (5 mm samples, as after tpsc.voxel_grid) and 60 poses around the
+  // true one: field's D_p must order them (almost) as dense does and pick the same best pose.
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto scene_model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  Eigen::Quaterniond qs(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitX()));
+  const sdk::PointCloud scene = scene_from(scene_model, kQ * qs, kT + Eigen::Vector3d(0.0013, 0, 0));
+  Settings sd, sf;
+  sf.structure = Structure::Field;
+  Likelihood D(Variant::Point, sd), F(Variant::Point, sf);
+  D.set_model(model);
+  F.set_model(model);
+  D.prepare(scene);
+  F.prepare(scene);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> dd, df;
+  for (int i = 0; i < 60; ++i) {
+    const double s = 0.25 * (i % 8);  // spreads 0 .. 1.75 (x 4 mm, x 3 deg)
+    const Eigen::Vector3d t = kT + s * 0.004 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    const Eigen::Vector3d ax(g(rng), g(rng), g(rng));
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(Eigen::AngleAxisd(s * 3.0 * M_PI / 180 * g(rng), ax.normalized())) * kQ;
+    dd.push_back(eval(D, q, t).dp);
+    df.push_back(eval(F, q, t).dp);
+  }
+  // Spearman rank correlation.
+  auto ranks = [](const std::vector<double>& v) {
+    std::vector<int> idx(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) idx[i] = static_cast<int>(i);
+    std::sort(idx.begin(), idx.end(), [&](int a, int b) { return v[a] < v[b]; });
+    std::vector<double> r(v.size());
+    for (std::size_t k = 0; k < idx.size(); ++k) r[idx[k]] = static_cast<double>(k);
+    return r;
+  };
+  const auto ra = ranks(dd), rb = ranks(df);
+  double s2 = 0;
+  for (std::size_t i = 0; i < ra.size(); ++i) s2 += (ra[i] - rb[i]) * (ra[i] - rb[i]);
+  const double n = static_cast<double>(ra.size());
+  const double rho = 1.0 - 6.0 * s2 / (n * (n * n - 1.0));
+  EXPECT_GT(rho, 0.95);
+  const auto best = [](const std::vector<double>& v) {
+    return std::min_element(v.begin(), v.end()) - v.begin();
+  };
+  // The field's best pose is among dense's best three.
+  EXPECT_LE(ra[static_cast<std::size_t>(best(df))], 2.0);
+  // And far away the field also says "no match".
+  EXPECT_DOUBLE_EQ(eval(F, kQ, kT + Eigen::Vector3d(1, 0, 0)).dp, 1.0);
+}
+
+TEST(FieldOnly, FallsBackToTheExactGridForAFrameWhoseFieldWouldBeTooLarge) {
+  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  sdk::PointCloud scene = scene_from(model, kQ, kT);
+  Settings sd, sf;
+  sf.structure = Structure::Field;
+  sf.field_max_bytes = 1u << 16;  // the box scene needs more
+  Likelihood D(Variant::Fused, sd), F(Variant::Fused, sf);
+  D.set_model(model);
+  F.set_model(model);
+  D.prepare(scene);
+  F.prepare(scene);
+  EXPECT_EQ(F.active_structure(), Structure::Dense);
+  EXPECT_EQ(F.field_fallbacks(), 1u);
+  const Eigen::Vector3d t = kT + Eigen::Vector3d(0.002, -0.001, 0.003);
+  EXPECT_EQ(eval(F, kQ, t).df, eval(D, kQ, t).df);
+  sf.field_max_bytes = std::size_t{64} << 20;
+  Likelihood F2(Variant::Fused, sf);
+  F2.set_model(model);
+  F2.prepare(scene);
+  EXPECT_EQ(F2.active_structure(), Structure::Field);
+}
 
 TEST(HueSaturationBins, FollowTheDocumentedFormula) {
   EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 0, 8, 8), 0 * 8 + 7);    // red: h 0, s 1

@@ -63,8 +63,22 @@ void Likelihood::prepare(const sdk::PointCloud& scene) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = scene.size();
   const float* xyz = scene.xyz.data();
+  vp_.clear();
+  for (const auto& v : scene.viewpoints) vp_.insert(vp_.end(), v.begin(), v.end());
+  if (vp_.empty()) vp_ = {0.0f, 0.0f, 0.0f};
+  num_vp_ = static_cast<int>(vp_.size() / 3);
+  active_ = s_.structure;
+  if (s_.structure == Structure::Field) {
+    if (prepare_field(scene)) {
+      prepare_ms_ =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      return;
+    }
+    active_ = Structure::Dense;
+    ++fallbacks_;
+  }
   const SortedCells* grid;
-  if (s_.structure == Structure::Dense) {
+  if (active_ == Structure::Dense) {
     dense_.build(xyz, n, s_.radius);
     grid = &dense_;
   } else {
@@ -96,12 +110,195 @@ void Likelihood::prepare(const sdk::PointCloud& scene) {
                                                    scene.rgb[3 * i + 2], s_.hue_bins, s_.sat_bins)
                                           : white);
   }
-  vp_.clear();
-  for (const auto& v : scene.viewpoints) vp_.insert(vp_.end(), v.begin(), v.end());
-  if (vp_.empty()) vp_ = {0.0f, 0.0f, 0.0f};
-  num_vp_ = static_cast<int>(vp_.size() / 3);
   prepare_ms_ =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool Likelihood::prepare_field(const sdk::PointCloud& scene) {
+  const std::size_t n = scene.size();
+  const int threads = s_.threads > 0 ? s_.threads : omp_get_max_threads();
+  const float h = s_.field_cell > 0.0f ? s_.field_cell : 0.5f * s_.radius;
+  // No growing of the cell: a coarse field on a wide uncropped scene (frame 0, or while the
+  // track is lost and the crop passes everything) gives distances too poor to re-acquire the
+  // object; the exact grid is used for such a frame instead.
+  if (!field_.build(scene.xyz.data(), n, s_.radius, h, s_.field_max_bytes, threads, false))
+    return false;
+  const std::size_t m = field_.slots();
+  scene_n_ = m;
+  scene_normals_ = scene.has_normals();
+  const bool colors = scene.has_colors();
+  const int white = hs_bin(255, 255, 255, s_.hue_bins, s_.sat_bins);
+  // One record per slot plus a sentinel (index m) far away: "no candidate" reads it and gets
+  // d2 > r^2, i.e. e = 1, without a branch.
+  frec_.resize(m + 1);
+  const auto& slot = field_.slot_of_point();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t k = slot[i];
+    if (k == FieldGrid::kNone) continue;
+    FieldPoint& f = frec_[k];
+    f.x = scene.xyz[3 * i];
+    f.y = scene.xyz[3 * i + 1];
+    f.z = scene.xyz[3 * i + 2];
+    f.nx = f.ny = f.nz = 0.0f;
+    if (scene_normals_) {
+      const float a = scene.normal[3 * i], b = scene.normal[3 * i + 1], c = scene.normal[3 * i + 2];
+      if (std::isfinite(a) && std::isfinite(b) && std::isfinite(c)) {
+        f.nx = a;
+        f.ny = b;
+        f.nz = c;
+      }
+    }
+    f.bin = static_cast<std::uint32_t>(colors ? hs_bin(scene.rgb[3 * i], scene.rgb[3 * i + 1],
+                                                       scene.rgb[3 * i + 2], s_.hue_bins,
+                                                       s_.sat_bins)
+                                              : white);
+    f.pad = 0;
+  }
+  constexpr float kFar = 1e15f;
+  frec_[m] = FieldPoint{kFar, kFar, kFar, 0.0f, 0.0f, 0.0f, 0u, 0u};
+  return true;
+}
+
+template <bool kColor>
+ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4]) const {
+  float q[4] = {q_in[0], q_in[1], q_in[2], q_in[3]};
+  sdk::geom::quat_normalize(q);
+  float R[9];
+  sdk::geom::quat_to_matrix(q, R);
+  const float tx = t[0], ty = t[1], tz = t[2];
+  const float inv_r = 1.0f / s_.radius;
+  const float r2 = s_.radius * s_.radius;
+  const float half_beta = (scene_normals_ && model_normals_) ? 0.5f * s_.beta : 0.0f;
+  const std::size_t n = mx_.size();
+  const float* vp = vp_.data();
+  const int nvp = num_vp_;
+  const bool vis_test = model_normals_;
+  // Field geometry in locals (no aliasing through `this` in the loop).
+  const float ox = field_.ox(), oy = field_.oy(), oz = field_.oz(), ih = field_.inv_h();
+  const int fnx = field_.nx(), fny = field_.ny(), fnz = field_.nz();
+  const float umax = static_cast<float>(fnx) - 0.5f, vmax = static_cast<float>(fny) - 0.5f,
+              wmax = static_cast<float>(fnz) - 0.5f;
+  const std::size_t plane = static_cast<std::size_t>(fnx) * static_cast<std::size_t>(fny);
+  const std::uint32_t* cells = field_.cells();
+  const std::uint32_t none = static_cast<std::uint32_t>(field_.slots());  // sentinel record
+  const bool empty_field = cells == nullptr || fnx == 0;
+  const FieldPoint* rec = frec_.data();
+  const float* mx = mx_.data();
+  const float* my = my_.data();
+  const float* mz = mz_.data();
+  const float* mnx = mnx_.data();
+  const float* mny = mny_.data();
+  const float* mnz = mnz_.data();
+  const std::uint16_t* mbin = mbin_.data();
+  double sum = 0.0;
+  int visible = 0, matched = 0;
+  constexpr int kMaxBins = 4096;
+  const int nbins = s_.hue_bins * s_.sat_bins;
+  std::uint32_t hm_small[kColor ? 256 : 1] = {};
+  std::uint32_t hs_small[kColor ? 256 : 1] = {};
+  std::vector<std::uint32_t> hm_big, hs_big;
+  std::uint32_t* hm = hm_small;
+  std::uint32_t* hs = hs_small;
+  if constexpr (kColor) {
+    if (nbins > 256) {
+      hm_big.assign(kMaxBins, 0);
+      hs_big.assign(kMaxBins, 0);
+      hm = hm_big.data();
+      hs = hs_big.data();
+    } else {
+      std::fill(hm_small, hm_small + nbins, 0u);
+      std::fill(hs_small, hs_small + nbins, 0u);
+    }
+  }
+  if (empty_field) {
+    // No scene point: every visible point has e = 1.
+    for (std::size_t i = 0; i < n; ++i) {
+      bool vis = !vis_test;
+      const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
+      const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
+      const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
+      const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
+      const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
+      const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
+      for (int v = 0; v < nvp; ++v)
+        vis |= nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz) > 0.0f;
+      visible += vis;
+    }
+    sum = visible;
+    return finish_detail(sum, visible, 0, hm, hs, nbins);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
+    const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
+    const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
+    const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
+    const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
+    const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
+    bool vis = !vis_test;
+    for (int v = 0; v < nvp; ++v)
+      vis |= nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz) > 0.0f;
+    if (!vis) continue;
+    ++visible;
+    // Cell, branch-free: clamp (NaN -> 0) for a safe address, select the sentinel outside.
+    const float u = (px - ox) * ih, v = (py - oy) * ih, w = (pz - oz) * ih;
+    const bool inside = u >= 0.0f && v >= 0.0f && w >= 0.0f && u < umax + 0.5f &&
+                        v < vmax + 0.5f && w < wmax + 0.5f;
+    float uc = u > 0.0f ? u : 0.0f, vc = v > 0.0f ? v : 0.0f, wc = w > 0.0f ? w : 0.0f;
+    uc = uc < umax ? uc : umax;
+    vc = vc < vmax ? vc : vmax;
+    wc = wc < wmax ? wc : wmax;
+    const std::size_t c = static_cast<std::size_t>(static_cast<int>(wc)) * plane +
+                          static_cast<std::size_t>(static_cast<int>(vc)) * fnx +
+                          static_cast<std::size_t>(static_cast<int>(uc));
+    std::uint32_t k = cells[c];
+    k = (inside && k < none) ? k : none;
+    const FieldPoint& f = rec[k];
+    const float dx = f.x - px, dy = f.y - py, dz = f.z - pz;
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    const float dot = nx * f.nx + ny * f.ny + nz * f.nz;
+    float e = std::sqrt(d2) * inv_r + half_beta * (1.0f - dot);
+    const bool hit = d2 <= r2;
+    e = (hit && e < 1.0f) ? e : 1.0f;
+    sum += e;
+    if constexpr (kColor) {
+      matched += hit;
+      hm[mbin[i]] += hit;
+      hs[f.bin] += hit;
+    }
+  }
+  return finish_detail(sum, visible, matched, hm, hs, nbins);
+}
+
+ParticleDetail Likelihood::finish_detail(double sum, int visible, int matched,
+                                         const std::uint32_t* hm, const std::uint32_t* hs,
+                                         int nbins) const {
+  ParticleDetail d;
+  d.visible = visible;
+  d.matched = matched;
+  d.dp = visible > 0 ? sum / visible : 1.0;
+  if (variant_ != Variant::Point) {
+    if (matched > 0) {
+      double bc = 0.0;
+      for (int b = 0; b < nbins; ++b)
+        if (hm[b] && hs[b]) bc += std::sqrt(static_cast<double>(hm[b]) * hs[b]);
+      bc /= matched;
+      d.dc = std::sqrt(std::max(0.0, 1.0 - bc));
+    } else {
+      d.dc = 1.0;
+    }
+  }
+  switch (variant_) {
+    case Variant::Point:
+      d.df = d.dp;
+      break;
+    case Variant::Color:
+      d.df = d.dc;
+      break;
+    case Variant::Fused:
+      d.df = (1.0 - s_.alpha_c) * d.dp + s_.alpha_c * d.dc;
+      break;
+  }
+  return d;
 }
 
 template <class Grid, bool kColor>
@@ -209,7 +406,9 @@ ParticleDetail Likelihood::dispatch_color(const Grid& grid, const float t[3],
 }
 
 ParticleDetail Likelihood::one(const float t[3], const float q[4]) const {
-  if (s_.structure == Structure::Dense) return dispatch_color(dense_, t, q);
+  if (active_ == Structure::Field)
+    return variant_ == Variant::Point ? particle_field<false>(t, q) : particle_field<true>(t, q);
+  if (active_ == Structure::Dense) return dispatch_color(dense_, t, q);
   return dispatch_color(hash_, t, q);
 }
 

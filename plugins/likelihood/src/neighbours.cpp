@@ -1,6 +1,9 @@
 #include "tpsc/likelihood/neighbours.h"
 
+#include <omp.h>
+
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 #include <utility>
 
@@ -9,7 +12,8 @@ namespace tpsc::lik {
 Structure parse_structure(const std::string& s) {
   if (s == "dense") return Structure::Dense;
   if (s == "hash") return Structure::Hash;
-  throw std::invalid_argument("structure: unknown value '" + s + "' (dense | hash)");
+  if (s == "field") return Structure::Field;
+  throw std::invalid_argument("structure: unknown value '" + s + "' (dense | hash | field)");
 }
 
 bool SortedCells::setup(const float* xyz, std::size_t n, float r, float min_cell) {
@@ -49,6 +53,16 @@ namespace {
 inline int cell_of(float c, float o, float inv_s, int n) {
   int i = static_cast<int>((c - o) * inv_s);
   return i < 0 ? 0 : (i >= n ? n - 1 : i);
+}
+// floor / ceil for |x| < 2^20 without a libm call (no SSE4.1 round instruction at the baseline
+// x86-64 ISA).
+inline int ifloor(float x) {
+  const int i = static_cast<int>(x);
+  return i - (static_cast<float>(i) > x);
+}
+inline int iceil(float x) {
+  const int i = static_cast<int>(x);
+  return i + (static_cast<float>(i) < x);
 }
 inline bool finite3(const float* p) {
   return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
@@ -160,6 +174,127 @@ void HashGrid::build(const float* xyz, std::size_t n, float r) {
     k = e;
   }
   mem_ = pts_.size() * sizeof(GridPoint) + table_.size() * sizeof(Entry);
+}
+
+bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::size_t max_bytes,
+                      int threads, bool grow) {
+  // cell_ and best_ keep their size between frames (resize below initialises only growth; the
+  // build overwrites every cell anyway).
+  nx_ = ny_ = nz_ = 0;
+  fx_ = fy_ = fz_ = 0.0f;
+  h_req_ = h_ = h > 0.0f ? h : 0.5f * r;
+  slot_of_point_.assign(n, kNone);
+  sxyz_.clear();
+  sxyz_.reserve(3 * n);
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
+  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  std::uint32_t m = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = xyz + 3 * i;
+    if (!finite3(p)) continue;
+    slot_of_point_[i] = m++;
+    for (int k = 0; k < 3; ++k) {
+      sxyz_.push_back(p[k]);
+      lo[k] = std::min(lo[k], p[k]);
+      hi[k] = std::max(hi[k], p[k]);
+    }
+  }
+  slots_ = m;
+  if (m == 0) {
+    cell_.clear();
+    return true;
+  }
+  // Padding: a query farther than r outside the box has no point within r.
+  for (;;) {
+    const float pad = r + h_;
+    ox_ = lo[0] - pad;
+    oy_ = lo[1] - pad;
+    oz_ = lo[2] - pad;
+    inv_h_ = 1.0f / h_;
+    nx_ = static_cast<int>((hi[0] - lo[0] + 2 * pad) * inv_h_) + 1;
+    ny_ = static_cast<int>((hi[1] - lo[1] + 2 * pad) * inv_h_) + 1;
+    nz_ = static_cast<int>((hi[2] - lo[2] + 2 * pad) * inv_h_) + 1;
+    const double cells = static_cast<double>(nx_) * ny_ * nz_;
+    // Field (4 bytes) + build scratch (4 bytes) per cell.
+    if (cells * 8.0 <= static_cast<double>(max_bytes)) break;
+    if (!grow) {
+      nx_ = ny_ = nz_ = 0;
+      return false;
+    }
+    h_ *= static_cast<float>(std::cbrt(cells * 8.0 / static_cast<double>(max_bytes)) * 1.01);
+  }
+  fx_ = static_cast<float>(nx_);
+  fy_ = static_cast<float>(ny_);
+  fz_ = static_cast<float>(nz_);
+  const std::size_t plane = static_cast<std::size_t>(nx_) * ny_;
+  const std::size_t ncells = plane * nz_;
+  best_.resize(ncells);
+  cell_.resize(ncells);
+  const float R = r + h_ * 0.8660254f;
+  const float R2 = R * R;
+  const float* sp = sxyz_.data();
+  const int nth = std::max(1, std::min(threads > 0 ? threads : omp_get_max_threads(), nz_));
+  float* best = best_.data();
+  std::uint32_t* out = cell_.data();
+  const float hc = h_, ih = inv_h_, ox = ox_, oy = oy_, oz = oz_;
+  const int nx = nx_, ny = ny_;
+#pragma omp parallel num_threads(nth)
+  {
+    // Thread t owns the z slab [z0, z1) and splats every point into it, in slot order: a later
+    // slot replaces only at a strictly smaller d2, so ties go to the smaller slot, and the
+    // result does not depend on the thread count.
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+    const int z0 = static_cast<int>(static_cast<long long>(nz_) * t / T);
+    const int z1 = static_cast<int>(static_cast<long long>(nz_) * (t + 1) / T);
+    // 0xFF bytes: kNone in cell_, NaN in best_ (!(NaN <= d2) holds: the first point wins).
+    std::memset(out + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(std::uint32_t));
+    std::memset(best + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(float));
+    for (std::uint32_t k = 0; k < m; ++k) {
+      const float px = sp[3 * k], py = sp[3 * k + 1], pz = sp[3 * k + 2];
+      // Cell i has its centre at o + (i + 0.5) h; the ball |c - p| <= R spans
+      // i in [(p - o - R) / h - 0.5, (p - o + R) / h - 0.5].
+      const float w = (pz - oz) * ih - 0.5f, rr = R * ih;
+      const int za = std::max(z0, iceil(w - rr));
+      const int zb = std::min(z1 - 1, ifloor(w + rr));
+      if (za > zb) continue;
+      const float v = (py - oy) * ih - 0.5f, u = (px - ox) * ih - 0.5f;
+      for (int iz = za; iz <= zb; ++iz) {
+        const float dz = oz + (static_cast<float>(iz) + 0.5f) * hc - pz;
+        const float rz = R2 - dz * dz;
+        if (rz < 0.0f) continue;
+        const float ry = std::sqrt(rz) * ih;
+        const int ya = std::max(0, iceil(v - ry));
+        const int yb = std::min(ny - 1, ifloor(v + ry));
+        for (int iy = ya; iy <= yb; ++iy) {
+          const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
+          const float dyz = dz * dz + dy * dy;
+          const float ryz = R2 - dyz;
+          if (ryz < 0.0f) continue;
+          const float rx = std::sqrt(ryz) * ih;
+          // One cell of slack each side; the d2 <= R2 test below is the exact rule.
+          const int xa = std::max(0, iceil(u - rx) - 1);
+          const int xb = std::min(nx - 1, ifloor(u + rx) + 1);
+          const std::size_t row = plane * static_cast<std::size_t>(iz) +
+                                  static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
+          float* __restrict brow = best + row;
+          std::uint32_t* __restrict orow = out + row;
+          const float x0 = ox + 0.5f * hc - px;
+          // Branch-free selects (the winner is unpredictable): vectorises.
+#pragma omp simd
+          for (int ix = xa; ix <= xb; ++ix) {
+            const float dx = x0 + static_cast<float>(ix) * hc;
+            const float d2 = dyz + dx * dx;
+            const float b = brow[ix];
+            const bool take = (d2 <= R2) & !(b <= d2);
+            brow[ix] = take ? d2 : b;
+            orow[ix] = take ? k : orow[ix];
+          }
+        }
+      }
+    }
+  }
+  return true;
 }
 
 int brute_force_nearest(const float* xyz, std::size_t n, float r, float px, float py, float pz,

@@ -1,6 +1,7 @@
 // Plugin tpsc_likelihood: the CPU likelihood models as sdk::LikelihoodModel components.
 #include "tpsc/sdk/plugin.h"
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -27,12 +28,25 @@ class Model final : public tpsc::sdk::LikelihoodModel {
     if (p.has("alpha_c")) s.alpha_c = p.get_double("alpha_c");
     s.threads = static_cast<int>(p.get_int("threads"));
     s.structure = tpsc::lik::parse_structure(p.get_string("structure"));
+    s.field_cell = static_cast<float>(p.get_double("field_cell"));
+    log_ = config.log;
+    name_ = config.name;
     if (variant_ == Variant::Point) s.alpha_c = 0.0;
     if (variant_ == Variant::Color) s.alpha_c = 1.0;
     impl_ = std::make_unique<Likelihood>(variant_, s);
   }
   void set_model(const tpsc::sdk::ObjectModel& model) override { impl().set_model(model); }
-  void prepare(const tpsc::sdk::PointCloud& scene) override { impl().prepare(scene); }
+  void prepare(const tpsc::sdk::PointCloud& scene) override {
+    impl().prepare(scene);
+    if (impl_->settings().structure == tpsc::lik::Structure::Field &&
+        impl_->active_structure() != tpsc::lik::Structure::Field && !warned_) {
+      warned_ = true;
+      log_(tpsc::sdk::LogLevel::Info,
+           name_ + ": scene bounding box too large for the field (> " +
+               std::to_string(impl_->settings().field_max_bytes >> 20) +
+               " MB at field_cell); exact dense grid used for such frames (uncropped scene)");
+    }
+  }
   void evaluate(const tpsc::sdk::ParticleSet& particles, Result& out) override {
     impl().evaluate(particles, out);
   }
@@ -47,6 +61,10 @@ class Model final : public tpsc::sdk::LikelihoodModel {
     if (!impl_) return;
     report.set("structure", std::string(tpsc::lik::to_string(impl_->settings().structure)));
     report.set("model_points", static_cast<double>(impl_->model_points()));
+    if (impl_->settings().structure == tpsc::lik::Structure::Field) {
+      report.set("field_cell", static_cast<double>(impl_->field().cell_size()));
+      report.set("field_fallback_frames", static_cast<double>(impl_->field_fallbacks()));
+    }
   }
 
  private:
@@ -56,6 +74,10 @@ class Model final : public tpsc::sdk::LikelihoodModel {
   }
   Variant variant_;
   std::unique_ptr<Likelihood> impl_;
+  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ =
+      [](tpsc::sdk::LogLevel, const std::string&) {};
+  std::string name_;
+  bool warned_ = false;
 };
 
 std::vector<ParamSpec> params(Variant v) {
@@ -75,10 +97,15 @@ std::vector<ParamSpec> params(Variant v) {
         ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c").range(0.0, 1.0));
   p.push_back(
       ParamSpec::integer("threads", 0, "OpenMP threads for evaluate() (0 = all)").range(0, 1024));
-  p.push_back(ParamSpec::string("structure", "dense",
-                                "scene neighbour structure: dense (cell-offset grid over the "
-                                "bounding box) | hash (hashed voxel grid)")
-                  .one_of({"dense", "hash"}));
+  p.push_back(ParamSpec::string("structure", "field",
+                                "scene neighbour structure: field (per-cell nearest candidate, "
+                                "one lookup; d within field_cell*sqrt(3) of exact) | dense "
+                                "(exact, cell-offset grid over the bounding box) | hash (exact, "
+                                "hashed voxel grid)")
+                  .one_of({"field", "dense", "hash"}));
+  p.push_back(ParamSpec::real("field_cell", 0.0,
+                              "field cell size h [m] (structure field); 0 = radius / 2")
+                  .range(0.0, 1.0));
   return p;
 }
 

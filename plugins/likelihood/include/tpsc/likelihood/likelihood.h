@@ -22,7 +22,11 @@ struct Settings {
   int sat_bins = 8;
   double alpha_c = 0.3;  // fused only
   int threads = 0;       // 0: all OpenMP threads
+  // Library default stays the exact grid (the CUDA parity code builds lik::Settings); the
+  // plugin's default is `field` (docs/likelihood.md).
   Structure structure = Structure::Dense;
+  float field_cell = 0.0f;  // field cell size h [m]; 0: r / 2
+  std::size_t field_max_bytes = std::size_t{64} << 20;
 };
 
 // What one particle gives (tests, debugging).
@@ -49,13 +53,23 @@ class Likelihood {
   std::size_t model_points() const { return mx_.size(); }
   std::size_t scene_points() const { return scene_n_; }
   double prepare_ms() const { return prepare_ms_; }
+  const FieldGrid& field() const { return field_; }
+  // The structure the last prepare() used: structure `field` falls back to `dense` for a frame
+  // whose field would exceed field_max_bytes (e.g. an uncropped room-sized scene).
+  Structure active_structure() const { return active_; }
+  std::uint64_t field_fallbacks() const { return fallbacks_; }
 
  private:
   template <class Grid, bool kColor>
   ParticleDetail particle(const Grid& grid, const float t[3], const float q[4]) const;
   template <class Grid>
   ParticleDetail dispatch_color(const Grid& grid, const float t[3], const float q[4]) const;
+  bool prepare_field(const sdk::PointCloud& scene);
+  template <bool kColor>
+  ParticleDetail particle_field(const float t[3], const float q[4]) const;
   ParticleDetail one(const float t[3], const float q[4]) const;
+  ParticleDetail finish_detail(double sum, int visible, int matched, const std::uint32_t* hm,
+                               const std::uint32_t* hs, int nbins) const;
 
   Variant variant_;
   Settings s_;
@@ -66,6 +80,13 @@ class Likelihood {
   // Scene, permuted into the grid's slot order.
   DenseGrid dense_;
   HashGrid hash_;
+  FieldGrid field_;
+  // Field: scene points in slot order, one 32-byte record each (one cache line per lookup).
+  struct alignas(32) FieldPoint {
+    float x, y, z, nx, ny, nz;
+    std::uint32_t bin, pad;
+  };
+  std::vector<FieldPoint> frec_;
   std::vector<float> snx_, sny_, snz_;
   std::vector<std::uint16_t> sbin_;
   bool scene_normals_ = false;
@@ -73,6 +94,8 @@ class Likelihood {
   int num_vp_ = 0;
   std::size_t scene_n_ = 0;
   double prepare_ms_ = 0;
+  Structure active_ = Structure::Dense;
+  std::uint64_t fallbacks_ = 0;
 };
 
 }  // namespace tpsc::lik

@@ -22,10 +22,13 @@
 
 namespace tpsc::lik {
 
-enum class Structure { Dense, Hash };
+enum class Structure { Dense, Hash, Field };
 
-inline const char* to_string(Structure s) { return s == Structure::Dense ? "dense" : "hash"; }
-Structure parse_structure(const std::string& s);  // "dense" | "hash"; throws invalid_argument
+inline const char* to_string(Structure s) {
+  return s == Structure::Dense ? "dense" : (s == Structure::Hash ? "hash" : "field");
+}
+// "dense" | "hash" | "field"; throws invalid_argument
+Structure parse_structure(const std::string& s);
 
 struct GridPoint {
   float x, y, z;
@@ -212,6 +215,63 @@ class HashGrid : public SortedCells {
   std::vector<Entry> table_;
   std::size_t mask_ = 0;
   int shift_ = 63;
+};
+
+// Approximate "nearest candidate" field (docs/likelihood.md, "field"): a dense voxel array of
+// cell size h over the scene's bounding box padded by r + h, storing per cell the slot of the
+// scene point nearest to the cell centre among the points within R = r + h*sqrt(3)/2 of it
+// (ties to the smaller slot), or kNone. Slots number the finite scene points in input order.
+// A query reads its cell's candidate; the caller computes the exact distance to it. Guarantee:
+// if the true nearest point within r is at distance d*, the candidate exists and is at distance
+// <= d* + h*sqrt(3) (triangle inequality through the cell centre).
+// Build: each point is splatted, in slot order, into the cells of the ball of radius R around
+// it (replacing only at a strictly smaller d2); threads own z slabs, so the result does not
+// depend on the thread count.
+class FieldGrid {
+ public:
+  static constexpr std::uint32_t kNone = ~0u;
+  // xyz: n points; slot_of_point receives, per input point, its slot or kNone (non-finite).
+  // When the field at cell size h would exceed max_bytes: with grow, the cell size is grown
+  // until it fits (grown() true); without, nothing is built and build() returns false.
+  bool build(const float* xyz, std::size_t n, float r, float h, std::size_t max_bytes,
+             int threads, bool grow = true);
+  // Candidate slot of the cell holding (px, py, pz), kNone outside the field or none.
+  inline std::uint32_t candidate(float px, float py, float pz) const {
+    const float u = (px - ox_) * inv_h_, v = (py - oy_) * inv_h_, w = (pz - oz_) * inv_h_;
+    // NaN and far-outside queries fail these tests (the casts below are then not reached).
+    if (!(u >= 0.0f && v >= 0.0f && w >= 0.0f && u < fx_ && v < fy_ && w < fz_)) return kNone;
+    const std::size_t c =
+        (static_cast<std::size_t>(static_cast<int>(w)) * ny_ + static_cast<int>(v)) * nx_ +
+        static_cast<int>(u);
+    return cell_[c];
+  }
+  const std::uint32_t* cells() const { return cell_.data(); }
+  float ox() const { return ox_; }
+  float oy() const { return oy_; }
+  float oz() const { return oz_; }
+  float inv_h() const { return inv_h_; }
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  int nz() const { return nz_; }
+  float cell_size() const { return h_; }
+  float requested_cell_size() const { return h_req_; }
+  bool grown() const { return h_ > h_req_; }
+  std::size_t slots() const { return slots_; }
+  std::size_t memory_bytes() const {
+    return cell_.size() * sizeof(std::uint32_t) + best_.size() * sizeof(float);
+  }
+  const std::vector<std::uint32_t>& slot_of_point() const { return slot_of_point_; }
+
+ private:
+  std::vector<std::uint32_t> cell_;
+  std::vector<float> best_;  // build scratch (d2 per cell), kept to avoid reallocation
+  std::vector<std::uint32_t> slot_of_point_;
+  std::vector<float> sxyz_;  // finite points, slot order
+  float h_ = 0.005f, h_req_ = 0.005f, inv_h_ = 200.0f;
+  float ox_ = 0, oy_ = 0, oz_ = 0;
+  float fx_ = 0, fy_ = 0, fz_ = 0;  // nx_, ny_, nz_ as floats
+  int nx_ = 0, ny_ = 0, nz_ = 0;
+  std::size_t slots_ = 0;
 };
 
 // Brute force reference with the same rule (tests).
