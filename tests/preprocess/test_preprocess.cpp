@@ -1,5 +1,6 @@
 // Behaviour of the preprocessing algorithms (method.md §8), with real PCL for the PCL variants.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -53,6 +54,28 @@ TEST(Fuse, PutsAPointSeenByTwoCamerasAtTheSameWorldPosition) {
     EXPECT_NEAR(out.viewpoints[1][k], e1[k], 1e-6);
   }
   EXPECT_EQ(out.rgb[3], 10);
+}
+
+TEST(Fuse, ReusedOutputBufferAndThreadCountGiveTheSameCloudAsAFreshOne) {
+  pre::testing::BoxScene sc;
+  const sdk::RgbdFrame f = pre::testing::render(sc);
+  sdk::PointCloud fresh;
+  pre::fuse(f, fresh);
+  ASSERT_GT(fresh.size(), 100000u);
+  // A buffer that held a larger cloud with normals (as a reused node buffer may).
+  sdk::PointCloud reused;
+  reused.xyz.assign(3 * (fresh.size() + 1000), 7.0f);
+  reused.normal.assign(reused.xyz.size(), 1.0f);
+  reused.viewpoints = {{9.f, 9.f, 9.f}};
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    pre::fuse(f, reused);
+    EXPECT_EQ(reused.xyz, fresh.xyz) << threads << " threads";
+    EXPECT_EQ(reused.rgb, fresh.rgb);
+    EXPECT_EQ(reused.sensor, fresh.sensor);
+    EXPECT_TRUE(reused.normal.empty());
+    EXPECT_EQ(reused.viewpoints, fresh.viewpoints);
+  }
 }
 
 TEST(Crop, KeepsPointsWithinTheRadiusAndDropsTheRestAndNonFinite) {

@@ -40,16 +40,20 @@ class Fuse final : public Counting {
  public:
   bool process(FrameIO& io) override {
     auto frame = io.input<tpsc::sdk::RgbdFrame>("frame");
-    PointCloud out;
+    // Reuse the previous frame's cloud when nobody holds it any more (the usual case: crop
+    // copies what it keeps): no 6 MB allocation and page faults per frame.
+    if (!buf_ || buf_.use_count() != 1) buf_ = std::make_shared<PointCloud>();
+    PointCloud& out = *buf_;
     if (frame) {
       tpsc::pre::fuse(*frame, out);
       std::size_t in = 0;
       for (const auto& v : frame->views) in += v.size();
       count(in, out.size());
     } else {
+      out = PointCloud{};
       out.stamp = io.stamp;
     }
-    io.output<PointCloud>("cloud", std::move(out));
+    io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(buf_));
     return true;
   }
   static ComponentInfo info() {
@@ -63,6 +67,9 @@ class Fuse final : public Counting {
     i.factory = tpsc::sdk::make_component<Fuse>;
     return i;
   }
+
+ private:
+  std::shared_ptr<PointCloud> buf_;
 };
 
 class Crop final : public Counting {

@@ -96,63 +96,98 @@ void viewpoint_of(const sdk::PointCloud& c, std::size_t i, float out[3]) {
 }
 
 void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
-  out = sdk::PointCloud{};
+  // `out` may be a buffer reused from an earlier frame: its vectors keep their capacity (no
+  // allocation, no page faults) and every element below is overwritten.
   out.frame_id = "world";
   out.stamp = frame.stamp;
+  out.viewpoints.clear();
   const std::size_t nv = std::min(frame.cameras.size(), frame.views.size());
-  std::size_t total = 0;
   bool any_normals = false;
+  // Chunks of consecutive points of one view: count the finite points per chunk (parallel),
+  // prefix sum, then transform and write each chunk at its offset (parallel). The output order
+  // is the input order (views, then points), whatever the thread count.
+  constexpr std::size_t kChunk = 8192;
+  struct Chunk {
+    std::size_t view, begin, end, offset;
+  };
+  std::vector<Chunk> chunks;
+  struct View {
+    Eigen::Matrix3f R;
+    Eigen::Vector3f t;
+  };
+  std::vector<View> xf(nv);
   for (std::size_t v = 0; v < nv; ++v) {
-    total += frame.views[v].size();
     any_normals = any_normals || frame.views[v].has_normals();
-  }
-  out.xyz.resize(3 * total);
-  out.rgb.resize(3 * total);
-  out.sensor.resize(total);
-  if (any_normals) out.normal.resize(3 * total);
-  std::size_t m = 0;
-  for (std::size_t v = 0; v < nv; ++v) {
     const sdk::Pose& P = frame.cameras[v].world_from_camera;
     const Eigen::Quaterniond q(P.q[3], P.q[0], P.q[1], P.q[2]);
-    const Eigen::Matrix3f R = q.normalized().toRotationMatrix().cast<float>();
-    const Eigen::Vector3f t(static_cast<float>(P.t[0]), static_cast<float>(P.t[1]),
-                            static_cast<float>(P.t[2]));
-    out.viewpoints.push_back({t.x(), t.y(), t.z()});
-    const sdk::PointCloud& in = frame.views[v];
-    const bool normals = in.has_normals(), colors = in.has_colors();
-    const std::size_t n = in.size();
-    const float* src = in.xyz.data();
-    float* dst = out.xyz.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      const float* p = src + 3 * i;
-      if (!finite3(p)) continue;
-      const Eigen::Vector3f w = R * Eigen::Vector3f(p[0], p[1], p[2]) + t;
-      dst[3 * m] = w.x();
-      dst[3 * m + 1] = w.y();
-      dst[3 * m + 2] = w.z();
-      if (colors) {
-        out.rgb[3 * m] = in.rgb[3 * i];
-        out.rgb[3 * m + 1] = in.rgb[3 * i + 1];
-        out.rgb[3 * m + 2] = in.rgb[3 * i + 2];
-      } else {
-        out.rgb[3 * m] = out.rgb[3 * m + 1] = out.rgb[3 * m + 2] = 255;
-      }
-      if (any_normals) {
-        Eigen::Vector3f nn = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
-        if (normals)
-          nn = R * Eigen::Vector3f(in.normal[3 * i], in.normal[3 * i + 1], in.normal[3 * i + 2]);
-        out.normal[3 * m] = nn.x();
-        out.normal[3 * m + 1] = nn.y();
-        out.normal[3 * m + 2] = nn.z();
-      }
-      out.sensor[m] = static_cast<std::uint8_t>(v);
-      ++m;
-    }
+    xf[v].R = q.normalized().toRotationMatrix().cast<float>();
+    xf[v].t = Eigen::Vector3f(static_cast<float>(P.t[0]), static_cast<float>(P.t[1]),
+                              static_cast<float>(P.t[2]));
+    out.viewpoints.push_back({xf[v].t.x(), xf[v].t.y(), xf[v].t.z()});
+    const std::size_t n = frame.views[v].size();
+    for (std::size_t b = 0; b < n; b += kChunk) chunks.push_back({v, b, std::min(n, b + kChunk), 0});
+  }
+  const long long nc = static_cast<long long>(chunks.size());
+#pragma omp parallel for schedule(static)
+  for (long long c = 0; c < nc; ++c) {
+    Chunk& ch = chunks[static_cast<std::size_t>(c)];
+    const float* src = frame.views[ch.view].xyz.data();
+    std::size_t k = 0;
+    for (std::size_t i = ch.begin; i < ch.end; ++i) k += finite3(src + 3 * i);
+    ch.offset = k;
+  }
+  std::size_t m = 0;
+  for (auto& ch : chunks) {
+    const std::size_t k = ch.offset;
+    ch.offset = m;
+    m += k;
   }
   out.xyz.resize(3 * m);
   out.rgb.resize(3 * m);
   out.sensor.resize(m);
-  if (any_normals) out.normal.resize(3 * m);
+  if (any_normals)
+    out.normal.resize(3 * m);
+  else
+    out.normal.clear();
+  float* dst = out.xyz.data();
+  std::uint8_t* drgb = out.rgb.data();
+  std::uint8_t* dsen = out.sensor.data();
+  float* dnrm = any_normals ? out.normal.data() : nullptr;
+#pragma omp parallel for schedule(static)
+  for (long long c = 0; c < nc; ++c) {
+    const Chunk& ch = chunks[static_cast<std::size_t>(c)];
+    const sdk::PointCloud& in = frame.views[ch.view];
+    const bool normals = in.has_normals(), colors = in.has_colors();
+    const Eigen::Matrix3f& R = xf[ch.view].R;
+    const Eigen::Vector3f& t = xf[ch.view].t;
+    const float* src = in.xyz.data();
+    std::size_t o = ch.offset;
+    for (std::size_t i = ch.begin; i < ch.end; ++i) {
+      const float* p = src + 3 * i;
+      if (!finite3(p)) continue;
+      const Eigen::Vector3f w = R * Eigen::Vector3f(p[0], p[1], p[2]) + t;
+      dst[3 * o] = w.x();
+      dst[3 * o + 1] = w.y();
+      dst[3 * o + 2] = w.z();
+      if (colors) {
+        drgb[3 * o] = in.rgb[3 * i];
+        drgb[3 * o + 1] = in.rgb[3 * i + 1];
+        drgb[3 * o + 2] = in.rgb[3 * i + 2];
+      } else {
+        drgb[3 * o] = drgb[3 * o + 1] = drgb[3 * o + 2] = 255;
+      }
+      if (dnrm) {
+        Eigen::Vector3f nn = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+        if (normals)
+          nn = R * Eigen::Vector3f(in.normal[3 * i], in.normal[3 * i + 1], in.normal[3 * i + 2]);
+        dnrm[3 * o] = nn.x();
+        dnrm[3 * o + 1] = nn.y();
+        dnrm[3 * o + 2] = nn.z();
+      }
+      dsen[o] = static_cast<std::uint8_t>(ch.view);
+      ++o;
+    }
+  }
 }
 
 void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
@@ -334,6 +369,13 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   std::vector<std::uint8_t> ok(n, 0);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
   const long long nn = static_cast<long long>(n);
+  // Raw pointers: inside the parallel region the vectors would be reached through the shared
+  // closure and their data pointers reloaded for every neighbour.
+  const float* __restrict px_s = sx.data();
+  const float* __restrict py_s = sy.data();
+  const float* __restrict pz_s = sz.data();
+  const std::uint32_t* __restrict st = start.data();
+  const int kk = opt.k;
 #pragma omp parallel num_threads(threads)
   {
     std::vector<std::pair<float, std::uint32_t>> cand;
@@ -350,26 +392,46 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
       for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dim[2] - 1); ++z)
         for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dim[1] - 1); ++y) {
           const std::size_t row = (static_cast<std::size_t>(z) * dim[1] + y) * dim[0];
-          const std::uint32_t b = start[row + x0], e = start[row + x1 + 1];
-          for (std::uint32_t k = b; k < e; ++k) {
-            const float dx = sx[k] - px, dy = sy[k] - py, dz = sz[k] - pz;
-            const float d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 > r2) continue;
-            if (opt.k > 0) {
-              cand.emplace_back(d2, k);
-              continue;
+          const std::uint32_t b = st[row + x0], e = st[row + x1 + 1];
+          if (kk > 0) {
+            for (std::uint32_t k = b; k < e; ++k) {
+              const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
+              if (dx * dx + dy * dy + dz * dz <= r2) cand.emplace_back(dx * dx + dy * dy + dz * dz, k);
             }
-            sum[0] += dx;
-            sum[1] += dy;
-            sum[2] += dz;
-            sq[0] += dx * dx;
-            sq[1] += dx * dy;
-            sq[2] += dx * dz;
-            sq[3] += dy * dy;
-            sq[4] += dy * dz;
-            sq[5] += dz * dz;
-            ++count;
+            continue;
           }
+          // Branch-free: a neighbour outside the radius is added with weight 0 (whether a
+          // candidate is inside is unpredictable).
+          // Per row in float (relative to p, |d| <= radius: no cancellation to speak of),
+          // vectorised; rows are summed in double.
+          float f0 = 0, f1 = 0, f2 = 0, g0 = 0, g1 = 0, g2 = 0, g3 = 0, g4 = 0, g5 = 0, fc = 0;
+#pragma omp simd reduction(+ : f0, f1, f2, g0, g1, g2, g3, g4, g5, fc)
+          for (std::uint32_t k = b; k < e; ++k) {
+            const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
+            const float d2 = dx * dx + dy * dy + dz * dz;
+            const float w = d2 <= r2 ? 1.0f : 0.0f;
+            const float ddx = w * dx, ddy = w * dy, ddz = w * dz;
+            f0 += ddx;
+            f1 += ddy;
+            f2 += ddz;
+            g0 += ddx * dx;
+            g1 += ddx * dy;
+            g2 += ddx * dz;
+            g3 += ddy * dy;
+            g4 += ddy * dz;
+            g5 += ddz * dz;
+            fc += w;
+          }
+          sum[0] += f0;
+          sum[1] += f1;
+          sum[2] += f2;
+          sq[0] += g0;
+          sq[1] += g1;
+          sq[2] += g2;
+          sq[3] += g3;
+          sq[4] += g4;
+          sq[5] += g5;
+          count += static_cast<int>(fc);
         }
       if (opt.k > 0) {
         if (static_cast<int>(cand.size()) > opt.k) {
