@@ -105,7 +105,8 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
   bool any_normals = false;
   // Chunks of consecutive points of one view: count the finite points per chunk (parallel),
   // prefix sum, then transform and write each chunk at its offset (parallel). The output order
-  // is the input order (views, then points), whatever the thread count.
+  // is the input order (views, then points), whatever the thread count. Dynamic chunks: on an
+  // oversubscribed machine a descheduled thread then holds up at most one chunk.
   constexpr std::size_t kChunk = 8192;
   struct Chunk {
     std::size_t view, begin, end, offset;
@@ -128,7 +129,7 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
     for (std::size_t b = 0; b < n; b += kChunk) chunks.push_back({v, b, std::min(n, b + kChunk), 0});
   }
   const long long nc = static_cast<long long>(chunks.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 1)
   for (long long c = 0; c < nc; ++c) {
     Chunk& ch = chunks[static_cast<std::size_t>(c)];
     const float* src = frame.views[ch.view].xyz.data();
@@ -153,7 +154,7 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
   std::uint8_t* drgb = out.rgb.data();
   std::uint8_t* dsen = out.sensor.data();
   float* dnrm = any_normals ? out.normal.data() : nullptr;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 1)
   for (long long c = 0; c < nc; ++c) {
     const Chunk& ch = chunks[static_cast<std::size_t>(c)];
     const sdk::PointCloud& in = frame.views[ch.view];
@@ -400,38 +401,21 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
             }
             continue;
           }
-          // Branch-free: a neighbour outside the radius is added with weight 0 (whether a
-          // candidate is inside is unpredictable).
-          // Per row in float (relative to p, |d| <= radius: no cancellation to speak of),
-          // vectorised; rows are summed in double.
-          float f0 = 0, f1 = 0, f2 = 0, g0 = 0, g1 = 0, g2 = 0, g3 = 0, g4 = 0, g5 = 0, fc = 0;
-#pragma omp simd reduction(+ : f0, f1, f2, g0, g1, g2, g3, g4, g5, fc)
           for (std::uint32_t k = b; k < e; ++k) {
             const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
             const float d2 = dx * dx + dy * dy + dz * dz;
-            const float w = d2 <= r2 ? 1.0f : 0.0f;
-            const float ddx = w * dx, ddy = w * dy, ddz = w * dz;
-            f0 += ddx;
-            f1 += ddy;
-            f2 += ddz;
-            g0 += ddx * dx;
-            g1 += ddx * dy;
-            g2 += ddx * dz;
-            g3 += ddy * dy;
-            g4 += ddy * dz;
-            g5 += ddz * dz;
-            fc += w;
+            if (d2 > r2) continue;
+            sum[0] += dx;
+            sum[1] += dy;
+            sum[2] += dz;
+            sq[0] += dx * dx;
+            sq[1] += dx * dy;
+            sq[2] += dx * dz;
+            sq[3] += dy * dy;
+            sq[4] += dy * dz;
+            sq[5] += dz * dz;
+            ++count;
           }
-          sum[0] += f0;
-          sum[1] += f1;
-          sum[2] += f2;
-          sq[0] += g0;
-          sq[1] += g1;
-          sq[2] += g2;
-          sq[3] += g3;
-          sq[4] += g4;
-          sq[5] += g5;
-          count += static_cast<int>(fc);
         }
       if (opt.k > 0) {
         if (static_cast<int>(cand.size()) > opt.k) {
