@@ -178,7 +178,6 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
   const int fnx = field_.nx(), fny = field_.ny(), fnz = field_.nz();
   const float umax = static_cast<float>(fnx) - 0.5f, vmax = static_cast<float>(fny) - 0.5f,
               wmax = static_cast<float>(fnz) - 0.5f;
-  const std::size_t plane = static_cast<std::size_t>(fnx) * static_cast<std::size_t>(fny);
   const std::uint32_t* cells = field_.cells();
   const std::uint32_t none = static_cast<std::uint32_t>(field_.slots());  // sentinel record
   const bool empty_field = cells == nullptr || fnx == 0;
@@ -227,43 +226,70 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
     sum = visible;
     return finish_detail(sum, visible, 0, hm, hs, nbins);
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
-    const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
-    const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
-    const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
-    const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
-    const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
-    bool vis = !vis_test;
-    for (int v = 0; v < nvp; ++v)
-      vis |= nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz) > 0.0f;
-    if (!vis) continue;
-    ++visible;
-    // Cell, branch-free: clamp (NaN -> 0) for a safe address, select the sentinel outside.
-    const float u = (px - ox) * ih, v = (py - oy) * ih, w = (pz - oz) * ih;
-    const bool inside = u >= 0.0f && v >= 0.0f && w >= 0.0f && u < umax + 0.5f &&
-                        v < vmax + 0.5f && w < wmax + 0.5f;
-    float uc = u > 0.0f ? u : 0.0f, vc = v > 0.0f ? v : 0.0f, wc = w > 0.0f ? w : 0.0f;
-    uc = uc < umax ? uc : umax;
-    vc = vc < vmax ? vc : vmax;
-    wc = wc < wmax ? wc : wmax;
-    const std::size_t c = static_cast<std::size_t>(static_cast<int>(wc)) * plane +
-                          static_cast<std::size_t>(static_cast<int>(vc)) * fnx +
-                          static_cast<std::size_t>(static_cast<int>(uc));
-    std::uint32_t k = cells[c];
-    k = (inside && k < none) ? k : none;
-    const FieldPoint& f = rec[k];
-    const float dx = f.x - px, dy = f.y - py, dz = f.z - pz;
-    const float d2 = dx * dx + dy * dy + dz * dz;
-    const float dot = nx * f.nx + ny * f.ny + nz * f.nz;
-    float e = std::sqrt(d2) * inv_r + half_beta * (1.0f - dot);
-    const bool hit = d2 <= r2;
-    e = (hit && e < 1.0f) ? e : 1.0f;
-    sum += e;
-    if constexpr (kColor) {
-      matched += hit;
-      hm[mbin[i]] += hit;
-      hs[f.bin] += hit;
+  // Blocks of model points in two passes: pass 1 (no memory indirection, vectorised) transforms,
+  // tests visibility and computes the cell; pass 2 does the two dependent loads per visible
+  // point and the exact distance. The arithmetic per point is the same as in one pass.
+  constexpr std::size_t kBlock = 256;
+  alignas(64) float bx[kBlock], by[kBlock], bz[kBlock], bnx[kBlock], bny[kBlock], bnz[kBlock];
+  alignas(64) std::int32_t bcell[kBlock];
+  alignas(64) std::int32_t bvis[kBlock];
+  for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
+    const std::size_t cnt = std::min(kBlock, n - b0);
+#pragma omp simd
+    for (std::size_t j = 0; j < cnt; ++j) {
+      const std::size_t i = b0 + j;
+      const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
+      const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
+      const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
+      const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
+      const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
+      const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
+      // Cell, branch-free: clamp (NaN -> 0) for a safe address, -1 outside the field.
+      const float u = (px - ox) * ih, v = (py - oy) * ih, w = (pz - oz) * ih;
+      const bool inside = (u >= 0.0f) & (v >= 0.0f) & (w >= 0.0f) & (u < umax + 0.5f) &
+                          (v < vmax + 0.5f) & (w < wmax + 0.5f);
+      float uc = u > 0.0f ? u : 0.0f, vc = v > 0.0f ? v : 0.0f, wc = w > 0.0f ? w : 0.0f;
+      uc = uc < umax ? uc : umax;
+      vc = vc < vmax ? vc : vmax;
+      wc = wc < wmax ? wc : wmax;
+      const std::int32_t c = (static_cast<std::int32_t>(wc) * fny + static_cast<std::int32_t>(vc)) *
+                                 fnx +
+                             static_cast<std::int32_t>(uc);
+      bcell[j] = inside ? c : -1;
+      bvis[j] = !vis_test;
+      bx[j] = px;
+      by[j] = py;
+      bz[j] = pz;
+      bnx[j] = nx;
+      bny[j] = ny;
+      bnz[j] = nz;
+    }
+    // Visibility, one viewpoint at a time (a simple loop each: vectorised).
+    for (int v = 0; v < nvp && vis_test; ++v) {
+      const float cx = vp[3 * v], cy = vp[3 * v + 1], cz = vp[3 * v + 2];
+#pragma omp simd
+      for (std::size_t j = 0; j < cnt; ++j)
+        bvis[j] |= bnx[j] * (cx - bx[j]) + bny[j] * (cy - by[j]) + bnz[j] * (cz - bz[j]) > 0.0f;
+    }
+    for (std::size_t j = 0; j < cnt; ++j) {
+      if (!bvis[j]) continue;
+      ++visible;
+      const std::int32_t c = bcell[j];
+      std::uint32_t k = cells[c < 0 ? 0 : c];
+      k = (c >= 0 && k < none) ? k : none;
+      const FieldPoint& f = rec[k];
+      const float dx = f.x - bx[j], dy = f.y - by[j], dz = f.z - bz[j];
+      const float d2 = dx * dx + dy * dy + dz * dz;
+      const float dot = bnx[j] * f.nx + bny[j] * f.ny + bnz[j] * f.nz;
+      float e = std::sqrt(d2) * inv_r + half_beta * (1.0f - dot);
+      const bool hit = d2 <= r2;
+      e = (hit && e < 1.0f) ? e : 1.0f;
+      sum += e;
+      if constexpr (kColor) {
+        matched += hit;
+        hm[mbin[b0 + j]] += hit;
+        hs[f.bin] += hit;
+      }
     }
   }
   return finish_detail(sum, visible, matched, hm, hs, nbins);
