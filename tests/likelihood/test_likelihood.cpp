@@ -287,8 +287,7 @@ TEST_P(EveryStructure, NearestNeighbourMatchesBruteForceOnRandomClouds) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Structures, EveryStructure,
-                         ::testing::Values(Structure::Dense, Structure::Hash,
-                                           Structure::Field),
+                         ::testing::Values(Structure::Dense, Structure::Hash, Structure::Field),
                          [](const auto& info) {
                            return std::string(tpsc::lik::to_string(info.param));
                          });
@@ -382,7 +381,8 @@ TEST(FieldOnly, PointDistanceRanksPosesLikeTheExactGrid) {
   const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
   const auto scene_model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
   Eigen::Quaterniond qs(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitX()));
-  const sdk::PointCloud scene = scene_from(scene_model, kQ * qs, kT + Eigen::Vector3d(0.0013, 0, 0));
+  const sdk::PointCloud scene =
+      scene_from(scene_model, kQ * qs, kT + Eigen::Vector3d(0.0013, 0, 0));
   Settings sd, sf;
   sf.structure = Structure::Field;
   Likelihood D(Variant::Point, sd), F(Variant::Point, sf);

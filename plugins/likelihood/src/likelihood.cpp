@@ -148,10 +148,10 @@ bool Likelihood::prepare_field(const sdk::PointCloud& scene) {
         f.nz = c;
       }
     }
-    f.bin = static_cast<std::uint32_t>(colors ? hs_bin(scene.rgb[3 * i], scene.rgb[3 * i + 1],
-                                                       scene.rgb[3 * i + 2], s_.hue_bins,
-                                                       s_.sat_bins)
-                                              : white);
+    f.bin =
+        static_cast<std::uint32_t>(colors ? hs_bin(scene.rgb[3 * i], scene.rgb[3 * i + 1],
+                                                   scene.rgb[3 * i + 2], s_.hue_bins, s_.sat_bins)
+                                          : white);
     f.pad = 0;
   }
   constexpr float kFar = 1e15f;
@@ -252,9 +252,9 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
       uc = uc < umax ? uc : umax;
       vc = vc < vmax ? vc : vmax;
       wc = wc < wmax ? wc : wmax;
-      const std::int32_t c = (static_cast<std::int32_t>(wc) * fny + static_cast<std::int32_t>(vc)) *
-                                 fnx +
-                             static_cast<std::int32_t>(uc);
+      const std::int32_t c =
+          (static_cast<std::int32_t>(wc) * fny + static_cast<std::int32_t>(vc)) * fnx +
+          static_cast<std::int32_t>(uc);
       bcell[j] = inside ? c : -1;
       bvis[j] = !vis_test;
       bx[j] = px;

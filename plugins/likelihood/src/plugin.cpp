@@ -74,8 +74,8 @@ class Model final : public tpsc::sdk::LikelihoodModel {
   }
   Variant variant_;
   std::unique_ptr<Likelihood> impl_;
-  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ =
-      [](tpsc::sdk::LogLevel, const std::string&) {};
+  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ = [](tpsc::sdk::LogLevel,
+                                                                         const std::string&) {};
   std::string name_;
   bool warned_ = false;
 };
@@ -103,9 +103,9 @@ std::vector<ParamSpec> params(Variant v) {
                                 "(exact, cell-offset grid over the bounding box) | hash (exact, "
                                 "hashed voxel grid)")
                   .one_of({"field", "dense", "hash"}));
-  p.push_back(ParamSpec::real("field_cell", 0.0,
-                              "field cell size h [m] (structure field); 0 = radius / 2")
-                  .range(0.0, 1.0));
+  p.push_back(
+      ParamSpec::real("field_cell", 0.0, "field cell size h [m] (structure field); 0 = radius / 2")
+          .range(0.0, 1.0));
   return p;
 }
 

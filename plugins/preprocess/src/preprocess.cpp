@@ -126,7 +126,8 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
                               static_cast<float>(P.t[2]));
     out.viewpoints.push_back({xf[v].t.x(), xf[v].t.y(), xf[v].t.z()});
     const std::size_t n = frame.views[v].size();
-    for (std::size_t b = 0; b < n; b += kChunk) chunks.push_back({v, b, std::min(n, b + kChunk), 0});
+    for (std::size_t b = 0; b < n; b += kChunk)
+      chunks.push_back({v, b, std::min(n, b + kChunk), 0});
   }
   const long long nc = static_cast<long long>(chunks.size());
 #pragma omp parallel for schedule(dynamic, 1)
@@ -397,7 +398,8 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
           if (kk > 0) {
             for (std::uint32_t k = b; k < e; ++k) {
               const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
-              if (dx * dx + dy * dy + dz * dz <= r2) cand.emplace_back(dx * dx + dy * dy + dz * dz, k);
+              if (dx * dx + dy * dy + dz * dz <= r2)
+                cand.emplace_back(dx * dx + dy * dy + dz * dz, k);
             }
             continue;
           }
