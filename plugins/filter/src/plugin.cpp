@@ -1,65 +1,24 @@
 // Plugin `tpsc_filter`: node `tpsc.particle_filter`, a thin wrapper around ParticleFilter.
-#include <algorithm>
-#include <cmath>
-#include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 
+#include "tpsc/filter/node_support.h"
 #include "tpsc/filter/particle_filter.h"
 #include "tpsc/sdk/sdk.h"
 
 namespace {
 
 using namespace tpsc;
-using sdk::ParamSpec;
 
 class ParticleFilterNode : public sdk::Node {
  public:
   void configure(const sdk::Config& config) override {
-    const sdk::Params& p = config.params;
     name_ = config.name;
-    log_ = config.log;
-    filter::FilterOptions o;
-    o.seed = config.seed;
-    o.particles = static_cast<int>(p.get_int("particles"));
-    o.adapt_particles = p.get_bool("adapt_particles");
-    o.min_particles = static_cast<int>(p.get_int("min_particles"));
-    o.max_particles = static_cast<int>(p.get_int("max_particles"));
-    o.kld = p.get_bool("kld");
-    o.kld_bin_t = p.get_double("kld_bin_t");
-    o.kld_bin_r = p.get_double("kld_bin_r");
-    o.kld_epsilon = p.get_double("kld_epsilon");
-    o.kld_delta = p.get_double("kld_delta");
-    o.noise_t = p.get_double("noise_t");
-    o.noise_r = p.get_double("noise_r");
-    o.velocity = p.get_double("velocity");
-    o.init_spread_t = p.get_double("init_spread_t");
-    o.init_spread_r = p.get_double("init_spread_r");
-    o.degraded_likelihood = p.get_double("degraded_likelihood");
-    o.lost_likelihood = p.get_double("lost_likelihood");
-    o.degraded_ess = p.get_double("degraded_ess");
-    o.lost_ess = p.get_double("lost_ess");
-    o.adapt_color = p.get_bool("adapt_color");
-    o.color_max = p.get_double("color_max");
-    o.color_step = p.get_double("color_step");
-    o.color_decay = p.get_double("color_decay");
-    o.noise_gain_max = p.get_double("noise_gain_max");
-    o.particle_gain_max = p.get_double("particle_gain_max");
-    o.recovery_frames = static_cast<int>(p.get_int("recovery_frames"));
-    if (o.min_particles > o.max_particles)
-      throw std::invalid_argument(name_ + ": min_particles (" + std::to_string(o.min_particles) +
-                                  ") > max_particles (" + std::to_string(o.max_particles) + ")");
-    if (o.lost_likelihood > o.degraded_likelihood)
-      throw std::invalid_argument(name_ + ": lost_likelihood must be <= degraded_likelihood");
-    init_ = p.get_string("init");
-    const auto& ip = p.get_list("initial_pose");
-    const auto& off = p.get_list("init_offset");
-    for (int i = 0; i < 6; ++i) {
-      initial_pose_[i] = ip[i];
-      init_offset_[i] = off[i];
-    }
+    start_ = std::make_unique<filter::StartPose>(config.params, name_, config.log);
     filter_ = std::make_unique<filter::ParticleFilter>(
-        o, config.component<sdk::LikelihoodModel>("likelihood"));
+        filter::options_from_params(config.params, config.seed, name_),
+        config.component<sdk::LikelihoodModel>("likelihood"));
   }
 
   bool process(sdk::FrameIO& io) override {
@@ -72,143 +31,28 @@ class ParticleFilterNode : public sdk::Node {
       throw std::runtime_error(name_ + ": no object model on input 'model' at frame " +
                                std::to_string(io.index));
     if (!filter_->initialized()) {
-      sdk::Pose start;
-      if (init_ == "groundtruth") {
-        auto gt = io.input<sdk::GroundTruth>("groundtruth");
-        if (!gt || !gt->valid) {
-          if (!warned_gt_)
-            log_(sdk::LogLevel::Warn, name_ + ": init=groundtruth but frame " +
-                                          std::to_string(io.index) +
-                                          " has no valid ground truth; waiting");
-          warned_gt_ = true;
-          return true;
-        }
-        start = gt->world_from_object;
-        const Eigen::Quaterniond q0(start.q[3], start.q[0], start.q[1], start.q[2]);
-        const Eigen::Quaterniond q =
-            (q0 * filter::quat_from_rpy(init_offset_[3], init_offset_[4], init_offset_[5]))
-                .normalized();
-        for (int k = 0; k < 3; ++k) start.t[k] += init_offset_[k];
-        start.q = {q.x(), q.y(), q.z(), q.w()};
-      } else {
-        const Eigen::Quaterniond q =
-            filter::quat_from_rpy(initial_pose_[3], initial_pose_[4], initial_pose_[5]);
-        start.t = {initial_pose_[0], initial_pose_[1], initial_pose_[2]};
-        start.q = {q.x(), q.y(), q.z(), q.w()};
-      }
-      filter_->initialize(start);
+      const std::optional<sdk::Pose> start = start_->at(io);
+      if (!start) return true;
+      filter_->initialize(*start);
     }
     auto cloud = io.input<sdk::PointCloud>("cloud");
     auto cons = io.input<sdk::ConstraintSet>("constraints");
     sdk::Estimate e = filter_->step(io.index, io.stamp, cloud.get(), cons.get());
-    // Statistics for finish().
-    ++frames_;
-    kmin_ = std::min(kmin_, e.particles);
-    kmax_ = std::max(kmax_, e.particles);
-    ksum_ += e.particles;
-    ++states_[static_cast<int>(e.state)];
     const auto& t = filter_->last_timings();
-    predict_ms_ += t.predict_ms;
-    weight_ms_ += t.weight_ms;
-    resample_ms_ += t.resample_ms;
-    color_max_seen_ = std::max(color_max_seen_, e.color_weight);
+    stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms);
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
   }
 
-  void finish(sdk::Report& r) override {
-    r.set("frames", frames_);
-    if (frames_ == 0) return;
-    r.set("particles.min", kmin_);
-    r.set("particles.avg", ksum_ / frames_);
-    r.set("particles.max", kmax_);
-    r.set("states.tracking", states_[0]);
-    r.set("states.degraded", states_[1]);
-    r.set("states.lost", states_[2]);
-    r.set("ms.predict", predict_ms_ / frames_);
-    r.set("ms.weight", weight_ms_ / frames_);
-    r.set("ms.resample", resample_ms_ / frames_);
-    r.set("color_weight_max", color_max_seen_);
-  }
+  void finish(sdk::Report& r) override { stats_.report(r); }
 
  private:
   std::string name_;
-  std::function<void(sdk::LogLevel, const std::string&)> log_;
+  std::unique_ptr<filter::StartPose> start_;
   std::unique_ptr<filter::ParticleFilter> filter_;
   const sdk::ObjectModel* model_seen_ = nullptr;
-  std::string init_;
-  double initial_pose_[6] = {};
-  double init_offset_[6] = {};
-  bool warned_gt_ = false;
-  // Statistics.
-  int frames_ = 0;
-  int kmin_ = std::numeric_limits<int>::max(), kmax_ = 0;
-  double ksum_ = 0;
-  int states_[3] = {0, 0, 0};
-  double predict_ms_ = 0, weight_ms_ = 0, resample_ms_ = 0;
-  double color_max_seen_ = 0;
+  filter::FilterStats stats_;
 };
-
-std::vector<ParamSpec> filter_params() {
-  const filter::FilterOptions d;
-  return {
-      ParamSpec::component("likelihood", "likelihood", "tpsc.likelihood.point",
-                           "likelihood model (a type name or {type, params})"),
-      ParamSpec::integer("particles", d.particles, "fixed particle count K (no adaptation)")
-          .range(1, 1e6),
-      ParamSpec::boolean("adapt_particles", d.adapt_particles,
-                         "K = min + (max - min) * free_dof / 6 (method.md §5.4)"),
-      ParamSpec::integer("min_particles", d.min_particles, "lower bound of adapted K")
-          .range(1, 1e6),
-      ParamSpec::integer("max_particles", d.max_particles, "upper bound of adapted K")
-          .range(1, 1e6),
-      ParamSpec::boolean("kld", d.kld, "KLD sampling (Fox 2003) between min and max particles"),
-      ParamSpec::real("kld_bin_t", d.kld_bin_t, "KLD bin size, translation [m]").range(1e-5, 1),
-      ParamSpec::real("kld_bin_r", d.kld_bin_r, "KLD bin size, rotation [rad]").range(1e-4, 3.2),
-      ParamSpec::real("kld_epsilon", d.kld_epsilon, "KLD error bound epsilon").range(1e-4, 1),
-      ParamSpec::real("kld_delta", d.kld_delta, "KLD: bound holds with probability 1 - delta")
-          .range(1e-6, 0.5),
-      ParamSpec::real("noise_t", d.noise_t, "process noise w_def, translation [m/frame, 1 sigma]")
-          .range(0, 1),
-      ParamSpec::real("noise_r", d.noise_r, "process noise w_def, rotation [rad/frame, 1 sigma]")
-          .range(0, 3.2),
-      ParamSpec::real("velocity", d.velocity,
-                      "(beyond) constant-velocity drift gain: 0 = Brownian motion (paper), 1 = "
-                      "move particles by the smoothed last estimate motion")
-          .range(0, 1.5),
-      ParamSpec::real("init_spread_t", d.init_spread_t, "initial particle spread [m, 1 sigma]")
-          .range(0, 1),
-      ParamSpec::real("init_spread_r", d.init_spread_r, "initial particle spread [rad, 1 sigma]")
-          .range(0, 3.2),
-      ParamSpec::string("init", "groundtruth",
-                        "initial pose: 'pose' (initial_pose) or 'groundtruth' (first valid GT "
-                        "pose plus init_offset)")
-          .one_of({"pose", "groundtruth"}),
-      ParamSpec::list("initial_pose", {0, 0, 0, 0, 0, 0}, "x y z [m] roll pitch yaw [rad]").size(6),
-      ParamSpec::list("init_offset", {0, 0, 0, 0, 0, 0},
-                      "added to the ground-truth start: dx dy dz [m, world] droll dpitch dyaw "
-                      "[rad, object frame]")
-          .size(6),
-      ParamSpec::real("degraded_likelihood", d.degraded_likelihood,
-                      "best likelihood below this: degraded")
-          .range(0, 1),
-      ParamSpec::real("lost_likelihood", d.lost_likelihood, "best likelihood below this: lost")
-          .range(0, 1),
-      ParamSpec::real("degraded_ess", d.degraded_ess, "ESS / K below this: degraded").range(0, 1),
-      ParamSpec::real("lost_ess", d.lost_ess, "ESS / K below this: lost").range(0, 1),
-      ParamSpec::boolean("adapt_color", d.adapt_color,
-                         "raise alpha_c, noise and K while degraded/lost, decay after recovery"),
-      ParamSpec::real("color_max", d.color_max, "alpha_c ceiling while recovering").range(0, 1),
-      ParamSpec::real("color_step", d.color_step, "alpha_c increase per bad frame").range(0, 1),
-      ParamSpec::real("color_decay", d.color_decay, "alpha_c decrease per good frame").range(0, 1),
-      ParamSpec::real("noise_gain_max", d.noise_gain_max, "noise multiplier ceiling").range(1, 100),
-      ParamSpec::real("particle_gain_max", d.particle_gain_max, "particle multiplier ceiling")
-          .range(1, 100),
-      ParamSpec::integer("recovery_frames", d.recovery_frames,
-                         "tracking frames in a row before the adaptation decays")
-          .range(1, 1000),
-  };
-}
 
 }  // namespace
 
@@ -219,17 +63,9 @@ TPSC_PLUGIN("tpsc_filter", "0.1.0", registry) {
   info.description =
       "Adaptive particle filter (method.md §5): projected Brownian prediction, log-space "
       "weighting, systematic resampling, Markley quaternion mean; K, noise and alpha_c adapt";
-  info.params = filter_params();
-  info.inputs = {
-      sdk::port<sdk::PointCloud>("cloud", "preprocessed scene cloud, world frame"),
-      sdk::port<sdk::ObjectModel>("model", "tracked object model"),
-      sdk::port<sdk::ConstraintSet>("constraints",
-                                    "projection and noise bases (unconstrained "
-                                    "when absent)",
-                                    true),
-      sdk::port<sdk::GroundTruth>("groundtruth", "only for init: groundtruth", true),
-  };
-  info.outputs = {sdk::port<sdk::Estimate>("estimate", "pose estimate and filter state")};
+  info.params = filter::filter_params();
+  info.inputs = filter::filter_inputs();
+  info.outputs = filter::filter_outputs();
   info.factory = sdk::make_component<ParticleFilterNode>;
   registry.add(std::move(info));
 }

@@ -2,11 +2,13 @@
 // tpsc.particle_filter (same ports), for side-by-side comparisons on the same source.
 #include "tpsc/sdk/plugin.h"
 
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 
+#include "tpsc/filter/node_support.h"
 #include "tpsc/pcl_tracker/pcl_tracker.h"
 #include "tpsc/sdk/sdk.h"
 
@@ -18,11 +20,6 @@ std::array<double, 6> six(const std::vector<double>& v) {
   std::array<double, 6> a{};
   for (int i = 0; i < 6; ++i) a[static_cast<std::size_t>(i)] = v[static_cast<std::size_t>(i)];
   return a;
-}
-Eigen::Quaterniond rpy(double r, double p, double y) {  // R = Rz(yaw) Ry(pitch) Rx(roll)
-  return Eigen::AngleAxisd(y, Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(p, Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(r, Eigen::Vector3d::UnitX());
 }
 
 class PclTrackerNode : public sdk::Node {
@@ -66,14 +63,9 @@ class PclTrackerNode : public sdk::Node {
             .range(0, 1),
         P::real("reference_leaf", d.reference_leaf, "voxel the model surface first [m] (0: off)")
             .range(0, 0.1),
-        P::string("init", "groundtruth",
-                  "initial pose: 'pose' (initial_pose) or 'groundtruth' (first valid GT pose plus "
-                  "init_offset)")
-            .one_of({"pose", "groundtruth"}),
-        P::list("initial_pose", {0, 0, 0, 0, 0, 0}, "x y z [m] roll pitch yaw [rad]").size(6),
-        P::list("init_offset", {0, 0, 0, 0, 0, 0}, "added to the ground truth's first pose")
-            .size(6),
     };
+    const std::vector<sdk::ParamSpec> start = filter::start_pose_params();
+    i.params.insert(i.params.end(), start.begin(), start.end());
     i.inputs = {
         sdk::port<sdk::PointCloud>("cloud", "preprocessed scene cloud, world frame"),
         sdk::port<sdk::ObjectModel>("model", "tracked object model (its surface is the reference)"),
@@ -88,7 +80,6 @@ class PclTrackerNode : public sdk::Node {
 
   void configure(const sdk::Config& c) override {
     name_ = c.name;
-    log_ = c.log;
     const auto& p = c.params;
     pcltrack::Options o;
     o.particles = static_cast<int>(p.get_int("particles"));
@@ -117,9 +108,7 @@ class PclTrackerNode : public sdk::Node {
     o.iterations = static_cast<int>(p.get_int("iterations"));
     o.resample_likelihood_thr = p.get_double("resample_likelihood_thr");
     o.reference_leaf = p.get_double("reference_leaf");
-    init_ = p.get_string("init");
-    initial_pose_ = six(p.get_list("initial_pose"));
-    init_offset_ = six(p.get_list("init_offset"));
+    start_ = std::make_unique<filter::StartPose>(p, name_, c.log);
     tracker_ = std::make_unique<pcltrack::Tracker>(o);
   }
 
@@ -133,30 +122,9 @@ class PclTrackerNode : public sdk::Node {
       throw std::runtime_error(name_ + ": no object model on input 'model' at frame " +
                                std::to_string(io.index));
     if (!tracker_->initialized()) {
-      sdk::Pose start;
-      if (init_ == "groundtruth") {
-        auto gt = io.input<sdk::GroundTruth>("groundtruth");
-        if (!gt || !gt->valid) {
-          if (!warned_gt_)
-            log_(sdk::LogLevel::Warn, name_ + ": init=groundtruth but frame " +
-                                          std::to_string(io.index) +
-                                          " has no valid ground truth; waiting");
-          warned_gt_ = true;
-          return true;
-        }
-        start = gt->world_from_object;
-        const Eigen::Quaterniond q0(start.q[3], start.q[0], start.q[1], start.q[2]);
-        const Eigen::Quaterniond q =
-            (q0 * rpy(init_offset_[3], init_offset_[4], init_offset_[5])).normalized();
-        for (int k = 0; k < 3; ++k)
-          start.t[static_cast<std::size_t>(k)] += init_offset_[static_cast<std::size_t>(k)];
-        start.q = {q.x(), q.y(), q.z(), q.w()};
-      } else {
-        const Eigen::Quaterniond q = rpy(initial_pose_[3], initial_pose_[4], initial_pose_[5]);
-        start.t = {initial_pose_[0], initial_pose_[1], initial_pose_[2]};
-        start.q = {q.x(), q.y(), q.z(), q.w()};
-      }
-      tracker_->initialize(start);
+      const std::optional<sdk::Pose> start = start_->at(io);
+      if (!start) return true;
+      tracker_->initialize(*start);
     }
     auto cloud = io.input<sdk::PointCloud>("cloud");
     sdk::PointCloud empty;
@@ -189,12 +157,9 @@ class PclTrackerNode : public sdk::Node {
 
  private:
   std::string name_;
-  std::function<void(sdk::LogLevel, const std::string&)> log_;
+  std::unique_ptr<filter::StartPose> start_;
   std::unique_ptr<pcltrack::Tracker> tracker_;
   const sdk::ObjectModel* model_seen_ = nullptr;
-  std::string init_;
-  std::array<double, 6> initial_pose_{}, init_offset_{};
-  bool warned_gt_ = false;
   double frames_ = 0, ksum_ = 0;
   int kmin_ = 1 << 30, kmax_ = 0;
 };

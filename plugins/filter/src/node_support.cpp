@@ -1,0 +1,201 @@
+#include "tpsc/filter/node_support.h"
+
+#include <algorithm>
+#include <stdexcept>
+#include <utility>
+
+namespace tpsc::filter {
+
+using sdk::ParamSpec;
+
+std::vector<ParamSpec> start_pose_params() {
+  return {
+      ParamSpec::string("init", "groundtruth",
+                        "initial pose: 'pose' (initial_pose) or 'groundtruth' (first valid GT "
+                        "pose plus init_offset)")
+          .one_of({"pose", "groundtruth"}),
+      ParamSpec::list("initial_pose", {0, 0, 0, 0, 0, 0}, "x y z [m] roll pitch yaw [rad]").size(6),
+      ParamSpec::list("init_offset", {0, 0, 0, 0, 0, 0},
+                      "added to the ground-truth start: dx dy dz [m, world] droll dpitch dyaw "
+                      "[rad, object frame]")
+          .size(6),
+  };
+}
+
+std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
+  const FilterOptions d;
+  const double kmax = s.max_particles;
+  std::vector<ParamSpec> p = {
+      ParamSpec::component("likelihood", s.likelihood_kind, s.default_likelihood,
+                           s.likelihood_description),
+      ParamSpec::integer("particles", d.particles, "fixed particle count K (no adaptation)")
+          .range(1, kmax),
+      ParamSpec::boolean("adapt_particles", d.adapt_particles,
+                         "K = min + (max - min) * free_dof / 6 (method.md §5.4)"),
+      ParamSpec::integer("min_particles", d.min_particles, "lower bound of adapted K")
+          .range(1, kmax),
+      ParamSpec::integer("max_particles", d.max_particles, "upper bound of adapted K")
+          .range(1, kmax),
+      ParamSpec::boolean("kld", d.kld,
+                         "KLD sampling (Fox 2003) between min and max particles" + s.kld_note),
+      ParamSpec::real("kld_bin_t", d.kld_bin_t, "KLD bin size, translation [m]").range(1e-5, 1),
+      ParamSpec::real("kld_bin_r", d.kld_bin_r, "KLD bin size, rotation [rad]").range(1e-4, 3.2),
+      ParamSpec::real("kld_epsilon", d.kld_epsilon, "KLD error bound epsilon").range(1e-4, 1),
+      ParamSpec::real("kld_delta", d.kld_delta, "KLD: bound holds with probability 1 - delta")
+          .range(1e-6, 0.5),
+      ParamSpec::real("noise_t", d.noise_t, "process noise w_def, translation [m/frame, 1 sigma]")
+          .range(0, 1),
+      ParamSpec::real("noise_r", d.noise_r, "process noise w_def, rotation [rad/frame, 1 sigma]")
+          .range(0, 3.2),
+      ParamSpec::real("velocity", d.velocity,
+                      "(beyond) constant-velocity drift gain: 0 = Brownian motion (paper), 1 = "
+                      "move particles by the smoothed last estimate motion")
+          .range(0, 1.5),
+      ParamSpec::real("init_spread_t", d.init_spread_t, "initial particle spread [m, 1 sigma]")
+          .range(0, 1),
+      ParamSpec::real("init_spread_r", d.init_spread_r, "initial particle spread [rad, 1 sigma]")
+          .range(0, 3.2),
+      ParamSpec::real("degraded_likelihood", d.degraded_likelihood,
+                      "best likelihood below this: degraded")
+          .range(0, 1),
+      ParamSpec::real("lost_likelihood", d.lost_likelihood, "best likelihood below this: lost")
+          .range(0, 1),
+      ParamSpec::real("degraded_ess", d.degraded_ess, "ESS / K below this: degraded").range(0, 1),
+      ParamSpec::real("lost_ess", d.lost_ess, "ESS / K below this: lost").range(0, 1),
+      ParamSpec::boolean("adapt_color", d.adapt_color,
+                         "raise alpha_c, noise and K while degraded/lost, decay after recovery"),
+      ParamSpec::real("color_max", d.color_max, "alpha_c ceiling while recovering").range(0, 1),
+      ParamSpec::real("color_step", d.color_step, "alpha_c increase per bad frame").range(0, 1),
+      ParamSpec::real("color_decay", d.color_decay, "alpha_c decrease per good frame").range(0, 1),
+      ParamSpec::real("noise_gain_max", d.noise_gain_max, "noise multiplier ceiling").range(1, 100),
+      ParamSpec::real("particle_gain_max", d.particle_gain_max, "particle multiplier ceiling")
+          .range(1, 100),
+      ParamSpec::integer("recovery_frames", d.recovery_frames,
+                         "tracking frames in a row before the adaptation decays")
+          .range(1, 1000),
+  };
+  const std::vector<ParamSpec> start = start_pose_params();
+  p.insert(p.end(), start.begin(), start.end());
+  return p;
+}
+
+std::vector<sdk::PortSpec> filter_inputs() {
+  return {
+      sdk::port<sdk::PointCloud>("cloud", "preprocessed scene cloud, world frame"),
+      sdk::port<sdk::ObjectModel>("model", "tracked object model"),
+      sdk::port<sdk::ConstraintSet>("constraints",
+                                    "projection and noise bases (unconstrained "
+                                    "when absent)",
+                                    true),
+      sdk::port<sdk::GroundTruth>("groundtruth", "only for init: groundtruth", true),
+  };
+}
+
+std::vector<sdk::PortSpec> filter_outputs() {
+  return {sdk::port<sdk::Estimate>("estimate", "pose estimate and filter state")};
+}
+
+FilterOptions options_from_params(const sdk::Params& p, std::uint64_t seed,
+                                  const std::string& node) {
+  FilterOptions o;
+  o.seed = seed;
+  o.particles = static_cast<int>(p.get_int("particles"));
+  o.adapt_particles = p.get_bool("adapt_particles");
+  o.min_particles = static_cast<int>(p.get_int("min_particles"));
+  o.max_particles = static_cast<int>(p.get_int("max_particles"));
+  o.kld = p.get_bool("kld");
+  o.kld_bin_t = p.get_double("kld_bin_t");
+  o.kld_bin_r = p.get_double("kld_bin_r");
+  o.kld_epsilon = p.get_double("kld_epsilon");
+  o.kld_delta = p.get_double("kld_delta");
+  o.noise_t = p.get_double("noise_t");
+  o.noise_r = p.get_double("noise_r");
+  o.velocity = p.get_double("velocity");
+  o.init_spread_t = p.get_double("init_spread_t");
+  o.init_spread_r = p.get_double("init_spread_r");
+  o.degraded_likelihood = p.get_double("degraded_likelihood");
+  o.lost_likelihood = p.get_double("lost_likelihood");
+  o.degraded_ess = p.get_double("degraded_ess");
+  o.lost_ess = p.get_double("lost_ess");
+  o.adapt_color = p.get_bool("adapt_color");
+  o.color_max = p.get_double("color_max");
+  o.color_step = p.get_double("color_step");
+  o.color_decay = p.get_double("color_decay");
+  o.noise_gain_max = p.get_double("noise_gain_max");
+  o.particle_gain_max = p.get_double("particle_gain_max");
+  o.recovery_frames = static_cast<int>(p.get_int("recovery_frames"));
+  if (o.min_particles > o.max_particles)
+    throw std::invalid_argument(node + ": min_particles (" + std::to_string(o.min_particles) +
+                                ") > max_particles (" + std::to_string(o.max_particles) + ")");
+  if (o.lost_likelihood > o.degraded_likelihood)
+    throw std::invalid_argument(node + ": lost_likelihood must be <= degraded_likelihood");
+  return o;
+}
+
+StartPose::StartPose(const sdk::Params& p, std::string node,
+                     std::function<void(sdk::LogLevel, const std::string&)> log)
+    : node_(std::move(node)), log_(std::move(log)), mode_(p.get_string("init")) {
+  const auto& ip = p.get_list("initial_pose");
+  const auto& off = p.get_list("init_offset");
+  for (int i = 0; i < 6; ++i) {
+    initial_pose_[i] = ip[i];
+    init_offset_[i] = off[i];
+  }
+}
+
+std::optional<sdk::Pose> StartPose::at(const sdk::FrameIO& io) {
+  sdk::Pose start;
+  if (mode_ == "groundtruth") {
+    auto gt = io.input<sdk::GroundTruth>("groundtruth");
+    if (!gt || !gt->valid) {
+      if (!warned_)
+        log_(sdk::LogLevel::Warn, node_ + ": init=groundtruth but frame " +
+                                      std::to_string(io.index) +
+                                      " has no valid ground truth; waiting");
+      warned_ = true;
+      return std::nullopt;
+    }
+    start = gt->world_from_object;
+    const Eigen::Quaterniond q0(start.q[3], start.q[0], start.q[1], start.q[2]);
+    const Eigen::Quaterniond q =
+        (q0 * quat_from_rpy(init_offset_[3], init_offset_[4], init_offset_[5])).normalized();
+    for (int k = 0; k < 3; ++k) start.t[k] += init_offset_[k];
+    start.q = {q.x(), q.y(), q.z(), q.w()};
+  } else {
+    const Eigen::Quaterniond q =
+        quat_from_rpy(initial_pose_[3], initial_pose_[4], initial_pose_[5]);
+    start.t = {initial_pose_[0], initial_pose_[1], initial_pose_[2]};
+    start.q = {q.x(), q.y(), q.z(), q.w()};
+  }
+  return start;
+}
+
+void FilterStats::add(const sdk::Estimate& e, double predict_ms, double weight_ms,
+                      double resample_ms) {
+  ++frames_;
+  kmin_ = std::min(kmin_, e.particles);
+  kmax_ = std::max(kmax_, e.particles);
+  ksum_ += e.particles;
+  ++states_[static_cast<int>(e.state)];
+  predict_ms_ += predict_ms;
+  weight_ms_ += weight_ms;
+  resample_ms_ += resample_ms;
+  color_max_seen_ = std::max(color_max_seen_, e.color_weight);
+}
+
+void FilterStats::report(sdk::Report& r) const {
+  r.set("frames", frames_);
+  if (frames_ == 0) return;
+  r.set("particles.min", kmin_);
+  r.set("particles.avg", ksum_ / frames_);
+  r.set("particles.max", kmax_);
+  r.set("states.tracking", states_[0]);
+  r.set("states.degraded", states_[1]);
+  r.set("states.lost", states_[2]);
+  r.set("ms.predict", predict_ms_ / frames_);
+  r.set("ms.weight", weight_ms_ / frames_);
+  r.set("ms.resample", resample_ms_ / frames_);
+  r.set("color_weight_max", color_max_seen_);
+}
+
+}  // namespace tpsc::filter
