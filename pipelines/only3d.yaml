@@ -25,6 +25,7 @@ nodes:
     type: tpsc.particle_filter
     params:
       particles: 500
+      adapt_color: false     # baseline tracker: fixed K, noise and alpha_c (method.md §7); adaptation is TPSC's
       init: groundtruth
       velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
       likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
