@@ -163,37 +163,7 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
 
   // 5. Weighting (the CPU filter's cleaning of non-finite points, then one upload).
   const sdk::PointCloud* scene = cloud;
-  if (scene && !scene->empty()) {
-    bool finite = true;
-    for (float v : scene->xyz)
-      if (!std::isfinite(v)) {
-        finite = false;
-        break;
-      }
-    if (!finite) {
-      clean_ = sdk::PointCloud{};
-      clean_.frame_id = scene->frame_id;
-      clean_.stamp = scene->stamp;
-      clean_.viewpoints = scene->viewpoints;
-      const bool nrm = scene->has_normals(), col = scene->has_colors();
-      const bool sen = scene->sensor.size() == scene->size();
-      for (std::size_t i = 0; i < scene->size(); ++i) {
-        const float* p = &scene->xyz[3 * i];
-        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
-        if (nrm) {
-          const float* m = &scene->normal[3 * i];
-          if (!std::isfinite(m[0]) || !std::isfinite(m[1]) || !std::isfinite(m[2])) continue;
-        }
-        clean_.xyz.insert(clean_.xyz.end(), p, p + 3);
-        if (nrm)
-          clean_.normal.insert(clean_.normal.end(), &scene->normal[3 * i],
-                               &scene->normal[3 * i] + 3);
-        if (col) clean_.rgb.insert(clean_.rgb.end(), &scene->rgb[3 * i], &scene->rgb[3 * i] + 3);
-        if (sen) clean_.sensor.push_back(scene->sensor[i]);
-      }
-      scene = &clean_;
-    }
-  }
+  if (scene) scene = filter::finite_points(*scene, clean_);
   bool have = scene && !scene->empty();
   if (have) {
     likelihood_->prepare(*scene);

@@ -135,6 +135,36 @@ Eigen::Quaterniond quat_from_rpy(double roll, double pitch, double yaw) {
 
 // ---------------------------------------------------------------------------------------------
 
+const sdk::PointCloud* finite_points(const sdk::PointCloud& scene, sdk::PointCloud& buffer) {
+  const bool nrm = scene.has_normals(), col = scene.has_colors();
+  const bool sen = scene.sensor.size() == scene.size();
+  bool finite = true;
+  for (float v : scene.xyz)
+    if (!std::isfinite(v)) {
+      finite = false;
+      break;
+    }
+  if (finite) return &scene;
+  buffer = sdk::PointCloud{};
+  buffer.frame_id = scene.frame_id;
+  buffer.stamp = scene.stamp;
+  buffer.viewpoints = scene.viewpoints;
+  for (std::size_t i = 0; i < scene.size(); ++i) {
+    const float* p = &scene.xyz[3 * i];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+    if (nrm) {
+      const float* m = &scene.normal[3 * i];
+      if (!std::isfinite(m[0]) || !std::isfinite(m[1]) || !std::isfinite(m[2])) continue;
+    }
+    buffer.xyz.insert(buffer.xyz.end(), p, p + 3);
+    if (nrm)
+      buffer.normal.insert(buffer.normal.end(), &scene.normal[3 * i], &scene.normal[3 * i] + 3);
+    if (col) buffer.rgb.insert(buffer.rgb.end(), &scene.rgb[3 * i], &scene.rgb[3 * i] + 3);
+    if (sen) buffer.sensor.push_back(scene.sensor[i]);
+  }
+  return &buffer;
+}
+
 ParticleFilter::ParticleFilter(FilterOptions options,
                                std::shared_ptr<sdk::LikelihoodModel> likelihood)
     : opt_(options), likelihood_(std::move(likelihood)) {
@@ -241,7 +271,8 @@ void ParticleFilter::predict(int frame, const sdk::Subspace& sub) {
   double vq[4];
   geom::quat_from_rotvec(vr, vq);
   const bool drift = g > 0.0;
-#pragma omp parallel for schedule(static) if (n >= 4096)  // ~0.4 us per particle: threads only pay off for large K
+#pragma omp parallel for schedule( \
+    static) if (n >= 4096)  // ~0.4 us per particle: threads only pay off for large K
   for (long i = 0; i < n; ++i) {
     double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
     double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
@@ -318,37 +349,7 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
   // 5. Weighting.
   t0 = Clock::now();
   const sdk::PointCloud* scene = cloud;
-  if (scene && !scene->empty()) {
-    bool finite = true;
-    for (float v : scene->xyz)
-      if (!std::isfinite(v)) {
-        finite = false;
-        break;
-      }
-    if (!finite) {  // drop non-finite points (and their attributes)
-      clean_ = sdk::PointCloud{};
-      clean_.frame_id = scene->frame_id;
-      clean_.stamp = scene->stamp;
-      clean_.viewpoints = scene->viewpoints;
-      const bool nrm = scene->has_normals(), col = scene->has_colors();
-      const bool sen = scene->sensor.size() == scene->size();
-      for (std::size_t i = 0; i < scene->size(); ++i) {
-        const float* p = &scene->xyz[3 * i];
-        if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
-        if (nrm) {
-          const float* m = &scene->normal[3 * i];
-          if (!std::isfinite(m[0]) || !std::isfinite(m[1]) || !std::isfinite(m[2])) continue;
-        }
-        clean_.xyz.insert(clean_.xyz.end(), p, p + 3);
-        if (nrm)
-          clean_.normal.insert(clean_.normal.end(), &scene->normal[3 * i],
-                               &scene->normal[3 * i] + 3);
-        if (col) clean_.rgb.insert(clean_.rgb.end(), &scene->rgb[3 * i], &scene->rgb[3 * i] + 3);
-        if (sen) clean_.sensor.push_back(scene->sensor[i]);
-      }
-      scene = &clean_;
-    }
-  }
+  if (scene) scene = finite_points(*scene, clean_);
   bool have = scene && !scene->empty();
   double log_best = -std::numeric_limits<double>::infinity();
   std::size_t best = 0;

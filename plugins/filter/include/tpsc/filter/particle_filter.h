@@ -51,6 +51,10 @@ double kld_bound(int k, double epsilon, double delta);
 // Euler angles (roll about x, pitch about y, yaw about z; R = Rz(yaw) Ry(pitch) Rx(roll)).
 Eigen::Quaterniond quat_from_rpy(double roll, double pitch, double yaw);
 
+// `scene` itself when all its points and normals are finite, else `buffer` filled with the
+// finite points and their attributes (and the scene's frame, stamp and viewpoints).
+const sdk::PointCloud* finite_points(const sdk::PointCloud& scene, sdk::PointCloud& buffer);
+
 // ---- The filter -------------------------------------------------------------------------------
 
 struct FilterOptions {
