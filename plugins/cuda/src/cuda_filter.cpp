@@ -22,7 +22,6 @@ namespace rng = sdk::rng;
 namespace {
 using Clock = std::chrono::steady_clock;
 // The CPU filter's Philox streams that are not frame numbers (plugins/filter).
-constexpr std::uint32_t kInitStream = 0xFFFFFFF0u;
 constexpr std::uint32_t kKldStream = 0xFFFFFFF1u;
 enum Ev { kStart, kResampled, kPredicted, kGridBuilt, kWeighted, kReduced, kEvents };
 }  // namespace
@@ -49,24 +48,8 @@ int CudaParticleFilter::target_particles(int free_dof) const {
 }
 
 void CudaParticleFilter::initialize(const sdk::Pose& pose) {
-  const int n = (opt_.adapt_particles || opt_.kld) ? opt_.max_particles : opt_.particles;
   sdk::ParticleSet ps;
-  ps.resize(static_cast<std::size_t>(n));
-  const double q0[4] = {pose.q[0], pose.q[1], pose.q[2], pose.q[3]};
-  for (int i = 0; i < n; ++i) {
-    float xi[8];
-    rng::normal4(opt_.seed, kInitStream, static_cast<std::uint32_t>(i), 0, xi);
-    rng::normal4(opt_.seed, kInitStream, static_cast<std::uint32_t>(i), 1, xi + 4);
-    const double dr[3] = {opt_.init_spread_r * xi[3], opt_.init_spread_r * xi[4],
-                          opt_.init_spread_r * xi[5]};
-    double dq[4], q[4];
-    geom::quat_from_rotvec(dr, dq);
-    geom::quat_mul(dq, q0, q);
-    geom::quat_normalize(q);
-    for (int k = 0; k < 3; ++k)
-      ps.t[3 * i + k] = static_cast<float>(pose.t[k] + opt_.init_spread_t * xi[k]);
-    for (int k = 0; k < 4; ++k) ps.q[4 * i + k] = static_cast<float>(q[k]);
-  }
+  filter::spread_initial_particles(opt_, pose, ps);
   if (!gpu_) {
     gpu_ = std::make_unique<cuda::ParticleFilterGpu>();
     ev_ = std::make_unique<cuda::EventTimer>(kEvents);

@@ -135,6 +135,27 @@ Eigen::Quaterniond quat_from_rpy(double roll, double pitch, double yaw) {
 
 // ---------------------------------------------------------------------------------------------
 
+void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
+                              sdk::ParticleSet& out) {
+  const int n = (opt.adapt_particles || opt.kld) ? opt.max_particles : opt.particles;
+  out.resize(static_cast<std::size_t>(n));
+  const double q0[4] = {pose.q[0], pose.q[1], pose.q[2], pose.q[3]};
+  for (int i = 0; i < n; ++i) {
+    float xi[8];
+    rng::normal4(opt.seed, kInitStream, static_cast<std::uint32_t>(i), 0, xi);
+    rng::normal4(opt.seed, kInitStream, static_cast<std::uint32_t>(i), 1, xi + 4);
+    const double dr[3] = {opt.init_spread_r * xi[3], opt.init_spread_r * xi[4],
+                          opt.init_spread_r * xi[5]};
+    double dq[4], q[4];
+    geom::quat_from_rotvec(dr, dq);
+    geom::quat_mul(dq, q0, q);
+    geom::quat_normalize(q);
+    for (int k = 0; k < 3; ++k)
+      out.t[3 * i + k] = static_cast<float>(pose.t[k] + opt.init_spread_t * xi[k]);
+    for (int k = 0; k < 4; ++k) out.q[4 * i + k] = static_cast<float>(q[k]);
+  }
+}
+
 const sdk::PointCloud* finite_points(const sdk::PointCloud& scene, sdk::PointCloud& buffer) {
   const bool nrm = scene.has_normals(), col = scene.has_colors();
   const bool sen = scene.sensor.size() == scene.size();
@@ -186,23 +207,8 @@ int ParticleFilter::target_particles(int free_dof) const {
 }
 
 void ParticleFilter::initialize(const sdk::Pose& pose) {
-  const int n = (opt_.adapt_particles || opt_.kld) ? opt_.max_particles : opt_.particles;
-  particles_.resize(static_cast<std::size_t>(n));
-  const double q0[4] = {pose.q[0], pose.q[1], pose.q[2], pose.q[3]};
-  for (int i = 0; i < n; ++i) {
-    float xi[8];
-    rng::normal4(opt_.seed, kInitStream, static_cast<std::uint32_t>(i), 0, xi);
-    rng::normal4(opt_.seed, kInitStream, static_cast<std::uint32_t>(i), 1, xi + 4);
-    const double dr[3] = {opt_.init_spread_r * xi[3], opt_.init_spread_r * xi[4],
-                          opt_.init_spread_r * xi[5]};
-    double dq[4], q[4];
-    geom::quat_from_rotvec(dr, dq);
-    geom::quat_mul(dq, q0, q);
-    geom::quat_normalize(q);
-    for (int k = 0; k < 3; ++k)
-      particles_.t[3 * i + k] = static_cast<float>(pose.t[k] + opt_.init_spread_t * xi[k]);
-    for (int k = 0; k < 4; ++k) particles_.q[4 * i + k] = static_cast<float>(q[k]);
-  }
+  spread_initial_particles(opt_, pose, particles_);
+  const int n = static_cast<int>(particles_.size());
   weights_.assign(static_cast<std::size_t>(n), 1.0 / n);
   alpha_c_ = alpha_base_;
   likelihood_->set_color_weight(alpha_c_);

@@ -95,6 +95,11 @@ struct FilterOptions {
   int recovery_frames = 3;         // tracking frames in a row before decaying back
 };
 
+// The initial particle set around `pose` (init_spread_t/r, Philox draws keyed by the seed), of
+// max_particles when K adapts, else `particles`: one definition for the CPU and CUDA filters.
+void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
+                              sdk::ParticleSet& out);
+
 struct FilterTimings {
   double predict_ms = 0, weight_ms = 0, resample_ms = 0;
 };
