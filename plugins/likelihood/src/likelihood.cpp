@@ -395,33 +395,7 @@ ParticleDetail Likelihood::particle(const Grid& grid, const float t[3], const fl
       ++hs[sbin_[k]];
     }
   }
-  ParticleDetail d;
-  d.visible = visible;
-  d.matched = matched;
-  d.dp = visible > 0 ? sum / visible : 1.0;
-  if constexpr (kColor) {
-    if (matched > 0) {
-      double bc = 0.0;
-      for (int b = 0; b < nbins; ++b)
-        if (hm[b] && hs[b]) bc += std::sqrt(static_cast<double>(hm[b]) * hs[b]);
-      bc /= matched;
-      d.dc = std::sqrt(std::max(0.0, 1.0 - bc));
-    } else {
-      d.dc = 1.0;
-    }
-  }
-  switch (variant_) {
-    case Variant::Point:
-      d.df = d.dp;
-      break;
-    case Variant::Color:
-      d.df = d.dc;
-      break;
-    case Variant::Fused:
-      d.df = (1.0 - s_.alpha_c) * d.dp + s_.alpha_c * d.dc;
-      break;
-  }
-  return d;
+  return finish_detail(sum, visible, matched, hm, hs, nbins);
 }
 
 template <class Grid>
