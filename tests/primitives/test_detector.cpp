@@ -365,3 +365,133 @@ TEST(Detector, ALargeTopFaceAboveThePredictedCentreIsNotTheSupport) {
   det.detect(cloud, &under, DetectorOptions{}.support_retry);
   EXPECT_TRUE(det.support().has_value());
 }
+
+namespace {
+
+// A table (z = 0), a vertical can (radius 4 cm) and a box face (a vertical 10 x 10 cm square at
+// y = -0.05 facing the camera), 1 mm noise.
+sdk::PointCloud table_can_and_face() {
+  std::mt19937 g(11);
+  std::normal_distribution<float> noise(0.f, 0.001f);
+  sdk::PointCloud cloud;
+  auto add = [&](float x, float y, float z, float nx, float ny, float nz) {
+    cloud.xyz.insert(cloud.xyz.end(), {x + noise(g), y + noise(g), z + noise(g)});
+    cloud.normal.insert(cloud.normal.end(), {nx, ny, nz});
+  };
+  for (float x = -0.3f; x <= 0.3f; x += 0.005f)
+    for (float y = -0.2f; y <= 0.2f; y += 0.005f) add(x, y, 0.f, 0, 0, 1);
+  const float r = 0.04f;
+  for (float a = -2.0f; a <= 2.0f; a += 0.06f)
+    for (float z = 0.005f; z <= 0.12f; z += 0.005f)
+      add(0.1f + r * std::sin(a), 0.05f - r * std::cos(a), z, std::sin(a), -std::cos(a), 0);
+  for (float x = -0.05f; x <= 0.05f; x += 0.005f)
+    for (float z = 0.01f; z <= 0.11f; z += 0.005f) add(x, -0.05f, z, 0, -1, 0);
+  cloud.viewpoints = {{0.f, -1.f, 1.f}};
+  return cloud;
+}
+
+sdk::ObjectModel model_with(int planes, int cylinders) {
+  sdk::ObjectModel m;
+  for (int i = 0; i < planes; ++i) m.primitives.push_back(sdk::Primitive{});
+  for (int i = 0; i < cylinders; ++i) {
+    sdk::Primitive p;
+    p.kind = sdk::PrimitiveKind::Cylinder;
+    p.radius = 0.04;
+    m.primitives.push_back(p);
+  }
+  return m;
+}
+
+int count_kind(const sdk::PrimitiveSet& s, sdk::PrimitiveKind k) {
+  int n = 0;
+  for (const auto& p : s.items) n += p.kind == k && p.name != "support";
+  return n;
+}
+
+}  // namespace
+
+TEST(Detector, OnlyThePrimitiveKindsOfTheModelAreSearchedForAtMostAsManyAsItHas) {
+  const auto cloud = table_can_and_face();
+  DetectorOptions o;
+  o.min_inliers = 40;
+  const std::array<double, 3> c{0.05, 0.0, 0.06};
+  PrimitiveDetector any(o);
+  const auto all = any.detect(cloud, &c, 0);
+  EXPECT_GE(count_kind(all, sdk::PrimitiveKind::Cylinder), 1);
+  EXPECT_GE(count_kind(all, sdk::PrimitiveKind::Plane), 1);
+
+  PrimitiveDetector boxy(o);  // a box: planes only
+  const auto box_model = model_with(6, 0);
+  boxy.set_model(&box_model);
+  const auto b = boxy.detect(cloud, &c, 0);
+  EXPECT_EQ(count_kind(b, sdk::PrimitiveKind::Cylinder), 0);
+  EXPECT_GE(count_kind(b, sdk::PrimitiveKind::Plane), 1);
+  ASSERT_TRUE(boxy.support().has_value());
+
+  PrimitiveDetector can(o);  // one cylinder, no plane: exactly the mantle
+  const auto can_model = model_with(0, 1);
+  can.set_model(&can_model);
+  const auto k = can.detect(cloud, &c, 0);
+  EXPECT_EQ(count_kind(k, sdk::PrimitiveKind::Cylinder), 1);
+  EXPECT_EQ(count_kind(k, sdk::PrimitiveKind::Plane), 0);
+  for (const auto& p : k.items) {
+    if (p.kind == sdk::PrimitiveKind::Cylinder) {
+      EXPECT_NEAR(p.radius, 0.04, 0.003);
+    }
+  }
+
+  PrimitiveDetector ball(o);  // neither: the support only, no region search at all
+  const auto ball_model = model_with(0, 0);
+  ball.set_model(&ball_model);
+  const auto s = ball.detect(cloud, &c, 0);
+  ASSERT_EQ(s.items.size(), 1u);
+  EXPECT_EQ(s.items[0].name, "support");
+  EXPECT_EQ(ball.stats().region_points, 0);
+
+  ball.set_model(nullptr);  // no model again: everything
+  EXPECT_GE(count_kind(ball.detect(cloud, &c, 1), sdk::PrimitiveKind::Cylinder), 1);
+}
+
+TEST(Detector, EarlyTerminationScoresFewerHypothesesAndFindsTheSamePrimitives) {
+  const auto cloud = table_can_and_face();
+  DetectorOptions o;
+  o.min_inliers = 40;
+  o.max_iterations = 200;
+  o.support_iterations = 200;
+  const std::array<double, 3> c{0.05, 0.0, 0.06};
+  DetectorOptions full = o;
+  full.early_stop = false;
+  PrimitiveDetector fast(o), slow(full);
+  const auto a = fast.detect(cloud, &c, 0);
+  const auto b = slow.detect(cloud, &c, 0);
+  EXPECT_LT(fast.stats().iterations, slow.stats().iterations / 2);
+  ASSERT_EQ(count_kind(a, sdk::PrimitiveKind::Cylinder),
+            count_kind(b, sdk::PrimitiveKind::Cylinder));
+  // Every primitive found without early termination has a twin with it (kind, direction, place).
+  for (const auto& p : b.items) {
+    if (p.inliers < 200) continue;  // small leftovers may differ
+    bool twin = false;
+    for (const auto& q : a.items) {
+      if (q.kind != p.kind) continue;
+      const double cosd = std::fabs(vec(p.direction).normalized().dot(vec(q.direction)));
+      twin |= cosd > std::cos(2 * kDeg) && (vec(p.point) - vec(q.point)).norm() < 0.01;
+    }
+    EXPECT_TRUE(twin) << p.name << " (" << p.inliers << " inliers) has no twin";
+  }
+}
+
+TEST(Detector, TheSameFrameGivesIdenticalPrimitives) {
+  const auto cloud = table_can_and_face();
+  DetectorOptions o;
+  o.min_inliers = 40;
+  const std::array<double, 3> c{0.05, 0.0, 0.06};
+  PrimitiveDetector d1(o), d2(o);
+  const auto a = d1.detect(cloud, &c, 7);
+  const auto b = d2.detect(cloud, &c, 7);
+  ASSERT_EQ(a.items.size(), b.items.size());
+  for (std::size_t i = 0; i < a.items.size(); ++i) {
+    EXPECT_EQ(a.items[i].name, b.items[i].name);
+    EXPECT_EQ(a.items[i].inlier_indices, b.items[i].inlier_indices);
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(a.items[i].direction[j], b.items[i].direction[j]);
+  }
+}

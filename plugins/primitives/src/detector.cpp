@@ -35,13 +35,20 @@ double thread_cpu_ms() {
 
 sdk::Vec3 v3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-Eigen::Vector3d pt(const PclCloud& c, std::uint32_t i) {
-  const PclPoint& p = c[i];
-  return Eigen::Vector3d(p.x, p.y, p.z);
+// The input cloud as it is (sdk::PointCloud arrays, no copy): positions and normals, 3 floats
+// per point (`n` null without normals).
+struct View {
+  const float* p = nullptr;
+  const float* n = nullptr;
+};
+
+Eigen::Vector3d pt(const View& c, std::uint32_t i) {
+  const float* q = c.p + 3 * static_cast<std::size_t>(i);
+  return Eigen::Vector3d(q[0], q[1], q[2]);
 }
-Eigen::Vector3d nrm(const PclCloud& c, std::uint32_t i) {
-  const PclPoint& p = c[i];
-  return Eigen::Vector3d(p.normal_x, p.normal_y, p.normal_z);
+Eigen::Vector3d nrm(const View& c, std::uint32_t i) {
+  const float* q = c.n + 3 * static_cast<std::size_t>(i);
+  return Eigen::Vector3d(q[0], q[1], q[2]);
 }
 
 // PCL prints an error for every failed segmentation; silence it around our calls.
@@ -52,7 +59,7 @@ struct QuietPcl {
 };
 
 // Least squares plane (PCA) of points `idx`: normal (unit), centroid.
-bool pca_plane(const PclCloud& c, const std::vector<std::uint32_t>& idx, Eigen::Vector3d& n,
+bool pca_plane(const View& c, const std::vector<std::uint32_t>& idx, Eigen::Vector3d& n,
                Eigen::Vector3d& centroid) {
   if (idx.size() < 3) return false;
   centroid.setZero();
@@ -70,7 +77,7 @@ bool pca_plane(const PclCloud& c, const std::vector<std::uint32_t>& idx, Eigen::
 }
 
 // Points of `pool` within `thr` of plane (n, d) whose normals (if any) are within `cos_ang`.
-void plane_inliers(const PclCloud& c, bool normals, const std::vector<std::uint32_t>& pool,
+void plane_inliers(const View& c, bool normals, const std::vector<std::uint32_t>& pool,
                    const Eigen::Vector3d& n, double d, double thr, double cos_ang,
                    std::vector<std::uint32_t>& out) {
   out.clear();
@@ -84,7 +91,7 @@ void plane_inliers(const PclCloud& c, bool normals, const std::vector<std::uint3
 // A bounded plane primitive from its inliers: refined normal, centre and in-plane extent.
 // `orient`: the normal is flipped to agree with it (zero: with the inliers' mean normal, or
 // towards `viewpoint`).
-bool make_plane(const PclCloud& c, bool normals, const std::vector<std::uint32_t>& inl,
+bool make_plane(const View& c, bool normals, const std::vector<std::uint32_t>& inl,
                 const Eigen::Vector3d& orient, const Eigen::Vector3d& viewpoint,
                 sdk::Primitive& out) {
   Eigen::Vector3d n, centroid;
@@ -135,7 +142,7 @@ bool make_plane(const PclCloud& c, bool normals, const std::vector<std::uint32_t
   return true;
 }
 
-void cylinder_inliers(const PclCloud& c, bool normals, const std::vector<std::uint32_t>& pool,
+void cylinder_inliers(const View& c, bool normals, const std::vector<std::uint32_t>& pool,
                       const Eigen::Vector3d& p0, const Eigen::Vector3d& a, double r, double thr,
                       double cos_ang, std::vector<std::uint32_t>& out) {
   out.clear();
@@ -195,7 +202,7 @@ void merge_extent(const sdk::Primitive& old, sdk::Primitive& now) {
 // Refines a cylinder on its inliers: the axis is the direction the normals are orthogonal to
 // (smallest eigenvector of Σ n nᵀ), the axis point the least-squares intersection of the normal
 // lines, the radius the mean distance to the axis.
-bool refine_cylinder(const PclCloud& c, const std::vector<std::uint32_t>& inl, Eigen::Vector3d& p0,
+bool refine_cylinder(const View& c, const std::vector<std::uint32_t>& inl, Eigen::Vector3d& p0,
                      Eigen::Vector3d& a, double& r) {
   if (inl.size() < 10) return false;
   Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
@@ -239,9 +246,8 @@ bool refine_cylinder(const PclCloud& c, const std::vector<std::uint32_t>& inl, E
   return std::isfinite(r);
 }
 
-bool make_cylinder(const PclCloud& c, const std::vector<std::uint32_t>& inl,
-                   const Eigen::Vector3d& p0, const Eigen::Vector3d& a, double r,
-                   sdk::Primitive& p) {
+bool make_cylinder(const View& c, const std::vector<std::uint32_t>& inl, const Eigen::Vector3d& p0,
+                   const Eigen::Vector3d& a, double r, sdk::Primitive& p) {
   if (inl.empty()) return false;
   double hmin = 1e30, hmax = -1e30, rms2 = 0;
   for (auto i : inl) {
@@ -267,6 +273,15 @@ bool make_cylinder(const PclCloud& c, const std::vector<std::uint32_t>& inl,
   return true;
 }
 
+// RANSAC iterations that find an all-inlier minimal sample of size `s` with probability `p` when
+// a fraction `w` of the points are inliers: log(1 - p) / log(1 - w^s) (the standard bound).
+double ransac_bound(double w, int s, double p) {
+  const double ws = std::pow(std::clamp(w, 0.0, 1.0), s);
+  if (ws >= 1.0 - 1e-12) return 1.0;
+  if (ws <= 1e-12) return 1e30;
+  return std::log(1.0 - p) / std::log(1.0 - ws);
+}
+
 }  // namespace
 
 bool fit_plane(const std::vector<float>& xyz, const std::vector<std::uint32_t>& indices,
@@ -290,54 +305,112 @@ bool fit_plane(const std::vector<float>& xyz, const std::vector<std::uint32_t>& 
 }
 
 struct PrimitiveDetector::Impl {
-  PclCloud::Ptr cloud{new PclCloud};
-  PclCloud::Ptr sub{new PclCloud};
+  PclCloud::Ptr sub{new PclCloud};  // method "pcl" (and clouds without normals) only
   pcl::search::KdTree<PclPoint>::Ptr tree{new pcl::search::KdTree<PclPoint>};
-  std::vector<std::uint32_t> valid, region, pool, inl, inl2;
-  std::vector<int> sub_map;
+  std::vector<std::uint32_t> valid, region, pool, inl, inl2, rest;
+  // The subsample, structure of arrays (the scoring loops vectorise).
+  std::vector<float> sx, sy, sz, snx, sny, snz;
+  int iterations_run = 0;
 
-  // Copies at most `max_points` of `from` (evenly strided) into `sub`, remembering the mapping.
-  void subsample(const std::vector<std::uint32_t>& from, int max_points) {
-    sub->clear();
-    sub_map.clear();
+  int sub_size() const { return static_cast<int>(sx.size()); }
+
+  // Copies at most `max_points` of `from` (evenly strided) into the subsample; `pcl_copy`: into
+  // the PCL cloud `sub` as well (PCL's sample consensus).
+  void subsample(const View& c, const std::vector<std::uint32_t>& from, int max_points,
+                 bool pcl_copy) {
     const std::size_t n = from.size();
     const std::size_t m =
         std::min<std::size_t>(n, static_cast<std::size_t>(std::max(1, max_points)));
-    sub->reserve(m);
+    for (auto* v : {&sx, &sy, &sz, &snx, &sny, &snz}) v->resize(m);
     for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t i = (k * n) / m;
-      sub->push_back((*cloud)[from[i]]);
-      sub_map.push_back(static_cast<int>(from[i]));
+      const std::size_t i = from[(k * n) / m];
+      sx[k] = c.p[3 * i];
+      sy[k] = c.p[3 * i + 1];
+      sz[k] = c.p[3 * i + 2];
+      snx[k] = c.n ? c.n[3 * i] : 0.f;
+      sny[k] = c.n ? c.n[3 * i + 1] : 0.f;
+      snz[k] = c.n ? c.n[3 * i + 2] : 0.f;
     }
-    sub->width = static_cast<std::uint32_t>(sub->size());
+    sub->clear();
+    if (!pcl_copy) return;
+    sub->resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      PclPoint& q = (*sub)[k];
+      q.x = sx[k];
+      q.y = sy[k];
+      q.z = sz[k];
+      q.normal_x = snx[k];
+      q.normal_y = sny[k];
+      q.normal_z = snz[k];
+      q.curvature = 0.f;
+    }
+    sub->width = static_cast<std::uint32_t>(m);
     sub->height = 1;
   }
 
-  // Normal-aided RANSAC on `sub` (method "fast"): a plane hypothesis is one point and its normal,
-  // a cylinder hypothesis two points with normals; scoring uses dot products only.
-  bool fast_plane(double thr, double cos_ang, int iterations, std::mt19937& rng,
-                  Eigen::Vector3d& n_best, double& d_best, const Eigen::Vector3f* axis = nullptr,
-                  double cos_axis = 0.0) {
-    const int m = static_cast<int>(sub->size());
+  // Points of the subsample within `t` of the plane n·x + d = 0 with normals within acos(ca).
+  int count_plane(const Eigen::Vector3f& n, float d, float t, float ca) const {
+    const int m = sub_size();
+    const float nx = n.x(), ny = n.y(), nz = n.z();
+    const float *X = sx.data(), *Y = sy.data(), *Z = sz.data();
+    const float *NX = snx.data(), *NY = sny.data(), *NZ = snz.data();
+    int count = 0;
+    for (int j = 0; j < m; ++j) {
+      const float e = nx * X[j] + ny * Y[j] + nz * Z[j] + d;
+      const float cn = nx * NX[j] + ny * NY[j] + nz * NZ[j];
+      count += static_cast<int>((std::fabs(e) < t) & (std::fabs(cn) > ca));
+    }
+    return count;
+  }
+
+  // Points of the subsample within `t` of the cylinder (centre, unit axis a, radius r) whose
+  // normals are within acos(ca) of the radial direction; squared distances only (no sqrt).
+  int count_cylinder(const Eigen::Vector3f& centre, const Eigen::Vector3f& a, float r, float t,
+                     float ca) const {
+    const int m = sub_size();
+    const float lo = std::max(0.f, r - t), hi = r + t;
+    const float lo2 = lo * lo, hi2 = hi * hi, ca2 = ca * ca;
+    const float cx = centre.x(), cy = centre.y(), cz = centre.z();
+    const float ax = a.x(), ay = a.y(), az = a.z();
+    const float *X = sx.data(), *Y = sy.data(), *Z = sz.data();
+    const float *NX = snx.data(), *NY = sny.data(), *NZ = snz.data();
+    int count = 0;
+    for (int j = 0; j < m; ++j) {
+      const float dx = X[j] - cx, dy = Y[j] - cy, dz = Z[j] - cz;
+      const float h = dx * ax + dy * ay + dz * az;
+      const float rx = dx - h * ax, ry = dy - h * ay, rz = dz - h * az;
+      const float rho2 = rx * rx + ry * ry + rz * rz;
+      const float cn = NX[j] * rx + NY[j] * ry + NZ[j] * rz;
+      count += static_cast<int>((rho2 > lo2) & (rho2 < hi2) & (cn * cn > ca2 * rho2));
+    }
+    return count;
+  }
+
+  // Normal-aided RANSAC on the subsample (method "fast"): a plane hypothesis is one point and its
+  // normal, a cylinder hypothesis two points with normals; scoring uses dot products only. With
+  // `early_stop`, the loop ends once the standard bound for the best inlier fraction so far
+  // (sample size 1 for a plane, 2 for a cylinder) is reached.
+  bool fast_plane(double thr, double cos_ang, int iterations, bool early_stop, double probability,
+                  std::mt19937& rng, Eigen::Vector3d& n_best, double& d_best,
+                  const Eigen::Vector3f* axis = nullptr, double cos_axis = 0.0) {
+    const int m = sub_size();
     if (m < 10) return false;
     std::uniform_int_distribution<int> pick(0, m - 1);
     int best = 0;
+    double needed = 1e30;
     const float t = static_cast<float>(thr), ca = static_cast<float>(cos_ang);
-    for (int it = 0; it < iterations; ++it) {
-      const PclPoint& s = (*sub)[static_cast<std::size_t>(pick(rng))];
-      const Eigen::Vector3f n(s.normal_x, s.normal_y, s.normal_z);
+    for (int it = 0; it < iterations && it < needed; ++it) {
+      ++iterations_run;
+      const auto k = static_cast<std::size_t>(pick(rng));
+      const Eigen::Vector3f n(snx[k], sny[k], snz[k]);
       if (axis && std::fabs(n.dot(*axis)) < cos_axis) continue;
-      const float d = -n.dot(s.getVector3fMap());
-      int count = 0;
-      for (const PclPoint& q : *sub) {
-        const float e = n.x() * q.x + n.y() * q.y + n.z() * q.z + d;
-        const float cn = n.x() * q.normal_x + n.y() * q.normal_y + n.z() * q.normal_z;
-        count += (e < t && e > -t && (cn > ca || cn < -ca));
-      }
+      const float d = -(n.x() * sx[k] + n.y() * sy[k] + n.z() * sz[k]);
+      const int count = count_plane(n, d, t, ca);
       if (count > best) {
         best = count;
         n_best = n.cast<double>();
         d_best = d;
+        if (early_stop) needed = ransac_bound(static_cast<double>(best) / m, 1, probability);
       }
     }
     return best >= 3;
@@ -345,26 +418,30 @@ struct PrimitiveDetector::Impl {
 
   bool fast_cylinder(const DetectorOptions& o, double cos_ang, std::mt19937& rng,
                      Eigen::Vector3d& p_best, Eigen::Vector3d& a_best, double& r_best) {
-    const int m = static_cast<int>(sub->size());
+    const int m = sub_size();
     if (m < 10) return false;
     std::uniform_int_distribution<int> pick(0, m - 1);
     int best = 0;
+    double needed = 1e30;
     const float t = static_cast<float>(o.distance_threshold), ca = static_cast<float>(cos_ang);
     const float sr2 = static_cast<float>(o.sample_radius * o.sample_radius);
-    for (int it = 0; it < o.max_iterations; ++it) {
-      const PclPoint& s1 = (*sub)[static_cast<std::size_t>(pick(rng))];
+    for (int it = 0; it < o.max_iterations && it < needed; ++it) {
+      ++iterations_run;
+      const auto k1 = static_cast<std::size_t>(pick(rng));
+      const Eigen::Vector3f p1(sx[k1], sy[k1], sz[k1]);
       // The second sample near the first (same surface more likely), when sample_radius > 0.
-      const PclPoint* s2 = nullptr;
-      for (int tries = 0; tries < 8 && !s2; ++tries) {
-        const PclPoint& q = (*sub)[static_cast<std::size_t>(pick(rng))];
-        if (&q == &s1) continue;
-        if (sr2 > 0 && (q.getVector3fMap() - s1.getVector3fMap()).squaredNorm() > 4 * sr2) continue;
-        s2 = &q;
+      std::size_t k2 = k1;
+      for (int tries = 0; tries < 8 && k2 == k1; ++tries) {
+        const auto q = static_cast<std::size_t>(pick(rng));
+        if (q == k1) continue;
+        if (sr2 > 0 && (Eigen::Vector3f(sx[q], sy[q], sz[q]) - p1).squaredNorm() > 4 * sr2)
+          continue;
+        k2 = q;
       }
-      if (!s2) continue;
-      const Eigen::Vector3f p1 = s1.getVector3fMap(), p2 = s2->getVector3fMap();
-      const Eigen::Vector3f n1(s1.normal_x, s1.normal_y, s1.normal_z);
-      const Eigen::Vector3f n2(s2->normal_x, s2->normal_y, s2->normal_z);
+      if (k2 == k1) continue;
+      const Eigen::Vector3f p2(sx[k2], sy[k2], sz[k2]);
+      const Eigen::Vector3f n1(snx[k1], sny[k1], snz[k1]);
+      const Eigen::Vector3f n2(snx[k2], sny[k2], snz[k2]);
       Eigen::Vector3f a = n1.cross(n2);
       if (a.norm() < 0.05f) continue;  // normals nearly parallel: no axis
       a.normalize();
@@ -378,20 +455,13 @@ struct PrimitiveDetector::Impl {
       const Eigen::Vector3f r1v = (p1 - centre) - (p1 - centre).dot(a) * a;
       const float r = r1v.norm();
       if (r < o.radius_min || r > o.radius_max) continue;
-      int count = 0;
-      for (const PclPoint& q : *sub) {
-        const Eigen::Vector3f d = q.getVector3fMap() - centre;
-        const Eigen::Vector3f radial = d - d.dot(a) * a;
-        const float rho = radial.norm();
-        const float cn =
-            q.normal_x * radial.x() + q.normal_y * radial.y() + q.normal_z * radial.z();
-        count += (std::fabs(rho - r) < t && std::fabs(cn) > ca * rho);
-      }
+      const int count = count_cylinder(centre, a, r, t, ca);
       if (count > best) {
         best = count;
         p_best = centre.cast<double>();
         a_best = a.cast<double>();
         r_best = r;
+        if (o.early_stop) needed = ransac_bound(static_cast<double>(best) / m, 2, o.probability);
       }
     }
     return best >= 3;
@@ -452,6 +522,18 @@ PrimitiveDetector::PrimitiveDetector(DetectorOptions options)
     : options_(std::move(options)), impl_(std::make_unique<Impl>()) {}
 PrimitiveDetector::~PrimitiveDetector() = default;
 
+void PrimitiveDetector::set_model(const sdk::ObjectModel* model) {
+  if (!model) {
+    model_planes_ = model_cylinders_ = -1;
+    return;
+  }
+  model_planes_ = model_cylinders_ = 0;
+  for (const auto& p : model->primitives) {
+    model_planes_ += p.kind == sdk::PrimitiveKind::Plane;
+    model_cylinders_ += p.kind == sdk::PrimitiveKind::Cylinder;
+  }
+}
+
 sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
                                             const std::array<double, 3>* centre, int frame) {
   const auto t0 = Clock::now();
@@ -459,28 +541,28 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
   const DetectorOptions& o = options_;
   Impl& im = *impl_;
   stats_ = DetectorStats{};
+  im.iterations_run = 0;
   sdk::PrimitiveSet out;
   out.frame_id = cloud.frame_id;
   out.stamp = cloud.stamp;
 
   const bool normals = cloud.has_normals();
-  sdk::to_pcl(cloud, *im.cloud);
-  for (auto& p : *im.cloud)
-    p.curvature = 0.f;  // to_pcl keeps the sensor index there; PCL's
-                        // normal models read it as curvature
-  const PclCloud& c = *im.cloud;
+  const View c{cloud.xyz.data(), normals ? cloud.normal.data() : nullptr};
+  const std::size_t npts = cloud.size();
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
   if (!cloud.viewpoints.empty()) {
     for (const auto& vp : cloud.viewpoints) viewpoint += Eigen::Vector3d(vp[0], vp[1], vp[2]);
     viewpoint /= static_cast<double>(cloud.viewpoints.size());
   }
   im.valid.clear();
-  for (std::uint32_t i = 0; i < c.size(); ++i) {
-    const PclPoint& p = c[i];
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
-    if (normals &&
-        !(std::isfinite(p.normal_x) && std::isfinite(p.normal_y) && std::isfinite(p.normal_z)))
-      continue;
+  im.valid.reserve(npts);
+  for (std::uint32_t i = 0; i < npts; ++i) {
+    const float* p = c.p + 3 * static_cast<std::size_t>(i);
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+    if (normals) {
+      const float* n = c.n + 3 * static_cast<std::size_t>(i);
+      if (!(std::isfinite(n[0]) && std::isfinite(n[1]) && std::isfinite(n[2]))) continue;
+    }
     im.valid.push_back(i);
   }
   const double cos_ang = std::cos(o.max_normal_angle);
@@ -489,6 +571,7 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     up.normalize();
   else
     up.setZero();
+  const bool fast = o.method == "fast" && normals;
 
   // 1. The support plane: detected on the first frame, refreshed every support_refresh frames.
   // A cached support above the predicted object centre was an object face: forget it.
@@ -505,7 +588,7 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     support_attempt_ = frame;
     const auto ts = Clock::now();
     stats_.support_refreshed = true;
-    im.subsample(im.valid, o.support_max_points);
+    im.subsample(c, im.valid, o.support_max_points, !fast);
     Eigen::VectorXf coef;
     const Eigen::Vector3f axis = up.cast<float>();
     const bool have_up = up.squaredNorm() > 0;
@@ -516,10 +599,11 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     Eigen::Vector3d n;
     double d = 0;
     bool ok = false;
-    if (o.method == "fast" && normals) {
+    if (fast) {
       std::mt19937 rng(0x5u + static_cast<std::uint32_t>(frame));
-      ok = im.fast_plane(o.support_distance_threshold, cos_ang, o.support_iterations, rng, n, d,
-                         have_up ? &axis : nullptr, std::cos(o.support_max_tilt));
+      ok = im.fast_plane(o.support_distance_threshold, cos_ang, o.support_iterations, o.early_stop,
+                         o.probability, rng, n, d, have_up ? &axis : nullptr,
+                         std::cos(o.support_max_tilt));
     } else if (im.ransac(model, normals, o, o.support_distance_threshold, o.support_iterations,
                          have_up ? &axis : nullptr, o.support_max_tilt, coef) &&
                coef.size() >= 4 && coef.head<3>().norm() > 1e-9) {
@@ -561,22 +645,35 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
   }
 
   // 2. The region around the predicted position, without the support's points (and below it).
+  // Only the primitive kinds the tracked model has are searched for, at most as many as it has
+  // (a box has no cylinder, a ball neither planes nor cylinders): set_model().
+  const int plane_cap = model_planes_ < 0 ? o.max_primitives : model_planes_;
+  const int cyl_cap = model_cylinders_ < 0 ? o.max_primitives : model_cylinders_;
+  bool try_planes = o.planes && plane_cap > 0, try_cyl = o.cylinders && normals && cyl_cap > 0;
   im.region.clear();
-  Eigen::Vector3d cen = Eigen::Vector3d::Zero();
-  const bool limit = centre && o.region_radius > 0;
-  if (centre) cen = Eigen::Vector3d((*centre)[0], (*centre)[1], (*centre)[2]);
-  Eigen::Vector3d sn = Eigen::Vector3d::Zero();
-  double sd = 0;
-  if (support_) {
-    sn = Eigen::Vector3d(support_->direction[0], support_->direction[1], support_->direction[2]);
-    sd = -sn.dot(Eigen::Vector3d(support_->point[0], support_->point[1], support_->point[2]));
-  }
-  const double r2 = o.region_radius * o.region_radius;
-  for (auto i : im.valid) {
-    const Eigen::Vector3d p = pt(c, i);
-    if (limit && (p - cen).squaredNorm() > r2) continue;
-    if (support_ && sn.dot(p) + sd < o.support_distance_threshold) continue;
-    im.region.push_back(i);
+  if (o.max_primitives > 0 && (try_planes || try_cyl)) {
+    Eigen::Vector3d cen = Eigen::Vector3d::Zero();
+    const bool limit = centre && o.region_radius > 0;
+    if (centre) cen = Eigen::Vector3d((*centre)[0], (*centre)[1], (*centre)[2]);
+    Eigen::Vector3f sn = Eigen::Vector3f::Zero();
+    float sd = 0;
+    if (support_) {
+      const Eigen::Vector3d n(support_->direction[0], support_->direction[1],
+                              support_->direction[2]);
+      sn = n.cast<float>();
+      sd = static_cast<float>(
+          -n.dot(Eigen::Vector3d(support_->point[0], support_->point[1], support_->point[2])));
+    }
+    const Eigen::Vector3f cf = cen.cast<float>();
+    const float r2 = static_cast<float>(o.region_radius * o.region_radius);
+    const float sthr = static_cast<float>(o.support_distance_threshold);
+    im.region.reserve(im.valid.size());
+    for (auto i : im.valid) {
+      const Eigen::Map<const Eigen::Vector3f> p(c.p + 3 * static_cast<std::size_t>(i));
+      if (limit && (p - cf).squaredNorm() > r2) continue;
+      if (support_ && sn.dot(p) + sd < sthr) continue;
+      im.region.push_back(i);
+    }
   }
   stats_.region_points = static_cast<int>(im.region.size());
 
@@ -586,13 +683,11 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
   // a cylinder must explain cylinder_preference times the plane's points (rounded box edges).
   im.pool = im.region;
   int planes = 0, cylinders = 0;
-  bool try_planes = o.planes, try_cyl = o.cylinders && normals;
-  const bool fast = o.method == "fast" && normals;
   for (int k = 0; k < o.max_primitives && static_cast<int>(im.pool.size()) >= o.min_inliers &&
                   (try_planes || try_cyl);
        ++k) {
-    im.subsample(im.pool, o.max_points);
-    stats_.sample_points = std::max(stats_.sample_points, static_cast<int>(im.sub->size()));
+    im.subsample(c, im.pool, o.max_points, !fast);
+    stats_.sample_points = std::max(stats_.sample_points, im.sub_size());
     std::mt19937 rng(
         static_cast<std::uint32_t>(0x9E3779B9u * static_cast<std::uint32_t>(frame + 1) +
                                    7919u * static_cast<std::uint32_t>(k)));
@@ -604,7 +699,8 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
       double d = 0;
       bool ok = false;
       if (fast) {
-        ok = im.fast_plane(o.distance_threshold, cos_ang, o.max_iterations, rng, n, d);
+        ok = im.fast_plane(o.distance_threshold, cos_ang, o.max_iterations, o.early_stop,
+                           o.probability, rng, n, d);
       } else {
         Eigen::VectorXf coef;
         ok = im.ransac(normals ? pcl::SACMODEL_NORMAL_PLANE : pcl::SACMODEL_PLANE, normals, o,
@@ -618,11 +714,17 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
       }
       if (ok) {
         plane_inliers(c, normals, im.pool, n, d, o.distance_threshold, cos_ang, im.inl);
-        Eigen::Vector3d n2, cc;
-        if (pca_plane(c, im.inl, n2, cc)) {
+        // Least-squares refits on the inliers while they grow (a hypothesis from one noisy
+        // normal is tilted; its refit explains the whole face).
+        for (int r = 0; r < std::max(1, o.refine_iterations); ++r) {
+          Eigen::Vector3d n2, cc;
+          if (!pca_plane(c, im.inl, n2, cc)) break;
           plane_inliers(c, normals, im.pool, n2, -n2.dot(cc), o.distance_threshold, cos_ang,
                         im.inl2);
-          if (im.inl2.size() >= im.inl.size()) std::swap(im.inl, im.inl2);
+          if (im.inl2.size() < im.inl.size()) break;
+          const bool grew = im.inl2.size() > im.inl.size();
+          std::swap(im.inl, im.inl2);
+          if (!grew) break;
         }
         have_plane = static_cast<int>(im.inl.size()) >= o.min_inliers &&
                      make_plane(c, normals, im.inl, Eigen::Vector3d::Zero(), viewpoint, best_plane);
@@ -679,18 +781,21 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
       found = true;
     }
     if (!found) break;
+    if (planes >= plane_cap) try_planes = false;
+    if (cylinders >= cyl_cap) try_cyl = false;
     // Remove the inliers from the pool.
     const auto& used = out.items.back().inlier_indices;
-    std::vector<std::uint32_t> rest;
-    rest.reserve(im.pool.size());
+    im.rest.clear();
+    im.rest.reserve(im.pool.size());
     std::size_t j = 0;  // both sorted ascending
     for (auto i : im.pool) {
       while (j < used.size() && used[j] < i) ++j;
       if (j < used.size() && used[j] == i) continue;
-      rest.push_back(i);
+      im.rest.push_back(i);
     }
-    im.pool.swap(rest);
+    im.pool.swap(im.rest);
   }
+  stats_.iterations = im.iterations_run;
   stats_.ms_total = ms_since(t0);
   stats_.cpu_ms_total = thread_cpu_ms() - cpu0;
   return out;

@@ -34,6 +34,9 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.max_normal_angle = p.get_double("max_normal_angle_deg") * kDeg;
     o.max_iterations = static_cast<int>(p.get_int("max_iterations"));
     o.probability = p.get_double("probability");
+    o.early_stop = p.get_bool("early_stop");
+    o.refine_iterations = static_cast<int>(p.get_int("refine_iterations"));
+    use_model_ = p.get_bool("use_model");
     o.max_primitives = static_cast<int>(p.get_int("max_primitives"));
     o.min_inliers = static_cast<int>(p.get_int("min_inliers"));
     o.max_points = static_cast<int>(p.get_int("max_points"));
@@ -63,6 +66,7 @@ class DetectorNode final : public tpsc::sdk::Node {
   bool process(FrameIO& io) override {
     auto cloud = io.input<tpsc::sdk::PointCloud>("cloud");
     auto est = io.input<tpsc::sdk::Estimate>("estimate");
+    if (use_model_) detector_->set_model(io.input<tpsc::sdk::ObjectModel>("model").get());
     tpsc::sdk::PrimitiveSet out;
     out.stamp = io.stamp;
     if (cloud) {
@@ -91,6 +95,7 @@ class DetectorNode final : public tpsc::sdk::Node {
         steady_ms_sum_ += s.ms_total;
       }
       region_sum_ += s.region_points;
+      iter_sum_ += s.iterations;
       prim_sum_ += static_cast<double>(out.items.size());
     }
     io.output<tpsc::sdk::PrimitiveSet>("primitives", std::move(out));
@@ -107,6 +112,7 @@ class DetectorNode final : public tpsc::sdk::Node {
     if (steady_frames_ > 0)
       r.set("detect_ms_mean_cached_support", steady_ms_sum_ / static_cast<double>(steady_frames_));
     r.set("region_points_mean", region_sum_ / n);
+    r.set("ransac_iterations_mean", iter_sum_ / n);
     r.set("primitives_mean", prim_sum_ / n);
     r.set("support", detector_->support() ? "found" : "none");
   }
@@ -136,6 +142,13 @@ class DetectorNode final : public tpsc::sdk::Node {
             .range(0.1, 90.0),
         ParamSpec::integer("max_iterations", 60, "RANSAC iterations per model").range(1, 100000),
         ParamSpec::real("probability", 0.99, "RANSAC success probability").range(0.5, 0.99999),
+        ParamSpec::boolean("early_stop", true,
+                           "fast: stop RANSAC at the standard bound log(1-p)/log(1-w^s)"),
+        ParamSpec::integer("refine_iterations", 3, "least-squares plane refits while inliers grow")
+            .range(1, 100),
+        ParamSpec::boolean("use_model", true,
+                           "with the model input: search only the primitive kinds it has, at "
+                           "most as many as it has"),
         ParamSpec::integer("max_primitives", 6, "object primitives per frame").range(0, 64),
         ParamSpec::integer("min_inliers", 60, "minimum inliers of a primitive").range(3, 1000000),
         ParamSpec::integer("max_points", 500, "RANSAC subsample of the region").range(10, 10000000),
@@ -176,7 +189,9 @@ class DetectorNode final : public tpsc::sdk::Node {
     };
     i.inputs = {port<tpsc::sdk::PointCloud>("cloud", "world-frame cloud with normals"),
                 port<tpsc::sdk::Estimate>(
-                    "estimate", "previous frame's estimate (delay: 1): the region's centre", true)};
+                    "estimate", "previous frame's estimate (delay: 1): the region's centre", true),
+                port<tpsc::sdk::ObjectModel>(
+                    "model", "the tracked object: limits the primitive kinds searched for", true)};
     i.outputs = {
         port<tpsc::sdk::PrimitiveSet>("primitives", "support first, then planes, cylinders")};
     i.factory = tpsc::sdk::make_component<DetectorNode>;
@@ -185,11 +200,12 @@ class DetectorNode final : public tpsc::sdk::Node {
 
  private:
   std::unique_ptr<tpsc::primitives::PrimitiveDetector> detector_;
-  bool keep_indices_ = false, warned_normals_ = false;
+  bool keep_indices_ = false, warned_normals_ = false, use_model_ = true;
   std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ = [](tpsc::sdk::LogLevel,
                                                                          const std::string&) {};
   std::uint64_t frames_ = 0, steady_frames_ = 0;
-  double ms_sum_ = 0, cpu_sum_ = 0, ms_max_ = 0, steady_ms_sum_ = 0, region_sum_ = 0, prim_sum_ = 0;
+  double ms_sum_ = 0, cpu_sum_ = 0, ms_max_ = 0, steady_ms_sum_ = 0, region_sum_ = 0, prim_sum_ = 0,
+         iter_sum_ = 0;
 };
 
 }  // namespace

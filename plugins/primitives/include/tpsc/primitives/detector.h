@@ -29,10 +29,14 @@ struct DetectorOptions {
   double max_normal_angle = 0.35;       // inlier normals within this of the model's [rad] (20°)
   int max_iterations = 60;              // RANSAC iterations per attempt
   double probability = 0.99;            // RANSAC success probability (early termination)
-  int max_primitives = 6;               // per frame, excluding the support
-  int min_inliers = 60;                 // of the (full-resolution) region
-  int max_points = 500;                 // RANSAC runs on at most this many points of the region
-  double sample_radius = 0.04;          // minimal samples drawn within this radius (0 = anywhere)
+  // Method "fast": stop a RANSAC run once the standard bound log(1-p)/log(1-w^s) for the best
+  // inlier fraction w so far is reached (s = 1 for a plane, 2 for a cylinder; p = probability).
+  bool early_stop = true;
+  int refine_iterations = 3;    // least-squares refits of a plane while its inliers grow
+  int max_primitives = 6;       // per frame, excluding the support
+  int min_inliers = 60;         // of the (full-resolution) region
+  int max_points = 500;         // RANSAC runs on at most this many points of the region
+  double sample_radius = 0.04;  // minimal samples drawn within this radius (0 = anywhere)
   double radius_min = 0.01, radius_max = 0.12;  // cylinder radius limits [m]
   double cylinder_preference = 1.5;  // a cylinder wins over the round's plane by this factor
   // The support plane.
@@ -55,7 +59,8 @@ struct DetectorStats {
   double ms_support = 0.0;
   int region_points = 0;
   int sample_points = 0;
-  int attempts = 0;  // RANSAC runs this frame
+  int attempts = 0;    // RANSAC runs this frame
+  int iterations = 0;  // RANSAC hypotheses scored this frame (method "fast")
   bool support_refreshed = false;
 };
 
@@ -73,6 +78,11 @@ class PrimitiveDetector {
   sdk::PrimitiveSet detect(const sdk::PointCloud& cloud, const std::array<double, 3>* centre,
                            int frame);
 
+  // The tracked object's model (null: unknown). Only the primitive kinds it has are searched for
+  // in the region, at most as many of each as it has (a box: no cylinder; a ball: neither planes
+  // nor cylinders, only the support). The model is not kept, only its counts.
+  void set_model(const sdk::ObjectModel* model);
+
   const std::optional<sdk::Primitive>& support() const { return support_; }
   void reset_support() { support_.reset(); }
   const DetectorStats& stats() const { return stats_; }
@@ -85,6 +95,7 @@ class PrimitiveDetector {
   std::optional<sdk::Primitive> support_;
   int support_frame_ = -1;
   int support_attempt_ = -1;
+  int model_planes_ = -1, model_cylinders_ = -1;  // -1: no model, no limit
   DetectorStats stats_;
 };
 
