@@ -47,6 +47,7 @@ connections:
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}
   - {from: filter.estimate, to: detector.estimate, delay: 1}
+  - {from: source.model, to: detector.model}
   - {from: detector.primitives, to: solver.primitives}
   - {from: source.model, to: solver.model}
   - {from: filter.estimate, to: solver.estimate, delay: 1}
