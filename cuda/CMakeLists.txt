@@ -5,6 +5,7 @@
 add_library(tpsc_cuda_kernels STATIC
   src/runtime.cpp
   src/grid.cu
+  src/field.cu
   src/likelihood.cu
   src/filter.cu)
 target_include_directories(tpsc_cuda_kernels

@@ -39,13 +39,10 @@ log "plugin tests"
 timeout 60 "$BIN/tpsc_cuda_plugin_tests" --gtest_color=no 2>&1 | tee "$OUT/plugin_tests.log" | grep -E "^\[ *(OK|FAILED|SKIPPED|PASSED) " | tee -a "$OUT/summary.txt"
 
 log "benchmark (GPU vs CPU, 300k-point frame, 1000 model points)"
-timeout 150 "$BIN/tpsc_cuda_bench" 500,10000,100000 300000 20 2>&1 | tee "$OUT/bench.log" | tee -a "$OUT/summary.txt"
+timeout 150 "$BIN/tpsc_cuda_bench" --scene roi --structure field,exact --particles 500,10000,100000 \
+    --cpu-max-particles 10000 2>&1 | tee "$OUT/bench.log" | tee -a "$OUT/summary.txt"
 
 if [ -x "$APP/tpsc" ]; then
-  log "tpsc bench-cuda + GPU pipeline"
-  timeout 90 "$APP/tpsc" bench-cuda --particles 500,10000 --cpu-max-particles 10000 \
-      --frames 10 --pipeline "$ROOT/pipelines/tpsc_cuda.yaml" --pipeline-frames 100 \
-      2>&1 | tee "$OUT/bench_cuda_cli.log" | tail -30 | tee -a "$OUT/summary.txt"
   # The same full-TPSC pipeline on the CPU (filter and likelihood swapped back): trajectories.
   sed -e 's/tpsc.cuda.particle_filter/tpsc.particle_filter/' -e 's/tpsc.cuda.likelihood/tpsc.likelihood/' \
       "$ROOT/pipelines/tpsc_cuda.yaml" > /tmp/tpsc_cpu.yaml

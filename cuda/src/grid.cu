@@ -65,6 +65,24 @@ inline int blocks_for(std::size_t n, int threads) {
 
 }  // namespace
 
+RawCloud upload_cloud(SceneGrid::Impl& m, const sdk::PointCloud& cloud, cudaStream_t s) {
+  // One upload: xyz | normal | rgb packed into pinned memory.
+  const std::size_t n = cloud.size();
+  const std::size_t bx = 3 * n * sizeof(float), bn = m.normals ? bx : 0, bc = m.colors ? 3 * n : 0;
+  m.host_stage.reserve(bx + bn + bc);
+  char* h = m.host_stage.as<char>();
+  std::memcpy(h, cloud.xyz.data(), bx);
+  if (bn) std::memcpy(h + bx, cloud.normal.data(), bn);
+  if (bc) std::memcpy(h + bx + bn, cloud.rgb.data(), bc);
+  m.raw.reserve(bx + bn + bc);
+  TPSC_CUDA_CHECK(cudaMemcpyAsync(m.raw.data(), h, bx + bn + bc, cudaMemcpyHostToDevice, s));
+  RawCloud r;
+  r.xyz = m.raw.as<float>();
+  r.normal = bn ? reinterpret_cast<const float*>(m.raw.as<char>() + bx) : nullptr;
+  r.rgb = bc ? reinterpret_cast<const unsigned char*>(m.raw.as<char>() + bx + bn) : nullptr;
+  return r;
+}
+
 GridView SceneGrid::Impl::view() const {
   GridView v;
   v.pos = pos.as<float4>();
@@ -87,7 +105,7 @@ std::size_t SceneGrid::device_bytes() const {
   const Impl& m = *impl_;
   return m.raw.capacity() + m.keys.capacity() + m.keys_sorted.capacity() + m.vals.capacity() +
          m.vals_sorted.capacity() + m.begin.capacity() + m.count.capacity() + m.pos.capacity() +
-         m.nrm.capacity() + m.temp.capacity();
+         m.nrm.capacity() + m.temp.capacity() + m.fkeys.capacity() + m.frec.capacity();
 }
 
 void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, int sat_bins,
@@ -102,6 +120,7 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
   const std::size_t n = cloud.size();
   if (n > 0x7FFFFFFFu) throw std::invalid_argument("SceneGrid: cloud too large");
   m.n_in = n;
+  m.field = false;
   m.cell = cell;
   m.normals = cloud.has_normals();
   m.colors = cloud.has_colors();
@@ -117,19 +136,10 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
     TPSC_CUDA_CHECK(cudaMemsetAsync(m.begin.data(), 0, (table + 1) * sizeof(unsigned), s));
     return;
   }
-  // One upload: xyz | normal | rgb packed into pinned memory.
-  const std::size_t bx = 3 * n * sizeof(float), bn = m.normals ? bx : 0, bc = m.colors ? 3 * n : 0;
-  m.host_stage.reserve(bx + bn + bc);
-  char* h = m.host_stage.as<char>();
-  std::memcpy(h, cloud.xyz.data(), bx);
-  if (bn) std::memcpy(h + bx, cloud.normal.data(), bn);
-  if (bc) std::memcpy(h + bx + bn, cloud.rgb.data(), bc);
-  m.raw.reserve(bx + bn + bc);
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(m.raw.data(), h, bx + bn + bc, cudaMemcpyHostToDevice, s));
-  const float* d_xyz = m.raw.as<float>();
-  const float* d_nrm = bn ? reinterpret_cast<const float*>(m.raw.as<char>() + bx) : nullptr;
-  const unsigned char* d_rgb =
-      bc ? reinterpret_cast<const unsigned char*>(m.raw.as<char>() + bx + bn) : nullptr;
+  const RawCloud raw = upload_cloud(m, cloud, s);
+  const float* d_xyz = raw.xyz;
+  const float* d_nrm = raw.normal;
+  const unsigned char* d_rgb = raw.rgb;
 
   m.keys.reserve(n * sizeof(unsigned));
   m.keys_sorted.reserve(n * sizeof(unsigned));

@@ -42,6 +42,17 @@ struct GridView {
 constexpr unsigned kHashY = 73856093u;
 constexpr unsigned kHashZ = 19349663u;
 
+// What the kernels see of the field structure (SceneGrid::build_field). Cell c's record is
+// rec[2c] (x y z, w = colour bin bits) and rec[2c + 1] (normal, 0 when absent); cell `ncells` is
+// the sentinel (far away: d2 > r^2), read for queries outside the field and for empty cells too.
+struct FieldView {
+  const float4* rec = nullptr;
+  float ox = 0, oy = 0, oz = 0, ih = 1;
+  float ulim = 0, vlim = 0, wlim = 0;  // the CPU's (float(n) - 0.5f) + 0.5f per axis
+  int nx = 0, ny = 0, nz = 0;
+  int ncells = 0;
+};
+
 struct SceneGrid::Impl {
   PinnedBuffer host_stage;
   DeviceBuffer raw;  // xyz (3n floats) | normal (3n floats) | rgb (3n bytes)
@@ -53,7 +64,20 @@ struct SceneGrid::Impl {
   bool normals = false, colors = false;
   std::vector<float> viewpoints;  // 3 per viewpoint
   GridView view() const;
+  // Field structure (build_field).
+  bool field = false;
+  DeviceBuffer fkeys, frec;
+  FieldView fview;
 };
+
+// The frame's one host->device copy (pinned staging buffer, one cudaMemcpyAsync) and where its
+// parts landed on the device (normal / rgb null when the cloud has none).
+struct RawCloud {
+  const float* xyz = nullptr;
+  const float* normal = nullptr;
+  const unsigned char* rgb = nullptr;
+};
+RawCloud upload_cloud(SceneGrid::Impl& m, const sdk::PointCloud& cloud, cudaStream_t s);
 
 struct DeviceModel::Impl {
   DeviceBuffer pos, nrm;  // float4 each: x y z bin / nx ny nz 0

@@ -4,6 +4,7 @@
 // queue so that all 32 lanes search the grid together. Compiled with -fmad=false: every float
 // operation rounds as in the CPU model, so D agrees to the rounding of the final sums.
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "grid_query.cuh"
@@ -22,6 +23,7 @@ constexpr int kMaxBins = 256;
 
 struct LikeArgs {
   GridView g;
+  FieldView f;
   const float4* mpos;
   const float4* mnrm;
   int m;
@@ -215,6 +217,133 @@ __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
   if (lane == 0 && a.evals && my_evals) atomicAdd(a.evals, my_evals);
 }
 
+// Structure `field`: one cell lookup and one 32-byte record per visible model point, the exact
+// d2 and normal term to that candidate (the CPU's Likelihood::particle_field, expression for
+// expression). No queue: a lookup costs about what the compaction would, so each lane simply
+// takes its own model points. Same block layout and particle split as k_likelihood.
+template <bool kColor, int kMinBlocks>
+__global__ void __launch_bounds__(kThreads, kMinBlocks) k_likelihood_field(const LikeArgs a) {
+  extern __shared__ float4 smem[];
+  const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5;
+  const int G = a.group, ppb = kWarps / a.group;
+  const int slot = warp / G, sub = warp % G;
+  const int ms = a.model_smem ? a.m : 0;
+  float4* s_pos = smem;
+  float4* s_nrm = smem + ms;
+  double* s_sum = reinterpret_cast<double*>(smem + 2 * ms);
+  int* s_vis = reinterpret_cast<int*>(s_sum + kWarps);
+  int* s_match = s_vis + kWarps;
+  unsigned* hist = reinterpret_cast<unsigned*>(s_match + kWarps) + slot * 2 * a.nbins;
+  for (int i = threadIdx.x; i < ms; i += blockDim.x) {
+    s_pos[i] = a.mpos[i];
+    s_nrm[i] = a.mnrm[i];
+  }
+  const float4* mp = a.model_smem ? s_pos : a.mpos;
+  const float4* mn = a.model_smem ? s_nrm : a.mnrm;
+  const FieldView& f = a.f;
+  unsigned long long my_evals = 0;
+
+  for (int pbase = blockIdx.x * ppb; pbase < a.n; pbase += gridDim.x * ppb) {  // block-uniform
+    const int p = pbase + slot;
+    const bool valid = p < a.n;  // warp-uniform
+    __syncthreads();
+    if (kColor)
+      for (int b = sub * 32 + lane; b < 2 * a.nbins; b += G * 32) hist[b] = 0u;
+    __syncthreads();
+    double sum = 0.0;
+    int visible = 0, matched = 0;
+    if (valid) {
+      float q[4] = {a.q[4 * p], a.q[4 * p + 1], a.q[4 * p + 2], a.q[4 * p + 3]};
+      sdk::geom::quat_normalize(q);
+      float R[9];
+      sdk::geom::quat_to_matrix(q, R);
+      const float tx = a.t[3 * p], ty = a.t[3 * p + 1], tz = a.t[3 * p + 2];
+#pragma unroll 2
+      for (int j = sub * 32 + lane; j < a.m; j += G * 32) {
+        const float4 P = mp[j], N = mn[j];
+        const float nx = R[0] * N.x + R[1] * N.y + R[2] * N.z;
+        const float ny = R[3] * N.x + R[4] * N.y + R[5] * N.z;
+        const float nz = R[6] * N.x + R[7] * N.y + R[8] * N.z;
+        const float px = R[0] * P.x + R[1] * P.y + R[2] * P.z + tx;
+        const float py = R[3] * P.x + R[4] * P.y + R[5] * P.z + ty;
+        const float pz = R[6] * P.x + R[7] * P.y + R[8] * P.z + tz;
+        bool vis = !a.model_normals;
+        for (int v = 0; v < a.nvp; ++v)
+          vis |= nx * (a.vp[v][0] - px) + ny * (a.vp[v][1] - py) + nz * (a.vp[v][2] - pz) > 0.0f;
+        if (!vis) continue;
+        ++visible;
+        const float u = (px - f.ox) * f.ih, vv = (py - f.oy) * f.ih, w = (pz - f.oz) * f.ih;
+        const bool inside =
+            (u >= 0.0f) & (vv >= 0.0f) & (w >= 0.0f) & (u < f.ulim) & (vv < f.vlim) & (w < f.wlim);
+        const int c = inside ? (static_cast<int>(w) * f.ny + static_cast<int>(vv)) * f.nx +
+                                   static_cast<int>(u)
+                             : f.ncells;
+        const float4 A = __ldg(&f.rec[2 * c]), B = __ldg(&f.rec[2 * c + 1]);
+        const float dx = A.x - px, dy = A.y - py, dz = A.z - pz;
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        const float dot = nx * B.x + ny * B.y + nz * B.z;
+        float e = sqrtf(d2) * a.inv_r + a.half_beta * (1.0f - dot);
+        const bool hit = d2 <= a.r2;
+        e = (hit && e < 1.0f) ? e : 1.0f;
+        sum += e;
+        if (kColor && hit) {
+          ++matched;
+          atomicAdd(&hist[__float_as_int(P.w)], 1u);
+          atomicAdd(&hist[a.nbins + __float_as_int(A.w)], 1u);
+        }
+      }
+      sum = warp_sum(sum);
+      visible = warp_sum(visible);
+      if (kColor) matched = warp_sum(matched);
+    }
+    if (lane == 0) {
+      s_sum[warp] = sum;
+      s_vis[warp] = visible;
+      s_match[warp] = matched;
+    }
+    __syncthreads();
+    if (valid && sub == 0) {
+      double S = 0.0;
+      int V = 0, Mt = 0;
+      for (int w = warp; w < warp + G; ++w) {  // fixed order
+        S += s_sum[w];
+        V += s_vis[w];
+        Mt += s_match[w];
+      }
+      const double dp = V > 0 ? S / V : 1.0;
+      double dc = 1.0;
+      if (kColor) {
+        double bc = 0.0;
+        for (int b = lane; b < a.nbins; b += 32) {
+          const unsigned hm = hist[b], hs = hist[a.nbins + b];
+          if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
+        }
+        bc = warp_sum(bc);
+        if (Mt > 0) {
+          bc /= Mt;
+          dc = sqrt(fmax(0.0, 1.0 - bc));
+        }
+      }
+      const double df = a.variant == 0   ? dp
+                        : a.variant == 1 ? dc
+                                         : (1.0 - a.alpha) * dp + a.alpha * dc;
+      if (lane == 0) {
+        const float D = static_cast<float>(df);
+        a.dist[p] = D;
+        a.ll[p] = -(D * D) * a.inv_sigma;
+        my_evals += static_cast<unsigned long long>(V);
+      }
+    }
+  }
+  if (lane == 0 && a.evals && my_evals) atomicAdd(a.evals, my_evals);
+}
+
+std::size_t smem_bytes_field(int ms, bool color, int nbins) {
+  return 2 * static_cast<std::size_t>(ms) * sizeof(float4) +
+         static_cast<std::size_t>(kWarps) * (sizeof(double) + 2 * sizeof(int)) +
+         (color ? static_cast<std::size_t>(kWarps) * 2 * nbins * sizeof(unsigned) : 0);
+}
+
 std::size_t smem_bytes(int ms, bool color, int nbins) {
   return 2 * static_cast<std::size_t>(ms) * sizeof(float4) +
          static_cast<std::size_t>(kWarps) * kQueue * 7 * sizeof(float) +
@@ -243,6 +372,8 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   if (n > 0x7FFFFFFFu) throw std::invalid_argument("CUDA likelihood: too many particles");
   LikeArgs a{};
   a.g = s.view();
+  a.f = s.fview;
+  const bool field = s.field;
   a.mpos = m.pos.as<float4>();
   a.mnrm = m.nrm.as<float4>();
   a.m = static_cast<int>(m.n);
@@ -270,20 +401,19 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.evals = d_evals;
   // Model in shared memory when it fits (up to ~5000 points), else read through L1.
   constexpr std::size_t kSmemLimit = 200 * 1024;
-  a.model_smem = smem_bytes(a.m, p.color, a.nbins) <= kSmemLimit ? 1 : 0;
-  const std::size_t bytes = smem_bytes(a.model_smem ? a.m : 0, p.color, a.nbins);
-  static bool attr_set[2] = {false, false};
-  const int ci = p.color ? 1 : 0;
-  if (!attr_set[ci]) {
-    if (p.color)
-      TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<true>,
-                                           cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                           static_cast<int>(kSmemLimit)));
-    else
-      TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<false>,
-                                           cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                           static_cast<int>(kSmemLimit)));
-    attr_set[ci] = true;
+  auto smem = field ? smem_bytes_field : smem_bytes;
+  a.model_smem = smem(a.m, p.color, a.nbins) <= kSmemLimit ? 1 : 0;
+  const std::size_t bytes = smem(a.model_smem ? a.m : 0, p.color, a.nbins);
+  static bool attr_set = false;
+  if (!attr_set) {
+    const int lim = static_cast<int>(kSmemLimit);
+    const auto attr = cudaFuncAttributeMaxDynamicSharedMemorySize;
+    TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<true>, attr, lim));
+    TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<false>, attr, lim));
+    TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood_field<true, 2>, attr, lim));
+    TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood_field<false, 2>, attr, lim));
+    TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood_field<false, 3>, attr, lim));
+    attr_set = true;
   }
   // Enough warps to fill every SM twice over: few particles are split across up to 16 warps.
   const std::size_t target_warps = static_cast<std::size_t>(2 * sm_count() * kWarps);
@@ -292,10 +422,23 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.group = group;
   const int ppb = kWarps / group;
   const std::size_t want = (n + ppb - 1) / ppb;
-  const int blocks =
-      want < static_cast<std::size_t>(2 * sm_count()) ? static_cast<int>(want) : 2 * sm_count();
+  // D_p on the field: 3 resident blocks per SM (<= 42 registers) when TPSC_CUDA_FIELD_BLOCKS=3
+  // (a tuning switch for the benchmark; default 2).
+  static const int field_blocks = [] {
+    const char* e = std::getenv("TPSC_CUDA_FIELD_BLOCKS");
+    return e && std::atoi(e) == 3 ? 3 : 2;
+  }();
+  const int per_sm = field && !p.color ? field_blocks : 2;
+  const int blocks = want < static_cast<std::size_t>(per_sm * sm_count()) ? static_cast<int>(want)
+                                                                          : per_sm * sm_count();
   cudaStream_t st = as_stream(stream);
-  if (p.color)
+  if (field && p.color)
+    k_likelihood_field<true, 2><<<blocks, kThreads, bytes, st>>>(a);
+  else if (field && per_sm == 3)
+    k_likelihood_field<false, 3><<<blocks, kThreads, bytes, st>>>(a);
+  else if (field)
+    k_likelihood_field<false, 2><<<blocks, kThreads, bytes, st>>>(a);
+  else if (p.color)
     k_likelihood<true><<<blocks, kThreads, bytes, st>>>(a);
   else
     k_likelihood<false><<<blocks, kThreads, bytes, st>>>(a);

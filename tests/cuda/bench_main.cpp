@@ -1,15 +1,24 @@
-// tpsc_cuda_bench: the measurements of `tpsc bench-cuda` (apps/tpsc/cmd_bench_cuda.cpp) with the
-// cores linked directly instead of through the plugin registry, so that it runs where only the
-// CUDA driver is installed (the device script cuda/device_check.sh). Same workload: a box on a
-// table in a room, ~300k points, 1000 model points, r = 0.01 m.
-//   tpsc_cuda_bench [particles,...] [scene_points] [frames]
+// tpsc_cuda_bench: THE GPU-vs-CPU benchmark of issue 6 (the former `tpsc bench-cuda` CLI command
+// was a copy of it and is gone). Links the cores directly (no framework, no plugin registry), so it
+// runs where only the CUDA driver is installed (cuda/device_check.sh, cuda/device_final.sh).
+//   tpsc_cuda_bench [--particles 500,10000,100000] [--scene roi|room] [--scene-points 300000]
+//                   [--model-points 1000] [--structure field,exact] [--frames 20]
+//                   [--cpu-max-particles N] [--min-time 0.5] [--no-filter]
+// Per structure: the frame's prepare (pack + one upload + build, host wall; and the filter's
+// device-timed upload + build), likelihood evaluations/s for the GPU (kernel alone, CUDA events;
+// and the host evaluate() with its copies) and the CPU model (lik::Likelihood with the same
+// settings, OpenMP: run under `taskset -c 0,1` with OMP_NUM_THREADS=2 for 2 pinned cores), and
+// ms per filter step (GPU stages by CUDA events; CPU filter host wall).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tpsc/cuda_plugin/cuda_plugin.h"
@@ -33,8 +42,13 @@ struct Work {
   sdk::Pose pose;
 };
 
-// Identical to make_work() in apps/tpsc/cmd_bench_cuda.cpp.
-Work make_work(int n, int m, std::uint64_t seed) {
+// A box (0.2 x 0.1 x 0.07 m, coloured faces) on a table, as a raw fused 3-camera frame of n
+// points, 5 % of them on the box (about 2 mm spacing). room: a 1.2 m table (45 %) in a 3 m room
+// (floor and two walls, 50 %): the field's bounding box would exceed its 64 MB cap, so both the
+// CPU and the GPU use the exact grid. roi: the frame cropped to the region of interest, a 0.6 m
+// table patch holding the other 95 % (what tpsc.crop passes on; ~1.5 mm spacing). Model: m
+// points on the box surface.
+Work make_work(int n, int m, std::uint64_t seed, bool roi) {
   Work w;
   const float h[3] = {0.1f, 0.05f, 0.035f};
   const std::uint8_t col[6][3] = {{220, 40, 40},  {40, 200, 60},  {40, 80, 220},
@@ -69,7 +83,8 @@ Work make_work(int n, int m, std::uint64_t seed) {
   w.pose.t = {0.0, 0.0, h[2]};
   auto& s = w.scene;
   s.reserve(static_cast<std::size_t>(n), true, true);
-  const int nbox = n / 20, ntable = n * 9 / 20;
+  const int nbox = n / 20, ntable = roi ? n - nbox : n * 9 / 20;
+  const float table = roi ? 0.6f : 1.2f;
   for (int i = 0; i < n; ++i) {
     float p[3], nn[3] = {0, 0, 1};
     std::uint8_t c3[3] = {150, 120, 90};
@@ -84,8 +99,8 @@ Work make_work(int n, int m, std::uint64_t seed) {
       p[2] += h[2];
       for (int c = 0; c < 3; ++c) c3[c] = col[f][c];
     } else if (i < nbox + ntable) {
-      p[0] = 1.2f * (uni(seed, 23, 2 * ui) - 0.5f);
-      p[1] = 1.2f * (uni(seed, 23, 2 * ui + 1) - 0.5f);
+      p[0] = table * (uni(seed, 23, 2 * ui) - 0.5f);
+      p[1] = table * (uni(seed, 23, 2 * ui + 1) - 0.5f);
       p[2] = 0;
     } else {
       const float a = uni(seed, 24, 3 * ui), b = uni(seed, 24, 3 * ui + 1);
@@ -129,11 +144,15 @@ sdk::ParticleSet particles(const sdk::Pose& pose, int n, std::uint64_t seed) {
   return ps;
 }
 
+struct LikRow {
+  double evals_per_s = 0, ms = 0, visible = 0, mean_d = 0;
+};
+
 template <class L>
-void time_lik(const char* tag, L& lik, const sdk::ParticleSet& ps, double& evals_per_s,
-              double& mean_d) {
+LikRow time_host(L& lik, const sdk::ParticleSet& ps, double min_time) {
+  LikRow r;
   sdk::LikelihoodModel::Result res;
-  lik.evaluate(ps, res);
+  lik.evaluate(ps, res);  // warm-up
   int reps = 0;
   std::uint64_t evals = 0;
   const auto t0 = Clock::now();
@@ -143,72 +162,121 @@ void time_lik(const char* tag, L& lik, const sdk::ParticleSet& ps, double& evals
     evals += res.point_evaluations;
     ++reps;
     el = ms_since(t0);
-  } while (el < 500 && reps < 10000);
-  evals_per_s = double(evals) / (el / 1e3);
+  } while (el < min_time * 1e3 && reps < 10000);
+  r.ms = el / reps;
+  r.evals_per_s = double(evals) / (el / 1e3);
+  r.visible = double(res.point_evaluations) / ps.size();
   double s = 0;
   for (float d : res.distance) s += d;
-  mean_d = s / res.distance.size();
-  std::printf(
-      "%s %7zu particles: %9.1f visible/particle, %.4g evals/s, %.4f ms/evaluate, mean D "
-      "%.5f\n",
-      tag, ps.size(), double(res.point_evaluations) / ps.size(), evals_per_s, el / reps, mean_d);
+  r.mean_d = s / res.distance.size();
+  return r;
 }
 
-}  // namespace
+// The likelihood kernel alone: particles already on the device, CUDA events around reps
+// launches (median of 5 groups).
+LikRow time_device(cuda_plugin::CudaLikelihoodModel& gpu, const sdk::ParticleSet& ps,
+                   double visible) {
+  const std::size_t n = ps.size();
+  cuda::DeviceBuffer t, q, ll, d;
+  t.reserve(3 * n * sizeof(float));
+  q.reserve(4 * n * sizeof(float));
+  ll.reserve(n * sizeof(float));
+  d.reserve(n * sizeof(float));
+  void* s = gpu.stream();
+  cuda::copy_to_device(t.data(), ps.t.data(), 3 * n * sizeof(float), s);
+  cuda::copy_to_device(q.data(), ps.q.data(), 4 * n * sizeof(float), s);
+  const int reps = n >= 50000 ? 5 : 50;
+  cuda::EventTimer ev(2);
+  std::vector<double> ms;
+  for (int g = 0; g < 6; ++g) {
+    ev.record(0, s);
+    for (int i = 0; i < reps; ++i)
+      gpu.evaluate_device(t.as<float>(), q.as<float>(), n, ll.as<float>(), d.as<float>(), nullptr);
+    ev.record(1, s);
+    const double e = ev.elapsed_ms(0, 1) / reps;
+    if (g > 0) ms.push_back(e);  // group 0: warm-up
+  }
+  std::sort(ms.begin(), ms.end());
+  LikRow r;
+  r.ms = ms[ms.size() / 2];
+  r.visible = visible;
+  r.evals_per_s = visible * double(n) / (r.ms / 1e3);
+  return r;
+}
 
-int main(int argc, char** argv) {
-  std::vector<int> counts{500, 10000, 100000};
-  int scene_points = 300000, frames = 20;
-  if (argc > 1) {
-    counts.clear();
-    std::stringstream ss(argv[1]);
-    std::string tok;
-    while (std::getline(ss, tok, ',')) counts.push_back(std::atoi(tok.c_str()));
-  }
-  if (argc > 2) scene_points = std::atoi(argv[2]);
-  if (argc > 3) frames = std::atoi(argv[3]);
-  std::string why;
-  if (!cuda::device_available(&why)) {
-    std::printf("no CUDA device: %s\n", why.c_str());
-    return 0;
-  }
-  std::printf("device: %s\n", cuda::device_description().c_str());
-  const cuda::MemInfo m0 = cuda::mem_info();
-  const Work w = make_work(scene_points, 1000, 1);
-  std::printf("workload: %zu scene points, %zu model points, r = 0.01 m\n", w.scene.size(),
-              w.model.surface.size());
-  auto gpu = std::make_shared<cuda_plugin::CudaLikelihoodModel>(cuda_plugin::Variant::Point);
+struct Args {
+  std::vector<int> particles{500, 10000, 100000};
+  int scene_points = 300000, model_points = 1000, frames = 20;
+  int cpu_max_particles = 100000;
+  double min_time = 0.5;
+  bool roi = true, filter = true;
+  std::vector<std::string> structures{"field", "exact"};
+};
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) out.push_back(tok);
+  return out;
+}
+
+void run_structure(const Args& a, const Work& w, bool field) {
+  const char* sname = field ? "field" : "exact";
+  cuda::LikelihoodParams lp;
+  lp.field = field;
+  auto gpu = std::make_shared<cuda_plugin::CudaLikelihoodModel>(cuda_plugin::Variant::Point, lp);
   gpu->set_model(w.model);
   gpu->prepare(w.scene);
+  cuda::sync(gpu->stream());
   auto t0 = Clock::now();
   for (int i = 0; i < 10; ++i) gpu->prepare(w.scene);
   cuda::sync(gpu->stream());
-  std::printf("GPU prepare (pack + one upload + grid build, host wall, mean of 10): %.3f ms\n",
-              ms_since(t0) / 10);
+  const double gprep = ms_since(t0) / 10;
   lik::Likelihood cpu(lik::Variant::Point, gpu->cpu_settings());
   cpu.set_model(w.model);
-  t0 = Clock::now();
   cpu.prepare(w.scene);
-  std::printf("CPU prepare (dense grid): %.3f ms\n", ms_since(t0));
-  for (int n : counts) {
+  t0 = Clock::now();
+  for (int i = 0; i < 3; ++i) cpu.prepare(w.scene);
+  const double cprep = ms_since(t0) / 3;
+  std::printf("\n[%s] GPU structure in use: %s; CPU: %s\n", sname,
+              gpu->field_active() ? "field" : "exact hashed grid",
+              lik::to_string(cpu.active_structure()));
+  std::printf(
+      "[%s] prepare (host wall, mean): GPU %.3f ms (pack + 1 upload + build + sync), CPU %.3f ms\n",
+      sname, gprep, cprep);
+  for (int n : a.particles) {
     const sdk::ParticleSet ps = particles(w.pose, n, 1);
-    double eg = 0, ec = 0, dg = 0, dc = 0;
-    time_lik("GPU", *gpu, ps, eg, dg);
-    time_lik("CPU", cpu, ps, ec, dc);
-    std::printf("    GPU/CPU throughput %.1fx, |mean D GPU - CPU| = %.2g\n", eg / ec,
-                std::fabs(dg - dc));
+    const LikRow gh = time_host(*gpu, ps, a.min_time);
+    const LikRow gd = time_device(*gpu, ps, gh.visible);
+    std::printf(
+        "[%s] GPU %7d particles: %6.1f visible/particle, kernel %.4g evals/s (%.4f ms); "
+        "host evaluate() %.4g evals/s (%.4f ms, copies incl.), mean D %.5f\n",
+        sname, n, gh.visible, gd.evals_per_s, gd.ms, gh.evals_per_s, gh.ms, gh.mean_d);
+    if (n > a.cpu_max_particles) continue;
+    const LikRow c = time_host(cpu, ps, a.min_time);
+    std::printf(
+        "[%s] CPU %7d particles: %6.1f visible/particle, %.4g evals/s (%.4f ms), mean D "
+        "%.5f\n",
+        sname, n, c.visible, c.evals_per_s, c.ms, c.mean_d);
+    std::printf(
+        "[%s]     GPU/CPU: kernel %.1fx, host evaluate() %.1fx; |mean D GPU - CPU| = %.2g\n", sname,
+        gd.evals_per_s / c.evals_per_s, gh.evals_per_s / c.evals_per_s,
+        std::fabs(gh.mean_d - c.mean_d));
   }
-  for (int n : counts) {
+  if (!a.filter) return;
+  for (int n : a.particles) {
     filter::FilterOptions o;
     o.particles = n;
     o.adapt_color = false;
-    auto lik = std::make_shared<cuda_plugin::CudaLikelihoodModel>(cuda_plugin::Variant::Point);
+    auto lik = std::make_shared<cuda_plugin::CudaLikelihoodModel>(cuda_plugin::Variant::Point, lp);
     cuda_plugin::CudaParticleFilter f(o, lik);
     f.set_model(w.model);
     f.initialize(w.pose);
     const unsigned long long e0 = f.point_evaluations();
     cuda_plugin::GpuTimings sum;
-    for (int i = 0; i < 3 + frames; ++i) {
+    const cuda::MemInfo m0 = cuda::mem_info();
+    for (int i = 0; i < 3 + a.frames; ++i) {
       f.step(i, 0.1 * i, &w.scene, nullptr);
       if (i < 3) continue;
       const auto& t = f.last_timings();
@@ -219,17 +287,18 @@ int main(int argc, char** argv) {
       sum.estimate_ms += t.estimate_ms;
       sum.step_ms += t.step_ms;
     }
-    const double evals = double(f.point_evaluations() - e0) / (3 + frames);
-    const double lik_ms = (sum.weight_ms - sum.upload_grid_ms) / frames;
-    const cuda::MemInfo m1 = cuda::mem_info();
+    const int fr = a.frames;
+    const double evals = double(f.point_evaluations() - e0) / (3 + fr);
+    const double lik_ms = (sum.weight_ms - sum.upload_grid_ms) / fr;
     std::printf(
-        "GPU filter %7d: host %.3f ms/step; device resample %.3f + predict %.3f + "
-        "likelihood %.3f (%.4g evals/s) + estimate/download %.3f = %.3f ms; frame "
-        "upload+grid %.3f ms; GPU memory in use %.1f MB (since start)\n",
-        n, sum.step_ms / frames, sum.resample_ms / frames, sum.predict_ms / frames, lik_ms,
-        evals / (lik_ms / 1e3), sum.estimate_ms / frames,
-        (sum.resample_ms + sum.predict_ms + sum.estimate_ms) / frames + lik_ms,
-        sum.upload_grid_ms / frames, (double(m0.free) - double(m1.free)) / 1048576.0);
+        "[%s] GPU filter %7d: device resample %.3f + predict %.3f + likelihood %.3f (%.4g "
+        "evals/s) + estimate/download %.3f = %.3f ms/step; frame upload+build %.3f ms (device); "
+        "host wall %.3f ms/step (all of it); likelihood GPU memory %.1f MB\n",
+        sname, n, sum.resample_ms / fr, sum.predict_ms / fr, lik_ms, evals / (lik_ms / 1e3),
+        sum.estimate_ms / fr, (sum.resample_ms + sum.predict_ms + sum.estimate_ms) / fr + lik_ms,
+        sum.upload_grid_ms / fr, sum.step_ms / fr, double(lik->device_bytes()) / 1048576.0);
+    (void)m0;
+    if (n > a.cpu_max_particles) continue;
     auto clik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(lik::Variant::Point,
                                                                     gpu->cpu_settings());
     filter::ParticleFilter c(o, clik);
@@ -239,7 +308,84 @@ int main(int argc, char** argv) {
     const int cf = n >= 100000 ? 2 : 5;
     t0 = Clock::now();
     for (int i = 1; i <= cf; ++i) c.step(i, 0.1 * i, &w.scene, nullptr);
-    std::printf("CPU filter %7d: host %.3f ms/step (grid build included)\n", n, ms_since(t0) / cf);
+    std::printf("[%s] CPU filter %7d: host %.3f ms/step (structure build included)\n", sname, n,
+                ms_since(t0) / cf);
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto val = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "tpsc_cuda_bench: %s needs a value\n", k.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (k == "--particles") {
+      a.particles.clear();
+      for (const auto& t : split(val())) a.particles.push_back(std::atoi(t.c_str()));
+    } else if (k == "--scene") {
+      const std::string v = val();
+      if (v != "roi" && v != "room") {
+        std::fprintf(stderr, "tpsc_cuda_bench: --scene must be roi or room, is '%s'\n", v.c_str());
+        return 2;
+      }
+      a.roi = v == "roi";
+    } else if (k == "--scene-points") {
+      a.scene_points = std::atoi(val().c_str());
+    } else if (k == "--model-points") {
+      a.model_points = std::atoi(val().c_str());
+    } else if (k == "--structure") {
+      a.structures = split(val());
+      for (const auto& s : a.structures)
+        if (s != "field" && s != "exact") {
+          std::fprintf(stderr, "tpsc_cuda_bench: --structure: field or exact, not '%s'\n",
+                       s.c_str());
+          return 2;
+        }
+    } else if (k == "--frames") {
+      a.frames = std::atoi(val().c_str());
+    } else if (k == "--cpu-max-particles") {
+      a.cpu_max_particles = std::atoi(val().c_str());
+    } else if (k == "--min-time") {
+      a.min_time = std::atof(val().c_str());
+    } else if (k == "--no-filter") {
+      a.filter = false;
+    } else {
+      std::fprintf(stderr, "tpsc_cuda_bench: unknown option '%s' (see the file's header)\n",
+                   k.c_str());
+      return 2;
+    }
+  }
+  for (int n : a.particles)
+    if (n <= 0) {
+      std::fprintf(stderr, "tpsc_cuda_bench: --particles: counts must be > 0\n");
+      return 2;
+    }
+  if (a.scene_points <= 0 || a.model_points <= 0 || a.frames <= 0) {
+    std::fprintf(stderr, "tpsc_cuda_bench: --scene-points, --model-points, --frames must be > 0\n");
+    return 2;
+  }
+  std::string why;
+  if (!cuda::device_available(&why)) {
+    std::printf("no CUDA device: %s\n", why.c_str());
+    return 0;
+  }
+  const char* omp = std::getenv("OMP_NUM_THREADS");
+  std::printf("device: %s\n", cuda::device_description().c_str());
+  std::printf("CPU: %u hardware threads visible, OMP_NUM_THREADS=%s\n",
+              std::thread::hardware_concurrency(), omp ? omp : "(unset: all)");
+  const Work w = make_work(a.scene_points, a.model_points, 1, a.roi);
+  std::printf(
+      "workload: %s frame, %zu scene points, %zu model points, r = 0.01 m, field cell "
+      "5 mm\n",
+      a.roi ? "roi (cropped: box + 0.6 m table)" : "room (3 m, uncropped)", w.scene.size(),
+      w.model.surface.size());
+  for (const auto& s : a.structures) run_structure(a, w, s == "field");
   return 0;
 }

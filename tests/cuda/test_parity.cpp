@@ -23,8 +23,9 @@ struct Case {
   const char* name;
 };
 
-TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
-  TPSC_REQUIRE_GPU();
+// structure: 0 exact grid, 1 field, 2 field on a scene too wide for it (both fall back to the
+// exact grid). clutter 0 keeps the field's bounding box (the table) under the 64 MB cap.
+void check_distances(int structure) {
   const sdk::ObjectModel model = test::box_model();
   const sdk::Pose pose = test::pose_rpy(0.05, 0.02, 0.1, 0.3, -0.2, 0.9);
   const Case cases[] = {{Variant::Point, true, true, "point"},
@@ -32,8 +33,14 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
                         {Variant::Fused, true, true, "fused"},
                         {Variant::Point, false, true, "point, scene without normals"},
                         {Variant::Fused, true, false, "fused, scene without colours"}};
+  const char* tag = structure == 0 ? "exact" : (structure == 1 ? "field" : "field>cap");
   for (const Case& c : cases) {
-    const sdk::PointCloud scene = test::make_scene(pose, 60, 300, 20000, 4, c.normals, c.colors);
+    const int clutter = structure == 1 ? 0 : 20000;
+    sdk::PointCloud scene = test::make_scene(pose, 60, 300, clutter, 4, c.normals, c.colors);
+    if (structure == 1) {  // a non-finite point and an exact duplicate (a tie) as well
+      scene.xyz[3 * 7 + 1] = std::nanf("");
+      for (int k = 0; k < 3; ++k) scene.xyz[3 * 20 + k] = scene.xyz[3 * 21 + k];
+    }
     // 5000 particles: one warp per particle; 3000: split over 2 warps (132 SMs); the filter
     // tests below (200-400 particles) split each particle over 16 warps.
     const std::size_t np = (&c == &cases[0]) ? 5000 : 3000;
@@ -41,6 +48,7 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
     ps.t[0] = 50.0f;  // far away: nothing within r, D = 1
     cuda::LikelihoodParams gp;
     gp.alpha_c = 0.3;
+    gp.field = structure != 0;
     cuda_plugin::CudaLikelihoodModel gpu(c.variant, gp);
     gpu.set_model(model);
     gpu.prepare(scene);
@@ -50,6 +58,8 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
     cpu.set_model(model);
     cpu.prepare(scene);
     cpu.evaluate(ps, rc);
+    EXPECT_EQ(gpu.field_active(), structure == 1) << c.name;
+    EXPECT_EQ(cpu.active_structure() == lik::Structure::Field, structure == 1) << c.name;
     ASSERT_EQ(rg.distance.size(), ps.size());
     double max_d = 0, max_ll = 0, mean = 0;
     int above = 0;
@@ -61,9 +71,9 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
       if (d >= 1e-5) ++above;
     }
     std::printf(
-        "parity %-32s max |dD| = %.3g, max |dlogL| = %.3g, mean D = %.3f, evals %llu / "
+        "parity %-9s %-32s max |dD| = %.3g, max |dlogL| = %.3g, mean D = %.3f, evals %llu / "
         "%llu\n",
-        c.name, max_d, max_ll, mean, static_cast<unsigned long long>(rg.point_evaluations),
+        tag, c.name, max_d, max_ll, mean, static_cast<unsigned long long>(rg.point_evaluations),
         static_cast<unsigned long long>(rc.point_evaluations));
     EXPECT_EQ(above, 0) << c.name;
     EXPECT_EQ(rg.point_evaluations, rc.point_evaluations) << c.name;
@@ -71,6 +81,74 @@ TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
     EXPECT_GT(mean, 0.05) << "particles must not all be perfect";
     EXPECT_LT(mean, 0.95) << "particles must not all miss";
   }
+}
+
+TEST(CudaParity, SameParticlesAndFrameGiveTheSameDistances) {
+  TPSC_REQUIRE_GPU();
+  check_distances(0);
+}
+
+TEST(CudaParity, FieldSameParticlesAndFrameGiveTheSameDistances) {
+  TPSC_REQUIRE_GPU();
+  check_distances(1);
+}
+
+TEST(CudaParity, FieldTooLargeFallsBackToTheExactGridLikeTheCpu) {
+  TPSC_REQUIRE_GPU();
+  check_distances(2);
+}
+
+// The GPU field holds, cell for cell, the CPU FieldGrid's candidate (as an original index),
+// for several radii and cell sizes, with NaN points and duplicated points (ties).
+TEST(CudaField, CellsAreTheCpuFieldCandidates) {
+  TPSC_REQUIRE_GPU();
+  const sdk::Pose pose = test::pose_rpy(-0.03, 0.04, 0.12, 0.5, 0.1, -0.7);
+  sdk::PointCloud scene = test::make_scene(pose, 50, 200, 0, 17);
+  for (int i = 0; i < 40; ++i) scene.xyz[3 * (13 * i + 5) + (i % 3)] = std::nanf("");
+  for (int i = 0; i < 40; ++i)
+    for (int k = 0; k < 3; ++k) scene.xyz[3 * (11 * i + 900) + k] = scene.xyz[3 * (11 * i + 1) + k];
+  cuda::Stream stream;
+  struct RH {
+    float r, h;
+  };
+  for (const RH rh : {RH{0.01f, 0.005f}, RH{0.01f, 0.0025f}, RH{0.02f, 0.007f}}) {
+    lik::FieldGrid cpu;
+    ASSERT_TRUE(
+        cpu.build(scene.xyz.data(), scene.size(), rh.r, rh.h, std::size_t{1} << 30, 2, false));
+    cuda::SceneGrid gpu;
+    ASSERT_TRUE(gpu.build_field(scene, rh.r, rh.h, std::size_t{1} << 30, 8, 8, stream.get()));
+    std::vector<std::uint32_t> idx;
+    int dims[3];
+    gpu.field_cells(idx, dims, stream.get());
+    ASSERT_EQ(dims[0], cpu.nx());
+    ASSERT_EQ(dims[1], cpu.ny());
+    ASSERT_EQ(dims[2], cpu.nz());
+    std::vector<std::uint32_t> orig(cpu.slots());
+    for (std::size_t i = 0; i < scene.size(); ++i)
+      if (cpu.slot_of_point()[i] != lik::FieldGrid::kNone) orig[cpu.slot_of_point()[i]] = i;
+    const std::size_t nc = static_cast<std::size_t>(dims[0]) * dims[1] * dims[2];
+    ASSERT_EQ(idx.size(), nc);
+    std::size_t differ = 0, occupied = 0;
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::uint32_t k = cpu.cells()[c];
+      const std::uint32_t want = k == lik::FieldGrid::kNone ? 0xFFFFFFFFu : orig[k];
+      differ += idx[c] != want;
+      occupied += k != lik::FieldGrid::kNone;
+    }
+    std::printf("field cells r = %g h = %g: %zu cells, %zu with a candidate, %zu differ\n", rh.r,
+                rh.h, nc, occupied, differ);
+    EXPECT_EQ(differ, 0u);
+    EXPECT_GT(occupied, nc / 50);
+  }
+  // Only NaN points: an empty field (every query: nothing within r).
+  sdk::PointCloud nan_cloud;
+  nan_cloud.xyz.assign(9, std::nanf(""));
+  cuda::SceneGrid g;
+  EXPECT_TRUE(g.build_field(nan_cloud, 0.01f, 0.0f, 1u << 26, 8, 8, stream.get()));
+  std::vector<std::uint32_t> idx;
+  int dims[3];
+  g.field_cells(idx, dims, stream.get());
+  EXPECT_TRUE(idx.empty());
 }
 
 TEST(CudaParity, ColourWeightChangesTakeEffect) {
@@ -103,11 +181,13 @@ std::vector<sdk::Pose> trajectory(int frames) {
   return out;
 }
 
-void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames) {
+void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames,
+                          bool field = false) {
   const sdk::ObjectModel model = test::box_model();
   const auto gt = trajectory(frames);
   cuda::LikelihoodParams lp;
   lp.alpha_c = 0.3;  // fused: the pipelines' colour weight
+  lp.field = field;
   auto glik = std::make_shared<cuda_plugin::CudaLikelihoodModel>(v, lp);
   cuda_plugin::CudaParticleFilter gpu(o, glik);
   auto clik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(cuda_plugin::to_cpu(v),
@@ -119,7 +199,8 @@ void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames)
   cpu.initialize(gt[0]);
   double worst_t = 0, worst_r = 0, err_t = 0;
   for (int f = 0; f < frames; ++f) {
-    const sdk::PointCloud scene = test::make_scene(gt[f], 50, 150, 3000, 100 + f);
+    // The field needs a bounding box under its cap: no room clutter then.
+    const sdk::PointCloud scene = test::make_scene(gt[f], 50, 150, field ? 0 : 3000, 100 + f);
     const sdk::Estimate eg = gpu.step(f, 0.1 * f, &scene, nullptr);
     const sdk::Estimate ec = cpu.step(f, 0.1 * f, &scene, nullptr);
     double dt = 0, e = 0;
@@ -139,10 +220,13 @@ void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames)
     EXPECT_NEAR(eg.best_likelihood, ec.best_likelihood, 1e-3 * ec.best_likelihood + 1e-12)
         << "frame " << f;
   }
+  if (field) {
+    EXPECT_TRUE(glik->field_active());
+  }
   std::printf(
-      "trajectory parity over %d frames: max |dt| = %.3g mm, max angle = %.3g deg; "
+      "trajectory parity (%s) over %d frames: max |dt| = %.3g mm, max angle = %.3g deg; "
       "CPU error vs truth <= %.2f mm\n",
-      frames, worst_t * 1e3, worst_r * 180.0 / M_PI, err_t * 1e3);
+      field ? "field" : "exact", frames, worst_t * 1e3, worst_r * 180.0 / M_PI, err_t * 1e3);
   EXPECT_LT(worst_t, 1e-3);
   EXPECT_LT(worst_r * 180.0 / M_PI, 0.1);
   EXPECT_LT(err_t, 0.02) << "both filters must actually track";
@@ -167,4 +251,15 @@ TEST(CudaParity, SameTrajectoryWithKldSampling) {
   compare_trajectories(o, Variant::Point, 15);
 }
 
+}  // namespace
+
+namespace {
+TEST(CudaParity, FieldSameSequenceGivesTheSameTrajectory) {
+  TPSC_REQUIRE_GPU();
+  filter::FilterOptions o;
+  o.seed = 7;
+  o.particles = 400;
+  o.velocity = 0.8;
+  compare_trajectories(o, Variant::Fused, 25, true);
+}
 }  // namespace

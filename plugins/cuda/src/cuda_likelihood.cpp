@@ -34,6 +34,9 @@ void CudaLikelihoodModel::configure(const sdk::Config& config) {
   if (p.has("hue_bins")) p_.hue_bins = static_cast<int>(p.get_int("hue_bins"));
   if (p.has("sat_bins")) p_.sat_bins = static_cast<int>(p.get_int("sat_bins"));
   if (p.has("alpha_c")) p_.alpha_c = p.get_double("alpha_c");
+  if (p.has("structure"))
+    p_.field = lik::parse_structure(p.get_string("structure")) == lik::Structure::Field;
+  if (p.has("field_cell")) p_.field_cell = static_cast<float>(p.get_double("field_cell"));
   if (v_ == Variant::Point) p_.alpha_c = 0.0;
   if (v_ == Variant::Color) p_.alpha_c = 1.0;
   p_.color = v_ != Variant::Point;
@@ -61,7 +64,13 @@ void CudaLikelihoodModel::set_model(const sdk::ObjectModel& model) {
 
 void CudaLikelihoodModel::prepare(const sdk::PointCloud& scene) {
   ensure_device();
-  grid_->build(scene, p_.radius, p_.hue_bins, p_.sat_bins, stream_->get());
+  if (p_.field) {
+    if (!grid_->build_field(scene, p_.radius, p_.field_cell, p_.field_max_bytes, p_.hue_bins,
+                            p_.sat_bins, stream_->get()))
+      ++field_fallbacks_;
+  } else {
+    grid_->build(scene, p_.radius, p_.hue_bins, p_.sat_bins, stream_->get());
+  }
 }
 
 void CudaLikelihoodModel::evaluate_device(const float* d_t, const float* d_q, std::size_t n,
@@ -118,6 +127,9 @@ lik::Settings CudaLikelihoodModel::cpu_settings() const {
   s.hue_bins = p_.hue_bins;
   s.sat_bins = p_.sat_bins;
   s.alpha_c = p_.alpha_c;
+  s.structure = p_.field ? lik::Structure::Field : lik::Structure::Dense;
+  s.field_cell = p_.field_cell;
+  s.field_max_bytes = p_.field_max_bytes;
   return s;
 }
 
@@ -126,6 +138,8 @@ std::size_t CudaLikelihoodModel::device_bytes() const { return grid_ ? grid_->de
 void CudaLikelihoodModel::finish(sdk::Report& report) {
   report.set("device", stream_ ? cuda::device_description() : std::string("unused"));
   if (model_) report.set("model_points", static_cast<double>(model_->size()));
+  report.set("structure", std::string(p_.field ? "field" : "exact grid"));
+  if (p_.field) report.set("field_fallback_frames", static_cast<double>(field_fallbacks_));
 }
 
 }  // namespace tpsc::cuda_plugin

@@ -151,10 +151,14 @@ std::vector<ParamSpec> likelihood_params(Variant v) {
   // Accepted so that a CPU likelihood's parameters carry over unchanged; unused on the GPU.
   p.push_back(
       ParamSpec::integer("threads", 0, "ignored on the GPU (CPU compatibility)").range(0, 1024));
-  p.push_back(ParamSpec::string("structure", "dense",
-                                "ignored on the GPU, which always builds its hashed uniform grid "
-                                "(CPU compatibility)")
-                  .one_of({"dense", "hash", "field"}));
+  p.push_back(ParamSpec::string("structure", "field",
+                                "scene neighbour structure, as tpsc.likelihood.*: field (per-cell "
+                                "candidate, one lookup; the CPU field's candidates, built on the "
+                                "GPU) | dense or hash (exact: the GPU's hashed uniform grid)")
+                  .one_of({"field", "dense", "hash"}));
+  p.push_back(
+      ParamSpec::real("field_cell", 0.0, "field cell size h [m] (structure field); 0 = radius / 2")
+          .range(0.0, 1.0));
   return p;
 }
 

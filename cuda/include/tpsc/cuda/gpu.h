@@ -118,6 +118,18 @@ class SceneGrid {
   // One pinned staging copy + one host->device copy of xyz/normal/rgb, then key, CUB radix sort,
   // cell ranges and gather on the device. Asynchronous on `stream`.
   void build(const sdk::PointCloud& cloud, float cell, int hue_bins, int sat_bins, void* stream);
+  // Structure `field` (docs/likelihood.md "field", docs/cuda.md): the CPU FieldGrid's lattice
+  // (cell h, the finite points' bounding box padded by r + h) and, per cell, the same candidate
+  // (nearest to the cell centre within r + h*sqrt(3)/2, ties to the smaller index), built on the
+  // device from the one upload: 64-bit atomicMin splat of (d2, index), then one 32-byte record
+  // per cell (position + bin, normal). When the field would exceed max_bytes (8 bytes a cell, the
+  // CPU's accounting) the exact grid is built instead, as the CPU falls back to `dense`.
+  // Returns true when the field is in use for this frame.
+  bool build_field(const sdk::PointCloud& cloud, float radius, float h, std::size_t max_bytes,
+                   int hue_bins, int sat_bins, void* stream);
+  bool field_active() const;
+  // Field cells as original cloud indices (0xFFFFFFFF: none), x fastest; dims nx ny nz. Tests.
+  void field_cells(std::vector<std::uint32_t>& index, int dims[3], void* stream) const;
   std::size_t size() const;
   bool has_normals() const;
   bool has_colors() const;
@@ -159,6 +171,11 @@ struct LikelihoodParams {
   double alpha_c = 0.0;  // D = (1 - alpha_c) D_p + alpha_c D_c
   bool color = false;    // compute D_c (color and fused models)
   int hue_bins = 8, sat_bins = 8;
+  // Scene structure: false = the exact grid (CPU `dense`/`hash`), true = `field` with cell
+  // field_cell (0: r / 2) and the CPU's cap (exact grid for frames over it).
+  bool field = false;
+  float field_cell = 0.0f;
+  std::size_t field_max_bytes = std::size_t{64} << 20;
 };
 
 // D and -D^2/sigma for n particles (device arrays t: 3n, q: 4n). Adds the visible model points to

@@ -43,9 +43,15 @@ class CudaLikelihoodModel final : public sdk::CudaLikelihood {
   // The same model on the CPU (fallback, parity tests).
   lik::Settings cpu_settings() const;
   std::size_t device_bytes() const;
+  // Structure field: whether the last prepare() used it (false: the frame's field exceeded
+  // field_max_bytes and the exact grid was built, as the CPU falls back to dense).
+  bool field_active() const { return grid_ && grid_->field_active(); }
+  std::uint64_t field_fallbacks() const { return field_fallbacks_; }
+  const cuda::SceneGrid* scene_grid() const { return grid_.get(); }
 
  private:
   void ensure_device();
+  std::uint64_t field_fallbacks_ = 0;
   Variant v_;
   cuda::LikelihoodParams p_;
   std::unique_ptr<cuda::Stream> stream_;
