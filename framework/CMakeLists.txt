@@ -8,8 +8,9 @@ add_library(tpsc_framework STATIC
   src/reference.cpp)
 target_include_directories(tpsc_framework PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+find_package(Threads REQUIRED)  # the prefetch thread of the scheduler
 target_link_libraries(tpsc_framework
-  PUBLIC tpsc_sdk
+  PUBLIC tpsc_sdk Threads::Threads
   PRIVATE Boost::filesystem yaml-cpp fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json
           tpsc_warnings ${CMAKE_DL_LIBS})
 if(IS_ABSOLUTE "${TPSC_INSTALL_PLUGIN_DIR}")

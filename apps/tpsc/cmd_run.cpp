@@ -1,4 +1,4 @@
-// tpsc run PIPELINE [--set k=v]... [--frames N] [--seed S] [--out DIR] [--quiet]
+// tpsc run PIPELINE [--set k=v]... [--frames N] [--seed S] [--out DIR] [--prefetch N] [--quiet]
 #include <atomic>
 #include <csignal>
 #include <memory>
@@ -18,6 +18,7 @@ struct RunArgs {
   bool seed_given = false;
   std::string out;
   bool quiet = false;
+  int prefetch = -1;
 };
 
 tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
@@ -31,6 +32,10 @@ tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
   sub->add_option("--frames", a->frames, "Stop after N frames")->check(CLI::NonNegativeNumber);
   auto* seed = sub->add_option("--seed", a->seed, "Run seed (overrides the pipeline's seed:)");
   sub->add_option("--out", a->out, "Output directory: metrics.json and the sinks' files");
+  sub->add_option("--prefetch", a->prefetch,
+                  "Sources without inputs run up to N frames ahead in their own thread (0 = off; "
+                  "default: the pipeline's prefetch:, else 2)")
+      ->check(CLI::Range(0, 64));
   sub->add_flag("-q,--quiet", a->quiet, "No timing table, no progress line");
   sub->callback([a, seed, &rc] {
     tpsc::cli::guarded(rc, [&] {
@@ -41,6 +46,7 @@ tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
       if (seed->count()) opt.seed = a->seed;
       opt.out_dir = a->out;
       opt.quiet = a->quiet;
+      if (a->prefetch >= 0) opt.prefetch = a->prefetch;
       opt.progress = !a->quiet;
       opt.stop = &g_stop;
       auto pipeline = tpsc::fw::Pipeline::load(a->pipeline, registry, opt);

@@ -8,12 +8,17 @@
 #include <boost/filesystem.hpp>
 #include <cerrno>
 #include <chrono>
+#include <condition_variable>
 #include <cstring>
+#include <deque>
 #include <fstream>
 #include <functional>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "internal.h"
 
@@ -39,8 +44,10 @@ struct Connection {
   Where where, from_where, to_where;
 };
 
-const std::vector<std::string> kTopKeys = {"name",   "description", "seed",
-                                           "frames", "nodes",       "connections"};
+const std::vector<std::string> kTopKeys = {"name",  "description", "seed",    "frames",
+                                           "nodes", "connections", "prefetch"};
+constexpr int kDefaultPrefetch = 2;
+constexpr int kMaxPrefetch = 64;
 const std::vector<std::string> kNodeKeys = {"name", "type", "params"};
 const std::vector<std::string> kConnKeys = {"from", "to", "delay"};
 
@@ -111,6 +118,7 @@ struct Pipeline::Impl {
   std::string path, dir, name;
   std::uint64_t seed = 1;
   std::optional<int> frames;
+  std::optional<int> prefetch;  // the pipeline's `prefetch:` (or --set prefetch=N)
   RunOptions options;
   std::vector<NodeDef> nodes;
   std::vector<Connection> conns;
@@ -137,6 +145,17 @@ void Pipeline::Impl::apply_override(const std::string& text, const PluginRegistr
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0) fail(w, "expected node.param=value");
   const std::string lhs = text.substr(0, eq), rhs = text.substr(eq + 1);
+  if (lhs == "prefetch") {  // the scheduler's top-level key, not a node parameter
+    int v = -1;
+    try {
+      v = YAML::Load(rhs).as<int>();
+    } catch (const YAML::Exception&) {
+    }
+    if (v < 0 || v > kMaxPrefetch)
+      fail(w, fmt::format("prefetch must be an integer in [0, {}] (0 = off)", kMaxPrefetch));
+    prefetch = v;
+    return;
+  }
   std::vector<std::string> parts;
   std::size_t start = 0;
   while (true) {
@@ -420,6 +439,17 @@ Pipeline Pipeline::load(const std::string& path, const PluginRegistry& registry,
     if (f < 1) fail(Where::of(path, root["frames"]), "'frames' must be a positive integer");
     m.frames = f;
   }
+  if (root["prefetch"]) {
+    int f = -1;
+    try {
+      f = root["prefetch"].as<int>();
+    } catch (const YAML::Exception&) {
+    }
+    if (f < 0 || f > kMaxPrefetch)
+      fail(Where::of(path, root["prefetch"]),
+           fmt::format("'prefetch' must be an integer in [0, {}] (0 = off)", kMaxPrefetch));
+    m.prefetch = f;
+  }
   if (options.seed) m.seed = *options.seed;
   if (options.frames) {
     if (*options.frames < 0) throw ConfigError("--frames must be >= 0");
@@ -512,6 +542,9 @@ RunResult Pipeline::run() {
   std::string error_text;
   int frames_done = 0;
   double loop_s = 0;
+  std::vector<double> waits;             // prefetch: how long the main thread waited for each frame
+  std::vector<std::string> ahead_names;  // the prefetched sources
+  int depth_used = 0;
 
   // Inputs of each node: (connection index).
   std::vector<std::vector<int>> inputs_of(n);
@@ -528,6 +561,124 @@ RunResult Pipeline::run() {
     }
     const bool tty = opt.progress && ::isatty(2);
     std::vector<std::map<std::string, sdk::FrameIO::Packet>> cur(n), prev(n);
+    // Ports read over a delayed edge: the only ones kept from the previous frame (the rest are
+    // released at once, so that a source's buffers can be recycled).
+    std::vector<std::set<std::string>> delayed_ports(n);
+    for (const auto& c : m.conns)
+      if (c.delay) delayed_ports[c.from].insert(c.from_port);
+
+    // One node on one frame: process(), errors named, outputs checked. Returns false when a
+    // Source is exhausted. Runs on the main thread or, for prefetched sources, on theirs.
+    auto run_node = [&](int i, int frame, std::map<std::string, sdk::FrameIO::Packet>& out,
+                        const std::vector<std::map<std::string, sdk::FrameIO::Packet>>* now,
+                        double& ms) -> bool {
+      const NodeDef& d = m.nodes[i];
+      sdk::FrameIO io;
+      io.index = frame;
+      io.stamp = frame / 30.0;
+      if (now)
+        for (int ci : inputs_of[i]) {
+          const Connection& c = m.conns[ci];
+          const auto& src = c.delay ? prev[c.from] : (*now)[c.from];
+          auto it = src.find(c.from_port);
+          if (it != src.end() && it->second.data) io.inputs()[c.to_port] = it->second;
+        }
+      const auto t0 = clock::now();
+      bool ok = true;
+      try {
+        ok = inst[i]->process(io);
+      } catch (const std::exception& e) {
+        throw RuntimeError(detail::one_line(fmt::format(
+            "node '{}' (type {}) failed on frame {}: {}", d.name, d.spec.type, frame, e.what())));
+      } catch (...) {
+        throw RuntimeError(fmt::format("node '{}' (type {}) failed on frame {}: unknown exception",
+                                       d.name, d.spec.type, frame));
+      }
+      ms = std::chrono::duration<double, std::milli>(clock::now() - t0).count();
+      if (d.resolved->info->kind == sdk::ComponentKind::Source && !ok) return false;
+      for (const auto& [port, pkt] : io.outputs()) {
+        const sdk::PortSpec* ps = nullptr;
+        for (const auto& p : d.resolved->info->outputs)
+          if (p.name == port) ps = &p;
+        if (!ps)
+          throw RuntimeError(
+              fmt::format("node '{}' (type {}) wrote undeclared output '{}' on frame {}", d.name,
+                          d.spec.type, port, frame));
+        if (pkt.data && pkt.type != ps->type)
+          throw RuntimeError(
+              fmt::format("node '{}' (type {}) wrote {} to output '{}' declared as {} on frame {}",
+                          d.name, d.spec.type, pkt.type, port, ps->type, frame));
+      }
+      out = std::move(io.outputs());
+      return true;
+    };
+
+    // Prefetch: Sources with no input at all (nothing of the frame loop, no feedback, reaches
+    // them) run up to `depth` frames ahead in their own thread, in execution order, with the same
+    // frame indices as without it, so their outputs (and the run) are the same.
+    const int depth = opt.prefetch ? *opt.prefetch : m.prefetch.value_or(kDefaultPrefetch);
+    std::vector<int> ahead;
+    std::vector<char> is_ahead(n, 0);
+    if (depth > 0)
+      for (int i : m.order)
+        if (m.nodes[i].resolved->info->kind == sdk::ComponentKind::Source && inputs_of[i].empty()) {
+          ahead.push_back(i);
+          is_ahead[i] = 1;
+        }
+    struct Fetched {
+      int frame = 0;
+      bool exhausted = false, interrupted = false;
+      std::exception_ptr error;
+      std::vector<std::map<std::string, sdk::FrameIO::Packet>> outputs;
+      std::vector<double> ms;
+    };
+    struct Prefetcher {
+      std::mutex mu;
+      std::condition_variable cv;
+      std::deque<Fetched> queue;
+      bool quit = false;
+      std::thread thread;
+      ~Prefetcher() {  // every exit path of the frame loop: stop and join before finish()
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          quit = true;
+        }
+        cv.notify_all();
+        if (thread.joinable()) thread.join();
+      }
+    } pf;
+    if (!ahead.empty()) {
+      depth_used = depth;
+      for (int i : ahead) ahead_names.push_back(m.nodes[i].name);
+      pf.thread = std::thread([&] {
+        for (int frame = 0;; ++frame) {
+          if (m.frames && frame >= *m.frames) return;
+          Fetched f;
+          f.frame = frame;
+          f.outputs.resize(ahead.size());
+          f.ms.resize(ahead.size());
+          try {
+            if (opt.stop && opt.stop->load()) {
+              f.interrupted = true;
+            } else {
+              for (std::size_t k = 0; k < ahead.size() && !f.exhausted; ++k)
+                f.exhausted = !run_node(ahead[k], frame, f.outputs[k], nullptr, f.ms[k]);
+            }
+          } catch (...) {
+            f.error = std::current_exception();
+          }
+          const bool last = f.exhausted || f.interrupted || f.error;
+          std::unique_lock<std::mutex> lock(pf.mu);
+          pf.cv.wait(lock, [&] { return pf.quit || static_cast<int>(pf.queue.size()) < depth; });
+          if (pf.quit) return;
+          pf.queue.push_back(std::move(f));
+          lock.unlock();
+          pf.cv.notify_all();
+          if (last) return;
+        }
+      });
+    }
+
     const auto t_loop = clock::now();
     auto last_progress = t_loop;
     bool printed_progress = false;
@@ -536,55 +687,41 @@ RunResult Pipeline::run() {
       if (opt.stop && opt.stop->load())
         throw RuntimeError(fmt::format("interrupted on frame {}", frame));
       bool exhausted = false;
+      if (!ahead.empty()) {
+        const auto w0 = clock::now();
+        Fetched f;
+        {
+          std::unique_lock<std::mutex> lock(pf.mu);
+          pf.cv.wait(lock, [&] { return !pf.queue.empty(); });
+          f = std::move(pf.queue.front());
+          pf.queue.pop_front();
+        }
+        pf.cv.notify_all();
+        waits.push_back(std::chrono::duration<double, std::milli>(clock::now() - w0).count());
+        if (f.error) std::rethrow_exception(f.error);
+        if (f.interrupted) throw RuntimeError(fmt::format("interrupted on frame {}", frame));
+        if (f.exhausted) break;
+        for (std::size_t k = 0; k < ahead.size(); ++k) {
+          cur[ahead[k]] = std::move(f.outputs[k]);
+          times[ahead[k]].push_back(f.ms[k]);
+        }
+      }
       for (int i : m.order) {
-        const NodeDef& d = m.nodes[i];
-        sdk::FrameIO io;
-        io.index = frame;
-        io.stamp = frame / 30.0;
-        for (int ci : inputs_of[i]) {
-          const Connection& c = m.conns[ci];
-          const auto& src = c.delay ? prev[c.from] : cur[c.from];
-          auto it = src.find(c.from_port);
-          if (it != src.end() && it->second.data) io.inputs()[c.to_port] = it->second;
-        }
-        const auto t0 = clock::now();
-        bool ok = true;
-        try {
-          ok = inst[i]->process(io);
-        } catch (const std::exception& e) {
-          throw RuntimeError(detail::one_line(fmt::format(
-              "node '{}' (type {}) failed on frame {}: {}", d.name, d.spec.type, frame, e.what())));
-        } catch (...) {
-          throw RuntimeError(
-              fmt::format("node '{}' (type {}) failed on frame {}: unknown exception", d.name,
-                          d.spec.type, frame));
-        }
-        const double ms = std::chrono::duration<double, std::milli>(clock::now() - t0).count();
-        if (d.resolved->info->kind == sdk::ComponentKind::Source && !ok) {
+        if (is_ahead[i]) continue;
+        double ms = 0;
+        if (!run_node(i, frame, cur[i], &cur, ms)) {
           exhausted = true;
           break;
         }
         times[i].push_back(ms);
-        for (const auto& [port, pkt] : io.outputs()) {
-          const sdk::PortSpec* ps = nullptr;
-          for (const auto& p : d.resolved->info->outputs)
-            if (p.name == port) ps = &p;
-          if (!ps)
-            throw RuntimeError(
-                fmt::format("node '{}' (type {}) wrote undeclared output '{}' on frame {}", d.name,
-                            d.spec.type, port, frame));
-          if (pkt.data && pkt.type != ps->type)
-            throw RuntimeError(
-                fmt::format("node '{}' (type {}) wrote {} to output '{}' declared as {} "
-                            "on frame {}",
-                            d.name, d.spec.type, pkt.type, port, ps->type, frame));
-        }
-        cur[i] = std::move(io.outputs());
       }
       if (exhausted) break;
       ++frames_done;
       std::swap(prev, cur);
       for (auto& c : cur) c.clear();
+      for (std::size_t i = 0; i < n; ++i)
+        for (auto it = prev[i].begin(); it != prev[i].end();)
+          it = delayed_ports[i].count(it->first) ? std::next(it) : prev[i].erase(it);
       const auto now = clock::now();
       const double since_start = std::chrono::duration<double>(now - t_loop).count();
       if (opt.progress && (tty || since_start > 2.0) &&
@@ -655,6 +792,15 @@ RunResult Pipeline::run() {
   j["fps"] = loop_s > 0 ? frames_done / loop_s : 0.0;
   j["total_s"] = std::chrono::duration<double>(clock::now() - t_start).count();
   j["status"] = failure ? "failed" : "ok";
+  j["prefetch"] = depth_used;
+  if (depth_used > 0) {
+    j["prefetch_sources"] = ahead_names;
+    j["prefetch_wait_ms"] = {
+        {"median", median_of(waits)},
+        {"mean", waits.empty() ? 0.0
+                               : std::accumulate(waits.begin(), waits.end(), 0.0) /
+                                     static_cast<double>(waits.size())}};
+  }
   if (failure) j["error"] = error_text;
   j["stages"] = nlohmann::json::object();
   j["nodes"] = nlohmann::json::object();
@@ -704,8 +850,13 @@ RunResult Pipeline::run() {
       sum_mean += s.mean_ms;
     }
     t += fmt::format("{:<20} {:<28} {:>10} {:>9.3f}\n", "all stages", "", "", sum_mean);
-    t += fmt::format("{} frames in {:.3f} s: {:.1f} fps\n", frames_done, loop_s,
-                     loop_s > 0 ? frames_done / loop_s : 0.0);
+    if (depth_used > 0)
+      t += fmt::format(
+          "prefetch {}: {} ran ahead in its own thread; the frame loop waited {:.3f} ms/frame "
+          "(median) for it\n",
+          depth_used, join(ahead_names), median_of(waits));
+    t += fmt::format("{} frames in {:.3f} s: {:.1f} fps (throughput of the whole run)\n",
+                     frames_done, loop_s, loop_s > 0 ? frames_done / loop_s : 0.0);
     std::fputs(t.c_str(), stdout);
     std::fflush(stdout);
   }

@@ -60,3 +60,16 @@ add_test(NAME framework.example_third_party_plugin_builds_and_loads
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_example.cmake)
 set_tests_properties(framework.example_third_party_plugin_builds_and_loads PROPERTIES TIMEOUT 900
   RUN_SERIAL TRUE)
+
+# Prefetch on a real pipeline (only3d: synthetic, preprocess, filter, likelihood, evaluation).
+add_executable(tpsc_prefetch_pipeline_tests test_prefetch_pipeline.cpp)
+target_link_libraries(tpsc_prefetch_pipeline_tests PRIVATE tpsc_framework tpsc_warnings
+  GTest::gtest_main nlohmann_json::nlohmann_json Boost::filesystem)
+target_compile_definitions(tpsc_prefetch_pipeline_tests PRIVATE
+  TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  TPSC_BUILD_PLUGIN_DIR="${TPSC_BUILD_PLUGIN_DIR}"
+  TPSC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(tpsc_prefetch_pipeline_tests tpsc_synthetic tpsc_preprocess tpsc_filter
+  tpsc_likelihood tpsc_evaluation)
+gtest_discover_tests(tpsc_prefetch_pipeline_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")

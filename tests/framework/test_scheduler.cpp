@@ -1,7 +1,10 @@
 // The scheduler: order, routing, delayed edges, frame limits, failures, finish(), metrics.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "test_util.h"
 
@@ -205,4 +208,134 @@ TEST(Scheduler, TestCloudIsDeterministicPerSeed) {
   };
   EXPECT_EQ(cloud(a), cloud(b));
   EXPECT_NE(cloud(a), cloud(c));
+}
+
+// Prefetch: Sources without inputs run ahead in their own thread (RunOptions::prefetch,
+// `prefetch:` in the pipeline, --set prefetch=N). The run must be the same as without it.
+TEST(Scheduler, PrefetchOnAndOffGiveTheSameRun) {
+  for (int depth : {0, 1, 2, 5}) {
+    tpsc::fw::RunOptions opt;
+    opt.prefetch = depth;
+    const auto j = run("prefetch_" + std::to_string(depth) + ".yaml", kDelayed, opt);
+    EXPECT_EQ(j["prefetch"], depth);
+    EXPECT_EQ(j["frames"], 4);
+    EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2") << "prefetch " << depth;
+    EXPECT_EQ(j["stages"]["src"]["calls"], 4);
+    // The source is called once more (on frame 4, where it ends), as without prefetch.
+    EXPECT_EQ(j["nodes"]["src"]["calls"], 5);
+    if (depth > 0) {
+      EXPECT_EQ(j["prefetch_sources"], nlohmann::json::array({"src"}));
+      EXPECT_TRUE(j["prefetch_wait_ms"].contains("median"));
+    }
+  }
+}
+
+TEST(Scheduler, PrefetchIsOnByDefaultAndSetFromThePipelineOrAnOverride) {
+  EXPECT_EQ(run("pf_default.yaml", kDelayed)["prefetch"], 2);
+  const std::string off = std::string("prefetch: 0\n") + kDelayed;
+  EXPECT_EQ(run("pf_off.yaml", off)["prefetch"], 0);
+  tpsc::fw::RunOptions opt;
+  opt.overrides = {"prefetch=3"};
+  const auto j = run("pf_set.yaml", off, opt);
+  EXPECT_EQ(j["prefetch"], 3);
+  EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2");
+  opt.overrides = {"prefetch=-1"};
+  EXPECT_THROW(run("pf_bad.yaml", kDelayed, opt), tpsc::fw::ConfigError);
+  EXPECT_THROW(run("pf_bad2.yaml", std::string("prefetch: many\n") + kDelayed),
+               tpsc::fw::ConfigError);
+}
+
+TEST(Scheduler, PrefetchWithFramesLimitCallsTheSourceOnlyForThoseFrames) {
+  tpsc::fw::RunOptions opt;
+  opt.frames = 2;
+  opt.prefetch = 4;
+  const auto j = run("pf_frames.yaml", kDelayed, opt);
+  EXPECT_EQ(j["frames"], 2);
+  EXPECT_EQ(j["nodes"]["src"]["calls"], 2);
+}
+
+TEST(Scheduler, PipelineWithoutAnInputlessSourceRunsWithoutThePrefetchThread) {
+  // Only Sources with no connected input are prefetched; here the only producer reads feedback.
+  const auto k = run("pf_nosource.yaml", R"(frames: 3
+nodes:
+  - {name: rec, type: fixture.recorder}
+  - {name: pass, type: fixture.fail, params: {fail_frame: 0, fail_in: none}}
+connections:
+  - {from: pass.cloud, to: rec.a}
+  - {from: pass.cloud, to: pass.cloud, delay: 1}
+)");
+  EXPECT_EQ(k["prefetch"], 0);
+  EXPECT_EQ(k["frames"], 3);
+}
+
+TEST(Scheduler, PrefetchedSourceFailureNamesNodeAndFrameAndFinishStillRuns) {
+  for (int depth : {0, 2}) {
+    const std::string out = tpsc::test::tmp_dir("pf_failing" + std::to_string(depth));
+    tpsc::fw::RunOptions opt;
+    opt.out_dir = out;
+    opt.quiet = true;
+    opt.progress = false;
+    opt.prefetch = depth;
+    auto p = tpsc::fw::Pipeline::load(write_file("pf_fail.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 10, fail_frame: 3}}
+  - {name: rec, type: fixture.recorder}
+connections:
+  - {from: src.cloud, to: rec.a}
+)"),
+                                      registry(), opt);
+    try {
+      p.run();
+      FAIL() << "no exception";
+    } catch (const tpsc::fw::RuntimeError& e) {
+      EXPECT_STREQ(e.what(),
+                   "node 'src' (type fixture.counter) failed on frame 3: source broke at frame 3");
+    }
+    EXPECT_EQ(tpsc::test::read_file(out + "/rec.log"), "0:0/null 1:1/null 2:2/null\n");
+    const auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+    EXPECT_EQ(j["status"], "failed");
+    EXPECT_EQ(j["frames"], 3);
+    EXPECT_EQ(j["nodes"]["src"]["finished"], 1);
+    EXPECT_EQ(j["nodes"]["src"]["calls"], 4);  // the thread stopped at the failure
+  }
+}
+
+TEST(Scheduler, DownstreamFailureStopsThePrefetchThread) {
+  const std::string out = tpsc::test::tmp_dir("pf_down");
+  tpsc::fw::RunOptions opt;
+  opt.out_dir = out;
+  opt.quiet = true;
+  opt.prefetch = 2;
+  auto p = tpsc::fw::Pipeline::load(write_file("pf_down.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 1000}}
+  - {name: boom, type: fixture.fail, params: {fail_frame: 3}}
+connections:
+  - {from: src.cloud, to: boom.cloud}
+)"),
+                                    registry(), opt);
+  EXPECT_THROW(p.run(), tpsc::fw::RuntimeError);
+  const auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+  EXPECT_EQ(j["nodes"]["src"]["finished"], 1);
+  // At most `prefetch` + 1 frames beyond the failing one were produced before the thread stopped.
+  EXPECT_LE(j["nodes"]["src"]["calls"].get<double>(), 4 + 3);
+}
+
+TEST(Scheduler, StopFlagInterruptsAPrefetchedRun) {
+  std::atomic<bool> stop{false};
+  tpsc::fw::RunOptions opt;
+  opt.stop = &stop;
+  opt.quiet = true;
+  opt.prefetch = 2;
+  auto p = tpsc::fw::Pipeline::load(write_file("pf_stop.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 100000000}}
+  - {name: rec, type: fixture.recorder}
+connections:
+  - {from: src.cloud, to: rec.a}
+)"),
+                                    registry(), opt);
+  std::thread t([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    stop = true;
+  });
+  EXPECT_THROW(p.run(), tpsc::fw::RuntimeError);
+  t.join();
 }

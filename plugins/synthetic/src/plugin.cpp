@@ -1,5 +1,6 @@
 // Plugin tpsc_synthetic: node `tpsc.synthetic`, the built-in default scene (docs/synthetic.md).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -142,14 +143,18 @@ class SyntheticNode : public sdk::Node {
     const auto t0 = std::chrono::steady_clock::now();
     // Reuse a frame buffer nobody downstream holds any more (no allocation, no page faults).
     std::shared_ptr<sdk::RgbdFrame> frame;
+    // With prefetch (docs/architecture.md) this runs in the host's prefetch thread while the
+    // frame loop releases older frames: use_count() == 1 means no one else holds the buffer any
+    // more; the fence orders our writes after the last reader's release.
     for (auto& p : pool_)
       if (p.use_count() == 1) {
+        std::atomic_thread_fence(std::memory_order_acquire);
         frame = p;
         break;
       }
     if (!frame) {
       frame = std::make_shared<sdk::RgbdFrame>();
-      if (pool_.size() < 4) pool_.push_back(frame);
+      if (pool_.size() < kPool) pool_.push_back(frame);
     }
     scene_->render_frame(f, opt_, seed_, *frame);
     const double ms =
@@ -201,6 +206,9 @@ class SyntheticNode : public sdk::Node {
   bool write_ = false;
   std::ofstream gt_;
   std::vector<double> render_ms_;
+  // Frames in flight: the one the loop works on, the previous one (delayed edges), the prefetch
+  // queue (2 by default) and the one being rendered.
+  static constexpr std::size_t kPool = 6;
   std::vector<std::shared_ptr<sdk::RgbdFrame>> pool_;
   double points_ = 0;
 };

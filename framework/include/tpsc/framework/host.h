@@ -100,6 +100,11 @@ struct RunOptions {
   // (additive) When set and it becomes true, the run stops after the current frame (Ctrl-C);
   // finish() still runs and run() throws RuntimeError("interrupted ...").
   const std::atomic<bool>* stop = nullptr;
+  // (additive) Prefetch depth: Sources with no connected input (nothing downstream, no feedback,
+  // reaches them) run up to N frames ahead in their own thread, so that e.g. rendering frame n+1
+  // overlaps the processing of frame n. Same frame indices, same outputs, same run. 0 = off.
+  // Unset: the pipeline's `prefetch:` (or --set prefetch=N), else 2.
+  std::optional<int> prefetch;
 };
 
 struct StageTiming {
