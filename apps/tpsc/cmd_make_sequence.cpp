@@ -32,6 +32,9 @@ tpsc::cli::CommandRegistrar reg("make-sequence", [](CLI::App& app, int& rc) {
   sub->add_option("--travel", o->travel, "Distance moved per segment [m] (default 0.06)");
   sub->add_option("--wobble", o->wobble_deg,
                   "Roll/pitch oscillation in segment 1 [deg] (default 8)");
+  sub->add_option("--format", o->format,
+                  "Frame encoding: binary (default, fastest to read) or binary_compressed")
+      ->check(CLI::IsMember({"binary", "binary_compressed"}));
   sub->callback([o, &rc] {
     tpsc::cli::guarded(rc, [&] {
       tpsc::seq::BuildResult r;

@@ -400,6 +400,144 @@ TEST(ModelSurface, LoadsAModelCloudFromPcd) {
   EXPECT_NE(e.find("missing.pcd: surface file not found"), std::string::npos) << e;
 }
 
+// A closed 0.1 m cube as a mesh: 8 vertices, 12 triangles.
+namespace {
+const double kCubeV[8][3] = {{-.05, -.05, -.05}, {.05, -.05, -.05}, {.05, .05, -.05},
+                             {-.05, .05, -.05},  {-.05, -.05, .05}, {.05, -.05, .05},
+                             {.05, .05, .05},    {-.05, .05, .05}};
+const int kCubeF[12][3] = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
+                           {2, 3, 7}, {2, 7, 6}, {1, 2, 6}, {1, 6, 5}, {0, 4, 7}, {0, 7, 3}};
+
+std::string cube_ply_with_colors() {
+  std::string s =
+      "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+      "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+      "element face 12\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& v : kCubeV)
+    s += std::to_string(v[0]) + " " + std::to_string(v[1]) + " " + std::to_string(v[2]) +
+         " 200 40 10\n";
+  for (const auto& f : kCubeF)
+    s += "3 " + std::to_string(f[0]) + " " + std::to_string(f[1]) + " " + std::to_string(f[2]) +
+         "\n";
+  return s;
+}
+std::string cube_obj() {
+  std::string s;
+  for (const auto& v : kCubeV)
+    s += "v " + std::to_string(v[0]) + " " + std::to_string(v[1]) + " " + std::to_string(v[2]) +
+         "\n";
+  for (const auto& f : kCubeF)  // OBJ indices start at 1
+    s += "f " + std::to_string(f[0] + 1) + " " + std::to_string(f[1] + 1) + " " +
+         std::to_string(f[2] + 1) + "\n";
+  return s;
+}
+std::string cube_stl() {
+  std::string s = "solid cube\n";
+  for (const auto& f : kCubeF) {
+    s += " facet normal 0 0 0\n  outer loop\n";
+    for (int k = 0; k < 3; ++k) {
+      const auto& v = kCubeV[f[k]];
+      s += "   vertex " + std::to_string(v[0]) + " " + std::to_string(v[1]) + " " +
+           std::to_string(v[2]) + "\n";
+    }
+    s += "  endloop\n endfacet\n";
+  }
+  return s + "endsolid cube\n";
+}
+
+// Every point on the cube's surface, its normal the face's outward normal.
+void expect_cube_surface(const sdk::PointCloud& c) {
+  ASSERT_TRUE(c.has_normals());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const float* p = &c.xyz[3 * i];
+    const float* n = &c.normal[3 * i];
+    int face = -1;  // the axis of the (axis-aligned, unit) normal
+    for (int k = 0; k < 3; ++k)
+      if (std::fabs(std::fabs(n[k]) - 1.0f) < 1e-3f) face = k;
+    ASSERT_GE(face, 0) << "point " << i << ": normal not along an axis";
+    EXPECT_NEAR(std::fabs(p[face]), 0.05f, 1e-4f) << "point " << i << " is not on its face";
+    EXPECT_GT(n[face] * p[face], 0.0f) << "point " << i << ": normal not outward";
+  }
+}
+}  // namespace
+
+TEST(ModelSurface, SurfaceFileSamplesPlyObjAndStlMeshes) {
+  const fs::path d = temp_dir();
+  write(d / "cube.ply", cube_ply_with_colors());
+  write(d / "cube.obj", cube_obj());
+  write(d / "cube.stl", cube_stl());
+  for (const char* f : {"cube.ply", "cube.obj", "cube.stl"}) {
+    SCOPED_TRACE(f);
+    const std::string path =
+        write(d / "mesh.yaml", std::string("name: cube\nsurface: {file: ") + f + "}\n");
+    const model::Model m = model::load_model_file(path);
+    // 0.06 m^2 sampled at 2 mm (~15000 points), thinned to the default 1000.
+    EXPECT_GE(m.object.surface.size(), 700u);
+    EXPECT_LE(m.object.surface.size(), 1000u);
+    expect_cube_surface(m.object.surface);
+    EXPECT_NEAR(m.object.half_extent[0], 0.05, 1e-3);
+    EXPECT_NEAR(m.object.half_extent[2], 0.05, 1e-3);
+    if (std::string(f) == "cube.ply") {  // vertex colours carried over
+      ASSERT_TRUE(m.object.surface.has_colors());
+      EXPECT_EQ(m.object.surface.rgb[0], 200);
+      EXPECT_EQ(m.object.surface.rgb[1], 40);
+    }
+  }
+  // spacing: the mesh sampled at that spacing, not thinned (~0.06 / 0.005^2 = 2400 points).
+  const std::string path =
+      write(d / "mesh.yaml", "name: cube\nsurface: {file: cube.obj, spacing: 0.005}\n");
+  const model::Model m = model::load_model_file(path);
+  EXPECT_NEAR(static_cast<double>(m.object.surface.size()), 2400.0, 250.0);
+  expect_cube_surface(m.object.surface);
+  // Deterministic.
+  EXPECT_EQ(model::load_model_file(path).object.surface.xyz, m.object.surface.xyz);
+}
+
+TEST(ModelSurface, LargeSurfaceCloudsAreThinnedToThePointTarget) {
+  sdk::PointCloud big;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) {
+      big.xyz.insert(big.xyz.end(), {0.001f * i, 0.001f * j, 0.0f});
+      big.normal.insert(big.normal.end(), {0.0f, 0.0f, 1.0f});
+      big.rgb.insert(big.rgb.end(), {static_cast<std::uint8_t>(i), 0, 0});
+    }
+  const sdk::PointCloud t = model::thin_surface(big, 1000);
+  EXPECT_LE(t.size(), 1000u);
+  EXPECT_GE(t.size(), 600u);
+  ASSERT_TRUE(t.has_normals() && t.has_colors());
+  // Spread over the whole square, not one corner: points in each quadrant.
+  int q[4] = {0, 0, 0, 0};
+  for (std::size_t i = 0; i < t.size(); ++i)
+    ++q[(t.xyz[3 * i] > 0.05f ? 1 : 0) + (t.xyz[3 * i + 1] > 0.05f ? 2 : 0)];
+  for (int k = 0; k < 4; ++k) EXPECT_GT(q[k], 100) << "quadrant " << k;
+  EXPECT_EQ(model::thin_surface(big, 20000).size(), big.size());  // fewer than target: all
+}
+
+TEST(ModelSurface, UnreadableMeshFilesAreOneLineErrors) {
+  const fs::path d = temp_dir();
+  // A PLY that declares faces but ends early; an OBJ without faces; an STL that is text noise.
+  write(d / "trunc.ply",
+        "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 12\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n");
+  write(d / "nofaces.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+  write(d / "noise.stl", "this is not a mesh\n");
+  for (const char* f : {"trunc.ply", "nofaces.obj", "noise.stl"}) {
+    SCOPED_TRACE(f);
+    const std::string path =
+        write(d / "bad_mesh.yaml", std::string("name: x\nsurface: {file: ") + f + "}\n");
+    std::string e;
+    try {
+      model::load_model_file(path);
+    } catch (const model::ModelError& ex) {
+      e = ex.what();
+    }
+    ASSERT_FALSE(e.empty()) << "no error for " << f;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    EXPECT_NE(e.find(f), std::string::npos) << e;  // names the file
+  }
+}
+
 TEST(ModelLookup, FindModelSearchesTheDataPathFirst) {
   const fs::path d = temp_dir();
   fs::create_directories(d / "models");

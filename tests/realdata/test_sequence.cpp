@@ -1,9 +1,13 @@
 // The sequence source's core on real recordings and on every kind of broken input.
 #include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <limits>
 
 #include "realdata_common.h"
 #include "tpsc/sequence/cloud_io.h"
@@ -221,6 +225,100 @@ TEST(RealSequenceErrors, AllNanFrameIsReportedByFileName) {
   std::string err;
   EXPECT_FALSE(seq::load_cloud((tmp.path / "nan.pcd").string(), c, err));
   EXPECT_NE(err.find("nan.pcd: no finite point (all 3 points are NaN"), std::string::npos) << err;
+}
+
+// The direct binary / binary_compressed parse and PCL's ascii path give the same cloud: finite
+// points only, in order, with their pixels, colours, normals and labels; extra fields ignored.
+TEST(RealSequence, AsciiBinaryAndCompressedPcdReadIdentically) {
+  realdata::TempDir tmp("seq_formats");
+  pcl::PointCloud<pcl::PointXYZRGBNormal> xyzrgbn;
+  pcl::PointCloud<pcl::PointXYZRGBL> labelled;
+  const std::uint32_t W = 7, H = 5;
+  for (auto* c : {&xyzrgbn}) {
+    c->width = W;
+    c->height = H;
+    c->is_dense = false;
+    c->resize(W * H);
+  }
+  labelled.width = W;
+  labelled.height = H;
+  labelled.is_dense = false;
+  labelled.resize(W * H);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::uint32_t i = 0; i < W * H; ++i) {
+    auto& p = xyzrgbn[i];
+    const bool hole = i % 4 == 1;
+    p.x = hole ? nan : 0.01f * i;
+    p.y = -0.02f * i;
+    p.z = 1.0f + 0.001f * i;
+    p.r = static_cast<std::uint8_t>(3 * i);
+    p.g = static_cast<std::uint8_t>(200 - i);
+    p.b = 7;
+    p.normal_x = 0;
+    p.normal_y = 0;
+    p.normal_z = 2;      // unnormalised in the file: unit when read
+    p.curvature = 0.5f;  // an extra field
+    auto& q = labelled[i];
+    q.x = p.x;
+    q.y = p.y;
+    q.z = p.z;
+    q.r = p.r;
+    q.g = p.g;
+    q.b = p.b;
+    q.label = i % 3 + 10;
+  }
+  pcl::PCDWriter w;
+  ASSERT_EQ(w.writeASCII((tmp.path / "a.pcd").string(), xyzrgbn), 0);
+  ASSERT_EQ(w.writeBinary((tmp.path / "b.pcd").string(), xyzrgbn), 0);
+  ASSERT_EQ(w.writeBinaryCompressed((tmp.path / "c.pcd").string(), xyzrgbn), 0);
+  ASSERT_EQ(w.writeASCII((tmp.path / "la.pcd").string(), labelled), 0);
+  ASSERT_EQ(w.writeBinary((tmp.path / "lb.pcd").string(), labelled), 0);
+  ASSERT_EQ(w.writeBinaryCompressed((tmp.path / "lc.pcd").string(), labelled), 0);
+  std::string err;
+  seq::LoadedCloud ref;
+  ASSERT_TRUE(seq::load_cloud((tmp.path / "a.pcd").string(), ref, err)) << err;
+  const std::size_t finite = W * H - (W * H + 2) / 4;
+  ASSERT_EQ(ref.cloud.size(), finite);
+  ASSERT_TRUE(ref.cloud.has_normals() && ref.cloud.has_colors());
+  EXPECT_EQ(ref.width, W);
+  EXPECT_EQ(ref.height, H);
+  EXPECT_EQ(ref.pixel[1], 2u);  // pixel 1 is a hole
+  EXPECT_FLOAT_EQ(ref.cloud.normal[2], 1.0f);
+  EXPECT_EQ(ref.cloud.rgb[3], 6);  // point of pixel 2: r = 6
+  for (const char* f : {"b.pcd", "c.pcd"}) {
+    SCOPED_TRACE(f);
+    seq::LoadedCloud c;
+    ASSERT_TRUE(seq::load_cloud((tmp.path / f).string(), c, err)) << err;
+    EXPECT_EQ(c.cloud.xyz, ref.cloud.xyz);
+    EXPECT_EQ(c.cloud.rgb, ref.cloud.rgb);
+    EXPECT_EQ(c.cloud.normal, ref.cloud.normal);
+    EXPECT_EQ(c.pixel, ref.pixel);
+    EXPECT_EQ(c.fields, ref.fields);
+  }
+  seq::LoadedCloud la;
+  ASSERT_TRUE(seq::load_cloud((tmp.path / "la.pcd").string(), la, err)) << err;
+  ASSERT_EQ(la.label.size(), finite);
+  EXPECT_EQ(la.label[1], 12u);  // pixel 2
+  for (const char* f : {"lb.pcd", "lc.pcd"}) {
+    SCOPED_TRACE(f);
+    seq::LoadedCloud c;
+    ASSERT_TRUE(seq::load_cloud((tmp.path / f).string(), c, err)) << err;
+    EXPECT_EQ(c.cloud.xyz, la.cloud.xyz);
+    EXPECT_EQ(c.cloud.rgb, la.cloud.rgb);
+    EXPECT_EQ(c.label, la.label);
+  }
+  // A compressed block that does not decompress to the declared size.
+  {
+    std::ifstream in(tmp.path / "c.pcd", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t body = bytes.find("DATA binary_compressed\n") + 23;
+    for (std::size_t i = body + 8; i < bytes.size(); ++i) bytes[i] = static_cast<char>(0xff);
+    std::ofstream(tmp.path / "bad.pcd", std::ios::binary) << bytes;
+    seq::LoadedCloud c;
+    EXPECT_FALSE(seq::load_cloud((tmp.path / "bad.pcd").string(), c, err));
+    EXPECT_NE(err.find("bad.pcd: malformed"), std::string::npos) << err;
+    EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+  }
 }
 
 TEST(RealSequenceErrors, GarbageAndEmptyFilesAreReportedByFileName) {

@@ -2,6 +2,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <unordered_map>
 
 #include "tpsc/model/model.h"
 
@@ -422,6 +423,67 @@ int find_primitive(const sdk::ObjectModel& model, const std::string& name) {
   for (std::size_t i = 0; i < model.primitives.size(); ++i)
     if (model.primitives[i].name == name) return static_cast<int>(i);
   return -1;
+}
+
+sdk::PointCloud thin_surface(const sdk::PointCloud& in, int target_points) {
+  const std::size_t n = in.size();
+  if (target_points <= 0 || n <= static_cast<std::size_t>(target_points)) return in;
+  float lo[3] = {in.xyz[0], in.xyz[1], in.xyz[2]}, hi[3] = {lo[0], lo[1], lo[2]};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], in.xyz[3 * i + k]);
+      hi[k] = std::max(hi[k], in.xyz[3 * i + k]);
+    }
+  // Per grid cell, the point nearest the cell centre (a real point: its colour and normal kept).
+  auto thin = [&](double leaf, std::vector<std::size_t>* keep) {
+    std::unordered_map<std::uint64_t, std::pair<std::size_t, double>> cells;
+    cells.reserve(2 * static_cast<std::size_t>(target_points));
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint64_t key = 0;
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double g = (in.xyz[3 * i + k] - lo[k]) / leaf;
+        const double c = std::floor(g);
+        d2 += (g - c - 0.5) * (g - c - 0.5);
+        key = key * 2097152u + static_cast<std::uint64_t>(c);
+      }
+      auto [it, fresh] = cells.emplace(key, std::make_pair(i, d2));
+      if (!fresh && d2 < it->second.second) it->second = {i, d2};
+    }
+    if (keep) {
+      keep->clear();
+      for (const auto& [key, v] : cells) keep->push_back(v.first);
+      std::sort(keep->begin(), keep->end());  // input order: deterministic
+    }
+    return cells.size();
+  };
+  // Smallest leaf (bisection) whose cells number at most target_points.
+  double a = 1e-5, b = 1e-5;
+  for (int k = 0; k < 3; ++k) b = std::max(b, static_cast<double>(hi[k] - lo[k]));
+  for (int it = 0; it < 30; ++it) {
+    const double m = std::sqrt(a * b);
+    if (thin(m, nullptr) > static_cast<std::size_t>(target_points))
+      a = m;
+    else
+      b = m;
+  }
+  std::vector<std::size_t> keep;
+  thin(b, &keep);
+  sdk::PointCloud out;
+  out.frame_id = in.frame_id;
+  out.stamp = in.stamp;
+  out.viewpoints = in.viewpoints;
+  const bool normals = in.has_normals(), colors = in.has_colors();
+  const bool sensors = in.sensor.size() == n;
+  out.reserve(keep.size(), normals, colors);
+  for (std::size_t i : keep) {
+    out.xyz.insert(out.xyz.end(), in.xyz.begin() + 3 * i, in.xyz.begin() + 3 * i + 3);
+    if (normals)
+      out.normal.insert(out.normal.end(), in.normal.begin() + 3 * i, in.normal.begin() + 3 * i + 3);
+    if (colors) out.rgb.insert(out.rgb.end(), in.rgb.begin() + 3 * i, in.rgb.begin() + 3 * i + 3);
+    if (sensors) out.sensor.push_back(in.sensor[i]);
+  }
+  return out;
 }
 
 void finalize(Model& model, double spacing, int target_points) {

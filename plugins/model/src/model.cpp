@@ -346,7 +346,10 @@ Model parse(const Ctx& c, const YAML::Node& root) {
       fs::path p(f);
       if (p.is_relative()) p = fs::path(c.base_dir) / p;
       try {
-        m.object.surface = load_surface_cloud(p.string());
+        // A mesh is sampled at `spacing` (default 2 mm); clouds and samples are thinned to
+        // `points` (default 1000) unless spacing was given.
+        m.object.surface =
+            load_surface_file(p.string(), spacing > 0 ? spacing : 0.002, s["spacing"] ? 0 : target);
       } catch (const ModelError& e) {
         fail(c, s["file"], e.what());
       }

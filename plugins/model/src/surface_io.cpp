@@ -1,5 +1,5 @@
-// Model surfaces from files (PCL io). The only translation unit of tpsc_model_core that includes
-// PCL; mesh formats go here too.
+// Model surfaces from files (PCL io): clouds here, meshes sampled in mesh_io.cpp (the translation
+// units of tpsc_model_core that include PCL).
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
@@ -41,9 +41,10 @@ sdk::PointCloud load_surface_cloud(const std::string& path) {
     pcl::PLYReader reader;
     rc = reader.read(path, blob);
   } else {
-    throw ModelError(path + ": unsupported surface file type '" + ext + "' (use .pcd or .ply)");
+    throw ModelError(path + ": unsupported surface file type '" + ext +
+                     "' (use .pcd or .ply clouds, .ply/.obj/.stl meshes)");
   }
-  if (rc < 0) throw ModelError(path + ": cannot read surface file");
+  if (rc < 0) throw ModelError(path + ": cannot read surface file (malformed or truncated)");
   const bool normals =
       has_field(blob, "normal_x") && has_field(blob, "normal_y") && has_field(blob, "normal_z");
   const bool colors =
@@ -85,6 +86,20 @@ sdk::PointCloud load_surface_cloud(const std::string& path) {
   }
   if (out.empty()) throw ModelError(path + ": surface file has no finite points");
   return out;
+}
+
+sdk::PointCloud load_surface_file(const std::string& path, double mesh_spacing, int target_points) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw ModelError(path + ": surface file not found");
+  sdk::PointCloud out;
+  if (is_mesh_file(path)) {
+    std::string error;
+    if (!sample_mesh(path, mesh_spacing, out, error)) throw ModelError(error);
+  } else {
+    out = load_surface_cloud(path);
+  }
+  return thin_surface(out, target_points);
 }
 
 }  // namespace tpsc::model

@@ -38,6 +38,10 @@ double smooth(double tau) { return 0.5 - 0.5 * std::cos(M_PI * tau); }
 }  // namespace
 
 bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error) {
+  if (o.format != "binary" && o.format != "binary_compressed") {
+    error = "make-sequence: format '" + o.format + "': expected binary or binary_compressed";
+    return false;
+  }
   out = BuildResult{};
   LoadedCloud scene;
   if (!load_cloud(o.scene, scene, error, LoadOptions{true, false, true})) return false;
@@ -204,6 +208,7 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     bg_index[pix] = static_cast<int>(b);
   }
   pcl::PCDWriter writer;
+  const bool compressed = o.format == "binary_compressed";
   for (std::size_t f = 0; f < traj.size(); ++f) {
     const Eigen::Isometry3d cam_from_obj = camera_from_world * traj[f];
     std::vector<float> obj_depth(bg_depth.size(), std::numeric_limits<float>::infinity());
@@ -265,7 +270,9 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     char name[32];
     std::snprintf(name, sizeof name, "cloud%04zu.pcd", f);
     const std::string path = (fs::path(o.out_dir) / "frames" / name).string();
-    if (writer.writeBinaryCompressed(path, img) < 0) {
+    const int rc =
+        compressed ? writer.writeBinaryCompressed(path, img) : writer.writeBinary(path, img);
+    if (rc < 0) {
       error = path + ": cannot write";
       return false;
     }

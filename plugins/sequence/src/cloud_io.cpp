@@ -2,15 +2,20 @@
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
+#include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 namespace tpsc::seq {
@@ -29,12 +34,6 @@ struct QuietPcl {
   QuietPcl() { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); }
   ~QuietPcl() { pcl::console::setVerbosityLevel(old); }
 };
-
-const pcl::PCLPointField* find_field(const pcl::PCLPointCloud2& c, const char* name) {
-  for (const auto& f : c.fields)
-    if (f.name == name) return &f;
-  return nullptr;
-}
 
 int type_size(std::uint8_t t) {
   switch (t) {
@@ -96,10 +95,123 @@ double read_number(const std::uint8_t* p, std::uint8_t t) {
   }
 }
 
-std::string field_list(const pcl::PCLPointCloud2& c) {
-  std::string s;
-  for (const auto& f : c.fields) s += (s.empty() ? "" : " ") + f.name;
-  return s.empty() ? "none" : s;
+// The PCD header, parsed here (PCL's readHeader tokenises the whole binary body after DATA):
+// fields with offsets, width/height, point step, the DATA kind (0 ascii, 1 binary,
+// 2 binary_compressed) and the byte offset of the body.
+bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_type,
+                     unsigned int& data_idx, std::string& why) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    why = "cannot open: " + std::string(std::strerror(errno));
+    return false;
+  }
+  char buf[4096];
+  const std::size_t got = std::fread(buf, 1, sizeof buf, f);
+  std::fclose(f);
+  std::vector<std::string> names, types;
+  std::vector<int> sizes, counts;
+  long long width = -1, height = -1, points = -1;
+  std::size_t pos = 0;
+  bool data = false;
+  auto bad = [&](const std::string& what) {
+    why = "malformed PCD header: " + what;
+    return false;
+  };
+  while (pos < got && !data) {
+    const char* nl = static_cast<const char*>(std::memchr(buf + pos, '\n', got - pos));
+    if (!nl) return bad("no DATA line in the first 4096 bytes");
+    std::string line(buf + pos, static_cast<std::size_t>(nl - (buf + pos)));
+    pos = static_cast<std::size_t>(nl - buf) + 1;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ss(line);
+    std::string key;
+    if (!(ss >> key) || key[0] == '#') continue;
+    std::vector<std::string> v;
+    for (std::string t; ss >> t;) v.push_back(t);
+    auto integers = [&](std::vector<int>& out) {
+      for (const auto& t : v) {
+        char* end = nullptr;
+        const long x = std::strtol(t.c_str(), &end, 10);
+        if (*end || x <= 0) return false;
+        out.push_back(static_cast<int>(x));
+      }
+      return true;
+    };
+    auto one = [&](long long& out) {
+      char* end = nullptr;
+      if (v.size() != 1) return false;
+      out = std::strtoll(v[0].c_str(), &end, 10);
+      return !*end && out >= 0;
+    };
+    if (key == "VERSION" || key == "VIEWPOINT") continue;
+    if (key == "FIELDS" || key == "COLUMNS") {
+      names = v;
+    } else if (key == "SIZE") {
+      if (!integers(sizes)) return bad("bad SIZE");
+    } else if (key == "TYPE") {
+      types = v;
+    } else if (key == "COUNT") {
+      if (!integers(counts)) return bad("bad COUNT");
+    } else if (key == "WIDTH") {
+      if (!one(width)) return bad("bad WIDTH");
+    } else if (key == "HEIGHT") {
+      if (!one(height)) return bad("bad HEIGHT");
+    } else if (key == "POINTS") {
+      if (!one(points)) return bad("bad POINTS");
+    } else if (key == "DATA") {
+      const std::string d = v.empty() ? "" : lower(v[0]);
+      if (d == "ascii")
+        data_type = 0;
+      else if (d == "binary")
+        data_type = 1;
+      else if (d == "binary_compressed")
+        data_type = 2;
+      else
+        return bad("unknown DATA '" + (v.empty() ? std::string() : v[0]) + "'");
+      data = true;
+    } else {
+      return bad("unknown line '" + key + "'");
+    }
+  }
+  if (!data) return bad("no DATA line");
+  if (names.empty()) return bad("no FIELDS");
+  if (counts.empty()) counts.assign(names.size(), 1);
+  if (sizes.size() != names.size() || types.size() != names.size() || counts.size() != names.size())
+    return bad("FIELDS, SIZE, TYPE and COUNT differ in length");
+  if (width < 0) width = points;
+  if (height < 0) height = 1;
+  if (width < 0) return bad("no WIDTH or POINTS");
+  if (points >= 0 && points != width * height)
+    return bad("POINTS " + std::to_string(points) + " is not WIDTH x HEIGHT");
+  h = pcl::PCLPointCloud2{};
+  h.width = static_cast<std::uint32_t>(width);
+  h.height = static_cast<std::uint32_t>(height);
+  std::uint32_t off = 0;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    pcl::PCLPointField fl;
+    fl.name = names[i];
+    fl.offset = off;
+    fl.count = static_cast<std::uint32_t>(counts[i]);
+    const char t = types[i].size() == 1 ? types[i][0] : '?';
+    const int z = sizes[i];
+    using F = pcl::PCLPointField;
+    fl.datatype = t == 'F' && z == 4   ? F::FLOAT32
+                  : t == 'F' && z == 8 ? F::FLOAT64
+                  : t == 'I' && z == 1 ? F::INT8
+                  : t == 'I' && z == 2 ? F::INT16
+                  : t == 'I' && z == 4 ? F::INT32
+                  : t == 'U' && z == 1 ? F::UINT8
+                  : t == 'U' && z == 2 ? F::UINT16
+                  : t == 'U' && z == 4 ? F::UINT32
+                                       : 0;
+    if (fl.datatype == 0) return bad("bad TYPE/SIZE of '" + fl.name + "'");
+    off += static_cast<std::uint32_t>(z) * fl.count;
+    h.fields.push_back(fl);
+  }
+  h.point_step = off;
+  h.row_step = off * h.width;
+  data_idx = static_cast<unsigned int>(pos);
+  return true;
 }
 
 // PCL checks little of a PCD body against its header; do it here so that a truncated file is an
@@ -162,6 +274,124 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
 
 }  // namespace
 
+namespace {
+
+// One field of a decoded cloud: where its first value lies and the bytes between two points'
+// values. Interleaved data (binary PCD, ascii and PLY through PCL): base = data + offset, stride
+// = point step; binary_compressed PCD is field-major after decompression: base = the field's block,
+// stride = its size * count.
+struct Column {
+  std::string name;
+  const std::uint8_t* base = nullptr;
+  std::size_t stride = 0;
+  std::uint8_t type = 0;
+  int size = 0;
+};
+
+struct Decoded {
+  std::vector<Column> columns;
+  std::uint32_t width = 0, height = 0;
+  const std::uint8_t* own = nullptr;  // the bytes the columns point into (fast path)
+  pcl::PCLPointCloud2 blob;           // ... or PCL's blob (ascii PCD, PLY)
+  const Column* find(const char* name) const {
+    for (const auto& c : columns)
+      if (c.name == name) return &c;
+    return nullptr;
+  }
+};
+
+void columns_of_blob(Decoded& d) {
+  d.width = d.blob.width;
+  d.height = d.blob.height;
+  for (const auto& f : d.blob.fields)
+    d.columns.push_back({f.name, d.blob.data.data() + f.offset, d.blob.point_step, f.datatype,
+                         type_size(f.datatype)});
+}
+
+// Per-thread scratch buffers of the direct PCD reader, kept between frames: a fresh multi-MB
+// allocation per frame costs more in page faults than the parse itself.
+struct Scratch {
+  std::unique_ptr<std::uint8_t[]> data;
+  std::size_t capacity = 0;
+  std::uint8_t* get(std::size_t n) {
+    if (n > capacity) {
+      data.reset(new std::uint8_t[n]);
+      capacity = n;
+    }
+    return data.get();
+  }
+};
+
+// Reads the body of a binary or binary_compressed PCD directly (no per-point conversion through
+// PCL's point types). The header was parsed and checked against the file size before.
+bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
+                   unsigned int data_idx, Decoded& d, std::string& why) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    why = "cannot open: " + std::string(std::strerror(errno));
+    return false;
+  }
+  struct Closer {
+    std::FILE* f;
+    ~Closer() { std::fclose(f); }
+  } closer{f};
+  if (std::fseek(f, static_cast<long>(data_idx), SEEK_SET) != 0) {
+    why = "cannot seek to the data";
+    return false;
+  }
+  const std::uint64_t points = static_cast<std::uint64_t>(header.width) * header.height;
+  const std::size_t bytes = points * header.point_step;
+  d.width = header.width;
+  d.height = header.height;
+  thread_local Scratch body, packed_buf;
+  std::uint8_t* dst = body.get(std::max<std::size_t>(bytes, 1));
+  d.own = dst;
+  if (data_type == 1) {
+    if (std::fread(dst, 1, bytes, f) != bytes) {
+      why = "truncated: short read of the binary data";
+      return false;
+    }
+    for (const auto& fl : header.fields)
+      d.columns.push_back(
+          {fl.name, dst + fl.offset, header.point_step, fl.datatype, type_size(fl.datatype)});
+    return true;
+  }
+  std::uint32_t sizes[2] = {0, 0};
+  if (std::fread(sizes, 1, 8, f) != 8) {
+    why = "truncated: cannot read the compressed block sizes";
+    return false;
+  }
+  std::uint8_t* packed = packed_buf.get(std::max<std::uint32_t>(sizes[0], 1));
+  if (std::fread(packed, 1, sizes[0], f) != sizes[0]) {
+    why = "truncated: short read of the compressed block";
+    return false;
+  }
+  if (bytes > 0 &&
+      pcl::lzfDecompress(packed, sizes[0], dst, static_cast<unsigned int>(bytes)) != bytes) {
+    why = "malformed: the compressed block does not decompress to " + std::to_string(bytes) +
+          " bytes";
+    return false;
+  }
+  std::size_t block = 0;
+  for (const auto& fl : header.fields) {
+    const std::size_t step = static_cast<std::size_t>(type_size(fl.datatype)) * fl.count;
+    d.columns.push_back({fl.name, dst + block, step, fl.datatype, type_size(fl.datatype)});
+    block += step * points;
+  }
+  return true;
+}
+
+inline float read_f32(const Column& c, std::size_t i) {
+  float v;
+  std::memcpy(&v, c.base + i * c.stride, 4);
+  return v;
+}
+inline double read_any(const Column& c, std::size_t i) {
+  return read_number(c.base + i * c.stride, c.type);
+}
+
+}  // namespace
+
 bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
                 const LoadOptions& options) {
   out = LoadedCloud{};
@@ -175,28 +405,39 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   if (fs::file_size(path, ec) == 0) return fail("empty file");
   const std::string ext = lower(fs::path(path).extension().string());
 
-  pcl::PCLPointCloud2 c;
+  Decoded d;
   QuietPcl quiet;
   try {
     if (ext == ".pcd") {
       pcl::PCDReader reader;
       pcl::PCLPointCloud2 header;
-      Eigen::Vector4f origin;
-      Eigen::Quaternionf orientation;
-      int version = 0, data_type = 0;
+      int data_type = 0;
       unsigned int data_idx = 0;
-      if (reader.readHeader(path, header, origin, orientation, version, data_type, data_idx) < 0)
-        return fail("malformed PCD header");
-      if (header.fields.empty()) return fail("malformed PCD header: no FIELDS");
-      for (const auto& f : header.fields)
+      std::string why;
+      if (!read_pcd_header(path, header, data_type, data_idx, why)) return fail(why);
+      bool padding = false;
+      for (const auto& f : header.fields) {
         if (type_size(f.datatype) == 0)
           return fail("malformed PCD header: bad TYPE/SIZE of '" + f.name + "'");
-      std::string why;
+        padding = padding || f.name == "_";
+      }
       if (!check_pcd_body(path, header, data_type, data_idx, why)) return fail(why);
-      if (reader.read(path, c) < 0) return fail("malformed PCD data");
+      if (data_type == 1 || (data_type == 2 && !padding)) {
+        if (!read_pcd_body(path, header, data_type, data_idx, d, why)) return fail(why);
+      } else {
+        if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
+        if (d.blob.data.size() <
+            static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step)
+          return fail("truncated: data shorter than the header");
+        columns_of_blob(d);
+      }
     } else if (ext == ".ply") {
       pcl::PLYReader reader;
-      if (reader.read(path, c) < 0) return fail("malformed or truncated PLY");
+      if (reader.read(path, d.blob) < 0) return fail("malformed or truncated PLY");
+      if (d.blob.data.size() <
+          static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step)
+        return fail("truncated: data shorter than the header");
+      columns_of_blob(d);
     } else {
       return fail("unsupported extension '" + ext + "' (expected .pcd or .ply)");
     }
@@ -204,88 +445,97 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
     return fail(std::string("read failed: ") + e.what());
   }
 
-  const std::uint64_t n = static_cast<std::uint64_t>(c.width) * c.height;
+  const std::uint64_t n = static_cast<std::uint64_t>(d.width) * d.height;
   if (n == 0) return fail("no points");
-  if (c.data.size() < n * c.point_step) return fail("truncated: data shorter than the header");
-  for (const auto& f : c.fields) out.fields.push_back(f.name);
-  out.width = c.width;
-  out.height = c.height;
+  std::string names;
+  for (const auto& c : d.columns) {
+    out.fields.push_back(c.name);
+    names += (names.empty() ? "" : " ") + c.name;
+  }
+  if (names.empty()) names = "none";
+  out.width = d.width;
+  out.height = d.height;
   out.total_points = n;
 
-  const pcl::PCLPointField* fx = find_field(c, "x");
-  const pcl::PCLPointField* fy = find_field(c, "y");
-  const pcl::PCLPointField* fz = find_field(c, "z");
-  if (!fx || !fy || !fz) return fail("wrong fields: need x y z, has " + field_list(c));
+  const Column* fx = d.find("x");
+  const Column* fy = d.find("y");
+  const Column* fz = d.find("z");
+  if (!fx || !fy || !fz) return fail("wrong fields: need x y z, has " + names);
   for (const auto* f : {fx, fy, fz})
-    if (f->datatype != pcl::PCLPointField::FLOAT32 && f->datatype != pcl::PCLPointField::FLOAT64)
+    if (f->type != pcl::PCLPointField::FLOAT32 && f->type != pcl::PCLPointField::FLOAT64)
       return fail("wrong fields: '" + f->name + "' is not a float");
-  const pcl::PCLPointField* frgb = find_field(c, "rgba");
-  if (!frgb) frgb = find_field(c, "rgb");
-  if (frgb && type_size(frgb->datatype) != 4)
-    return fail("wrong fields: '" + frgb->name + "' is not 4 bytes");
-  const pcl::PCLPointField* fr = find_field(c, "r");
-  const pcl::PCLPointField* fg = find_field(c, "g");
-  const pcl::PCLPointField* fb = find_field(c, "b");
-  if (!fr) fr = find_field(c, "red");
-  if (!fg) fg = find_field(c, "green");
-  if (!fb) fb = find_field(c, "blue");
+  const Column* frgb = d.find("rgba");
+  if (!frgb) frgb = d.find("rgb");
+  if (frgb && frgb->size != 4) return fail("wrong fields: '" + frgb->name + "' is not 4 bytes");
+  const Column* fr = d.find("r");
+  const Column* fg = d.find("g");
+  const Column* fb = d.find("b");
+  if (!fr) fr = d.find("red");
+  if (!fg) fg = d.find("green");
+  if (!fb) fb = d.find("blue");
   const bool separate_rgb = !frgb && fr && fg && fb;
   const bool colors = frgb || separate_rgb;
   if (options.require_color && !colors)
-    return fail("wrong fields: no colour (rgb, rgba or r g b), has " + field_list(c));
-  const pcl::PCLPointField* fnx = options.keep_normals ? find_field(c, "normal_x") : nullptr;
-  const pcl::PCLPointField* fny = options.keep_normals ? find_field(c, "normal_y") : nullptr;
-  const pcl::PCLPointField* fnz = options.keep_normals ? find_field(c, "normal_z") : nullptr;
+    return fail("wrong fields: no colour (rgb, rgba or r g b), has " + names);
+  const Column* fnx = options.keep_normals ? d.find("normal_x") : nullptr;
+  const Column* fny = options.keep_normals ? d.find("normal_y") : nullptr;
+  const Column* fnz = options.keep_normals ? d.find("normal_z") : nullptr;
   const bool normals = fnx && fny && fnz;
-  const pcl::PCLPointField* flabel = options.keep_labels ? find_field(c, "label") : nullptr;
-  for (const auto* f : {fx, fy, fz, frgb, fr, fg, fb, fnx, fny, fnz, flabel}) {
-    if (f && f->offset + type_size(f->datatype) > c.point_step)
-      return fail("malformed: field '" + f->name + "' lies outside the point");
-  }
+  const Column* flabel = options.keep_labels ? d.find("label") : nullptr;
 
   sdk::PointCloud& pc = out.cloud;
   pc.frame_id = "camera";
-  pc.reserve(n, normals, colors);
-  const bool organized = c.height > 1;
-  if (organized) out.pixel.reserve(n);
-  if (flabel) out.label.reserve(n);
-  for (std::uint64_t i = 0; i < n; ++i) {
-    const std::uint8_t* p = c.data.data() + i * c.point_step;
-    const double x = read_number(p + fx->offset, fx->datatype);
-    const double y = read_number(p + fy->offset, fy->datatype);
-    const double z = read_number(p + fz->offset, fz->datatype);
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
-    pc.xyz.push_back(static_cast<float>(x));
-    pc.xyz.push_back(static_cast<float>(y));
-    pc.xyz.push_back(static_cast<float>(z));
-    if (colors) {
-      std::uint8_t r, g, b;
-      if (frgb) {
-        std::uint32_t v;
-        std::memcpy(&v, p + frgb->offset, 4);
-        r = static_cast<std::uint8_t>((v >> 16) & 0xff);
-        g = static_cast<std::uint8_t>((v >> 8) & 0xff);
-        b = static_cast<std::uint8_t>(v & 0xff);
-      } else {
-        auto chan = [&](const pcl::PCLPointField* f) {
-          double v = read_number(p + f->offset, f->datatype);
-          if (f->datatype == pcl::PCLPointField::FLOAT32 ||
-              f->datatype == pcl::PCLPointField::FLOAT64)
-            v = v <= 1.0 ? v * 255.0 : v;
-          return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
-        };
-        r = chan(fr);
-        g = chan(fg);
-        b = chan(fb);
-      }
-      pc.rgb.push_back(r);
-      pc.rgb.push_back(g);
-      pc.rgb.push_back(b);
+  const bool organized = d.height > 1;
+  pc.xyz.resize(3 * n);
+  if (colors) pc.rgb.resize(3 * n);
+  if (normals) pc.normal.resize(3 * n);
+  if (organized) out.pixel.resize(n);
+  if (flabel) out.label.resize(n);
+  const bool xyz_f32 = fx->type == pcl::PCLPointField::FLOAT32 &&
+                       fy->type == pcl::PCLPointField::FLOAT32 &&
+                       fz->type == pcl::PCLPointField::FLOAT32;
+  float* xyz = pc.xyz.data();
+  std::uint8_t* rgb = pc.rgb.data();
+  std::size_t k = 0;  // points kept
+  for (std::size_t i = 0; i < n; ++i) {
+    float x, y, z;
+    if (xyz_f32) {
+      x = read_f32(*fx, i);
+      y = read_f32(*fy, i);
+      z = read_f32(*fz, i);
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
+    } else {
+      const double dx = read_any(*fx, i), dy = read_any(*fy, i), dz = read_any(*fz, i);
+      if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
+      x = static_cast<float>(dx);
+      y = static_cast<float>(dy);
+      z = static_cast<float>(dz);
+    }
+    xyz[3 * k] = x;
+    xyz[3 * k + 1] = y;
+    xyz[3 * k + 2] = z;
+    if (frgb) {
+      std::uint32_t v;
+      std::memcpy(&v, frgb->base + i * frgb->stride, 4);
+      rgb[3 * k] = static_cast<std::uint8_t>((v >> 16) & 0xff);
+      rgb[3 * k + 1] = static_cast<std::uint8_t>((v >> 8) & 0xff);
+      rgb[3 * k + 2] = static_cast<std::uint8_t>(v & 0xff);
+    } else if (separate_rgb) {
+      auto chan = [&](const Column* f) {
+        double v = read_any(*f, i);
+        if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
+          v = v <= 1.0 ? v * 255.0 : v;
+        if (!std::isfinite(v)) v = 0;
+        return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+      };
+      rgb[3 * k] = chan(fr);
+      rgb[3 * k + 1] = chan(fg);
+      rgb[3 * k + 2] = chan(fb);
     }
     if (normals) {
-      float nx = static_cast<float>(read_number(p + fnx->offset, fnx->datatype));
-      float ny = static_cast<float>(read_number(p + fny->offset, fny->datatype));
-      float nz = static_cast<float>(read_number(p + fnz->offset, fnz->datatype));
+      float nx = static_cast<float>(read_any(*fnx, i));
+      float ny = static_cast<float>(read_any(*fny, i));
+      float nz = static_cast<float>(read_any(*fnz, i));
       const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
       if (std::isfinite(len) && len > 1e-6f) {
         nx /= len;
@@ -294,15 +544,19 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       } else {
         nx = ny = nz = std::nanf("");
       }
-      pc.normal.push_back(nx);
-      pc.normal.push_back(ny);
-      pc.normal.push_back(nz);
+      pc.normal[3 * k] = nx;
+      pc.normal[3 * k + 1] = ny;
+      pc.normal[3 * k + 2] = nz;
     }
-    if (organized) out.pixel.push_back(static_cast<std::uint32_t>(i));
-    if (flabel)
-      out.label.push_back(
-          static_cast<std::uint32_t>(read_number(p + flabel->offset, flabel->datatype)));
+    if (organized) out.pixel[k] = static_cast<std::uint32_t>(i);
+    if (flabel) out.label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
+    ++k;
   }
+  pc.xyz.resize(3 * k);
+  if (colors) pc.rgb.resize(3 * k);
+  if (normals) pc.normal.resize(3 * k);
+  if (organized) out.pixel.resize(k);
+  if (flabel) out.label.resize(k);
   if (pc.empty())
     return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
   pc.viewpoints = {{0.0f, 0.0f, 0.0f}};

@@ -3,6 +3,9 @@
 
 #include <chrono>
 #include <filesystem>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <stdexcept>
 #include <thread>
 
@@ -60,6 +63,10 @@ class SequenceSource : public sdk::Node {
         P::integer("start", 0, "first frame (index in the sorted list)").at_least(0),
         P::integer("max_frames", -1, "at most this many frames (-1: all)").at_least(-1),
         P::integer("stride", 1, "use every n-th frame").at_least(1),
+        P::boolean("keep_memory", true,
+                   "keep freed multi-MB frame buffers in the heap (glibc mallopt: mmap threshold "
+                   "32 MB, trim threshold 256 MB) instead of returning them to the OS each frame; "
+                   "the page faults of fresh buffers cost more than reading a frame"),
     };
     i.outputs = {
         sdk::port<sdk::RgbdFrame>("frame", "one view per camera, in camera frame"),
@@ -97,6 +104,18 @@ class SequenceSource : public sdk::Node {
     }
     if (p.get_string("path").empty() && cams.empty())
       throw std::invalid_argument(c.name + ".path: no frames given (a directory or list file)");
+#if defined(__GLIBC__)
+    if (p.get_bool("keep_memory")) {
+      // Process-wide, once: frames are ~5-10 MB each, and glibc would otherwise hand each freed
+      // frame back to the kernel (munmap / trim) and fault every page in again for the next one.
+      static const bool tuned = [] {
+        mallopt(M_MMAP_THRESHOLD, 32 << 20);
+        mallopt(M_TRIM_THRESHOLD, 256 << 20);
+        return true;
+      }();
+      (void)tuned;
+    }
+#endif
     realtime_ = p.get_bool("realtime");
     speed_ = p.get_double("speed");
     stop_on_error_ = p.get_string("on_error") == "stop";

@@ -125,6 +125,24 @@ double auto_spacing(const std::vector<sdk::Primitive>& prims, int target_points)
 sdk::PointCloud sample_surface(const std::vector<sdk::Primitive>& prims,
                                const std::vector<Appearance>& appearance, double spacing);
 
+// Area-weighted sampling of a triangle mesh (PLY with faces, OBJ, STL; PCL/VTK io) at about one
+// point per spacing^2, with face normals (turned outward when the mesh is wound inside out) and
+// vertex colours interpolated where the mesh has them. Returns false with a one-line `error`
+// naming the file when it is missing, not a readable mesh, or has no area. (mesh_io.cpp)
+bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out, std::string& error);
+// .obj / .stl, or a .ply whose header declares faces.
+bool is_mesh_file(const std::string& path);
+
+// A model surface from a file: a cloud (.pcd, .ply without faces; load_surface_cloud) or a mesh
+// (.ply with faces, .obj, .stl; sample_mesh at `mesh_spacing`), then thinned to at most
+// `target_points` (<= 0: all). Throws ModelError naming the file.
+sdk::PointCloud load_surface_file(const std::string& path, double mesh_spacing, int target_points);
+
+// At most `target_points` points of `in` (all of it when it has fewer): on the finest grid whose
+// occupied cells number at most target_points, the point nearest each cell's centre (real points,
+// their normals and colours kept; input order). Deterministic.
+sdk::PointCloud thin_surface(const sdk::PointCloud& in, int target_points);
+
 // Loads a model cloud (.pcd or .ply, PCL io) with normals and colours if the file has them.
 // Throws ModelError naming the file when it cannot be read or is empty. (surface_io.cpp)
 sdk::PointCloud load_surface_cloud(const std::string& path);

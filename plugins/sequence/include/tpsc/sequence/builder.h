@@ -34,6 +34,9 @@ struct BuildOptions {
   double yaw_deg = 40.0;    // yaw turned over each segment
   double travel = 0.06;     // distance moved in x/y over each segment [m]
   double wobble_deg = 8.0;  // roll/pitch oscillation amplitude in segment 1
+  // Frame encoding: "binary" (default; read by a direct parse, ~1 ms per 640x480 frame) or
+  // "binary_compressed" (LZF, ~3x smaller files, slower to decode).
+  std::string format = "binary";
 };
 
 struct BuildResult {

@@ -56,11 +56,8 @@ bool write_model_yaml(const std::string& path, const std::string& name, const st
                       const FitResult& fit, const sdk::PointCloud& surface, std::string& error,
                       const std::vector<sdk::EnvironmentConstraint>& environment = {});
 
-// Area-weighted sampling of a triangle mesh (PLY, OBJ, STL; PCL/VTK io) at about one point per
-// spacing^2, with face normals and vertex colours where the mesh has them.
-bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out, std::string& error);
-
 // A cloud or a mesh by extension: .pcd (cloud), .obj/.stl (mesh), .ply (a mesh when it has faces).
+// Meshes are sampled by tpsc::model::sample_mesh (plugins/model, the one implementation).
 bool load_cloud_or_mesh(const std::string& path, double mesh_spacing, sdk::PointCloud& out,
                         std::string& error);
 
