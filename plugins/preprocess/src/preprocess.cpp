@@ -382,6 +382,10 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   {
     std::vector<std::pair<float, std::uint32_t>> cand;
     cand.reserve(256);
+    // Offsets of the neighbours within the radius, gathered without a branch per candidate (the
+    // radius test passes for about a third of them, unpredictably), then summed in order: the
+    // same additions as summing them in the scan, one misprediction-free pass fewer.
+    std::vector<float> nb(3 * 256);
 #pragma omp for schedule(dynamic, 256)
     for (long long i = 0; i < nn; ++i) {
       const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
@@ -403,22 +407,35 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
             }
             continue;
           }
+          if (nb.size() < 3 * (static_cast<std::size_t>(count) + (e - b)))
+            nb.resize(2 * 3 * (static_cast<std::size_t>(count) + (e - b)));
+          float* __restrict q = nb.data() + 3 * count;
+          int m = 0;
           for (std::uint32_t k = b; k < e; ++k) {
             const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
             const float d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 > r2) continue;
-            sum[0] += dx;
-            sum[1] += dy;
-            sum[2] += dz;
-            sq[0] += dx * dx;
-            sq[1] += dx * dy;
-            sq[2] += dx * dz;
-            sq[3] += dy * dy;
-            sq[4] += dy * dz;
-            sq[5] += dz * dz;
-            ++count;
+            q[3 * m] = dx;
+            q[3 * m + 1] = dy;
+            q[3 * m + 2] = dz;
+            m += d2 <= r2;
           }
+          count += m;
         }
+      if (kk <= 0) {
+        const float* q = nb.data();
+        for (int j = 0; j < count; ++j) {
+          const float dx = q[3 * j], dy = q[3 * j + 1], dz = q[3 * j + 2];  // as in the scan
+          sum[0] += dx;
+          sum[1] += dy;
+          sum[2] += dz;
+          sq[0] += dx * dx;
+          sq[1] += dx * dy;
+          sq[2] += dx * dz;
+          sq[3] += dy * dy;
+          sq[4] += dy * dz;
+          sq[5] += dz * dz;
+        }
+      }
       if (opt.k > 0) {
         if (static_cast<int>(cand.size()) > opt.k) {
           std::nth_element(cand.begin(), cand.begin() + opt.k, cand.end());
