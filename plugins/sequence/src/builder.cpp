@@ -137,8 +137,8 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     lo = lo.cwiseMin(q);
     hi = hi.cwiseMax(q);
   }
-  const Eigen::Vector3d rest_t(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()),
-                               0.5 * std::max(hi.z(), 0.0));
+  Eigen::Vector3d rest_t(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()),
+                         0.5 * std::max(hi.z(), 0.0));
   sdk::PointCloud& model = out.model;
   model.frame_id = "object";
   model.rgb = object.rgb;
@@ -147,6 +147,37 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     for (int k = 0; k < 3; ++k) {
       model.xyz.push_back(static_cast<float>(q[k]));
       model.normal.push_back(static_cast<float>(nw[i][k]));
+    }
+  }
+  // The object's primitives (normals towards the camera's position in the object frame at rest).
+  FitResult mr;
+  {
+    const Eigen::Vector3d cam_in_obj = -rest_t + world_from_camera.translation();
+    FitOptions mo;
+    mo.viewpoint =
+        std::array<float, 3>{static_cast<float>(cam_in_obj.x()), static_cast<float>(cam_in_obj.y()),
+                             static_cast<float>(cam_in_obj.z())};
+    if (!fit_primitives(model, mo, mr, error)) {
+      error = o.scene + ": label " + std::to_string(o.label) + ": " + error;
+      return false;
+    }
+  }
+  // An upright cylinder-dominated object (a can): origin on its axis instead of the centre of the
+  // single view's bounding box (which lies off the axis, towards the camera), so that rotation
+  // about the object's z is rotation about its own axis (its symmetry, docs/real-data.md).
+  {
+    sdk::Vec3 axis, on_axis;
+    if (fitted_symmetry_axis(mr, axis, on_axis) && std::fabs(axis[2]) > 0.9) {
+      const Eigen::Vector3d shift(on_axis[0], on_axis[1], 0.0);
+      rest_t += shift;
+      auto move = [&](sdk::PointCloud& c) {
+        for (std::size_t i = 0; i < c.size(); ++i)
+          for (int k = 0; k < 2; ++k) c.xyz[3 * i + k] -= static_cast<float>(shift[k]);
+      };
+      move(model);
+      move(mr.cloud);
+      for (auto& p : mr.primitives)
+        for (int k = 0; k < 2; ++k) p.point[k] -= shift[k];
     }
   }
 
@@ -282,18 +313,8 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     return false;
   if (!save_pcd((fs::path(o.out_dir) / "model.pcd").string(), model, error)) return false;
   {
-    // The model file: fitted faces (normals towards the camera's position in the object frame at
-    // rest), plus the unseen bottom face on the table and its environment constraint.
-    const Eigen::Vector3d cam_in_obj = -rest_t + world_from_camera.translation();
-    FitOptions mo;
-    mo.viewpoint =
-        std::array<float, 3>{static_cast<float>(cam_in_obj.x()), static_cast<float>(cam_in_obj.y()),
-                             static_cast<float>(cam_in_obj.z())};
-    FitResult mr;
-    if (!fit_primitives(model, mo, mr, error)) {
-      error = o.scene + ": label " + std::to_string(o.label) + ": " + error;
-      return false;
-    }
+    // The model file: the fitted primitives, plus the unseen bottom face on the table and its
+    // environment constraint.
     double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
     for (std::size_t i = 0; i < model.size(); ++i) {
       xmin = std::min(xmin, static_cast<double>(model.xyz[3 * i]));

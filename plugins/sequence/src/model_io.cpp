@@ -48,6 +48,31 @@ sdk::PointCloud downsample(const sdk::PointCloud& in, double leaf) {
   return out;
 }
 
+bool fitted_symmetry_axis(const FitResult& fit, sdk::Vec3& axis, sdk::Vec3& point) {
+  long long total = 0;
+  const sdk::Primitive* best = nullptr;
+  for (const auto& p : fit.primitives) {
+    total += p.inliers;
+    if (!best || p.inliers > best->inliers) best = &p;
+  }
+  if (!best || best->kind != sdk::PrimitiveKind::Cylinder || 2 * best->inliers < total)
+    return false;
+  axis = best->direction;
+  const double n = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+  if (!(n > 0)) return false;
+  for (double& a : axis) a /= n;
+  // Canonical sign (first non-zero component positive) and the axis point nearest the origin.
+  for (int k = 0; k < 3; ++k)
+    if (std::fabs(axis[k]) > 1e-9) {
+      if (axis[k] < 0)
+        for (double& a : axis) a = -a;
+      break;
+    }
+  const double d = best->point[0] * axis[0] + best->point[1] * axis[1] + best->point[2] * axis[2];
+  for (int k = 0; k < 3; ++k) point[k] = best->point[k] - d * axis[k];
+  return true;
+}
+
 bool write_model_yaml(const std::string& path, const std::string& name, const std::string& source,
                       const FitResult& fit, const sdk::PointCloud& surface, std::string& error,
                       const std::vector<sdk::EnvironmentConstraint>& environment) {
@@ -111,6 +136,15 @@ bool write_model_yaml(const std::string& path, const std::string& name, const st
   }
   f << "surface: {file: " << surface_name << "}  # " << surface.size()
     << " points with normals and colours\n";
+  sdk::Vec3 axis, on_axis;
+  if (fitted_symmetry_axis(fit, axis, on_axis)) {
+    char b[256];
+    std::snprintf(b, sizeof b,
+                  "symmetry: [%s]  # axis of the dominant cylinder (through %s): rotation about "
+                  "it is reported apart (texture not modelled); delete to count it\n",
+                  v3(axis).c_str(), v3(on_axis).c_str());
+    f << b;
+  }
   if (environment.empty()) {
     f << "# environment:\n#   - {model: <a plane above, or one you add>, scene: support, type: "
          "coincident}\n";

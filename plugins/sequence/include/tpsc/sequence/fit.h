@@ -48,10 +48,19 @@ bool fit_primitives(const sdk::PointCloud& in, const FitOptions& options, FitRes
 
 namespace tpsc::seq {
 
+// The rotational symmetry of a fitted object, when it has one: the axis of its dominant cylinder
+// (the primitive with the most inliers is a cylinder holding at least half of all primitives'
+// inliers, e.g. a can's mantle). The model library's own analysis (docs/models.md) needs every
+// primitive exactly coaxial, which fitted primitives never are (a rim fitted as a second
+// cylinder, a top face as a rectangle). Returns false when the object is not cylinder-dominated.
+bool fitted_symmetry_axis(const FitResult& fit, sdk::Vec3& axis, sdk::Vec3& point);
+
 // Writes a model file in the format of docs/models.md: the fitted primitives (`primitives:` list,
 // each with the mean colour of its inliers) and the surface sample `surface` (saved as a PCD next
 // to the YAML, `<stem>.surface.pcd`, referenced as surface.file). The object frame is the frame of
-// the cloud. A commented `environment:` block shows where to declare constraints by hand.
+// the cloud. A commented `environment:` block shows where to declare constraints by hand. A
+// cylinder-dominated object (fitted_symmetry_axis) gets `symmetry: [axis]`, so that rotation about
+// its own axis is reported apart, not counted as tracking error.
 bool write_model_yaml(const std::string& path, const std::string& name, const std::string& source,
                       const FitResult& fit, const sdk::PointCloud& surface, std::string& error,
                       const std::vector<sdk::EnvironmentConstraint>& environment = {});
