@@ -44,6 +44,8 @@ TEST(RealFit, BoxLabelOfMosdTest0GivesOrthogonalPlanes) {
     seq::FitResult r;
     std::string err;
     ASSERT_TRUE(seq::fit_primitives(box, o, r, err)) << err;
+    sdk::Vec3 ax, on_axis;
+    EXPECT_FALSE(seq::fitted_symmetry_axis(r, ax, on_axis)) << "a box has no symmetry axis";
     std::vector<const sdk::Primitive*> planes;
     std::size_t explained = 0;
     for (const auto& p : r.primitives) {
@@ -109,6 +111,15 @@ TEST(RealFit, CylinderLabelsOfMosdTest31GiveUprightCylindersOfPlausibleRadius) {
     EXPECT_LT(c.fit_rms, 0.003);
     EXPECT_GT(c.h_max - c.h_min, 0.1) << "label " << label;
     EXPECT_GT(c.inliers, static_cast<int>(0.4 * static_cast<double>(r.cloud.size())));
+    // Cylinder-dominated: its axis is the model's symmetry axis (model.yaml `symmetry:`), through
+    // the mantle's axis.
+    sdk::Vec3 axis, on_axis;
+    ASSERT_TRUE(seq::fitted_symmetry_axis(r, axis, on_axis)) << "label " << label;
+    EXPECT_GT(std::fabs(dot(axis, c.direction)), 0.9999) << "label " << label;
+    const sdk::Vec3 d{on_axis[0] - c.point[0], on_axis[1] - c.point[1], on_axis[2] - c.point[2]};
+    const double along = dot(d, c.direction);
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(d[k], along * c.direction[k], 1e-6) << "label " << label;
   }
 }
 
