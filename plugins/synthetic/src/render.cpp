@@ -456,8 +456,8 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
       const CameraSetup& s = setups[c];
       sdk::PointCloud& pc = views[c];
       pc.frame_id = cameras[c].name;
-      pc.xyz.clear();
-      pc.rgb.clear();
+      // No clear() before the resize below: every element up to the new size is overwritten, and
+      // a recycled frame buffer then keeps its values instead of being zero-filled (~5 MB).
       pc.normal.clear();
       pc.sensor.clear();
       pc.viewpoints = {{0.f, 0.f, 0.f}};
