@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
@@ -240,6 +241,62 @@ TEST(Preprocessing, ChainOnTheTestSceneGivesOrientedNormalsAroundTheObject) {
     }
   }
   EXPECT_GT(table, 100);
+}
+
+// normals_grid's closed-form smallest eigenvector (Newton on the characteristic polynomial, then
+// a cross product) against a brute-force neighbourhood and Eigen's iterative solver, on a real
+// (noisy, voxelised) scene: same neighbours, same normal up to 1e-6 in angle, every point kept
+// that has enough neighbours.
+TEST(Preprocessing, GridNormalsMatchBruteForcePcaWithTheIterativeEigenSolver) {
+  tpsc::pre::testing::BoxScene sc;
+  sc.width = 256;
+  sc.height = 212;
+  sc.cameras = 3;
+  const sdk::RgbdFrame f = tpsc::pre::testing::render(sc);
+  sdk::PointCloud fused, crop, vox;
+  pre::fuse(f, fused);
+  const float c[3] = {0.f, 0.f, 0.035f};
+  pre::crop_sphere(fused, c, 0.2f, crop);
+  pre::voxel_grid(crop, 0.005f, vox);
+  sdk::PointCloud out = vox;
+  pre::NormalOptions o;
+  pre::normals_grid(out, o);
+  ASSERT_GT(out.size(), 1000u);
+  const float r2 = o.radius * o.radius;
+  std::size_t j = 0, checked = 0;
+  for (std::size_t i = 0; i < vox.size(); ++i) {
+    const float* p = &vox.xyz[3 * i];
+    double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
+    int count = 0;
+    for (std::size_t k = 0; k < vox.size(); ++k) {
+      const float dx = vox.xyz[3 * k] - p[0], dy = vox.xyz[3 * k + 1] - p[1],
+                  dz = vox.xyz[3 * k + 2] - p[2];
+      if (dx * dx + dy * dy + dz * dz > r2) continue;
+      sum[0] += dx, sum[1] += dy, sum[2] += dz;
+      sq[0] += dx * dx, sq[1] += dx * dy, sq[2] += dx * dz;
+      sq[3] += dy * dy, sq[4] += dy * dz, sq[5] += dz * dz;
+      ++count;
+    }
+    if (count < std::max(3, o.min_neighbours)) continue;  // dropped by normals_grid too
+    ASSERT_LT(j, out.size());
+    ASSERT_EQ(out.xyz[3 * j], p[0]) << "point " << i << " missing from the output";
+    const double w = 1.0 / count, m0 = sum[0] * w, m1 = sum[1] * w, m2 = sum[2] * w;
+    Eigen::Matrix3d C;
+    C << sq[0] * w - m0 * m0, sq[1] * w - m0 * m1, sq[2] * w - m0 * m2, sq[1] * w - m0 * m1,
+        sq[3] * w - m1 * m1, sq[4] * w - m1 * m2, sq[2] * w - m0 * m2, sq[4] * w - m1 * m2,
+        sq[5] * w - m2 * m2;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);  // iterative QL: the reference
+    const Eigen::Vector3d ref = es.eigenvectors().col(0);
+    const Eigen::Vector3d got(out.normal[3 * j], out.normal[3 * j + 1], out.normal[3 * j + 2]);
+    const double ev = es.eigenvalues()(0), gap = es.eigenvalues()(1) - ev;
+    if (gap > 1e-6 * es.eigenvalues()(2)) {  // well-defined normal
+      EXPECT_GT(std::fabs(got.dot(ref)), 1.0 - 1e-6) << "point " << i;
+      ++checked;
+    }
+    ++j;
+  }
+  EXPECT_EQ(j, out.size());
+  EXPECT_GT(checked, 1000u);
 }
 
 }  // namespace

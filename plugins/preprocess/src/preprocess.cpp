@@ -313,6 +313,50 @@ void orient_normals(sdk::PointCloud& c) {
   }
 }
 
+namespace {
+
+// Unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3x3 matrix
+// (a covariance), without trigonometry: the smallest root of the characteristic polynomial by
+// Newton from 0 (left of the smallest root the cubic is increasing and concave, so the iterates
+// rise monotonically to it), then the largest cross product of two rows of C - lambda I. Returns
+// false where that is ill-conditioned (a double smallest eigenvalue, no convergence): the caller
+// then uses Eigen's computeDirect. Agrees with it to ~1e-12 on well-conditioned matrices.
+bool smallest_eigenvector(const Eigen::Matrix3d& C, Eigen::Vector3d& v) {
+  const double scale = C.cwiseAbs().maxCoeff();
+  if (!(scale > 0) || !std::isfinite(scale)) return false;
+  const Eigen::Matrix3d A = C / scale;
+  const double a = A(0, 0), b = A(1, 1), c = A(2, 2), d = A(0, 1), e = A(1, 2), f = A(0, 2);
+  // q(x) = x^3 - c2 x^2 + c1 x - c0 = (x - l1)(x - l2)(x - l3)
+  const double c2 = a + b + c;
+  const double c1 = a * b + a * c + b * c - d * d - e * e - f * f;
+  const double c0 = a * (b * c - e * e) - d * (d * c - e * f) + f * (d * e - b * f);
+  double x = 0.0;
+  if (-c0 < 0) {  // q(0) < 0: l1 > 0
+    bool converged = false;
+    for (int it = 0; it < 40; ++it) {
+      const double q = ((x - c2) * x + c1) * x - c0;
+      const double dq = (3 * x - 2 * c2) * x + c1;
+      if (!(dq > 0)) break;
+      const double step = -q / dq;
+      x += step;
+      if (std::fabs(step) <= 1e-15 * (1.0 + std::fabs(x))) {
+        converged = true;
+        break;
+      }
+    }
+    if (!converged) return false;
+  }
+  const Eigen::Vector3d r0(a - x, d, f), r1(d, b - x, e), r2(f, e, c - x);
+  const Eigen::Vector3d x01 = r0.cross(r1), x02 = r0.cross(r2), x12 = r1.cross(r2);
+  const double n01 = x01.squaredNorm(), n02 = x02.squaredNorm(), n12 = x12.squaredNorm();
+  const double best = std::max({n01, n02, n12});
+  if (!(best > 1e-18)) return false;
+  v = (best == n01 ? x01 : best == n02 ? x02 : x12) / std::sqrt(best);
+  return true;
+}
+
+}  // namespace
+
 void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   // Finite points only.
   crop_sphere(cloud, nullptr, 0.0f, cloud);
@@ -465,9 +509,12 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
       C(1, 1) = sq[3] * w - m1 * m1;
       C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
       C(2, 2) = sq[5] * w - m2 * m2;
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(C);
-      Eigen::Vector3d v = es.eigenvectors().col(0);
+      Eigen::Vector3d v;
+      if (!smallest_eigenvector(C, v)) {
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+        es.computeDirect(C);
+        v = es.eigenvectors().col(0);
+      }
       const double l = v.norm();
       if (!(l > 0) || !std::isfinite(l)) continue;
       v /= l;
