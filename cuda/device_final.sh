@@ -29,7 +29,7 @@ log "bench room 300k (uncropped: field over its cap, exact grid on both), all co
 timeout 60 "$B" --scene room --structure field --particles 500,100000 --cpu-max-particles 500 --frames 10 --no-filter 2>&1 | tee -a "$S"
 NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
 if [ -n "$NCU" ]; then
-  for st in field exact; do
+  for st in field ${NCU_EXACT:+exact}; do
     log "Nsight Compute: $st likelihood kernel, 100000 particles"
     timeout 100 "$NCU" --launch-skip 3 --launch-count 1 -k regex:'k_likelihood' --section SpeedOfLight --section MemoryWorkloadAnalysis --section ComputeWorkloadAnalysis --section Occupancy --section LaunchStats "$B" --scene roi --structure $st --particles 100000 --cpu-max-particles 0 --min-time 0.05 --no-filter > "$OUT/ncu_$st.log" 2>&1; echo "rc=$?" | tee -a "$S"
     grep -E "k_likelihood|Duration|Throughput|Pipe|Busy|Hit Rate|Registers|Achieved Occupancy|Theoretical Occupancy|Issue|Executed Ipc" "$OUT/ncu_$st.log" | head -40 | tee -a "$S"

@@ -70,12 +70,22 @@ RawCloud upload_cloud(SceneGrid::Impl& m, const sdk::PointCloud& cloud, cudaStre
   const std::size_t n = cloud.size();
   const std::size_t bx = 3 * n * sizeof(float), bn = m.normals ? bx : 0, bc = m.colors ? 3 * n : 0;
   m.host_stage.reserve(bx + bn + bc);
-  char* h = m.host_stage.as<char>();
-  std::memcpy(h, cloud.xyz.data(), bx);
-  if (bn) std::memcpy(h + bx, cloud.normal.data(), bn);
-  if (bc) std::memcpy(h + bx + bn, cloud.rgb.data(), bc);
   m.raw.reserve(bx + bn + bc);
-  TPSC_CUDA_CHECK(cudaMemcpyAsync(m.raw.data(), h, bx + bn + bc, cudaMemcpyHostToDevice, s));
+  char* h = m.host_stage.as<char>();
+  char* d = m.raw.as<char>();
+  // Packed and sent in 1 MB pieces: the DMA of one piece overlaps the host copy of the next
+  // (still one upload of the frame, one pinned buffer).
+  constexpr std::size_t kPiece = std::size_t{1} << 20;
+  auto send = [&](std::size_t off, const void* src, std::size_t bytes) {
+    for (std::size_t o = 0; o < bytes; o += kPiece) {
+      const std::size_t len = bytes - o < kPiece ? bytes - o : kPiece;
+      std::memcpy(h + off + o, static_cast<const char*>(src) + o, len);
+      TPSC_CUDA_CHECK(cudaMemcpyAsync(d + off + o, h + off + o, len, cudaMemcpyHostToDevice, s));
+    }
+  };
+  send(0, cloud.xyz.data(), bx);
+  if (bn) send(bx, cloud.normal.data(), bn);
+  if (bc) send(bx + bn, cloud.rgb.data(), bc);
   RawCloud r;
   r.xyz = m.raw.as<float>();
   r.normal = bn ? reinterpret_cast<const float*>(m.raw.as<char>() + bx) : nullptr;
