@@ -13,7 +13,7 @@ seed: 1
 nodes:
   - name: source
     type: tpsc.sequence
-    params: {path: "", groundtruth: "", realtime: false, on_error: skip}
+    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15}
   - name: model
     type: tpsc.model
     params: {file: ""}
@@ -21,13 +21,13 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.2}
+    params: {radius: 0.15}
   - name: voxel
     type: tpsc.voxel_grid
-    params: {leaf: 0.004}
+    params: {leaf: 0.005}
   - name: normals
     type: tpsc.normals
-    params: {radius: 0.015}
+    params: {radius: 0.012}
   - name: detector
     type: tpsc.primitive_detector
     params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
@@ -46,6 +46,7 @@ nodes:
     type: tpsc.evaluation
 connections:
   - {from: source.frame, to: fuse.frame}
+  - {from: filter.estimate, to: source.estimate, delay: 1}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: crop.cloud, to: voxel.cloud}

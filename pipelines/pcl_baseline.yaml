@@ -1,21 +1,22 @@
-# PCL's tracker (tpsc.pcl_tracker: KLDAdaptiveParticleFilterOMPTracker, the tutorial's set-up) on
-# the same source and preprocessing as pipelines/pcd_sequence.yaml: only the `filter` node differs
-# (its constraints input is ignored; the detector/solver stay so that both graphs do equal work
-# upstream). Same --set keys as pcd_sequence.yaml (docs/real-data.md):
+# PCL's tracker (tpsc.pcl_tracker: KLDAdaptiveParticleFilterOMPTracker, set up as PCL's tracking
+# tutorial) on the same source and the same preprocessing nodes as pipelines/pcd_sequence.yaml
+# (sequence source -> fuse -> crop around the previous estimate -> voxel grid); it gets no
+# normals, primitive detector or constraint solver, because it uses none of them (use_normal:
+# false, as in the tutorial). Same --set keys as pcd_sequence.yaml (docs/real-data.md):
 #   tpsc make-sequence ../shared/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
 #   tpsc run pipelines/pcl_baseline.yaml --set source.cameras=/tmp/seq/cameras.yaml \
 #       --set source.groundtruth=/tmp/seq/groundtruth.txt --set model.file=/tmp/seq/model.yaml --out /tmp/run
 # A plain directory of frames: --set source.path=DIR (and source.camera_pose=[x,y,z,qx,qy,qz,qw]
 # when the camera is not at the world origin). The filter starts from the ground truth's first
 # pose (init: groundtruth); without ground truth use --set filter.init=pose
-# --set filter.initial_pose=[x,y,z,roll,pitch,yaw].
+# --set filter.initial_pose=[x,y,z,roll,pitch,yaw]. `tpsc compare` runs both side by side.
 name: pcl_baseline
 description: "PCL KLDAdaptiveParticleFilterOMPTracker on a recorded PCD/PLY sequence"
 seed: 1
 nodes:
   - name: source
     type: tpsc.sequence
-    params: {path: "", groundtruth: "", realtime: false, on_error: skip}
+    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15}
   - name: model
     type: tpsc.model
     params: {file: ""}
@@ -23,19 +24,10 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.2}
+    params: {radius: 0.15}
   - name: voxel
     type: tpsc.voxel_grid
-    params: {leaf: 0.004}
-  - name: normals
-    type: tpsc.normals
-    params: {radius: 0.015}
-  - name: detector
-    type: tpsc.primitive_detector
-    params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
-  - name: solver
-    type: tpsc.constraint_solver
-    params: {max_angle_deg: 15, max_distance: 0.006}  # 6 mm: contact only once it touches
+    params: {leaf: 0.005}
   - name: filter
     type: tpsc.pcl_tracker
     params:
@@ -49,17 +41,11 @@ nodes:
     type: tpsc.evaluation
 connections:
   - {from: source.frame, to: fuse.frame}
+  - {from: filter.estimate, to: source.estimate, delay: 1}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: crop.cloud, to: voxel.cloud}
-  - {from: voxel.cloud, to: normals.cloud}
-  - {from: normals.cloud, to: detector.cloud}
-  - {from: filter.estimate, to: detector.estimate, delay: 1}
-  - {from: detector.primitives, to: solver.primitives}
-  - {from: model.model, to: solver.model}
-  - {from: filter.estimate, to: solver.estimate, delay: 1}
-  - {from: normals.cloud, to: filter.cloud}
-  - {from: solver.constraints, to: filter.constraints}
+  - {from: voxel.cloud, to: filter.cloud}
   - {from: model.model, to: filter.model}
   - {from: source.groundtruth, to: filter.groundtruth}
   - {from: filter.estimate, to: evaluation.estimate}

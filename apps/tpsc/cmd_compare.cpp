@@ -1,6 +1,8 @@
 // tpsc compare --sequence DIR [--model M.yaml] [--particles N] [--frames N] [--out DIR]
 // Runs TPSC (pipelines/pcd_sequence.yaml) and PCL's tracker (pipelines/pcl_baseline.yaml) on the
 // same recorded sequence and prints ms/frame and RMS errors of both, and their ratios.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -16,14 +18,16 @@ struct CompareArgs {
   std::string tpsc_pipeline, pcl_pipeline;
   int particles = 300;
   int frames = -1;
+  int repeat = 1;
   std::vector<std::string> sets_tpsc, sets_pcl;
   bool json = false;
 };
 
 struct Outcome {
-  double filter_ms = 0, chain_ms = 0, source_ms = 0, wall_ms = 0;
+  double filter_ms = 0, chain_ms = 0, source_ms = 0, wall_ms = 0, stages_ms = 0;
   double rms_mm[3] = {0, 0, 0}, rms_deg[3] = {0, 0, 0};
   double tracked = 0, kmax = 0, kavg = 0;
+  double sym_deg = std::nan("");  // RMS rotation about the model's symmetry axis (not counted)
   int frames = 0;
 };
 
@@ -60,6 +64,7 @@ Outcome run_one(const std::string& pipeline, const std::vector<std::string>& set
     if (s.node == "source") o.source_ms = s.mean_ms;
     // The tracking chain: everything between reading the file and scoring.
     if (s.node != "source" && s.node != "evaluation" && s.node != "model") o.chain_ms += s.mean_ms;
+    if (s.node != "evaluation") o.stages_ms += s.mean_ms;
   }
   const auto j = nlohmann::json::parse(r.metrics_json);
   const auto& ev = j["nodes"]["evaluation"];
@@ -70,9 +75,28 @@ Outcome run_one(const std::string& pipeline, const std::vector<std::string>& set
   o.rms_deg[1] = num(ev, {"rms_deg", "pitch"});
   o.rms_deg[2] = num(ev, {"rms_deg", "yaw"});
   o.tracked = num(ev, {"tracked_fraction"});
+  o.sym_deg = num(ev, {"rms_deg_symmetry"});
   o.kmax = num(j["nodes"]["filter"], {"particles", "max"});
   o.kavg = num(j["nodes"]["filter"], {"particles", "avg"});
   return o;
+}
+
+// Per-field median over repeated runs (timings are noisy on a shared machine; RMS is the same in
+// every run, the seed being fixed).
+Outcome median_of(std::vector<Outcome> v) {
+  auto med = [&](auto get) {
+    std::vector<double> x;
+    for (auto& o : v) x.push_back(get(o));
+    std::sort(x.begin(), x.end());
+    return x.size() % 2 ? x[x.size() / 2] : 0.5 * (x[x.size() / 2 - 1] + x[x.size() / 2]);
+  };
+  Outcome m = v.front();
+  m.filter_ms = med([](const Outcome& o) { return o.filter_ms; });
+  m.chain_ms = med([](const Outcome& o) { return o.chain_ms; });
+  m.source_ms = med([](const Outcome& o) { return o.source_ms; });
+  m.wall_ms = med([](const Outcome& o) { return o.wall_ms; });
+  m.stages_ms = med([](const Outcome& o) { return o.stages_ms; });
+  return m;
 }
 
 tpsc::cli::CommandRegistrar reg("compare", [](CLI::App& app, int& rc) {
@@ -91,6 +115,9 @@ tpsc::cli::CommandRegistrar reg("compare", [](CLI::App& app, int& rc) {
                   "Maximum particle count of both trackers (default 300)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--frames", a->frames, "Stop after N frames");
+  sub->add_option("--repeat", a->repeat,
+                  "Run both N times, alternating, and report the median timings (default 1)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--out", a->out, "Output directory (tpsc/ and pcl/ run folders)");
   sub->add_option("--tpsc-pipeline", a->tpsc_pipeline,
                   "TPSC pipeline (default pipelines/pcd_sequence.yaml)");
@@ -133,40 +160,53 @@ tpsc::cli::CommandRegistrar reg("compare", [](CLI::App& app, int& rc) {
       sp.insert(sp.end(), a->sets_pcl.begin(), a->sets_pcl.end());
       const std::string out_t = a->out.empty() ? "" : (fs::path(a->out) / "tpsc").string();
       const std::string out_p = a->out.empty() ? "" : (fs::path(a->out) / "pcl").string();
-      const Outcome t =
-          run_one(a->tpsc_pipeline.empty() ? find_pipeline("pcd_sequence.yaml") : a->tpsc_pipeline,
-                  st, a->frames, out_t);
-      const Outcome p =
-          run_one(a->pcl_pipeline.empty() ? find_pipeline("pcl_baseline.yaml") : a->pcl_pipeline,
-                  sp, a->frames, out_p);
+      const std::string tp =
+          a->tpsc_pipeline.empty() ? find_pipeline("pcd_sequence.yaml") : a->tpsc_pipeline;
+      const std::string pp =
+          a->pcl_pipeline.empty() ? find_pipeline("pcl_baseline.yaml") : a->pcl_pipeline;
+      std::vector<Outcome> ts, ps;
+      for (int r = 0; r < a->repeat; ++r) {  // alternating: both see the same machine load
+        ts.push_back(run_one(tp, st, a->frames, out_t));
+        ps.push_back(run_one(pp, sp, a->frames, out_p));
+      }
+      const Outcome t = median_of(ts), p = median_of(ps);
+      auto ratio = [](double x, double y) { return x > 0 ? y / x : 0.0; };
       if (a->json) {
         auto obj = [](const Outcome& o) {
           return nlohmann::json{{"frames", o.frames},
                                 {"filter_ms", o.filter_ms},
                                 {"chain_ms", o.chain_ms},
+                                {"source_ms", o.source_ms},
                                 {"end_to_end_ms", o.wall_ms},
+                                {"stages_ms", o.stages_ms},
                                 {"rms_mm", {o.rms_mm[0], o.rms_mm[1], o.rms_mm[2]}},
                                 {"rms_deg", {o.rms_deg[0], o.rms_deg[1], o.rms_deg[2]}},
                                 {"tracked_fraction", o.tracked},
+                                {"rms_deg_symmetry", std::isfinite(o.sym_deg) ? o.sym_deg : 0.0},
                                 {"particles_max", o.kmax}};
         };
         nlohmann::json j{{"tpsc", obj(t)},
                          {"pcl", obj(p)},
-                         {"speedup_filter", t.filter_ms > 0 ? p.filter_ms / t.filter_ms : 0.0},
-                         {"speedup_chain", t.chain_ms > 0 ? p.chain_ms / t.chain_ms : 0.0}};
+                         {"repeat", a->repeat},
+                         {"speedup_filter", ratio(t.filter_ms, p.filter_ms)},
+                         {"speedup_chain", ratio(t.chain_ms, p.chain_ms)},
+                         {"speedup_end_to_end", ratio(t.wall_ms, p.wall_ms)}};
         std::printf("%s\n", j.dump(2).c_str());
         return static_cast<int>(tpsc::cli::kOk);
       }
-      std::printf("sequence: %s (%d frames), max particles %d\n",
-                  a->sequence.empty() ? a->path.c_str() : a->sequence.c_str(), t.frames,
-                  a->particles);
+      std::printf(
+          "sequence: %s (%d frames), max particles %d%s\n",
+          a->sequence.empty() ? a->path.c_str() : a->sequence.c_str(), t.frames, a->particles,
+          a->repeat > 1 ? (", median of " + std::to_string(a->repeat) + " runs").c_str() : "");
       std::printf("%-22s %12s %12s %10s\n", "", "tpsc", "pcl", "pcl/tpsc");
       auto row = [](const char* name, double x, double y, const char* fmt_unit) {
         std::printf("%-22s %12.3f %12.3f %10.2f  %s\n", name, x, y, x > 0 ? y / x : 0.0, fmt_unit);
       };
-      row("filter ms/frame", t.filter_ms, p.filter_ms, "");
-      row("chain ms/frame", t.chain_ms, p.chain_ms, "(all stages but source, evaluation)");
-      row("end-to-end ms/frame", t.wall_ms, p.wall_ms, "(incl. reading the PCD files)");
+      row("tracker ms/frame", t.filter_ms, p.filter_ms, "(tracker only: the filter node)");
+      row("source ms/frame", t.source_ms, p.source_ms, "(reading the frame files)");
+      row("chain ms/frame", t.chain_ms, p.chain_ms, "(preprocessing + tracker: all but source)");
+      row("end-to-end ms/frame", t.wall_ms, p.wall_ms,
+          "(wall time per frame: source + preprocessing + tracker + scoring)");
       const char* ax[3] = {"x", "y", "z"};
       const char* rx[3] = {"roll", "pitch", "yaw"};
       char name[32];
@@ -178,6 +218,9 @@ tpsc::cli::CommandRegistrar reg("compare", [](CLI::App& app, int& rc) {
         std::snprintf(name, sizeof name, "RMS %s [deg]", rx[i]);
         row(name, t.rms_deg[i], p.rms_deg[i], "");
       }
+      if (std::isfinite(t.sym_deg) && (t.sym_deg > 0 || p.sym_deg > 0))
+        row("about symmetry [deg]", t.sym_deg, p.sym_deg,
+            "(rotation about the model's symmetry axis: reported, not counted)");
       row("tracked fraction", t.tracked, p.tracked, "");
       row("particles max", t.kmax, p.kmax, "");
       return static_cast<int>(tpsc::cli::kOk);

@@ -321,6 +321,69 @@ TEST(RealSequence, AsciiBinaryAndCompressedPcdReadIdentically) {
   }
 }
 
+// A region of interest keeps exactly the points of the whole frame that lie within its sphere, in
+// the same order with the same pixels, however the file is encoded.
+TEST(RealSequence, RegionOfInterestKeepsExactlyThePointsInItsSphere) {
+  realdata::TempDir tmp("seq_roi");
+  sdk::CameraIntrinsics K;
+  K.width = 64;
+  K.height = 48;
+  K.fx = K.fy = 50;
+  K.cx = 32;
+  K.cy = 24;
+  pcl::PointCloud<pcl::PointXYZRGB> img;
+  img.width = 64;
+  img.height = 48;
+  img.is_dense = false;
+  img.resize(64 * 48);
+  for (int v = 0; v < 48; ++v)
+    for (int u = 0; u < 64; ++u) {
+      auto& p = img[static_cast<std::size_t>(v * 64 + u)];
+      const float z = 1.0f + 0.2f * std::sin(0.3f * u) * std::cos(0.2f * v);
+      p.x = (u - 32) * z / 50;
+      p.y = (v - 24) * z / 50;
+      p.z = (u + v) % 7 == 0 ? std::numeric_limits<float>::quiet_NaN() : z;
+      p.r = static_cast<std::uint8_t>(u);
+      p.g = static_cast<std::uint8_t>(v);
+      p.b = 9;
+    }
+  pcl::PCDWriter w;
+  ASSERT_EQ(w.writeBinary((tmp.path / "b.pcd").string(), img), 0);
+  ASSERT_EQ(w.writeBinaryCompressed((tmp.path / "c.pcd").string(), img), 0);
+  ASSERT_EQ(w.writeASCII((tmp.path / "a.pcd").string(), img), 0);
+  const float centre[3] = {0.1f, -0.05f, 1.0f};
+  const float radius = 0.12f;
+  const seq::Roi roi = seq::roi_for_sphere(centre, radius, K);
+  EXPECT_GT(roi.u0, 0u);  // a real rectangle, not the whole image
+  EXPECT_LT(roi.u1, 63u);
+  EXPECT_LT(roi.v1 - roi.v0, 47u);
+  for (const char* f : {"b.pcd", "c.pcd", "a.pcd"}) {
+    SCOPED_TRACE(f);
+    std::string err;
+    seq::LoadedCloud whole, part;
+    ASSERT_TRUE(seq::load_cloud((tmp.path / f).string(), whole, err)) << err;
+    seq::LoadOptions lo;
+    lo.roi = roi;
+    ASSERT_TRUE(seq::load_cloud((tmp.path / f).string(), part, err, lo)) << err;
+    std::vector<float> xyz;
+    std::vector<std::uint8_t> rgb;
+    std::vector<std::uint32_t> pixel;
+    for (std::size_t i = 0; i < whole.cloud.size(); ++i) {
+      const float* p = &whole.cloud.xyz[3 * i];
+      const float dx = p[0] - centre[0], dy = p[1] - centre[1], dz = p[2] - centre[2];
+      if (dx * dx + dy * dy + dz * dz > radius * radius) continue;
+      xyz.insert(xyz.end(), p, p + 3);
+      rgb.insert(rgb.end(), &whole.cloud.rgb[3 * i], &whole.cloud.rgb[3 * i + 3]);
+      pixel.push_back(whole.pixel[i]);
+    }
+    ASSERT_GT(pixel.size(), 20u);
+    ASSERT_LT(pixel.size(), whole.cloud.size() / 2);
+    EXPECT_EQ(part.cloud.xyz, xyz);
+    EXPECT_EQ(part.cloud.rgb, rgb);
+    EXPECT_EQ(part.pixel, pixel);
+  }
+}
+
 TEST(RealSequenceErrors, GarbageAndEmptyFilesAreReportedByFileName) {
   realdata::TempDir tmp("seq_garbage");
   std::ofstream(tmp.path / "junk.pcd") << "this is not a point cloud\n\x01\x02\x03";

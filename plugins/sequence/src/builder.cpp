@@ -44,7 +44,11 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
   }
   out = BuildResult{};
   LoadedCloud scene;
-  if (!load_cloud(o.scene, scene, error, LoadOptions{true, false, true})) return false;
+  LoadOptions scene_options;
+  scene_options.require_color = true;
+  scene_options.keep_normals = false;
+  scene_options.keep_labels = true;
+  if (!load_cloud(o.scene, scene, error, scene_options)) return false;
   if (!scene.organized()) {
     error = o.scene + ": the builder needs an organized scene (height > 1)";
     return false;

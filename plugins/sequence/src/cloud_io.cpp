@@ -286,6 +286,7 @@ struct Column {
   std::size_t stride = 0;
   std::uint8_t type = 0;
   int size = 0;
+  std::size_t first = 0;  // index of the point `base` belongs to (a band of rows was read)
 };
 
 struct Decoded {
@@ -325,7 +326,8 @@ struct Scratch {
 // Reads the body of a binary or binary_compressed PCD directly (no per-point conversion through
 // PCL's point types). The header was parsed and checked against the file size before.
 bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
-                   unsigned int data_idx, Decoded& d, std::string& why) {
+                   unsigned int data_idx, Decoded& d, std::string& why, std::uint32_t row0 = 0,
+                   std::uint32_t rows = UINT32_MAX) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) {
     why = "cannot open: " + std::string(std::strerror(errno));
@@ -381,14 +383,15 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
   return true;
 }
 
+inline const std::uint8_t* at(const Column& c, std::size_t i) {
+  return c.base + (i - c.first) * c.stride;
+}
 inline float read_f32(const Column& c, std::size_t i) {
   float v;
-  std::memcpy(&v, c.base + i * c.stride, 4);
+  std::memcpy(&v, at(c, i), 4);
   return v;
 }
-inline double read_any(const Column& c, std::size_t i) {
-  return read_number(c.base + i * c.stride, c.type);
-}
+inline double read_any(const Column& c, std::size_t i) { return read_number(at(c, i), c.type); }
 
 }  // namespace
 
@@ -423,7 +426,11 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       }
       if (!check_pcd_body(path, header, data_type, data_idx, why)) return fail(why);
       if (data_type == 1 || (data_type == 2 && !padding)) {
-        if (!read_pcd_body(path, header, data_type, data_idx, d, why)) return fail(why);
+        const Roi& roi = options.roi;
+        const bool band = roi.enabled && header.height > 1 && roi.v0 <= roi.v1;
+        if (!read_pcd_body(path, header, data_type, data_idx, d, why, band ? roi.v0 : 0,
+                           band ? roi.v1 - std::min(roi.v1, roi.v0) + 1 : UINT32_MAX))
+          return fail(why);
       } else {
         if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
         if (d.blob.data.size() <
@@ -486,72 +493,90 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   sdk::PointCloud& pc = out.cloud;
   pc.frame_id = "camera";
   const bool organized = d.height > 1;
-  pc.xyz.resize(3 * n);
-  if (colors) pc.rgb.resize(3 * n);
-  if (normals) pc.normal.resize(3 * n);
-  if (organized) out.pixel.resize(n);
-  if (flabel) out.label.resize(n);
+  // The pixels looked at: all, or the ROI's rectangle of an organized cloud.
+  const Roi& roi = options.roi;
+  std::uint32_t u0 = 0, u1 = d.width - 1, v0 = 0, v1 = d.height - 1;
+  if (roi.enabled && organized) {
+    u0 = std::min(roi.u0, d.width - 1);
+    u1 = std::min(roi.u1, d.width - 1);
+    v0 = std::min(roi.v0, d.height - 1);
+    v1 = std::min(roi.v1, d.height - 1);
+  }
+  const std::size_t m = u0 <= u1 && v0 <= v1 ? static_cast<std::size_t>(u1 - u0 + 1) * (v1 - v0 + 1)
+                                             : 0;  // at most this many points kept
+  pc.xyz.resize(3 * m);
+  if (colors) pc.rgb.resize(3 * m);
+  if (normals) pc.normal.resize(3 * m);
+  if (organized) out.pixel.resize(m);
+  if (flabel) out.label.resize(m);
   const bool xyz_f32 = fx->type == pcl::PCLPointField::FLOAT32 &&
                        fy->type == pcl::PCLPointField::FLOAT32 &&
                        fz->type == pcl::PCLPointField::FLOAT32;
   float* xyz = pc.xyz.data();
   std::uint8_t* rgb = pc.rgb.data();
   std::size_t k = 0;  // points kept
-  for (std::size_t i = 0; i < n; ++i) {
-    float x, y, z;
-    if (xyz_f32) {
-      x = read_f32(*fx, i);
-      y = read_f32(*fy, i);
-      z = read_f32(*fz, i);
-      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
-    } else {
-      const double dx = read_any(*fx, i), dy = read_any(*fy, i), dz = read_any(*fz, i);
-      if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
-      x = static_cast<float>(dx);
-      y = static_cast<float>(dy);
-      z = static_cast<float>(dz);
-    }
-    xyz[3 * k] = x;
-    xyz[3 * k + 1] = y;
-    xyz[3 * k + 2] = z;
-    if (frgb) {
-      std::uint32_t v;
-      std::memcpy(&v, frgb->base + i * frgb->stride, 4);
-      rgb[3 * k] = static_cast<std::uint8_t>((v >> 16) & 0xff);
-      rgb[3 * k + 1] = static_cast<std::uint8_t>((v >> 8) & 0xff);
-      rgb[3 * k + 2] = static_cast<std::uint8_t>(v & 0xff);
-    } else if (separate_rgb) {
-      auto chan = [&](const Column* f) {
-        double v = read_any(*f, i);
-        if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
-          v = v <= 1.0 ? v * 255.0 : v;
-        if (!std::isfinite(v)) v = 0;
-        return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
-      };
-      rgb[3 * k] = chan(fr);
-      rgb[3 * k + 1] = chan(fg);
-      rgb[3 * k + 2] = chan(fb);
-    }
-    if (normals) {
-      float nx = static_cast<float>(read_any(*fnx, i));
-      float ny = static_cast<float>(read_any(*fny, i));
-      float nz = static_cast<float>(read_any(*fnz, i));
-      const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-      if (std::isfinite(len) && len > 1e-6f) {
-        nx /= len;
-        ny /= len;
-        nz /= len;
+  const float r2 = roi.radius * roi.radius;
+  for (std::size_t v = v0; v <= v1; ++v)
+    for (std::size_t u = u0; u <= u1; ++u) {
+      const std::size_t i = v * d.width + u;
+      float x, y, z;
+      if (xyz_f32) {
+        x = read_f32(*fx, i);
+        y = read_f32(*fy, i);
+        z = read_f32(*fz, i);
+        if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
       } else {
-        nx = ny = nz = std::nanf("");
+        const double dx = read_any(*fx, i), dy = read_any(*fy, i), dz = read_any(*fz, i);
+        if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
+        x = static_cast<float>(dx);
+        y = static_cast<float>(dy);
+        z = static_cast<float>(dz);
       }
-      pc.normal[3 * k] = nx;
-      pc.normal[3 * k + 1] = ny;
-      pc.normal[3 * k + 2] = nz;
+      if (roi.enabled) {
+        const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
+        if (dx * dx + dy * dy + dz * dz > r2) continue;
+      }
+      xyz[3 * k] = x;
+      xyz[3 * k + 1] = y;
+      xyz[3 * k + 2] = z;
+      if (frgb) {
+        std::uint32_t v;
+        std::memcpy(&v, at(*frgb, i), 4);
+        rgb[3 * k] = static_cast<std::uint8_t>((v >> 16) & 0xff);
+        rgb[3 * k + 1] = static_cast<std::uint8_t>((v >> 8) & 0xff);
+        rgb[3 * k + 2] = static_cast<std::uint8_t>(v & 0xff);
+      } else if (separate_rgb) {
+        auto chan = [&](const Column* f) {
+          double v = read_any(*f, i);
+          if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
+            v = v <= 1.0 ? v * 255.0 : v;
+          if (!std::isfinite(v)) v = 0;
+          return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+        };
+        rgb[3 * k] = chan(fr);
+        rgb[3 * k + 1] = chan(fg);
+        rgb[3 * k + 2] = chan(fb);
+      }
+      if (normals) {
+        float nx = static_cast<float>(read_any(*fnx, i));
+        float ny = static_cast<float>(read_any(*fny, i));
+        float nz = static_cast<float>(read_any(*fnz, i));
+        const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+        if (std::isfinite(len) && len > 1e-6f) {
+          nx /= len;
+          ny /= len;
+          nz /= len;
+        } else {
+          nx = ny = nz = std::nanf("");
+        }
+        pc.normal[3 * k] = nx;
+        pc.normal[3 * k + 1] = ny;
+        pc.normal[3 * k + 2] = nz;
+      }
+      if (organized) out.pixel[k] = static_cast<std::uint32_t>(i);
+      if (flabel) out.label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
+      ++k;
     }
-    if (organized) out.pixel[k] = static_cast<std::uint32_t>(i);
-    if (flabel) out.label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
-    ++k;
-  }
   pc.xyz.resize(3 * k);
   if (colors) pc.rgb.resize(3 * k);
   if (normals) pc.normal.resize(3 * k);
@@ -601,6 +626,30 @@ bool save_pcd(const std::string& path, const sdk::PointCloud& cloud, std::string
     return false;
   }
   return true;
+}
+
+Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K) {
+  Roi r;
+  r.enabled = true;
+  for (int k = 0; k < 3; ++k) r.center[k] = center[k];
+  r.radius = radius;
+  const double X = center[0], Y = center[1], Z = center[2], R = radius;
+  if (Z - R < 0.05 || K.width <= 0 || K.height <= 0) return r;  // whole image, sphere test only
+  auto range = [&](double c, double f, double p, int size, std::uint32_t& lo, std::uint32_t& hi) {
+    const double a = p + f * std::min((c - R) / (Z - R), (c - R) / (Z + R));
+    const double b = p + f * std::max((c + R) / (Z - R), (c + R) / (Z + R));
+    const double l = std::floor(std::min(a, b)) - 2, h = std::ceil(std::max(a, b)) + 2;
+    if (h < 0 || l > size - 1) {  // outside the image: an empty rectangle
+      lo = 1;
+      hi = 0;
+      return;
+    }
+    lo = static_cast<std::uint32_t>(std::max(0.0, l));
+    hi = static_cast<std::uint32_t>(std::min<double>(size - 1, h));
+  };
+  range(X, K.fx, K.cx, K.width, r.u0, r.u1);
+  range(Y, K.fy, K.cy, K.height, r.v0, r.v1);
+  return r;
 }
 
 bool estimate_intrinsics(const LoadedCloud& loaded, sdk::CameraIntrinsics& out) {

@@ -67,7 +67,14 @@ class SequenceSource : public sdk::Node {
                    "keep freed multi-MB frame buffers in the heap (glibc mallopt: mmap threshold "
                    "32 MB, trim threshold 256 MB) instead of returning them to the OS each frame; "
                    "the page faults of fresh buffers cost more than reading a frame"),
+        P::real("roi_radius", 0.0,
+                "> 0 with `estimate` connected: read only the points within this radius [m] of "
+                "the previous estimate (organized binary PCD: only the rows its projection "
+                "covers); the whole frame while there is no estimate or the track is lost")
+            .range(0.0, 100.0),
     };
+    i.inputs = {sdk::port<sdk::Estimate>(
+        "estimate", "previous frame's estimate, for roi_radius (connect with delay: 1)", true)};
     i.outputs = {
         sdk::port<sdk::RgbdFrame>("frame", "one view per camera, in camera frame"),
         sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object, when the file has it")};
@@ -116,6 +123,8 @@ class SequenceSource : public sdk::Node {
       (void)tuned;
     }
 #endif
+    roi_radius_ = static_cast<float>(p.get_double("roi_radius"));
+    cameras_ = o.cameras;
     realtime_ = p.get_bool("realtime");
     speed_ = p.get_double("speed");
     stop_on_error_ = p.get_string("on_error") == "stop";
@@ -129,11 +138,36 @@ class SequenceSource : public sdk::Node {
       const std::size_t i = next_++;
       seq::SequenceFrame f;
       std::string err;
-      if (!seq_.read(i, f, err)) {
+      // Region of interest around the previous estimate, once the intrinsics are known (fitted
+      // to the first whole frame of each camera).
+      seq::Sequence::ReadHints hints;
+      bool use_hints = false;
+      if (roi_radius_ > 0 && intrinsics_.size() == cameras_.size()) {
+        auto est = io.input<sdk::Estimate>("estimate");
+        if (est && est->state != sdk::TrackState::Lost) {
+          use_hints = true;
+          hints.intrinsics = intrinsics_;
+          for (const auto& cam : cameras_) {
+            const sdk::Pose c =
+                seq::compose(seq::inverse(cam.world_from_camera), est->world_from_object);
+            const float centre[3] = {static_cast<float>(c.t[0]), static_cast<float>(c.t[1]),
+                                     static_cast<float>(c.t[2])};
+            hints.roi.push_back(
+                seq::roi_for_sphere(centre, roi_radius_, intrinsics_[hints.roi.size()]));
+          }
+        }
+      }
+      if (!seq_.read(i, f, err, use_hints ? &hints : nullptr)) {
         errors_.push_back(err);
         if (stop_on_error_) throw std::runtime_error(err);
         log_(sdk::LogLevel::Warn, name_ + ": skipped frame " + std::to_string(i) + ": " + err);
         continue;
+      }
+      if (roi_radius_ > 0 && !use_hints && intrinsics_.empty()) {
+        bool all = true;
+        for (const auto& cam : f.frame.cameras) all = all && cam.intrinsics.width > 0;
+        if (all && f.frame.cameras.size() == cameras_.size())
+          for (const auto& cam : f.frame.cameras) intrinsics_.push_back(cam.intrinsics);
       }
       if (realtime_) pace(f.frame.stamp);
       f.frame.index = io.index;
@@ -172,6 +206,9 @@ class SequenceSource : public sdk::Node {
   }
 
   seq::Sequence seq_;
+  std::vector<seq::CameraSpec> cameras_;
+  std::vector<sdk::CameraIntrinsics> intrinsics_;  // per camera, from the first whole frame
+  float roi_radius_ = 0.0f;
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   std::string name_;
   bool realtime_ = false, stop_on_error_ = false, started_ = false;

@@ -508,7 +508,8 @@ bool Sequence::groundtruth_for(std::size_t i, sdk::Pose& out) const {
   return true;
 }
 
-bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error) const {
+bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error,
+                    const ReadHints* hints) const {
   out = SequenceFrame{};
   if (i >= entries_.size()) {
     error = "sequence: frame " + std::to_string(i) + " out of range";
@@ -523,11 +524,19 @@ bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error) const
   lo.keep_labels = false;
   for (std::size_t c = 0; c < e.files.size(); ++c) {
     LoadedCloud loaded;
-    if (!load_cloud(e.files[c], loaded, error, lo)) return false;
+    const bool roi = hints && c < hints->roi.size() && hints->roi[c].enabled;
+    lo.roi = roi ? hints->roi[c] : Roi{};
+    if (!load_cloud(e.files[c], loaded, error, lo)) {
+      lo.roi = Roi{};  // nothing in the region (or a bad file): read it whole
+      if (!roi || !load_cloud(e.files[c], loaded, error, lo)) return false;
+    }
     sdk::Camera cam;
     cam.name = opt_.cameras[c].name;
     cam.world_from_camera = opt_.cameras[c].world_from_camera;
-    estimate_intrinsics(loaded, cam.intrinsics);
+    if (hints && c < hints->intrinsics.size() && hints->intrinsics[c].width > 0)
+      cam.intrinsics = hints->intrinsics[c];
+    else
+      estimate_intrinsics(loaded, cam.intrinsics);
     loaded.cloud.frame_id = cam.name;
     loaded.cloud.stamp = e.stamp;
     loaded.cloud.viewpoints = {{0.0f, 0.0f, 0.0f}};

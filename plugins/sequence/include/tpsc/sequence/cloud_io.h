@@ -3,6 +3,7 @@
 // and the sequence builder.
 #pragma once
 
+#include <climits>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -23,10 +24,26 @@ struct LoadedCloud {
   bool organized() const { return height > 1; }
 };
 
+// A region of interest: only the points within `radius` of `center` (the file's frame) are kept;
+// of an organized file only the pixel rectangle [u0, u1] x [v0, v1] is looked at (binary PCD: only
+// those rows are read).
+struct Roi {
+  bool enabled = false;
+  float center[3] = {0, 0, 0};
+  float radius = 0;
+  std::uint32_t u0 = 0, v0 = 0, u1 = UINT32_MAX, v1 = UINT32_MAX;
+};
+
+// The pixel rectangle that contains the projection of the sphere (center, radius), camera frame
+// (x right, y down, z forward), for pinhole intrinsics K; the whole image when the sphere reaches
+// behind z = 0.05 m. Conservative (tangent bounds), padded by 2 pixels.
+Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K);
+
 struct LoadOptions {
   bool require_color = false;  // a file without rgb/rgba (or red/green/blue) is an error
   bool keep_normals = true;    // read normal_x/y/z when present
   bool keep_labels = true;     // read `label` when present
+  Roi roi;                     // off by default
 };
 
 // Loads a .pcd or .ply file. Returns false and sets `error` to "<file>: <reason>" on failure

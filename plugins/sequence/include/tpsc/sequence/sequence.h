@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "tpsc/sdk/types.h"
+#include "tpsc/sequence/cloud_io.h"
 
 namespace tpsc::seq {
 
@@ -79,7 +80,15 @@ class Sequence {
 
   // Reads frame i (all cameras). Returns false and sets `error` ("<file>: <reason>") when one of
   // its files cannot be used; the frame is then to be skipped or the run stopped.
-  bool read(std::size_t i, SequenceFrame& out, std::string& error) const;
+  // With `hints`: camera c reads only hints->roi[c] (when enabled; a frame whose ROI holds no
+  // point is read whole) and takes hints->intrinsics[c] (when width > 0) instead of fitting them
+  // to the cloud.
+  struct ReadHints {
+    std::vector<Roi> roi;
+    std::vector<sdk::CameraIntrinsics> intrinsics;
+  };
+  bool read(std::size_t i, SequenceFrame& out, std::string& error,
+            const ReadHints* hints = nullptr) const;
 
  private:
   struct Entry {
