@@ -144,7 +144,8 @@ class DetectorNode final : public tpsc::sdk::Node {
         ParamSpec::real("probability", 0.99, "RANSAC success probability").range(0.5, 0.99999),
         ParamSpec::boolean("early_stop", true,
                            "fast: stop RANSAC at the standard bound log(1-p)/log(1-w^s)"),
-        ParamSpec::integer("refine_iterations", 3, "least-squares plane refits while inliers grow")
+        ParamSpec::integer("refine_iterations", 1,
+                           "least-squares plane refits (repeated while the inliers grow)")
             .range(1, 100),
         ParamSpec::boolean("use_model", true,
                            "with the model input: search only the primitive kinds it has, at "

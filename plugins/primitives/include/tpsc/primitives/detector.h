@@ -32,7 +32,8 @@ struct DetectorOptions {
   // Method "fast": stop a RANSAC run once the standard bound log(1-p)/log(1-w^s) for the best
   // inlier fraction w so far is reached (s = 1 for a plane, 2 for a cylinder; p = probability).
   bool early_stop = true;
-  int refine_iterations = 3;    // least-squares refits of a plane while its inliers grow
+  int refine_iterations = 1;    // least-squares refits of a plane (more: repeated while its inliers
+                                // grow; 3 measured worse on the WoodBox: 1.45 vs 1.28 mm RMS x)
   int max_primitives = 6;       // per frame, excluding the support
   int min_inliers = 60;         // of the (full-resolution) region
   int max_points = 500;         // RANSAC runs on at most this many points of the region
