@@ -5,6 +5,7 @@
 #include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
@@ -286,12 +287,15 @@ struct Column {
   std::size_t stride = 0;
   std::uint8_t type = 0;
   int size = 0;
-  std::size_t first = 0;  // index of the point `base` belongs to (a band of rows was read)
 };
 
 struct Decoded {
   std::vector<Column> columns;
   std::uint32_t width = 0, height = 0;
+  // What the columns hold: the pixel block from (u0, v0), `pitch` points per stored row (all:
+  // u0 = v0 = 0, pitch = width; a region of a binary PCD: only its rows and columns).
+  std::uint32_t u0 = 0, v0 = 0, pitch = 0;
+  std::size_t local(std::size_t u, std::size_t v) const { return (v - v0) * pitch + (u - u0); }
   const std::uint8_t* own = nullptr;  // the bytes the columns point into (fast path)
   pcl::PCLPointCloud2 blob;           // ... or PCL's blob (ascii PCD, PLY)
   const Column* find(const char* name) const {
@@ -304,6 +308,7 @@ struct Decoded {
 void columns_of_blob(Decoded& d) {
   d.width = d.blob.width;
   d.height = d.blob.height;
+  d.pitch = d.width;
   for (const auto& f : d.blob.fields)
     d.columns.push_back({f.name, d.blob.data.data() + f.offset, d.blob.point_step, f.datatype,
                          type_size(f.datatype)});
@@ -326,8 +331,7 @@ struct Scratch {
 // Reads the body of a binary or binary_compressed PCD directly (no per-point conversion through
 // PCL's point types). The header was parsed and checked against the file size before.
 bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
-                   unsigned int data_idx, Decoded& d, std::string& why, std::uint32_t row0 = 0,
-                   std::uint32_t rows = UINT32_MAX) {
+                   unsigned int data_idx, Decoded& d, std::string& why, const Roi* roi = nullptr) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) {
     why = "cannot open: " + std::string(std::strerror(errno));
@@ -337,26 +341,61 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
     std::FILE* f;
     ~Closer() { std::fclose(f); }
   } closer{f};
-  if (std::fseek(f, static_cast<long>(data_idx), SEEK_SET) != 0) {
-    why = "cannot seek to the data";
-    return false;
-  }
   const std::uint64_t points = static_cast<std::uint64_t>(header.width) * header.height;
   const std::size_t bytes = points * header.point_step;
   d.width = header.width;
   d.height = header.height;
+  d.pitch = d.width;
   thread_local Scratch body, packed_buf;
-  std::uint8_t* dst = body.get(std::max<std::size_t>(bytes, 1));
-  d.own = dst;
   if (data_type == 1) {
-    if (std::fread(dst, 1, bytes, f) != bytes) {
+    // Only the ROI's rectangle of an organized cloud (the whole cloud by default).
+    std::uint32_t u0 = 0, v0 = 0, cols = header.width, rows = header.height;
+    if (roi && roi->enabled && header.height > 1 && roi->u0 <= roi->u1 && roi->v0 <= roi->v1 &&
+        roi->u0 < header.width && roi->v0 < header.height) {
+      u0 = roi->u0;
+      v0 = roi->v0;
+      cols = std::min(roi->u1, header.width - 1) - u0 + 1;
+      rows = std::min(roi->v1, header.height - 1) - v0 + 1;
+    }
+    const std::size_t step = header.point_step;
+    std::uint8_t* dst = body.get(std::max<std::size_t>(std::size_t{rows} * cols * step, 1));
+    d.own = dst;
+    d.u0 = u0;
+    d.v0 = v0;
+    d.pitch = cols;
+    const int fd = fileno(f);
+    auto read_at = [&](std::uint8_t* to, std::size_t n, std::uint64_t at) {
+      while (n > 0) {
+        const ssize_t got = ::pread(fd, to, n, static_cast<off_t>(at));
+        if (got <= 0) return false;
+        to += got;
+        n -= static_cast<std::size_t>(got);
+        at += static_cast<std::uint64_t>(got);
+      }
+      return true;
+    };
+    bool ok = true;
+    if (cols == header.width) {  // whole rows: one read
+      ok = read_at(dst, std::size_t{rows} * cols * step,
+                   data_idx + std::uint64_t{v0} * header.width * step);
+    } else {
+      for (std::uint32_t r = 0; r < rows && ok; ++r)
+        ok = read_at(dst + std::size_t{r} * cols * step, std::size_t{cols} * step,
+                     data_idx + (std::uint64_t{v0 + r} * header.width + u0) * step);
+    }
+    if (!ok) {
       why = "truncated: short read of the binary data";
       return false;
     }
     for (const auto& fl : header.fields)
-      d.columns.push_back(
-          {fl.name, dst + fl.offset, header.point_step, fl.datatype, type_size(fl.datatype)});
+      d.columns.push_back({fl.name, dst + fl.offset, step, fl.datatype, type_size(fl.datatype)});
     return true;
+  }
+  std::uint8_t* dst = body.get(std::max<std::size_t>(bytes, 1));
+  d.own = dst;
+  if (std::fseek(f, static_cast<long>(data_idx), SEEK_SET) != 0) {
+    why = "cannot seek to the data";
+    return false;
   }
   std::uint32_t sizes[2] = {0, 0};
   if (std::fread(sizes, 1, 8, f) != 8) {
@@ -383,9 +422,7 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
   return true;
 }
 
-inline const std::uint8_t* at(const Column& c, std::size_t i) {
-  return c.base + (i - c.first) * c.stride;
-}
+inline const std::uint8_t* at(const Column& c, std::size_t i) { return c.base + i * c.stride; }
 inline float read_f32(const Column& c, std::size_t i) {
   float v;
   std::memcpy(&v, at(c, i), 4);
@@ -426,10 +463,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       }
       if (!check_pcd_body(path, header, data_type, data_idx, why)) return fail(why);
       if (data_type == 1 || (data_type == 2 && !padding)) {
-        const Roi& roi = options.roi;
-        const bool band = roi.enabled && header.height > 1 && roi.v0 <= roi.v1;
-        if (!read_pcd_body(path, header, data_type, data_idx, d, why, band ? roi.v0 : 0,
-                           band ? roi.v1 - std::min(roi.v1, roi.v0) + 1 : UINT32_MAX))
+        if (!read_pcd_body(path, header, data_type, data_idx, d, why, &options.roi))
           return fail(why);
       } else {
         if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
@@ -518,7 +552,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   const float r2 = roi.radius * roi.radius;
   for (std::size_t v = v0; v <= v1; ++v)
     for (std::size_t u = u0; u <= u1; ++u) {
-      const std::size_t i = v * d.width + u;
+      const std::size_t i = d.local(u, v);  // where the point is stored
       float x, y, z;
       if (xyz_f32) {
         x = read_f32(*fx, i);
@@ -573,7 +607,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         pc.normal[3 * k + 1] = ny;
         pc.normal[3 * k + 2] = nz;
       }
-      if (organized) out.pixel[k] = static_cast<std::uint32_t>(i);
+      if (organized) out.pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
       if (flabel) out.label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
       ++k;
     }
