@@ -30,7 +30,8 @@ nodes:
     params: {radius: 0.012}
   - name: detector
     type: tpsc.primitive_detector
-    params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
+    params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5,
+             refine_iterations: 3}  # 3 plane refits: the box of test0 needs them (1: 2.8 mm RMS x)
   - name: solver
     type: tpsc.constraint_solver
     params: {max_angle_deg: 15, max_distance: 0.006}  # 6 mm: contact only once it touches
@@ -41,7 +42,11 @@ nodes:
       min_particles: 150
       max_particles: 300
       init: groundtruth
-      likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
+      likelihood:
+        type: tpsc.likelihood.fused
+        # field cells of 7.5 mm (default r/2 = 5 mm): the per-frame field build is 2.4x smaller,
+        # same accuracy on the real sequences (docs/real-data.md)
+        params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3, field_cell: 0.0075}
   - name: evaluation
     type: tpsc.evaluation
 connections:
