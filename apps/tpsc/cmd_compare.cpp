@@ -81,8 +81,8 @@ Outcome run_one(const std::string& pipeline, const std::vector<std::string>& set
   return o;
 }
 
-// Per-field median over repeated runs (timings are noisy on a shared machine; RMS is the same in
-// every run, the seed being fixed).
+// Per-field median over repeated runs (timings are noisy on a shared machine; TPSC's RMS is the
+// same in every run, the seed being fixed; PCL's is not).
 Outcome median_of(std::vector<Outcome> v) {
   auto med = [&](auto get) {
     std::vector<double> x;
@@ -96,6 +96,13 @@ Outcome median_of(std::vector<Outcome> v) {
   m.source_ms = med([](const Outcome& o) { return o.source_ms; });
   m.wall_ms = med([](const Outcome& o) { return o.wall_ms; });
   m.stages_ms = med([](const Outcome& o) { return o.stages_ms; });
+  // PCL's tracker draws its own random numbers (and OpenMP reorders them): its RMS varies.
+  for (int k = 0; k < 3; ++k) {
+    m.rms_mm[k] = med([k](const Outcome& o) { return o.rms_mm[k]; });
+    m.rms_deg[k] = med([k](const Outcome& o) { return o.rms_deg[k]; });
+  }
+  m.sym_deg = med([](const Outcome& o) { return o.sym_deg; });
+  m.tracked = med([](const Outcome& o) { return o.tracked; });
   return m;
 }
 
