@@ -4,7 +4,6 @@
 // queue so that all 32 lanes search the grid together. Compiled with -fmad=false: every float
 // operation rounds as in the CPU model, so D agrees to the rounding of the final sums.
 #include <cmath>
-#include <cstdlib>
 #include <stdexcept>
 
 #include "grid_query.cuh"
@@ -412,7 +411,6 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
     TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood<false>, attr, lim));
     TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood_field<true, 2>, attr, lim));
     TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood_field<false, 2>, attr, lim));
-    TPSC_CUDA_CHECK(cudaFuncSetAttribute(k_likelihood_field<false, 3>, attr, lim));
     attr_set = true;
   }
   // Enough warps to fill every SM twice over: few particles are split across up to 16 warps.
@@ -422,20 +420,13 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.group = group;
   const int ppb = kWarps / group;
   const std::size_t want = (n + ppb - 1) / ppb;
-  // D_p on the field: 3 resident blocks per SM (<= 42 registers) when TPSC_CUDA_FIELD_BLOCKS=3
-  // (a tuning switch for the benchmark; default 2).
-  static const int field_blocks = [] {
-    const char* e = std::getenv("TPSC_CUDA_FIELD_BLOCKS");
-    return e && std::atoi(e) == 3 ? 3 : 2;
-  }();
-  const int per_sm = field && !p.color ? field_blocks : 2;
-  const int blocks = want < static_cast<std::size_t>(per_sm * sm_count()) ? static_cast<int>(want)
-                                                                          : per_sm * sm_count();
+  // 2 resident blocks of 16 warps per SM for both kernels (a 3-block variant of the field
+  // kernel, <= 42 registers, measured 8.9e10 vs 1.0e11 evals/s on the H100: docs/cuda.md).
+  const int blocks =
+      want < static_cast<std::size_t>(2 * sm_count()) ? static_cast<int>(want) : 2 * sm_count();
   cudaStream_t st = as_stream(stream);
   if (field && p.color)
     k_likelihood_field<true, 2><<<blocks, kThreads, bytes, st>>>(a);
-  else if (field && per_sm == 3)
-    k_likelihood_field<false, 3><<<blocks, kThreads, bytes, st>>>(a);
   else if (field)
     k_likelihood_field<false, 2><<<blocks, kThreads, bytes, st>>>(a);
   else if (p.color)
