@@ -5,6 +5,9 @@
 #   tpsc run pipelines/tpsc_cuda.yaml --out /tmp/tpsc_cuda
 # Without a GPU it fails at configuration ("no CUDA device: ...", exit 2); with
 # `--set filter.fallback=cpu` it runs the CPU filter instead and says so. docs/cuda.md.
+# The likelihood's scene structure is `field` (the default of tpsc.likelihood.* and
+# tpsc.cuda.likelihood.*, built on the GPU each frame); `--set filter.likelihood.structure=dense`
+# selects the exact grid.
 name: tpsc_cuda
 description: "full TPSC on the GPU: D_f (alpha_c 0.3) + primitive shape constraints, 500 particles"
 seed: 1
