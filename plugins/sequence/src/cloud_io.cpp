@@ -446,7 +446,8 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   const std::string ext = lower(fs::path(path).extension().string());
 
   Decoded d;
-  QuietPcl quiet;
+  std::unique_ptr<QuietPcl> quiet;  // only around PCL's readers (the direct parse touches no
+                                    // global state)
   try {
     if (ext == ".pcd") {
       pcl::PCDReader reader;
@@ -466,6 +467,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         if (!read_pcd_body(path, header, data_type, data_idx, d, why, &options.roi))
           return fail(why);
       } else {
+        quiet = std::make_unique<QuietPcl>();
         if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
         if (d.blob.data.size() <
             static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step)
@@ -474,6 +476,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       }
     } else if (ext == ".ply") {
       pcl::PLYReader reader;
+      quiet = std::make_unique<QuietPcl>();
       if (reader.read(path, d.blob) < 0) return fail("malformed or truncated PLY");
       if (d.blob.data.size() <
           static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step)
