@@ -14,7 +14,6 @@ target_link_libraries(tpsc_cuda_plugin_tests PRIVATE tpsc_framework tpsc_cuda_ke
 add_dependencies(tpsc_cuda_plugin_tests tpsc_cuda tpsc_filter tpsc_likelihood)
 gtest_discover_tests(tpsc_cuda_plugin_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
-# The GPU-vs-CPU benchmark without the framework (the device script runs it; `tpsc bench-cuda`
-# is the same measurement through the plugin registry).
+# The GPU-vs-CPU benchmark (the one benchmark of the CUDA kernels; cuda/device_final.sh runs it).
 add_executable(tpsc_cuda_bench bench_main.cpp)
 target_link_libraries(tpsc_cuda_bench PRIVATE tpsc_cuda_core tpsc_warnings)
