@@ -16,4 +16,4 @@ gtest_discover_tests(tpsc_cuda_plugin_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
 # The GPU-vs-CPU benchmark (the one benchmark of the CUDA kernels; cuda/device_final.sh runs it).
 add_executable(tpsc_cuda_bench bench_main.cpp)
-target_link_libraries(tpsc_cuda_bench PRIVATE tpsc_cuda_core tpsc_warnings)
+target_link_libraries(tpsc_cuda_bench PRIVATE tpsc_cuda_core tpsc_warnings CLI11::CLI11)

@@ -9,6 +9,7 @@
 // and the host evaluate() with its copies) and the CPU model (lik::Likelihood with the same
 // settings, OpenMP: run under `taskset -c 0,1` with OMP_NUM_THREADS=2 for 2 pinned cores), and
 // ms per filter step (GPU stages by CUDA events; CPU filter host wall).
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,7 +17,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -213,14 +213,6 @@ struct Args {
   std::vector<std::string> structures{"field", "exact"};
 };
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, ',')) out.push_back(tok);
-  return out;
-}
-
 void run_structure(const Args& a, const Work& w, bool field) {
   const char* sname = field ? "field" : "exact";
   cuda::LikelihoodParams lp;
@@ -317,60 +309,43 @@ void run_structure(const Args& a, const Work& w, bool field) {
 
 int main(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto val = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "tpsc_cuda_bench: %s needs a value\n", k.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (k == "--particles") {
-      a.particles.clear();
-      for (const auto& t : split(val())) a.particles.push_back(std::atoi(t.c_str()));
-    } else if (k == "--scene") {
-      const std::string v = val();
-      if (v != "roi" && v != "room") {
-        std::fprintf(stderr, "tpsc_cuda_bench: --scene must be roi or room, is '%s'\n", v.c_str());
-        return 2;
-      }
-      a.roi = v == "roi";
-    } else if (k == "--scene-points") {
-      a.scene_points = std::atoi(val().c_str());
-    } else if (k == "--model-points") {
-      a.model_points = std::atoi(val().c_str());
-    } else if (k == "--structure") {
-      a.structures = split(val());
-      for (const auto& s : a.structures)
-        if (s != "field" && s != "exact") {
-          std::fprintf(stderr, "tpsc_cuda_bench: --structure: field or exact, not '%s'\n",
-                       s.c_str());
-          return 2;
-        }
-    } else if (k == "--frames") {
-      a.frames = std::atoi(val().c_str());
-    } else if (k == "--cpu-max-particles") {
-      a.cpu_max_particles = std::atoi(val().c_str());
-    } else if (k == "--min-time") {
-      a.min_time = std::atof(val().c_str());
-    } else if (k == "--no-filter") {
-      a.filter = false;
-    } else {
-      std::fprintf(stderr, "tpsc_cuda_bench: unknown option '%s' (see the file's header)\n",
-                   k.c_str());
-      return 2;
-    }
+  std::string scene = "roi";
+  CLI::App app{"GPU-vs-CPU benchmark of the CUDA likelihood and filter step (issue 6)",
+               "tpsc_cuda_bench"};
+  app.add_option("--particles", a.particles, "particle counts")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1 << 30))
+      ->capture_default_str();
+  app.add_option("--scene", scene, "roi: cropped object region; room: the whole frame")
+      ->check(CLI::IsMember({"roi", "room"}))
+      ->capture_default_str();
+  app.add_option("--scene-points", a.scene_points, "scene points")
+      ->check(CLI::Range(1, 1 << 30))
+      ->capture_default_str();
+  app.add_option("--model-points", a.model_points, "model points")
+      ->check(CLI::Range(1, 1 << 30))
+      ->capture_default_str();
+  app.add_option("--structure", a.structures, "neighbour structures")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"field", "exact"}))
+      ->capture_default_str();
+  app.add_option("--frames", a.frames, "frames per measurement")
+      ->check(CLI::Range(1, 1 << 30))
+      ->capture_default_str();
+  app.add_option("--cpu-max-particles", a.cpu_max_particles,
+                 "largest particle count also run on the CPU")
+      ->capture_default_str();
+  app.add_option("--min-time", a.min_time, "seconds per likelihood measurement")
+      ->capture_default_str();
+  bool no_filter = false;
+  app.add_flag("--no-filter", no_filter, "skip the filter-step measurement");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
   }
-  for (int n : a.particles)
-    if (n <= 0) {
-      std::fprintf(stderr, "tpsc_cuda_bench: --particles: counts must be > 0\n");
-      return 2;
-    }
-  if (a.scene_points <= 0 || a.model_points <= 0 || a.frames <= 0) {
-    std::fprintf(stderr, "tpsc_cuda_bench: --scene-points, --model-points, --frames must be > 0\n");
-    return 2;
-  }
+  a.roi = scene == "roi";
+  a.filter = !no_filter;
   std::string why;
   if (!cuda::device_available(&why)) {
     std::printf("no CUDA device: %s\n", why.c_str());
