@@ -543,7 +543,7 @@ RunResult Pipeline::run() {
   int frames_done = 0;
   double loop_s = 0;
   std::vector<double> waits;             // prefetch: how long the main thread waited for each frame
-  std::vector<std::string> ahead_names;  // the prefetched sources
+  std::vector<std::string> ahead_names;  // the prefetched nodes
   int depth_used = 0;
 
   // Inputs of each node: (connection index).
@@ -614,17 +614,24 @@ RunResult Pipeline::run() {
     };
 
     // Prefetch: Sources with no input at all (nothing of the frame loop, no feedback, reaches
-    // them) run up to `depth` frames ahead in their own thread, in execution order, with the same
-    // frame indices as without it, so their outputs (and the run) are the same.
+    // them), and every node all of whose inputs come from those over undelayed edges (e.g.
+    // tpsc.fuse after the source), run up to `depth` frames ahead in their own thread, in
+    // execution order, with the same frame indices and inputs as without it, so their outputs
+    // (and the run) are the same. A node with a delayed input (feedback) stays in the loop.
     const int depth = opt.prefetch ? *opt.prefetch : m.prefetch.value_or(kDefaultPrefetch);
     std::vector<int> ahead;
     std::vector<char> is_ahead(n, 0);
     if (depth > 0)
-      for (int i : m.order)
-        if (m.nodes[i].resolved->info->kind == sdk::ComponentKind::Source && inputs_of[i].empty()) {
+      for (int i : m.order) {  // topological: upstream nodes are decided first
+        bool ok =
+            !inputs_of[i].empty() || m.nodes[i].resolved->info->kind == sdk::ComponentKind::Source;
+        for (int ci : inputs_of[i])
+          if (m.conns[ci].delay || !is_ahead[m.conns[ci].from]) ok = false;
+        if (ok) {
           ahead.push_back(i);
           is_ahead[i] = 1;
         }
+      }
     struct Fetched {
       int frame = 0;
       bool exhausted = false, interrupted = false;
@@ -655,14 +662,14 @@ RunResult Pipeline::run() {
           if (m.frames && frame >= *m.frames) return;
           Fetched f;
           f.frame = frame;
-          f.outputs.resize(ahead.size());
+          f.outputs.resize(n);  // by node index; only the prefetched nodes' entries are used
           f.ms.resize(ahead.size());
           try {
             if (opt.stop && opt.stop->load()) {
               f.interrupted = true;
             } else {
               for (std::size_t k = 0; k < ahead.size() && !f.exhausted; ++k)
-                f.exhausted = !run_node(ahead[k], frame, f.outputs[k], nullptr, f.ms[k]);
+                f.exhausted = !run_node(ahead[k], frame, f.outputs[ahead[k]], &f.outputs, f.ms[k]);
             }
           } catch (...) {
             f.error = std::current_exception();
@@ -702,7 +709,7 @@ RunResult Pipeline::run() {
         if (f.interrupted) throw RuntimeError(fmt::format("interrupted on frame {}", frame));
         if (f.exhausted) break;
         for (std::size_t k = 0; k < ahead.size(); ++k) {
-          cur[ahead[k]] = std::move(f.outputs[k]);
+          cur[ahead[k]] = std::move(f.outputs[ahead[k]]);
           times[ahead[k]].push_back(f.ms[k]);
         }
       }
@@ -794,7 +801,7 @@ RunResult Pipeline::run() {
   j["status"] = failure ? "failed" : "ok";
   j["prefetch"] = depth_used;
   if (depth_used > 0) {
-    j["prefetch_sources"] = ahead_names;
+    j["prefetch_nodes"] = ahead_names;
     j["prefetch_wait_ms"] = {
         {"median", median_of(waits)},
         {"mean", waits.empty() ? 0.0
@@ -852,7 +859,8 @@ RunResult Pipeline::run() {
     t += fmt::format("{:<20} {:<28} {:>10} {:>9.3f}\n", "all stages", "", "", sum_mean);
     if (depth_used > 0)
       t += fmt::format(
-          "prefetch {}: {} ran ahead in its own thread; the frame loop waited {:.3f} ms/frame "
+          "prefetch {}: {} ran ahead in a thread of their own; the frame loop waited {:.3f} "
+          "ms/frame "
           "(median) for it\n",
           depth_used, join(ahead_names), median_of(waits));
     t += fmt::format("{} frames in {:.3f} s: {:.1f} fps (throughput of the whole run)\n",

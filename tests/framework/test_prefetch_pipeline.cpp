@@ -62,7 +62,8 @@ TEST(PrefetchPipeline, Only3dGivesTheSameTrajectoryWithAndWithoutPrefetch) {
   const RunOut deep = run_only3d(4, 5);
   EXPECT_EQ(off.metrics["prefetch"], 0);
   EXPECT_EQ(on.metrics["prefetch"], 2);
-  EXPECT_EQ(on.metrics["prefetch_sources"], nlohmann::json::array({"source"}));
+  // The source and fuse (fed by it alone) run ahead; crop reads the estimate over a delayed edge.
+  EXPECT_EQ(on.metrics["prefetch_nodes"], nlohmann::json::array({"source", "fuse"}));
   ASSERT_EQ(off.metrics["frames"], 12);
   ASSERT_EQ(on.metrics["frames"], 12);
   // 12 lines of poses (a header line may come first).

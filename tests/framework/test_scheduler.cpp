@@ -224,7 +224,7 @@ TEST(Scheduler, PrefetchOnAndOffGiveTheSameRun) {
     // The source is called once more (on frame 4, where it ends), as without prefetch.
     EXPECT_EQ(j["nodes"]["src"]["calls"], 5);
     if (depth > 0) {
-      EXPECT_EQ(j["prefetch_sources"], nlohmann::json::array({"src"}));
+      EXPECT_EQ(j["prefetch_nodes"], nlohmann::json::array({"src"}));  // rec reads feedback
       EXPECT_TRUE(j["prefetch_wait_ms"].contains("median"));
     }
   }
@@ -252,6 +252,31 @@ TEST(Scheduler, PrefetchWithFramesLimitCallsTheSourceOnlyForThoseFrames) {
   const auto j = run("pf_frames.yaml", kDelayed, opt);
   EXPECT_EQ(j["frames"], 2);
   EXPECT_EQ(j["nodes"]["src"]["calls"], 2);
+}
+
+TEST(Scheduler, NodesFedOnlyByPrefetchedNodesArePrefetchedToo) {
+  for (int depth : {0, 2}) {
+    tpsc::fw::RunOptions opt;
+    opt.prefetch = depth;
+    const auto j = run("pf_chain.yaml", R"(nodes:
+  - {name: src, type: fixture.counter, params: {frames: 4}}
+  - {name: pass, type: fixture.fail, params: {fail_frame: 0, fail_in: none}}
+  - {name: rec, type: fixture.recorder}
+  - {name: late, type: fixture.recorder}
+connections:
+  - {from: src.cloud, to: pass.cloud}
+  - {from: pass.cloud, to: rec.a}
+  - {from: src.cloud, to: late.a}
+  - {from: pass.cloud, to: late.b, delay: 1}
+)",
+                       opt);
+    if (depth > 0) {
+      EXPECT_EQ(j["prefetch_nodes"], nlohmann::json::array({"src", "pass", "rec"}));
+    }
+    EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/null 2:2/null 3:3/null");
+    EXPECT_EQ(j["nodes"]["late"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2");
+    EXPECT_EQ(j["stages"]["pass"]["calls"], 4);
+  }
 }
 
 TEST(Scheduler, PipelineWithoutAnInputlessSourceRunsWithoutThePrefetchThread) {
@@ -309,11 +334,12 @@ TEST(Scheduler, DownstreamFailureStopsThePrefetchThread) {
   - {name: src, type: fixture.counter, params: {frames: 1000}}
   - {name: boom, type: fixture.fail, params: {fail_frame: 3}}
 connections:
-  - {from: src.cloud, to: boom.cloud}
+  - {from: src.cloud, to: boom.cloud, delay: 1}
 )"),
                                     registry(), opt);
   EXPECT_THROW(p.run(), tpsc::fw::RuntimeError);
   const auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+  EXPECT_EQ(j["prefetch_nodes"], nlohmann::json::array({"src"}));  // boom reads over a delay
   EXPECT_EQ(j["nodes"]["src"]["finished"], 1);
   // At most `prefetch` + 1 frames beyond the failing one were produced before the thread stopped.
   EXPECT_LE(j["nodes"]["src"]["calls"].get<double>(), 4 + 3);

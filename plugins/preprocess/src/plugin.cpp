@@ -1,9 +1,11 @@
 // Plugin tpsc_preprocess: fuse, crop, voxel grid, normals, MLS as pipeline nodes.
 #include "tpsc/sdk/plugin.h"
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "tpsc/preprocess/preprocess.h"
 
@@ -40,10 +42,22 @@ class Fuse final : public Counting {
  public:
   bool process(FrameIO& io) override {
     auto frame = io.input<tpsc::sdk::RgbdFrame>("frame");
-    // Reuse the previous frame's cloud when nobody holds it any more (the usual case: crop
-    // copies what it keeps): no 6 MB allocation and page faults per frame.
-    if (!buf_ || buf_.use_count() != 1) buf_ = std::make_shared<PointCloud>();
-    PointCloud& out = *buf_;
+    // Reuse an earlier frame's cloud that nobody holds any more (the usual case: crop copies
+    // what it keeps): no 6 MB allocation and page faults per frame. A small pool, since with
+    // the host's prefetch this node may run a few frames ahead of its consumers, in another
+    // thread (the fence orders our writes after their last reads).
+    std::shared_ptr<PointCloud> buf;
+    for (auto& b : pool_)
+      if (b.use_count() == 1) {
+        std::atomic_thread_fence(std::memory_order_acquire);
+        buf = b;
+        break;
+      }
+    if (!buf) {
+      buf = std::make_shared<PointCloud>();
+      if (pool_.size() < 6) pool_.push_back(buf);
+    }
+    PointCloud& out = *buf;
     if (frame) {
       tpsc::pre::fuse(*frame, out);
       std::size_t in = 0;
@@ -53,7 +67,7 @@ class Fuse final : public Counting {
       out = PointCloud{};
       out.stamp = io.stamp;
     }
-    io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(buf_));
+    io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(std::move(buf)));
     return true;
   }
   static ComponentInfo info() {
@@ -69,7 +83,7 @@ class Fuse final : public Counting {
   }
 
  private:
-  std::shared_ptr<PointCloud> buf_;
+  std::vector<std::shared_ptr<PointCloud>> pool_;
 };
 
 class Crop final : public Counting {
