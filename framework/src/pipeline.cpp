@@ -542,6 +542,7 @@ RunResult Pipeline::run() {
   std::string error_text;
   int frames_done = 0;
   double loop_s = 0;
+  double first_s = 0;  // end of frame 0 (no estimate yet: nothing cropped, the slowest frame)
   std::vector<double> waits;             // prefetch: how long the main thread waited for each frame
   std::vector<std::string> ahead_names;  // the prefetched nodes
   int depth_used = 0;
@@ -724,6 +725,7 @@ RunResult Pipeline::run() {
       }
       if (exhausted) break;
       ++frames_done;
+      if (frames_done == 1) first_s = std::chrono::duration<double>(clock::now() - t_loop).count();
       std::swap(prev, cur);
       for (auto& c : cur) c.clear();
       for (std::size_t i = 0; i < n; ++i)
@@ -797,6 +799,9 @@ RunResult Pipeline::run() {
   j["frames"] = frames_done;
   j["wall_s"] = loop_s;
   j["fps"] = loop_s > 0 ? frames_done / loop_s : 0.0;
+  const double steady_fps =
+      frames_done > 1 && loop_s > first_s ? (frames_done - 1) / (loop_s - first_s) : 0.0;
+  j["fps_after_first"] = steady_fps;  // frames 1..N-1: the steady tracking rate
   j["total_s"] = std::chrono::duration<double>(clock::now() - t_start).count();
   j["status"] = failure ? "failed" : "ok";
   j["prefetch"] = depth_used;
@@ -863,8 +868,11 @@ RunResult Pipeline::run() {
           "ms/frame "
           "(median) for it\n",
           depth_used, join(ahead_names), median_of(waits));
-    t += fmt::format("{} frames in {:.3f} s: {:.1f} fps (throughput of the whole run)\n",
-                     frames_done, loop_s, loop_s > 0 ? frames_done / loop_s : 0.0);
+    t += fmt::format("{} frames in {:.3f} s: {:.1f} fps (throughput of the whole run)", frames_done,
+                     loop_s, loop_s > 0 ? frames_done / loop_s : 0.0);
+    if (frames_done > 1)
+      t += fmt::format("; after frame 0 ({:.3f} s): {:.1f} fps", first_s, steady_fps);
+    t += "\n";
     std::fputs(t.c_str(), stdout);
     std::fflush(stdout);
   }

@@ -221,6 +221,7 @@ TEST(Scheduler, PrefetchOnAndOffGiveTheSameRun) {
     EXPECT_EQ(j["frames"], 4);
     EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2") << "prefetch " << depth;
     EXPECT_EQ(j["stages"]["src"]["calls"], 4);
+    EXPECT_GT(j["fps_after_first"].get<double>(), 0.0);
     // The source is called once more (on frame 4, where it ends), as without prefetch.
     EXPECT_EQ(j["nodes"]["src"]["calls"], 5);
     if (depth > 0) {
