@@ -388,6 +388,9 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
       mix64(seed * 0x9E3779B97F4A7C15ull + 0x5EED) ^ mix64(frame + 1ull);
 
   const int total_rows = row_offset[ncam];
+  // Returns per rendered row (counted while casting), then each row's first output index within
+  // its camera: the compaction writes rows in parallel, in row order, as a serial pass would.
+  std::vector<std::size_t> row_count(static_cast<std::size_t>(total_rows) + 1, 0);
   views.resize(ncam);
   if (labels) labels->resize(ncam);
   // One parallel region per frame (casting, then compaction per camera), and none for small
@@ -407,6 +410,7 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
       const double yv = r * stride;
       const std::uint64_t row_key =
           mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
+      std::size_t valid = 0;
       for (int k = 0; k < cols[c]; ++k) {
         Pixel& px = out[k];
         px.z = 0;
@@ -448,44 +452,59 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
         px.rgb[1] = static_cast<std::uint8_t>(col.g * f + 0.5);
         px.rgb[2] = static_cast<std::uint8_t>(col.b * f + 0.5);
         px.label = w.body;
+        valid += px.z > 0;  // the compaction's test
       }
+      row_count[gr] = valid;
     }
 
-#pragma omp for schedule(static, 1)
-    for (int c = 0; c < ncam; ++c) {
+#pragma omp single
+    {
+      for (int c = 0; c < ncam; ++c) {
+        sdk::PointCloud& pc = views[c];
+        pc.frame_id = cameras[c].name;
+        // No clear() before the resize below: every element up to the new size is overwritten,
+        // and a recycled frame buffer then keeps its values instead of being zero-filled (~5 MB).
+        pc.normal.clear();
+        pc.sensor.clear();
+        pc.viewpoints = {{0.f, 0.f, 0.f}};
+        std::size_t n = 0;
+        for (int gr = row_offset[c]; gr < row_offset[c + 1]; ++gr) {
+          const std::size_t k = row_count[gr];
+          row_count[gr] = n;  // now: the row's first output index
+          n += k;
+        }
+        pc.xyz.resize(3 * n);
+        pc.rgb.resize(3 * n);
+        if (labels) (*labels)[c].resize(n);
+      }
+    }  // implicit barrier: offsets and sizes are set
+
+#pragma omp for schedule(static)
+    for (int gr = 0; gr < total_rows; ++gr) {
+      int c = 0;
+      while (gr >= row_offset[c + 1]) ++c;
+      const int r = gr - row_offset[c];
       const CameraSetup& s = setups[c];
       sdk::PointCloud& pc = views[c];
-      pc.frame_id = cameras[c].name;
-      // No clear() before the resize below: every element up to the new size is overwritten, and
-      // a recycled frame buffer then keeps its values instead of being zero-filled (~5 MB).
-      pc.normal.clear();
-      pc.sensor.clear();
-      pc.viewpoints = {{0.f, 0.f, 0.f}};
-      std::size_t n = 0;
-      const std::size_t npx = static_cast<std::size_t>(cols[c]) * nrows[c];
-      for (std::size_t k = 0; k < npx; ++k) n += buf[c][k].z > 0;
-      pc.xyz.resize(3 * n);
-      pc.rgb.resize(3 * n);
       std::vector<std::int32_t>* lab = labels ? &(*labels)[c] : nullptr;
-      if (lab) lab->resize(n);
-      std::size_t i = 0;
-      for (int r = 0; r < nrows[c]; ++r) {
-        const double yv = r * stride;
-        const double yn = (yv - s.K.cy) / s.K.fy;
-        const Pixel* row = &buf[c][static_cast<std::size_t>(r) * cols[c]];
-        for (int k = 0; k < cols[c]; ++k) {
-          const Pixel& p = row[k];
-          if (!(p.z > 0)) continue;
-          const double xn = (k * stride - s.K.cx) / s.K.fx;
-          pc.xyz[3 * i] = static_cast<float>(xn * p.z);
-          pc.xyz[3 * i + 1] = static_cast<float>(yn * p.z);
-          pc.xyz[3 * i + 2] = p.z;
-          pc.rgb[3 * i] = p.rgb[0];
-          pc.rgb[3 * i + 1] = p.rgb[1];
-          pc.rgb[3 * i + 2] = p.rgb[2];
-          if (lab) (*lab)[i] = p.label;
-          ++i;
-        }
+      float* xyz = pc.xyz.data();
+      std::uint8_t* rgb = pc.rgb.data();
+      const double yv = r * stride;
+      const double yn = (yv - s.K.cy) / s.K.fy;
+      const Pixel* row = &buf[c][static_cast<std::size_t>(r) * cols[c]];
+      std::size_t i = row_count[gr];
+      for (int k = 0; k < cols[c]; ++k) {
+        const Pixel& p = row[k];
+        if (!(p.z > 0)) continue;
+        const double xn = (k * stride - s.K.cx) / s.K.fx;
+        xyz[3 * i] = static_cast<float>(xn * p.z);
+        xyz[3 * i + 1] = static_cast<float>(yn * p.z);
+        xyz[3 * i + 2] = p.z;
+        rgb[3 * i] = p.rgb[0];
+        rgb[3 * i + 1] = p.rgb[1];
+        rgb[3 * i + 2] = p.rgb[2];
+        if (lab) (*lab)[i] = p.label;
+        ++i;
       }
     }
   }  // omp parallel
