@@ -65,55 +65,65 @@ std::vector<float> cloud(std::mt19937& rng, int n, bool lattice) {
 
 TEST(FieldIdentity, CellsAndLatticeMatchTheDocumentedRuleByBruteForce) {
   std::mt19937 rng(2024);
+  struct Case {
+    bool lattice;
+    float hr;      // h / r
+    float offset;  // added to every coordinate [m] (real scenes sit metres from the origin)
+  };
+  const Case cases[] = {{false, 0.25f, 0.f}, {false, 0.5f, 0.f},   {false, 1.0f, 0.f},
+                        {true, 0.25f, 0.f},  {true, 0.5f, 0.f},    {true, 1.0f, 0.f},
+                        {false, 0.5f, 2.7f}, {true, 0.5f, -31.3f}, {false, 0.125f, 1.1f},
+                        {true, 0.7f, 0.9f},  {false, 0.5f, 400.0f}};  // 400 m: exact per-row path
   int trial = 0;
-  for (const bool lattice : {false, true})
-    for (const float hr : {0.25f, 0.5f, 1.0f}) {
-      const float r = 0.01f, h = r * hr;
-      const int n = hr < 0.3f ? 300 : 900;
-      const std::vector<float> xyz = cloud(rng, n, lattice);
-      for (const int threads : {1, 2}) {
-        FieldGrid f;
-        ASSERT_TRUE(
-            f.build(xyz.data(), xyz.size() / 3, r, h, std::size_t{64} << 20, threads, false));
-        // Slots: finite points in input order.
-        std::vector<float> sxyz;
-        float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
-        std::uint32_t slot = 0;
-        for (int i = 0; i < n; ++i) {
-          const float* p = &xyz[3 * i];
-          const bool fin = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
-          ASSERT_EQ(f.slot_of_point()[i], fin ? slot : FieldGrid::kNone) << i;
-          if (!fin) continue;
-          ++slot;
-          for (int k = 0; k < 3; ++k) {
-            sxyz.push_back(p[k]);
-            lo[k] = std::min(lo[k], p[k]);
-            hi[k] = std::max(hi[k], p[k]);
-          }
+  for (const Case& cs : cases) {
+    const bool lattice = cs.lattice;
+    const float hr = cs.hr;
+    const float r = 0.01f, h = r * hr;
+    const int n = hr < 0.2f ? 150 : (hr < 0.3f ? 300 : 900);
+    std::vector<float> xyz = cloud(rng, n, lattice);
+    for (float& x : xyz) x += cs.offset;
+    for (const int threads : {1, 2}) {
+      FieldGrid f;
+      ASSERT_TRUE(f.build(xyz.data(), xyz.size() / 3, r, h, std::size_t{64} << 20, threads, false));
+      // Slots: finite points in input order.
+      std::vector<float> sxyz;
+      float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+      std::uint32_t slot = 0;
+      for (int i = 0; i < n; ++i) {
+        const float* p = &xyz[3 * i];
+        const bool fin = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+        ASSERT_EQ(f.slot_of_point()[i], fin ? slot : FieldGrid::kNone) << i;
+        if (!fin) continue;
+        ++slot;
+        for (int k = 0; k < 3; ++k) {
+          sxyz.push_back(p[k]);
+          lo[k] = std::min(lo[k], p[k]);
+          hi[k] = std::max(hi[k], p[k]);
         }
-        ASSERT_EQ(f.slots(), slot);
-        // Lattice: box padded by r + h, n = int(extent / h) + 1 per axis.
-        const float pad = r + h, ih = 1.0f / h;
-        EXPECT_EQ(f.cell_size(), h);
-        EXPECT_EQ(f.inv_h(), ih);
-        EXPECT_EQ(f.ox(), lo[0] - pad);
-        EXPECT_EQ(f.oy(), lo[1] - pad);
-        EXPECT_EQ(f.oz(), lo[2] - pad);
-        EXPECT_EQ(f.nx(), static_cast<int>((hi[0] - lo[0] + 2 * pad) * ih) + 1);
-        EXPECT_EQ(f.ny(), static_cast<int>((hi[1] - lo[1] + 2 * pad) * ih) + 1);
-        EXPECT_EQ(f.nz(), static_cast<int>((hi[2] - lo[2] + 2 * pad) * ih) + 1);
-        const std::vector<std::uint32_t> ref = brute_force_cells(sxyz, f, r);
-        std::size_t diff = 0, some = 0;
-        for (std::size_t c = 0; c < ref.size(); ++c) {
-          diff += f.cells()[c] != ref[c];
-          some += ref[c] != FieldGrid::kNone;
-        }
-        EXPECT_EQ(diff, 0u) << "trial " << trial << " threads " << threads << " of " << ref.size()
-                            << " cells";
-        EXPECT_GT(some, ref.size() / 10);
       }
-      ++trial;
+      ASSERT_EQ(f.slots(), slot);
+      // Lattice: box padded by r + h, n = int(extent / h) + 1 per axis.
+      const float pad = r + h, ih = 1.0f / h;
+      EXPECT_EQ(f.cell_size(), h);
+      EXPECT_EQ(f.inv_h(), ih);
+      EXPECT_EQ(f.ox(), lo[0] - pad);
+      EXPECT_EQ(f.oy(), lo[1] - pad);
+      EXPECT_EQ(f.oz(), lo[2] - pad);
+      EXPECT_EQ(f.nx(), static_cast<int>((hi[0] - lo[0] + 2 * pad) * ih) + 1);
+      EXPECT_EQ(f.ny(), static_cast<int>((hi[1] - lo[1] + 2 * pad) * ih) + 1);
+      EXPECT_EQ(f.nz(), static_cast<int>((hi[2] - lo[2] + 2 * pad) * ih) + 1);
+      const std::vector<std::uint32_t> ref = brute_force_cells(sxyz, f, r);
+      std::size_t diff = 0, some = 0;
+      for (std::size_t c = 0; c < ref.size(); ++c) {
+        diff += f.cells()[c] != ref[c];
+        some += ref[c] != FieldGrid::kNone;
+      }
+      EXPECT_EQ(diff, 0u) << "trial " << trial << " threads " << threads << " of " << ref.size()
+                          << " cells";
+      EXPECT_GT(some, ref.size() / 10);
     }
+    ++trial;
+  }
 }
 
 TEST(FieldIdentity, ReusedFieldIsRebuiltExactlyFrameAfterFrame) {

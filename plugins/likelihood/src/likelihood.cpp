@@ -344,8 +344,8 @@ ParticleDetail Likelihood::particle(const Grid& grid, const float t[3], const fl
   // Colour histograms: counts (at most 4096 bins, see the constructor).
   constexpr int kMaxBins = 4096;
   const int nbins = s_.hue_bins * s_.sat_bins;
-  std::uint32_t hm_small[kColor ? 256 : 1];
-  std::uint32_t hs_small[kColor ? 256 : 1];
+  std::uint32_t hm_small[kColor ? 256 : 1] = {};
+  std::uint32_t hs_small[kColor ? 256 : 1] = {};
   std::vector<std::uint32_t> hm_big, hs_big;
   std::uint32_t* hm = hm_small;
   std::uint32_t* hs = hs_small;

@@ -266,7 +266,8 @@ class FieldGrid {
   std::vector<std::uint32_t> cell_;
   std::vector<float> best_;  // build scratch (d2 per cell), kept to avoid reallocation
   std::vector<std::uint32_t> slot_of_point_;
-  std::vector<float> sxyz_;  // finite points, slot order
+  std::vector<float> sxyz_;             // finite points, slot order
+  std::vector<int> slab_, plane_work_;  // build: z slab bounds per thread, work per z plane
   float h_ = 0.005f, h_req_ = 0.005f, inv_h_ = 200.0f;
   float ox_ = 0, oy_ = 0, oz_ = 0;
   float fx_ = 0, fy_ = 0, fz_ = 0;  // nx_, ny_, nz_ as floats
