@@ -1,6 +1,8 @@
 #include "tpsc/likelihood/likelihood.h"
 
+#include <emmintrin.h>
 #include <omp.h>
+#include <xmmintrin.h>
 
 #include <algorithm>
 #include <chrono>
@@ -230,6 +232,8 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
   // tests visibility and computes the cell; pass 2 does the two dependent loads per visible
   // point and the exact distance. The arithmetic per point is the same as in one pass.
   constexpr std::size_t kBlock = 256;
+  const __m128 vinv_r = _mm_set1_ps(inv_r), vr2 = _mm_set1_ps(r2),
+               vhalf_beta = _mm_set1_ps(half_beta), vone = _mm_set1_ps(1.0f);
   alignas(64) float bx[kBlock], by[kBlock], bz[kBlock], bnx[kBlock], bny[kBlock], bnz[kBlock];
   alignas(64) std::int32_t bcell[kBlock];
   alignas(64) std::int32_t bvis[kBlock];
@@ -271,24 +275,64 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
       for (std::size_t j = 0; j < cnt; ++j)
         bvis[j] |= bnx[j] * (cx - bx[j]) + bny[j] * (cy - by[j]) + bnz[j] * (cz - bz[j]) > 0.0f;
     }
-    for (std::size_t j = 0; j < cnt; ++j) {
-      if (!bvis[j]) continue;
-      ++visible;
-      const std::int32_t c = bcell[j];
-      std::uint32_t k = cells[c < 0 ? 0 : c];
-      k = (c >= 0 && k < none) ? k : none;
-      const FieldPoint& f = rec[k];
-      const float dx = f.x - bx[j], dy = f.y - by[j], dz = f.z - bz[j];
-      const float d2 = dx * dx + dy * dy + dz * dz;
-      const float dot = bnx[j] * f.nx + bny[j] * f.ny + bnz[j] * f.nz;
-      float e = std::sqrt(d2) * inv_r + half_beta * (1.0f - dot);
-      const bool hit = d2 <= r2;
-      e = (hit && e < 1.0f) ? e : 1.0f;
-      sum += e;
+    // Pass 2, 4 points at a time (SSE2): per lane the candidate slot (scalar loads), its
+    // record as two 16-byte loads, transposed to SoA, then the exact distance, normal term and
+    // e with the scalar expressions lane by lane. D_p's double sum stays in model order: the
+    // lanes are added one after the other, an invisible lane adding +0.0 (exact: the sum is
+    // never -0.0). Lanes past cnt are padded as invisible.
+    for (std::size_t j = cnt; j < ((cnt + 3) & ~std::size_t{3}); ++j) {
+      bcell[j] = -1;
+      bvis[j] = 0;
+      bx[j] = by[j] = bz[j] = bnx[j] = bny[j] = bnz[j] = 0.0f;
+    }
+    for (std::size_t j = 0; j < cnt; j += 4) {
+      const __m128i vis = _mm_cmpgt_epi32(
+          _mm_load_si128(reinterpret_cast<const __m128i*>(bvis + j)), _mm_setzero_si128());
+      const int vmask = _mm_movemask_ps(_mm_castsi128_ps(vis));
+      if (vmask == 0) continue;  // sum += 0.0 four times: nothing
+      const FieldPoint* f[4];
+      for (int l = 0; l < 4; ++l) {
+        const std::int32_t c = bcell[j + l];
+        std::uint32_t k = cells[c < 0 ? 0 : c];
+        k = (c >= 0 && k < none) ? k : none;
+        f[l] = rec + k;
+      }
+      __m128 X = _mm_load_ps(&f[0]->x), Y = _mm_load_ps(&f[1]->x), Z = _mm_load_ps(&f[2]->x),
+             NX = _mm_load_ps(&f[3]->x);
+      _MM_TRANSPOSE4_PS(X, Y, Z, NX);  // rows x, y, z, nx of lanes 0..3
+      __m128 NY = _mm_load_ps(&f[0]->ny), NZ = _mm_load_ps(&f[1]->ny), BN = _mm_load_ps(&f[2]->ny),
+             PD = _mm_load_ps(&f[3]->ny);
+      _MM_TRANSPOSE4_PS(NY, NZ, BN, PD);  // rows ny, nz, bin, pad
+      const __m128 dx = _mm_sub_ps(X, _mm_load_ps(bx + j));
+      const __m128 dy = _mm_sub_ps(Y, _mm_load_ps(by + j));
+      const __m128 dz = _mm_sub_ps(Z, _mm_load_ps(bz + j));
+      const __m128 d2 =
+          _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      const __m128 dot = _mm_add_ps(
+          _mm_add_ps(_mm_mul_ps(_mm_load_ps(bnx + j), NX), _mm_mul_ps(_mm_load_ps(bny + j), NY)),
+          _mm_mul_ps(_mm_load_ps(bnz + j), NZ));
+      const __m128 e0 = _mm_add_ps(_mm_mul_ps(_mm_sqrt_ps(d2), vinv_r),
+                                   _mm_mul_ps(vhalf_beta, _mm_sub_ps(vone, dot)));
+      const __m128 hit = _mm_cmple_ps(d2, vr2);
+      const __m128 use = _mm_and_ps(hit, _mm_cmplt_ps(e0, vone));
+      __m128 e = _mm_or_ps(_mm_and_ps(use, e0), _mm_andnot_ps(use, vone));
+      e = _mm_and_ps(e, _mm_castsi128_ps(vis));  // invisible: +0.0
+      const __m128d elo = _mm_cvtps_pd(e), ehi = _mm_cvtps_pd(_mm_movehl_ps(e, e));
+      sum += _mm_cvtsd_f64(elo);
+      sum += _mm_cvtsd_f64(_mm_unpackhi_pd(elo, elo));
+      sum += _mm_cvtsd_f64(ehi);
+      sum += _mm_cvtsd_f64(_mm_unpackhi_pd(ehi, ehi));
+      visible += __builtin_popcount(static_cast<unsigned>(vmask));
       if constexpr (kColor) {
-        matched += hit;
-        hm[mbin[b0 + j]] += hit;
-        hs[f.bin] += hit;
+        const int hmask = _mm_movemask_ps(_mm_and_ps(hit, _mm_castsi128_ps(vis)));
+        alignas(16) std::uint32_t sb[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(sb), _mm_castps_si128(BN));
+        matched += __builtin_popcount(static_cast<unsigned>(hmask));
+        for (int l = 0; l < 4; ++l) {
+          const std::uint32_t h = (static_cast<unsigned>(hmask) >> l) & 1u;
+          hm[mbin[b0 + j + l < n ? b0 + j + l : 0]] += h;
+          hs[sb[l]] += h;
+        }
       }
     }
   }
