@@ -52,6 +52,55 @@ __device__ __forceinline__ int warp_sum(int v) {
   return v;
 }
 
+// The particle's D_p / D_c / D_f from its warps' partial sums (combined in a fixed order) and its
+// colour histograms; writes dist and ll and counts the evaluations. Shared by the exact-grid and
+// the field kernel; contains a __syncthreads(), so every thread of the block calls it.
+template <bool kColor>
+__device__ __forceinline__ void finish_particle(const LikeArgs& a, int p, bool valid, int warp,
+                                                int lane, int G, int sub, double sum, int visible,
+                                                int matched, double* s_sum, int* s_vis,
+                                                int* s_match, const unsigned* hist,
+                                                unsigned long long& my_evals) {
+  if (lane == 0) {
+    s_sum[warp] = sum;
+    s_vis[warp] = visible;
+    s_match[warp] = matched;
+  }
+  __syncthreads();
+  if (valid && sub == 0) {
+    double S = 0.0;
+    int V = 0, Mt = 0;
+    for (int w = warp; w < warp + G; ++w) {  // fixed order
+      S += s_sum[w];
+      V += s_vis[w];
+      Mt += s_match[w];
+    }
+    const double dp = V > 0 ? S / V : 1.0;
+    double dc = 1.0;
+    if (kColor) {
+      double bc = 0.0;
+      for (int b = lane; b < a.nbins; b += 32) {
+        const unsigned hm = hist[b], hs = hist[a.nbins + b];
+        if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
+      }
+      bc = warp_sum(bc);
+      if (Mt > 0) {
+        bc /= Mt;
+        dc = sqrt(fmax(0.0, 1.0 - bc));
+      }
+    }
+    const double df = a.variant == 0   ? dp
+                      : a.variant == 1 ? dc
+                                       : (1.0 - a.alpha) * dp + a.alpha * dc;
+    if (lane == 0) {
+      const float D = static_cast<float>(df);
+      a.dist[p] = D;
+      a.ll[p] = -(D * D) * a.inv_sigma;
+      my_evals += static_cast<unsigned long long>(V);
+    }
+  }
+}
+
 template <bool kColor>
 __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
   extern __shared__ float4 smem[];
@@ -174,44 +223,8 @@ __global__ void __launch_bounds__(kThreads, 2) k_likelihood(const LikeArgs a) {
       visible = warp_sum(visible);
       if (kColor) matched = warp_sum(matched);
     }
-    if (lane == 0) {
-      s_sum[warp] = sum;
-      s_vis[warp] = visible;
-      s_match[warp] = matched;
-    }
-    __syncthreads();
-    if (valid && sub == 0) {
-      double S = 0.0;
-      int V = 0, Mt = 0;
-      for (int w = warp; w < warp + G; ++w) {  // fixed order
-        S += s_sum[w];
-        V += s_vis[w];
-        Mt += s_match[w];
-      }
-      const double dp = V > 0 ? S / V : 1.0;
-      double dc = 1.0;
-      if (kColor) {
-        double bc = 0.0;
-        for (int b = lane; b < a.nbins; b += 32) {
-          const unsigned hm = hist[b], hs = hist[a.nbins + b];
-          if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
-        }
-        bc = warp_sum(bc);
-        if (Mt > 0) {
-          bc /= Mt;
-          dc = sqrt(fmax(0.0, 1.0 - bc));
-        }
-      }
-      const double df = a.variant == 0   ? dp
-                        : a.variant == 1 ? dc
-                                         : (1.0 - a.alpha) * dp + a.alpha * dc;
-      if (lane == 0) {
-        const float D = static_cast<float>(df);
-        a.dist[p] = D;
-        a.ll[p] = -(D * D) * a.inv_sigma;
-        my_evals += static_cast<unsigned long long>(V);
-      }
-    }
+    finish_particle<kColor>(a, p, valid, warp, lane, G, sub, sum, visible, matched, s_sum, s_vis,
+                            s_match, hist, my_evals);
   }
   if (lane == 0 && a.evals && my_evals) atomicAdd(a.evals, my_evals);
 }
@@ -295,44 +308,8 @@ __global__ void __launch_bounds__(kThreads, kMinBlocks) k_likelihood_field(const
       visible = warp_sum(visible);
       if (kColor) matched = warp_sum(matched);
     }
-    if (lane == 0) {
-      s_sum[warp] = sum;
-      s_vis[warp] = visible;
-      s_match[warp] = matched;
-    }
-    __syncthreads();
-    if (valid && sub == 0) {
-      double S = 0.0;
-      int V = 0, Mt = 0;
-      for (int w = warp; w < warp + G; ++w) {  // fixed order
-        S += s_sum[w];
-        V += s_vis[w];
-        Mt += s_match[w];
-      }
-      const double dp = V > 0 ? S / V : 1.0;
-      double dc = 1.0;
-      if (kColor) {
-        double bc = 0.0;
-        for (int b = lane; b < a.nbins; b += 32) {
-          const unsigned hm = hist[b], hs = hist[a.nbins + b];
-          if (hm && hs) bc += sqrt(static_cast<double>(hm) * static_cast<double>(hs));
-        }
-        bc = warp_sum(bc);
-        if (Mt > 0) {
-          bc /= Mt;
-          dc = sqrt(fmax(0.0, 1.0 - bc));
-        }
-      }
-      const double df = a.variant == 0   ? dp
-                        : a.variant == 1 ? dc
-                                         : (1.0 - a.alpha) * dp + a.alpha * dc;
-      if (lane == 0) {
-        const float D = static_cast<float>(df);
-        a.dist[p] = D;
-        a.ll[p] = -(D * D) * a.inv_sigma;
-        my_evals += static_cast<unsigned long long>(V);
-      }
-    }
+    finish_particle<kColor>(a, p, valid, warp, lane, G, sub, sum, visible, matched, s_sum, s_vis,
+                            s_match, hist, my_evals);
   }
   if (lane == 0 && a.evals && my_evals) atomicAdd(a.evals, my_evals);
 }
