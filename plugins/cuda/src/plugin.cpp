@@ -8,6 +8,7 @@
 
 #include "tpsc/cuda_plugin/cuda_plugin.h"
 #include "tpsc/filter/node_support.h"
+#include "tpsc/likelihood/schema.h"
 #include "tpsc/sdk/sdk.h"
 
 namespace {
@@ -133,41 +134,18 @@ std::vector<ParamSpec> filter_params() {
   return p;
 }
 
-std::vector<ParamSpec> likelihood_params(Variant v) {
-  std::vector<ParamSpec> p;
-  p.push_back(ParamSpec::real("radius", 0.01, "search radius r [m]: nearest scene point within r")
-                  .range(1e-4, 1.0));
-  p.push_back(ParamSpec::real("beta", 0.5, "weight of the normal term (1 - n_m.n_I)/2 in e")
-                  .range(0.0, 10.0));
-  p.push_back(ParamSpec::real("sigma", 0.01, "log-likelihood = -D^2 / sigma").range(1e-9, 1e9));
-  if (v != Variant::Point) {
-    p.push_back(ParamSpec::integer("hue_bins", 8, "hue bins of the colour histogram").range(1, 64));
-    p.push_back(
-        ParamSpec::integer("sat_bins", 8, "saturation bins of the colour histogram").range(1, 64));
-  }
-  if (v == Variant::Fused)
-    p.push_back(
-        ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c").range(0.0, 1.0));
-  // Accepted so that a CPU likelihood's parameters carry over unchanged; unused on the GPU.
-  p.push_back(
-      ParamSpec::integer("threads", 0, "ignored on the GPU (CPU compatibility)").range(0, 1024));
-  p.push_back(ParamSpec::string("structure", "field",
-                                "scene neighbour structure, as tpsc.likelihood.*: field (per-cell "
-                                "candidate, one lookup; the CPU field's candidates, built on the "
-                                "GPU) | dense or hash (exact: the GPU's hashed uniform grid)")
-                  .one_of({"field", "dense", "hash"}));
-  p.push_back(
-      ParamSpec::real("field_cell", 0.0, "field cell size h [m] (structure field); 0 = radius / 2")
-          .range(0.0, 1.0));
-  return p;
-}
-
 sdk::ComponentInfo likelihood_info(const char* type, Variant v, const char* desc) {
   sdk::ComponentInfo i;
   i.type = type;
   i.kind = sdk::ComponentKind::CudaLikelihood;
   i.description = desc;
-  i.params = likelihood_params(v);
+  // The CPU likelihood's parameters, so that they carry over unchanged; `threads` is unused here.
+  i.params = lik::likelihood_params(
+      cuda_plugin::to_cpu(v),
+      {"ignored on the GPU (CPU compatibility)",
+       "scene neighbour structure, as tpsc.likelihood.*: field (per-cell candidate, one "
+       "lookup; the CPU field's candidates, built on the GPU) | dense or hash (exact: the "
+       "GPU's hashed uniform grid)"});
   i.factory = [v]() -> std::unique_ptr<sdk::Component> {
     return std::make_unique<cuda_plugin::CudaLikelihoodModel>(v);
   };

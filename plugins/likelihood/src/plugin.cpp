@@ -6,6 +6,7 @@
 #include <string>
 
 #include "tpsc/likelihood/likelihood.h"
+#include "tpsc/likelihood/schema.h"
 
 namespace {
 
@@ -80,41 +81,16 @@ class Model final : public tpsc::sdk::LikelihoodModel {
   bool warned_ = false;
 };
 
-std::vector<ParamSpec> params(Variant v) {
-  std::vector<ParamSpec> p;
-  p.push_back(ParamSpec::real("radius", 0.01, "search radius r [m]: nearest scene point within r")
-                  .range(1e-4, 1.0));
-  p.push_back(ParamSpec::real("beta", 0.5, "weight of the normal term (1 - n_m.n_I)/2 in e")
-                  .range(0.0, 10.0));
-  p.push_back(ParamSpec::real("sigma", 0.01, "log-likelihood = -D^2 / sigma").range(1e-9, 1e9));
-  if (v != Variant::Point) {
-    p.push_back(ParamSpec::integer("hue_bins", 8, "hue bins of the colour histogram").range(1, 64));
-    p.push_back(
-        ParamSpec::integer("sat_bins", 8, "saturation bins of the colour histogram").range(1, 64));
-  }
-  if (v == Variant::Fused)
-    p.push_back(
-        ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c").range(0.0, 1.0));
-  p.push_back(
-      ParamSpec::integer("threads", 0, "OpenMP threads for evaluate() (0 = all)").range(0, 1024));
-  p.push_back(ParamSpec::string("structure", "field",
-                                "scene neighbour structure: field (per-cell nearest candidate, "
-                                "one lookup; d within field_cell*sqrt(3) of exact) | dense "
-                                "(exact, cell-offset grid over the bounding box) | hash (exact, "
-                                "hashed voxel grid)")
-                  .one_of({"field", "dense", "hash"}));
-  p.push_back(
-      ParamSpec::real("field_cell", 0.0, "field cell size h [m] (structure field); 0 = radius / 2")
-          .range(0.0, 1.0));
-  return p;
-}
-
 tpsc::sdk::ComponentInfo info(const char* type, Variant v, const char* desc) {
   tpsc::sdk::ComponentInfo i;
   i.type = type;
   i.kind = tpsc::sdk::ComponentKind::Likelihood;
   i.description = desc;
-  i.params = params(v);
+  i.params = tpsc::lik::likelihood_params(
+      v, {"OpenMP threads for evaluate() (0 = all)",
+          "scene neighbour structure: field (per-cell nearest candidate, one lookup; d within "
+          "field_cell*sqrt(3) of exact) | dense (exact, cell-offset grid over the bounding box) | "
+          "hash (exact, hashed voxel grid)"});
   i.factory = [v]() -> std::unique_ptr<tpsc::sdk::Component> { return std::make_unique<Model>(v); };
   return i;
 }
