@@ -437,6 +437,18 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
       const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, dim[0] - 1);
       // Accumulate relative to p for precision.
       double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
+      // Products in the offsets' own type (float from the scan, double for the k nearest).
+      auto accumulate = [&](auto dx, auto dy, auto dz) {
+        sum[0] += dx;
+        sum[1] += dy;
+        sum[2] += dz;
+        sq[0] += dx * dx;
+        sq[1] += dx * dy;
+        sq[2] += dx * dz;
+        sq[3] += dy * dy;
+        sq[4] += dy * dz;
+        sq[5] += dz * dz;
+      };
       int count = 0;
       cand.clear();
       for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dim[2] - 1); ++z)
@@ -467,18 +479,8 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
         }
       if (kk <= 0) {
         const float* q = nb.data();
-        for (int j = 0; j < count; ++j) {
-          const float dx = q[3 * j], dy = q[3 * j + 1], dz = q[3 * j + 2];  // as in the scan
-          sum[0] += dx;
-          sum[1] += dy;
-          sum[2] += dz;
-          sq[0] += dx * dx;
-          sq[1] += dx * dy;
-          sq[2] += dx * dz;
-          sq[3] += dy * dy;
-          sq[4] += dy * dz;
-          sq[5] += dz * dz;
-        }
+        for (int j = 0; j < count; ++j)  // float offsets, as in the scan
+          accumulate(q[3 * j], q[3 * j + 1], q[3 * j + 2]);
       }
       if (opt.k > 0) {
         if (static_cast<int>(cand.size()) > opt.k) {
@@ -486,16 +488,8 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
           cand.resize(static_cast<std::size_t>(opt.k));
         }
         for (const auto& c : cand) {
-          const double dx = sx[c.second] - px, dy = sy[c.second] - py, dz = sz[c.second] - pz;
-          sum[0] += dx;
-          sum[1] += dy;
-          sum[2] += dz;
-          sq[0] += dx * dx;
-          sq[1] += dx * dy;
-          sq[2] += dx * dz;
-          sq[3] += dy * dy;
-          sq[4] += dy * dz;
-          sq[5] += dz * dz;
+          accumulate(static_cast<double>(sx[c.second] - px), static_cast<double>(sy[c.second] - py),
+                     static_cast<double>(sz[c.second] - pz));
           ++count;
         }
       }
