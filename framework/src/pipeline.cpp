@@ -873,6 +873,12 @@ RunResult Pipeline::run() {
     if (frames_done > 1)
       t += fmt::format("; after frame 0 ({:.3f} s): {:.1f} fps", first_s, steady_fps);
     t += "\n";
+    for (const auto& c : created)
+      for (const auto& [key, raw] : reports[c.name].entries()) {
+        if (key != "summary") continue;
+        const auto v = nlohmann::json::parse(raw, nullptr, false);
+        if (v.is_string()) t += c.name + ": " + v.get<std::string>() + "\n";
+      }
     std::fputs(t.c_str(), stdout);
     std::fflush(stdout);
   }

@@ -202,6 +202,15 @@ class EvaluationNode : public sdk::Node {
     r.set_json("constraints", cj + "}}");
     if (no_gt_ > 0) r.set("frames_without_groundtruth", no_gt_);
     if (!dir_.empty() && plots_ && !rows_.empty()) plot();
+    if (s.frames > 0) {
+      char line[200];
+      std::snprintf(line, sizeof line,
+                    "%d frames, RMS x/y/z %.2f/%.2f/%.2f mm, roll/pitch/yaw %.2f/%.2f/%.2f deg, "
+                    "%.0f %% tracked",
+                    s.frames, s.rms_mm[0], s.rms_mm[1], s.rms_mm[2], s.rms_deg[0], s.rms_deg[1],
+                    s.rms_deg[2], 100.0 * s.tracked_fraction);
+      r.set("summary", std::string(line) + (dir_.empty() ? "" : " -> " + dir_));
+    }
   }
 
  private:
