@@ -161,6 +161,31 @@ bool Likelihood::prepare_field(const sdk::PointCloud& scene) {
   return true;
 }
 
+namespace {
+
+// One particle's colour-histogram counts (at most 4096 bins, see the constructor), zeroed: on the
+// stack up to 256 bins, on the heap beyond. Without colour, nothing to count.
+template <bool kColor>
+struct ParticleHistograms {
+  explicit ParticleHistograms(int nbins) {
+    if (kColor && nbins > 256) {
+      big_model.assign(4096, 0);
+      big_scene.assign(4096, 0);
+      model = big_model.data();
+      scene = big_scene.data();
+    }
+  }
+  ParticleHistograms(const ParticleHistograms&) = delete;
+  ParticleHistograms& operator=(const ParticleHistograms&) = delete;
+  std::uint32_t small_model[kColor ? 256 : 1] = {};
+  std::uint32_t small_scene[kColor ? 256 : 1] = {};
+  std::vector<std::uint32_t> big_model, big_scene;
+  std::uint32_t* model = small_model;
+  std::uint32_t* scene = small_scene;
+};
+
+}  // namespace
+
 template <bool kColor>
 ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4]) const {
   float q[4] = {q_in[0], q_in[1], q_in[2], q_in[3]};
@@ -193,24 +218,10 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
   const std::uint16_t* mbin = mbin_.data();
   double sum = 0.0;
   int visible = 0, matched = 0;
-  constexpr int kMaxBins = 4096;
   const int nbins = s_.hue_bins * s_.sat_bins;
-  std::uint32_t hm_small[kColor ? 256 : 1] = {};
-  std::uint32_t hs_small[kColor ? 256 : 1] = {};
-  std::vector<std::uint32_t> hm_big, hs_big;
-  std::uint32_t* hm = hm_small;
-  std::uint32_t* hs = hs_small;
-  if constexpr (kColor) {
-    if (nbins > 256) {
-      hm_big.assign(kMaxBins, 0);
-      hs_big.assign(kMaxBins, 0);
-      hm = hm_big.data();
-      hs = hs_big.data();
-    } else {
-      std::fill(hm_small, hm_small + nbins, 0u);
-      std::fill(hs_small, hs_small + nbins, 0u);
-    }
-  }
+  ParticleHistograms<kColor> hist(nbins);
+  std::uint32_t* hm = hist.model;
+  std::uint32_t* hs = hist.scene;
   if (empty_field) {
     // No scene point: every visible point has e = 1.
     for (std::size_t i = 0; i < n; ++i) {
@@ -385,25 +396,10 @@ ParticleDetail Likelihood::particle(const Grid& grid, const float t[3], const fl
   const int nvp = num_vp_;
   double sum = 0.0;
   int visible = 0, matched = 0;
-  // Colour histograms: counts (at most 4096 bins, see the constructor).
-  constexpr int kMaxBins = 4096;
   const int nbins = s_.hue_bins * s_.sat_bins;
-  std::uint32_t hm_small[kColor ? 256 : 1] = {};
-  std::uint32_t hs_small[kColor ? 256 : 1] = {};
-  std::vector<std::uint32_t> hm_big, hs_big;
-  std::uint32_t* hm = hm_small;
-  std::uint32_t* hs = hs_small;
-  if constexpr (kColor) {
-    if (nbins > 256) {
-      hm_big.assign(kMaxBins, 0);
-      hs_big.assign(kMaxBins, 0);
-      hm = hm_big.data();
-      hs = hs_big.data();
-    } else {
-      std::fill(hm_small, hm_small + nbins, 0u);
-      std::fill(hs_small, hs_small + nbins, 0u);
-    }
-  }
+  ParticleHistograms<kColor> hist(nbins);
+  std::uint32_t* hm = hist.model;
+  std::uint32_t* hs = hist.scene;
   for (std::size_t i = 0; i < n; ++i) {
     const float nx = R[0] * mnx_[i] + R[1] * mny_[i] + R[2] * mnz_[i];
     const float ny = R[3] * mnx_[i] + R[4] * mny_[i] + R[5] * mnz_[i];
