@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# One device call (with .devcarry from cuda/device_pack.sh):
+#   run(command="bash cuda/device_fps.sh", carry=[".devcarry"])
+# The CUDA kernel and plugin tests, then the full-TPSC GPU pipeline (pipelines/tpsc_cuda.yaml,
+# render included) under prefetch 2/0 and OpenMP's passive/active waiting and a few team sizes
+# (the render's OpenMP team and the frame loop share the host's cores), and the CPU pipeline
+# (pipelines/tpsc.yaml) on the same host for reference. Logs under $OUT.
+set -u
+OUT=${OUT:-$PWD/device_out}; mkdir -p "$OUT"
+ROOT=$(cd "$(dirname "$0")/.." && pwd); D="$ROOT/.devcarry"
+mkdir -p /tmp/devcarry && tar -C /tmp/devcarry -xJf "$D/lib.tar.xz"
+export LD_LIBRARY_PATH=/tmp/devcarry/lib TPSC_PLUGIN_PATH="$D/plugins"
+S="$OUT/summary.txt"; T="$D/bin/tpsc"
+log() { echo "== $*" | tee -a "$S"; }
+log "$(date -u)"; nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee -a "$S"
+nproc | sed 's/^/cores: /' | tee -a "$S"
+log "CUDA tests"
+timeout 150 "$D/bin/tpsc_cuda_tests" --gtest_color=no > "$OUT/tests.log" 2>&1; echo "rc=$?" | tee -a "$S"
+grep -E "^\[ *(OK|FAILED|PASSED|SKIPPED) |parity|predict|field cells|max" "$OUT/tests.log" | tee -a "$S"
+timeout 60 "$D/bin/tpsc_cuda_plugin_tests" --gtest_color=no > "$OUT/plugin_tests.log" 2>&1; echo "plugin tests rc=$?" | tee -a "$S"
+grep -E "^\[ *(OK|PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
+run() {  # label, pipeline, extra args...
+  local label=$1 p=$2; shift 2
+  timeout 60 "$T" run "$ROOT/pipelines/$p" --out "/tmp/run_$label" --set evaluation.plots=false "$@" > "$OUT/run_$label.log" 2>&1
+  echo "-- $label ($p $*): rc=$?" | tee -a "$S"
+  grep -E "fps|^(source|filter|normals|detector|voxel|crop|fuse|solver|evaluation) |all stages|prefetch|RMS" "$OUT/run_$label.log" | tee -a "$S"
+}
+for w in passive active; do
+  for pf in 2 0; do
+    OMP_WAIT_POLICY=$w run "gpu_${w}_pf$pf" tpsc_cuda.yaml --prefetch $pf
+  done
+done
+for n in 4 8; do OMP_WAIT_POLICY=passive OMP_NUM_THREADS=$n run "gpu_passive_omp$n" tpsc_cuda.yaml; done
+OMP_WAIT_POLICY=passive run cpu_passive tpsc.yaml
+log "done $(date -u)"
