@@ -11,6 +11,7 @@
 #include "tpsc/framework/host.h"
 #include "tpsc/model/model.h"
 #include "tpsc/sequence/builder.h"
+#include "tpsc/sequence/sequence.h"
 
 namespace fs = std::filesystem;
 using namespace tpsc;
@@ -133,6 +134,51 @@ TEST(RealTracking, FittedModelFileLoadsInTheModelLibrary) {
   EXPECT_TRUE(m.object.surface.has_colors());
   ASSERT_EQ(m.object.environment.size(), 1u);
   EXPECT_EQ(m.object.environment[0].model_primitive, "bottom");
+}
+
+// roi_initial: groundtruth reads frame 0 only around its ground-truth pose (no estimate yet),
+// exactly the points of the whole frame within roi_radius of it; `whole` reads all of it. The
+// intrinsics fitted on that first frame then give later frames their pixel rectangle.
+TEST(RealSequencePlugin, FirstFrameIsReadAroundTheGroundTruthWithRoiInitial) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  const fs::path& d = built_sequence();
+  const std::string common = "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
+                             (d / "groundtruth.txt").string() + "', roi_radius: 0.15, ";
+  auto first_frame = [&](const std::string& initial, sdk::GroundTruth* gt) {
+    auto node = make("tpsc.sequence", common + "roi_initial: " + initial + "}");
+    sdk::FrameIO io;
+    io.index = 0;
+    EXPECT_TRUE(node->process(io));
+    if (gt)
+      *gt = *std::static_pointer_cast<const sdk::GroundTruth>(io.outputs().at("groundtruth").data);
+    return *std::static_pointer_cast<const sdk::RgbdFrame>(io.outputs().at("frame").data);
+  };
+  sdk::GroundTruth gt;
+  const sdk::RgbdFrame whole = first_frame("whole", &gt);
+  const sdk::RgbdFrame part = first_frame("groundtruth", nullptr);
+  ASSERT_TRUE(gt.valid);
+  ASSERT_EQ(whole.views.size(), 1u);
+  ASSERT_EQ(part.views.size(), 1u);
+  // The object's centre in the camera frame, computed as the source does.
+  const sdk::Pose c =
+      seq::compose(seq::inverse(whole.cameras[0].world_from_camera), gt.world_from_object);
+  const float cx = static_cast<float>(c.t[0]), cy = static_cast<float>(c.t[1]),
+              cz = static_cast<float>(c.t[2]);
+  std::vector<float> kept;
+  const auto& w = whole.views[0];
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const float dx = w.xyz[3 * i] - cx, dy = w.xyz[3 * i + 1] - cy, dz = w.xyz[3 * i + 2] - cz;
+    if (dx * dx + dy * dy + dz * dz <= 0.15f * 0.15f)
+      kept.insert(kept.end(), &w.xyz[3 * i], &w.xyz[3 * i + 3]);
+  }
+  ASSERT_GT(kept.size(), 3000u);
+  EXPECT_LT(part.views[0].size(), w.size() / 4);
+  EXPECT_EQ(part.views[0].xyz, kept);
+  // Both fitted the same intrinsics to the whole first frame.
+  EXPECT_GT(part.cameras[0].intrinsics.width, 0);
+  EXPECT_DOUBLE_EQ(part.cameras[0].intrinsics.fx, whole.cameras[0].intrinsics.fx);
+  EXPECT_DOUBLE_EQ(part.cameras[0].intrinsics.cy, whole.cameras[0].intrinsics.cy);
 }
 
 namespace {

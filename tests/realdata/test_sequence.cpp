@@ -381,6 +381,27 @@ TEST(RealSequence, RegionOfInterestKeepsExactlyThePointsInItsSphere) {
     EXPECT_EQ(part.cloud.xyz, xyz);
     EXPECT_EQ(part.cloud.rgb, rgb);
     EXPECT_EQ(part.pixel, pixel);
+    // The whole image gives the intrinsics it was made with; a region gives none.
+    ASSERT_TRUE(whole.intrinsics.has_value());
+    EXPECT_EQ(whole.intrinsics->width, 64);
+    EXPECT_EQ(whole.intrinsics->height, 48);
+    EXPECT_NEAR(whole.intrinsics->fx, 50.0, 1e-3);
+    EXPECT_NEAR(whole.intrinsics->fy, 50.0, 1e-3);
+    EXPECT_NEAR(whole.intrinsics->cx, 32.0, 1e-3);
+    EXPECT_NEAR(whole.intrinsics->cy, 24.0, 1e-3);
+    EXPECT_FALSE(part.intrinsics.has_value());
+    // Without intrinsics the region is the sphere alone over the whole image: the same points,
+    // and the image's intrinsics all the same.
+    sdk::CameraIntrinsics unknown;
+    unknown.width = unknown.height = 0;
+    seq::LoadOptions sphere;
+    sphere.roi = seq::roi_for_sphere(centre, radius, unknown);
+    seq::LoadedCloud only;
+    ASSERT_TRUE(seq::load_cloud((tmp.path / f).string(), only, err, sphere)) << err;
+    EXPECT_EQ(only.cloud.xyz, xyz);
+    EXPECT_EQ(only.pixel, pixel);
+    ASSERT_TRUE(only.intrinsics.has_value());
+    EXPECT_DOUBLE_EQ(only.intrinsics->fx, whole.intrinsics->fx);
   }
 }
 

@@ -57,11 +57,11 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     error = o.scene + ": no 'label' field: cannot cut an object out";
     return false;
   }
-  sdk::CameraIntrinsics K;
-  if (!estimate_intrinsics(scene, K)) {
+  if (!scene.intrinsics) {
     error = o.scene + ": cannot fit camera intrinsics to the organized cloud";
     return false;
   }
+  const sdk::CameraIntrinsics K = *scene.intrinsics;
   const std::size_t n = scene.cloud.size();
   sdk::PointCloud object, table;
   std::vector<std::size_t> background;

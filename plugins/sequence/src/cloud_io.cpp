@@ -292,10 +292,10 @@ struct Column {
 struct Decoded {
   std::vector<Column> columns;
   std::uint32_t width = 0, height = 0;
-  // What the columns hold: the pixel block from (u0, v0), `pitch` points per stored row (all:
-  // u0 = v0 = 0, pitch = width; a region of a binary PCD: only its rows and columns).
-  std::uint32_t u0 = 0, v0 = 0, pitch = 0;
-  std::size_t local(std::size_t u, std::size_t v) const { return (v - v0) * pitch + (u - u0); }
+  // What the columns hold: the rows from v0 on (all: v0 = 0; a region of a binary PCD: only
+  // its rows).
+  std::uint32_t v0 = 0;
+  std::size_t local(std::size_t u, std::size_t v) const { return (v - v0) * width + u; }
   const std::uint8_t* own = nullptr;  // the bytes the columns point into (fast path)
   pcl::PCLPointCloud2 blob;           // ... or PCL's blob (ascii PCD, PLY)
   const Column* find(const char* name) const {
@@ -308,7 +308,6 @@ struct Decoded {
 void columns_of_blob(Decoded& d) {
   d.width = d.blob.width;
   d.height = d.blob.height;
-  d.pitch = d.width;
   for (const auto& f : d.blob.fields)
     d.columns.push_back({f.name, d.blob.data.data() + f.offset, d.blob.point_step, f.datatype,
                          type_size(f.datatype)});
@@ -345,47 +344,34 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
   const std::size_t bytes = points * header.point_step;
   d.width = header.width;
   d.height = header.height;
-  d.pitch = d.width;
   thread_local Scratch body, packed_buf;
   if (data_type == 1) {
-    // Only the ROI's rectangle of an organized cloud (the whole cloud by default).
-    std::uint32_t u0 = 0, v0 = 0, cols = header.width, rows = header.height;
+    // Only the rows of the ROI's rectangle (all rows by default), in one read: a system call
+    // costs as much as copying ~30 kB here, more than the columns left of and right of the
+    // rectangle in a row (10 kB of a 640-wide x y z rgb cloud).
+    std::uint32_t v0 = 0, rows = header.height;
     if (roi && roi->enabled && header.height > 1 && roi->u0 <= roi->u1 && roi->v0 <= roi->v1 &&
         roi->u0 < header.width && roi->v0 < header.height) {
-      u0 = roi->u0;
       v0 = roi->v0;
-      cols = std::min(roi->u1, header.width - 1) - u0 + 1;
       rows = std::min(roi->v1, header.height - 1) - v0 + 1;
     }
     const std::size_t step = header.point_step;
-    std::uint8_t* dst = body.get(std::max<std::size_t>(std::size_t{rows} * cols * step, 1));
+    const std::size_t n = std::size_t{rows} * header.width * step;
+    std::uint8_t* dst = body.get(std::max<std::size_t>(n, 1));
     d.own = dst;
-    d.u0 = u0;
     d.v0 = v0;
-    d.pitch = cols;
     const int fd = fileno(f);
-    auto read_at = [&](std::uint8_t* to, std::size_t n, std::uint64_t at) {
-      while (n > 0) {
-        const ssize_t got = ::pread(fd, to, n, static_cast<off_t>(at));
-        if (got <= 0) return false;
-        to += got;
-        n -= static_cast<std::size_t>(got);
-        at += static_cast<std::uint64_t>(got);
+    std::uint8_t* to = dst;
+    std::uint64_t at = data_idx + std::uint64_t{v0} * header.width * step;
+    for (std::size_t left = n; left > 0;) {
+      const ssize_t got = ::pread(fd, to, left, static_cast<off_t>(at));
+      if (got <= 0) {
+        why = "truncated: short read of the binary data";
+        return false;
       }
-      return true;
-    };
-    bool ok = true;
-    if (cols == header.width) {  // whole rows: one read
-      ok = read_at(dst, std::size_t{rows} * cols * step,
-                   data_idx + std::uint64_t{v0} * header.width * step);
-    } else {
-      for (std::uint32_t r = 0; r < rows && ok; ++r)
-        ok = read_at(dst + std::size_t{r} * cols * step, std::size_t{cols} * step,
-                     data_idx + (std::uint64_t{v0 + r} * header.width + u0) * step);
-    }
-    if (!ok) {
-      why = "truncated: short read of the binary data";
-      return false;
+      to += got;
+      left -= static_cast<std::size_t>(got);
+      at += static_cast<std::uint64_t>(got);
     }
     for (const auto& fl : header.fields)
       d.columns.push_back({fl.name, dst + fl.offset, step, fl.datatype, type_size(fl.datatype)});
@@ -541,20 +527,35 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   }
   const std::size_t m = u0 <= u1 && v0 <= v1 ? static_cast<std::size_t>(u1 - u0 + 1) * (v1 - v0 + 1)
                                              : 0;  // at most this many points kept
-  pc.xyz.resize(3 * m);
-  if (colors) pc.rgb.resize(3 * m);
-  if (normals) pc.normal.resize(3 * m);
-  if (organized) out.pixel.resize(m);
-  if (flabel) out.label.resize(m);
+  // Written into per-thread scratch first, then copied out at their final size: sizing the
+  // cloud's vectors for all m candidates would zero-fill megabytes (and fault their pages in)
+  // for the ~15 % of a region that the sphere test keeps. The scratch is not initialised, so
+  // only the pages of the points kept are ever touched.
+  thread_local Scratch s_xyz, s_rgb, s_normal, s_pixel, s_label;
+  auto room = [m](Scratch& b, std::size_t bytes_per_point) {
+    return b.get(std::max<std::size_t>(1, bytes_per_point * m));
+  };
+  float* xyz = reinterpret_cast<float*>(room(s_xyz, 12));
+  std::uint8_t* rgb = colors ? room(s_rgb, 3) : nullptr;
+  float* nrm = normals ? reinterpret_cast<float*>(room(s_normal, 12)) : nullptr;
+  auto* pixel = organized ? reinterpret_cast<std::uint32_t*>(room(s_pixel, 4)) : nullptr;
+  auto* label = flabel ? reinterpret_cast<std::uint32_t*>(room(s_label, 4)) : nullptr;
   const bool xyz_f32 = fx->type == pcl::PCLPointField::FLOAT32 &&
                        fy->type == pcl::PCLPointField::FLOAT32 &&
                        fz->type == pcl::PCLPointField::FLOAT32;
-  float* xyz = pc.xyz.data();
-  std::uint8_t* rgb = pc.rgb.data();
+  // Intrinsics are fitted when the whole organized image is looked at: least squares of
+  // u = fx x/z + cx and v = fy y/z + cy over the finite points of every `lattice`-th pixel.
+  const bool fit = organized && u0 == 0 && v0 == 0 && u1 == d.width - 1 && v1 == d.height - 1;
+  const std::size_t lattice = std::max<std::size_t>(1, n / 5000);
+  std::size_t until_sample = 1;
+  double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
+  std::size_t samples = 0;
   std::size_t k = 0;  // points kept
   const float r2 = roi.radius * roi.radius;
   for (std::size_t v = v0; v <= v1; ++v)
     for (std::size_t u = u0; u <= u1; ++u) {
+      const bool sample = fit && --until_sample == 0;
+      if (sample) until_sample = lattice;
       const std::size_t i = d.local(u, v);  // where the point is stored
       float x, y, z;
       if (xyz_f32) {
@@ -569,6 +570,18 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         y = static_cast<float>(dy);
         z = static_cast<float>(dz);
       }
+      if (sample && z > 0) {
+        const double a = x / z, b = y / z;
+        su += static_cast<double>(u);
+        sa += a;
+        saa += a * a;
+        sau += a * static_cast<double>(u);
+        sv += static_cast<double>(v);
+        sb += b;
+        sbb += b * b;
+        sbv += b * static_cast<double>(v);
+        ++samples;
+      }
       if (roi.enabled) {
         const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
         if (dx * dx + dy * dy + dz * dz > r2) continue;
@@ -577,18 +590,18 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       xyz[3 * k + 1] = y;
       xyz[3 * k + 2] = z;
       if (frgb) {
-        std::uint32_t v;
-        std::memcpy(&v, at(*frgb, i), 4);
-        rgb[3 * k] = static_cast<std::uint8_t>((v >> 16) & 0xff);
-        rgb[3 * k + 1] = static_cast<std::uint8_t>((v >> 8) & 0xff);
-        rgb[3 * k + 2] = static_cast<std::uint8_t>(v & 0xff);
+        std::uint32_t c;
+        std::memcpy(&c, at(*frgb, i), 4);
+        rgb[3 * k] = static_cast<std::uint8_t>((c >> 16) & 0xff);
+        rgb[3 * k + 1] = static_cast<std::uint8_t>((c >> 8) & 0xff);
+        rgb[3 * k + 2] = static_cast<std::uint8_t>(c & 0xff);
       } else if (separate_rgb) {
         auto chan = [&](const Column* f) {
-          double v = read_any(*f, i);
+          double c = read_any(*f, i);
           if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
-            v = v <= 1.0 ? v * 255.0 : v;
-          if (!std::isfinite(v)) v = 0;
-          return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+            c = c <= 1.0 ? c * 255.0 : c;
+          if (!std::isfinite(c)) c = 0;
+          return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
         };
         rgb[3 * k] = chan(fr);
         rgb[3 * k + 1] = chan(fg);
@@ -606,22 +619,33 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         } else {
           nx = ny = nz = std::nanf("");
         }
-        pc.normal[3 * k] = nx;
-        pc.normal[3 * k + 1] = ny;
-        pc.normal[3 * k + 2] = nz;
+        nrm[3 * k] = nx;
+        nrm[3 * k + 1] = ny;
+        nrm[3 * k + 2] = nz;
       }
-      if (organized) out.pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
-      if (flabel) out.label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
+      if (organized) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
+      if (flabel) label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
       ++k;
     }
-  pc.xyz.resize(3 * k);
-  if (colors) pc.rgb.resize(3 * k);
-  if (normals) pc.normal.resize(3 * k);
-  if (organized) out.pixel.resize(k);
-  if (flabel) out.label.resize(k);
-  if (pc.empty())
-    return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
+  if (k == 0) return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
+  pc.xyz.assign(xyz, xyz + 3 * k);
+  if (colors) pc.rgb.assign(rgb, rgb + 3 * k);
+  if (normals) pc.normal.assign(nrm, nrm + 3 * k);
+  if (organized) out.pixel.assign(pixel, pixel + k);
+  if (flabel) out.label.assign(label, label + k);
   pc.viewpoints = {{0.0f, 0.0f, 0.0f}};
+  if (samples >= 10) {
+    const double dm = static_cast<double>(samples);
+    const double da = saa - sa * sa / dm, db = sbb - sb * sb / dm;
+    sdk::CameraIntrinsics K;
+    K.width = static_cast<int>(d.width);
+    K.height = static_cast<int>(d.height);
+    K.fx = da > 0 ? (sau - sa * su / dm) / da : 0;
+    K.cx = (su - K.fx * sa) / dm;
+    K.fy = db > 0 ? (sbv - sb * sv / dm) / db : 0;
+    K.cy = (sv - K.fy * sb) / dm;
+    if (std::isfinite(K.fx) && std::isfinite(K.fy) && K.fx > 0 && K.fy > 0) out.intrinsics = K;
+  }
   return true;
 }
 
@@ -687,41 +711,6 @@ Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrins
   range(X, K.fx, K.cx, K.width, r.u0, r.u1);
   range(Y, K.fy, K.cy, K.height, r.v0, r.v1);
   return r;
-}
-
-bool estimate_intrinsics(const LoadedCloud& loaded, sdk::CameraIntrinsics& out) {
-  if (!loaded.organized() || loaded.pixel.size() < 10) return false;
-  // Two independent 1-D regressions: u ~ fx * (x/z) + cx, v ~ fy * (y/z) + cy.
-  double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
-  std::size_t m = 0;
-  const std::size_t n = loaded.pixel.size();
-  const std::size_t stride = std::max<std::size_t>(1, n / 5000);
-  for (std::size_t i = 0; i < n; i += stride) {
-    const float* p = &loaded.cloud.xyz[3 * i];
-    if (p[2] <= 0) continue;
-    const double u = loaded.pixel[i] % loaded.width, v = loaded.pixel[i] / loaded.width;
-    const double a = p[0] / p[2], b = p[1] / p[2];
-    su += u;
-    sa += a;
-    saa += a * a;
-    sau += a * u;
-    sv += v;
-    sb += b;
-    sbb += b * b;
-    sbv += b * v;
-    ++m;
-  }
-  if (m < 10) return false;
-  const double dm = static_cast<double>(m);
-  const double da = saa - sa * sa / dm, db = sbb - sb * sb / dm;
-  if (da <= 0 || db <= 0) return false;
-  out.width = static_cast<int>(loaded.width);
-  out.height = static_cast<int>(loaded.height);
-  out.fx = (sau - sa * su / dm) / da;
-  out.cx = (su - out.fx * sa) / dm;
-  out.fy = (sbv - sb * sv / dm) / db;
-  out.cy = (sv - out.fy * sb) / dm;
-  return std::isfinite(out.fx) && std::isfinite(out.fy) && out.fx > 0 && out.fy > 0;
 }
 
 }  // namespace tpsc::seq

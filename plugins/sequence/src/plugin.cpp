@@ -72,6 +72,11 @@ class SequenceSource : public sdk::Node {
                 "the previous estimate (organized binary PCD: only the rows its projection "
                 "covers); the whole frame while there is no estimate or the track is lost")
             .range(0.0, 100.0),
+        P::string("roi_initial", "whole",
+                  "roi_radius before the first estimate (frame 0): whole = read the whole frame, "
+                  "groundtruth = only the points within roi_radius of this frame's ground-truth "
+                  "pose (for filters that start from it, init: groundtruth)")
+            .one_of({"whole", "groundtruth"}),
     };
     i.inputs = {sdk::port<sdk::Estimate>(
         "estimate", "previous frame's estimate, for roi_radius (connect with delay: 1)", true)};
@@ -124,6 +129,7 @@ class SequenceSource : public sdk::Node {
     }
 #endif
     roi_radius_ = static_cast<float>(p.get_double("roi_radius"));
+    roi_from_groundtruth_ = p.get_string("roi_initial") == "groundtruth";
     cameras_ = o.cameras;
     realtime_ = p.get_bool("realtime");
     speed_ = p.get_double("speed");
@@ -138,22 +144,34 @@ class SequenceSource : public sdk::Node {
       const std::size_t i = next_++;
       seq::SequenceFrame f;
       std::string err;
-      // Region of interest around the previous estimate, once the intrinsics are known (fitted
-      // to the first whole frame of each camera).
+      // Region of interest around the previous estimate; before the first estimate, around
+      // this frame's ground truth with roi_initial: groundtruth. Its pixel rectangle needs the
+      // intrinsics (fitted to the first frame, read whole: then only the sphere test applies).
       seq::Sequence::ReadHints hints;
       bool use_hints = false;
-      if (roi_radius_ > 0 && intrinsics_.size() == cameras_.size()) {
+      if (roi_radius_ > 0) {
         auto est = io.input<sdk::Estimate>("estimate");
-        if (est && est->state != sdk::TrackState::Lost) {
+        if (est) had_estimate_ = true;
+        sdk::Pose centre_pose;
+        bool have_centre = false;
+        if (est && est->state != sdk::TrackState::Lost && have_intrinsics()) {
+          centre_pose = est->world_from_object;
+          have_centre = true;
+        } else if (!had_estimate_ && roi_from_groundtruth_) {
+          have_centre = seq_.groundtruth(i, centre_pose);
+        }
+        if (have_centre) {
           use_hints = true;
-          hints.intrinsics = intrinsics_;
-          for (const auto& cam : cameras_) {
+          if (have_intrinsics()) hints.intrinsics = intrinsics_;
+          for (std::size_t k = 0; k < cameras_.size(); ++k) {
             const sdk::Pose c =
-                seq::compose(seq::inverse(cam.world_from_camera), est->world_from_object);
+                seq::compose(seq::inverse(cameras_[k].world_from_camera), centre_pose);
             const float centre[3] = {static_cast<float>(c.t[0]), static_cast<float>(c.t[1]),
                                      static_cast<float>(c.t[2])};
-            hints.roi.push_back(
-                seq::roi_for_sphere(centre, roi_radius_, intrinsics_[hints.roi.size()]));
+            sdk::CameraIntrinsics none;
+            none.width = none.height = 0;  // whole image, sphere test only
+            hints.roi.push_back(seq::roi_for_sphere(centre, roi_radius_,
+                                                    have_intrinsics() ? intrinsics_[k] : none));
           }
         }
       }
@@ -163,7 +181,7 @@ class SequenceSource : public sdk::Node {
         log_(sdk::LogLevel::Warn, name_ + ": skipped frame " + std::to_string(i) + ": " + err);
         continue;
       }
-      if (roi_radius_ > 0 && !use_hints && intrinsics_.empty()) {
+      if (roi_radius_ > 0 && !have_intrinsics()) {
         bool all = true;
         for (const auto& cam : f.frame.cameras) all = all && cam.intrinsics.width > 0;
         if (all && f.frame.cameras.size() == cameras_.size())
@@ -207,8 +225,11 @@ class SequenceSource : public sdk::Node {
 
   seq::Sequence seq_;
   std::vector<seq::CameraSpec> cameras_;
+  bool have_intrinsics() const { return intrinsics_.size() == cameras_.size(); }
   std::vector<sdk::CameraIntrinsics> intrinsics_;  // per camera, from the first whole frame
   float roi_radius_ = 0.0f;
+  bool roi_from_groundtruth_ = false;
+  bool had_estimate_ = false;
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   std::string name_;
   bool realtime_ = false, stop_on_error_ = false, started_ = false;

@@ -535,8 +535,10 @@ bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error,
     cam.world_from_camera = opt_.cameras[c].world_from_camera;
     if (hints && c < hints->intrinsics.size() && hints->intrinsics[c].width > 0)
       cam.intrinsics = hints->intrinsics[c];
+    else if (loaded.intrinsics)
+      cam.intrinsics = *loaded.intrinsics;
     else
-      estimate_intrinsics(loaded, cam.intrinsics);
+      cam.intrinsics.width = cam.intrinsics.height = 0;  // unknown
     loaded.cloud.frame_id = cam.name;
     loaded.cloud.stamp = e.stamp;
     loaded.cloud.viewpoints = {{0.0f, 0.0f, 0.0f}};
@@ -546,12 +548,14 @@ bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error,
   out.groundtruth.index = static_cast<int>(i);
   out.groundtruth.stamp = e.stamp;
   out.groundtruth.object = opt_.object;
+  out.groundtruth.valid = groundtruth(i, out.groundtruth.world_from_object);
+  return true;
+}
+
+bool Sequence::groundtruth(std::size_t i, sdk::Pose& world_from_object) const {
   sdk::Pose p;
-  if (groundtruth_for(i, p)) {
-    out.groundtruth.valid = true;
-    out.groundtruth.world_from_object =
-        gt_in_camera_ ? compose(opt_.cameras[0].world_from_camera, p) : p;
-  }
+  if (i >= entries_.size() || !groundtruth_for(i, p)) return false;
+  world_from_object = gt_in_camera_ ? compose(opt_.cameras[0].world_from_camera, p) : p;
   return true;
 }
 

@@ -5,6 +5,7 @@
 
 #include <climits>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,10 @@ struct LoadedCloud {
   std::uint32_t width = 0, height = 0;  // as in the file (height > 1: organized)
   std::size_t total_points = 0;         // points in the file, NaN included
   std::vector<std::string> fields;      // field names in the file
+  // Pinhole intrinsics that best explain an organized cloud read whole (least squares of
+  // u = fx x/z + cx and v = fy y/z + cy over the finite points of a pixel lattice, ~5000 of
+  // them); none when the cloud is not organized, or only a region of it was read.
+  std::optional<sdk::CameraIntrinsics> intrinsics;
   bool organized() const { return height > 1; }
 };
 
@@ -36,7 +41,8 @@ struct Roi {
 
 // The pixel rectangle that contains the projection of the sphere (center, radius), camera frame
 // (x right, y down, z forward), for pinhole intrinsics K; the whole image when the sphere reaches
-// behind z = 0.05 m. Conservative (tangent bounds), padded by 2 pixels.
+// behind z = 0.05 m or K is unknown (width 0): the sphere test alone. Conservative (tangent
+// bounds), padded by 2 pixels.
 Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K);
 
 struct LoadOptions {
@@ -55,9 +61,5 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
 // x y z rgb [normal_x normal_y normal_z curvature]; NaN entries are written as given.
 bool save_pcd(const std::string& path, const sdk::PointCloud& cloud, std::string& error,
               std::uint32_t width = 0, std::uint32_t height = 0);
-
-// Pinhole intrinsics that best explain an organized cloud (least squares of u = fx x/z + cx and
-// v = fy y/z + cy over its finite points). Returns false when the cloud is not organized.
-bool estimate_intrinsics(const LoadedCloud& loaded, sdk::CameraIntrinsics& out);
 
 }  // namespace tpsc::seq

@@ -77,12 +77,14 @@ class Sequence {
   const std::vector<std::string>& files(std::size_t i) const { return entries_[i].files; }
   const std::string& timestamp_source() const { return stamp_source_; }
   std::size_t groundtruth_size() const { return gt_.size(); }
+  // Frame i's ground-truth world_from_object; false when the ground truth has none for it.
+  bool groundtruth(std::size_t i, sdk::Pose& world_from_object) const;
 
   // Reads frame i (all cameras). Returns false and sets `error` ("<file>: <reason>") when one of
   // its files cannot be used; the frame is then to be skipped or the run stopped.
   // With `hints`: camera c reads only hints->roi[c] (when enabled; a frame whose ROI holds no
   // point is read whole) and takes hints->intrinsics[c] (when width > 0) instead of fitting them
-  // to the cloud.
+  // to the cloud (a camera's intrinsics are width 0 when neither gives them: not organized).
   struct ReadHints {
     std::vector<Roi> roi;
     std::vector<sdk::CameraIntrinsics> intrinsics;
