@@ -1,5 +1,6 @@
 #include "tpsc/sequence/cloud_io.h"
 
+#include <fcntl.h>
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
 #include <pcl/io/lzf.h>
@@ -16,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <sstream>
 
@@ -296,6 +298,18 @@ struct Decoded {
   // its rows).
   std::uint32_t v0 = 0;
   std::size_t local(std::size_t u, std::size_t v) const { return (v - v0) * width + u; }
+  // Binary PCD: the rows are read on demand, a few at a time, into one small reused buffer
+  // (`fetch(v, rows)` points the columns at rows [v, v + rows)); reading a whole 5 MB frame at
+  // once costs more in page faults of its buffer than in copying, and a small buffer stays in
+  // the cache for the conversion. Unset: all rows are in memory.
+  std::function<bool(std::uint32_t v, std::uint32_t rows, std::string& why)> fetch;
+  int fd = -1;
+  Decoded() = default;
+  Decoded(const Decoded&) = delete;
+  Decoded& operator=(const Decoded&) = delete;
+  ~Decoded() {
+    if (fd >= 0) ::close(fd);
+  }
   const std::uint8_t* own = nullptr;  // the bytes the columns point into (fast path)
   pcl::PCLPointCloud2 blob;           // ... or PCL's blob (ascii PCD, PLY)
   const Column* find(const char* name) const {
@@ -328,9 +342,48 @@ struct Scratch {
 };
 
 // Reads the body of a binary or binary_compressed PCD directly (no per-point conversion through
-// PCL's point types). The header was parsed and checked against the file size before.
+// PCL's point types). The header was parsed and checked against the file size before. Binary:
+// sets up d.fetch, which reads the rows asked for.
 bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
-                   unsigned int data_idx, Decoded& d, std::string& why, const Roi* roi = nullptr) {
+                   unsigned int data_idx, Decoded& d, std::string& why) {
+  const std::uint64_t points = static_cast<std::uint64_t>(header.width) * header.height;
+  const std::size_t bytes = points * header.point_step;
+  d.width = header.width;
+  d.height = header.height;
+  thread_local Scratch body, packed_buf;
+  if (data_type == 1) {
+    d.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (d.fd < 0) {
+      why = "cannot open: " + std::string(std::strerror(errno));
+      return false;
+    }
+    const std::size_t step = header.point_step;
+    for (const auto& fl : header.fields)
+      d.columns.push_back({fl.name, nullptr, step, fl.datatype, type_size(fl.datatype)});
+    std::vector<std::uint32_t> offsets;
+    for (const auto& fl : header.fields) offsets.push_back(fl.offset);
+    d.fetch = [&d, offsets, data_idx, step](std::uint32_t v, std::uint32_t rows,
+                                            std::string& error) {
+      std::size_t left = std::size_t{rows} * d.width * step;
+      std::uint8_t* buf = body.get(std::max<std::size_t>(left, 1));
+      std::uint8_t* to = buf;
+      std::uint64_t at = data_idx + std::uint64_t{v} * d.width * step;
+      while (left > 0) {
+        const ssize_t got = ::pread(d.fd, to, left, static_cast<off_t>(at));
+        if (got <= 0) {
+          error = "truncated: short read of the binary data";
+          return false;
+        }
+        to += got;
+        left -= static_cast<std::size_t>(got);
+        at += static_cast<std::uint64_t>(got);
+      }
+      for (std::size_t c = 0; c < d.columns.size(); ++c) d.columns[c].base = buf + offsets[c];
+      d.v0 = v;
+      return true;
+    };
+    return true;
+  }
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) {
     why = "cannot open: " + std::string(std::strerror(errno));
@@ -340,43 +393,6 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
     std::FILE* f;
     ~Closer() { std::fclose(f); }
   } closer{f};
-  const std::uint64_t points = static_cast<std::uint64_t>(header.width) * header.height;
-  const std::size_t bytes = points * header.point_step;
-  d.width = header.width;
-  d.height = header.height;
-  thread_local Scratch body, packed_buf;
-  if (data_type == 1) {
-    // Only the rows of the ROI's rectangle (all rows by default), in one read: a system call
-    // costs as much as copying ~30 kB here, more than the columns left of and right of the
-    // rectangle in a row (10 kB of a 640-wide x y z rgb cloud).
-    std::uint32_t v0 = 0, rows = header.height;
-    if (roi && roi->enabled && header.height > 1 && roi->u0 <= roi->u1 && roi->v0 <= roi->v1 &&
-        roi->u0 < header.width && roi->v0 < header.height) {
-      v0 = roi->v0;
-      rows = std::min(roi->v1, header.height - 1) - v0 + 1;
-    }
-    const std::size_t step = header.point_step;
-    const std::size_t n = std::size_t{rows} * header.width * step;
-    std::uint8_t* dst = body.get(std::max<std::size_t>(n, 1));
-    d.own = dst;
-    d.v0 = v0;
-    const int fd = fileno(f);
-    std::uint8_t* to = dst;
-    std::uint64_t at = data_idx + std::uint64_t{v0} * header.width * step;
-    for (std::size_t left = n; left > 0;) {
-      const ssize_t got = ::pread(fd, to, left, static_cast<off_t>(at));
-      if (got <= 0) {
-        why = "truncated: short read of the binary data";
-        return false;
-      }
-      to += got;
-      left -= static_cast<std::size_t>(got);
-      at += static_cast<std::uint64_t>(got);
-    }
-    for (const auto& fl : header.fields)
-      d.columns.push_back({fl.name, dst + fl.offset, step, fl.datatype, type_size(fl.datatype)});
-    return true;
-  }
   std::uint8_t* dst = body.get(std::max<std::size_t>(bytes, 1));
   d.own = dst;
   if (std::fseek(f, static_cast<long>(data_idx), SEEK_SET) != 0) {
@@ -450,8 +466,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       }
       if (!check_pcd_body(path, header, data_type, data_idx, why)) return fail(why);
       if (data_type == 1 || (data_type == 2 && !padding)) {
-        if (!read_pcd_body(path, header, data_type, data_idx, d, why, &options.roi))
-          return fail(why);
+        if (!read_pcd_body(path, header, data_type, data_idx, d, why)) return fail(why);
       } else {
         quiet = std::make_unique<QuietPcl>();
         if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
@@ -552,81 +567,93 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   std::size_t samples = 0;
   std::size_t k = 0;  // points kept
   const float r2 = roi.radius * roi.radius;
-  for (std::size_t v = v0; v <= v1; ++v)
-    for (std::size_t u = u0; u <= u1; ++u) {
-      const bool sample = fit && --until_sample == 0;
-      if (sample) until_sample = lattice;
-      const std::size_t i = d.local(u, v);  // where the point is stored
-      float x, y, z;
-      if (xyz_f32) {
-        x = read_f32(*fx, i);
-        y = read_f32(*fy, i);
-        z = read_f32(*fz, i);
-        if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
-      } else {
-        const double dx = read_any(*fx, i), dy = read_any(*fy, i), dz = read_any(*fz, i);
-        if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
-        x = static_cast<float>(dx);
-        y = static_cast<float>(dy);
-        z = static_cast<float>(dz);
-      }
-      if (sample && z > 0) {
-        const double a = x / z, b = y / z;
-        su += static_cast<double>(u);
-        sa += a;
-        saa += a * a;
-        sau += a * static_cast<double>(u);
-        sv += static_cast<double>(v);
-        sb += b;
-        sbb += b * b;
-        sbv += b * static_cast<double>(v);
-        ++samples;
-      }
-      if (roi.enabled) {
-        const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
-        if (dx * dx + dy * dy + dz * dz > r2) continue;
-      }
-      xyz[3 * k] = x;
-      xyz[3 * k + 1] = y;
-      xyz[3 * k + 2] = z;
-      if (frgb) {
-        std::uint32_t c;
-        std::memcpy(&c, at(*frgb, i), 4);
-        rgb[3 * k] = static_cast<std::uint8_t>((c >> 16) & 0xff);
-        rgb[3 * k + 1] = static_cast<std::uint8_t>((c >> 8) & 0xff);
-        rgb[3 * k + 2] = static_cast<std::uint8_t>(c & 0xff);
-      } else if (separate_rgb) {
-        auto chan = [&](const Column* f) {
-          double c = read_any(*f, i);
-          if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
-            c = c <= 1.0 ? c * 255.0 : c;
-          if (!std::isfinite(c)) c = 0;
-          return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
-        };
-        rgb[3 * k] = chan(fr);
-        rgb[3 * k + 1] = chan(fg);
-        rgb[3 * k + 2] = chan(fb);
-      }
-      if (normals) {
-        float nx = static_cast<float>(read_any(*fnx, i));
-        float ny = static_cast<float>(read_any(*fny, i));
-        float nz = static_cast<float>(read_any(*fnz, i));
-        const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-        if (std::isfinite(len) && len > 1e-6f) {
-          nx /= len;
-          ny /= len;
-          nz /= len;
+  // Rows in chunks of ~256 kB when they are read on demand.
+  const std::size_t chunk =
+      d.fetch ? std::max<std::size_t>(
+                    1, (std::size_t{256} << 10) / (std::size_t{d.width} * d.columns[0].stride))
+              : std::size_t{d.height};
+  for (std::size_t vb = v0; vb <= v1; vb += chunk) {
+    const std::size_t ve = std::min<std::size_t>(v1, vb + chunk - 1);
+    std::string why;
+    if (d.fetch &&
+        !d.fetch(static_cast<std::uint32_t>(vb), static_cast<std::uint32_t>(ve - vb + 1), why))
+      return fail(why);
+    for (std::size_t v = vb; v <= ve; ++v)
+      for (std::size_t u = u0; u <= u1; ++u) {
+        const bool sample = fit && --until_sample == 0;
+        if (sample) until_sample = lattice;
+        const std::size_t i = d.local(u, v);  // where the point is stored
+        float x, y, z;
+        if (xyz_f32) {
+          x = read_f32(*fx, i);
+          y = read_f32(*fy, i);
+          z = read_f32(*fz, i);
+          if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
         } else {
-          nx = ny = nz = std::nanf("");
+          const double dx = read_any(*fx, i), dy = read_any(*fy, i), dz = read_any(*fz, i);
+          if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
+          x = static_cast<float>(dx);
+          y = static_cast<float>(dy);
+          z = static_cast<float>(dz);
         }
-        nrm[3 * k] = nx;
-        nrm[3 * k + 1] = ny;
-        nrm[3 * k + 2] = nz;
+        if (sample && z > 0) {
+          const double a = x / z, b = y / z;
+          su += static_cast<double>(u);
+          sa += a;
+          saa += a * a;
+          sau += a * static_cast<double>(u);
+          sv += static_cast<double>(v);
+          sb += b;
+          sbb += b * b;
+          sbv += b * static_cast<double>(v);
+          ++samples;
+        }
+        if (roi.enabled) {
+          const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
+          if (dx * dx + dy * dy + dz * dz > r2) continue;
+        }
+        xyz[3 * k] = x;
+        xyz[3 * k + 1] = y;
+        xyz[3 * k + 2] = z;
+        if (frgb) {
+          std::uint32_t c;
+          std::memcpy(&c, at(*frgb, i), 4);
+          rgb[3 * k] = static_cast<std::uint8_t>((c >> 16) & 0xff);
+          rgb[3 * k + 1] = static_cast<std::uint8_t>((c >> 8) & 0xff);
+          rgb[3 * k + 2] = static_cast<std::uint8_t>(c & 0xff);
+        } else if (separate_rgb) {
+          auto chan = [&](const Column* f) {
+            double c = read_any(*f, i);
+            if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
+              c = c <= 1.0 ? c * 255.0 : c;
+            if (!std::isfinite(c)) c = 0;
+            return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
+          };
+          rgb[3 * k] = chan(fr);
+          rgb[3 * k + 1] = chan(fg);
+          rgb[3 * k + 2] = chan(fb);
+        }
+        if (normals) {
+          float nx = static_cast<float>(read_any(*fnx, i));
+          float ny = static_cast<float>(read_any(*fny, i));
+          float nz = static_cast<float>(read_any(*fnz, i));
+          const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+          if (std::isfinite(len) && len > 1e-6f) {
+            nx /= len;
+            ny /= len;
+            nz /= len;
+          } else {
+            nx = ny = nz = std::nanf("");
+          }
+          nrm[3 * k] = nx;
+          nrm[3 * k + 1] = ny;
+          nrm[3 * k + 2] = nz;
+        }
+        if (organized) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
+        if (flabel) label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
+        ++k;
       }
-      if (organized) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
-      if (flabel) label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
-      ++k;
-    }
+  }
   if (k == 0) return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
   pc.xyz.assign(xyz, xyz + 3 * k);
   if (colors) pc.rgb.assign(rgb, rgb + 3 * k);
