@@ -58,6 +58,7 @@ connections:
   - {from: source.frame, to: fuse.frame}
   - {from: fuse.cloud, to: crop_a.cloud}
   - {from: filter_a.estimate, to: crop_a.estimate, delay: 1}
+  - {from: source.groundtruth, to: crop_a.groundtruth}
   - {from: crop_a.cloud, to: voxel_a.cloud}
   - {from: voxel_a.cloud, to: normals_a.cloud}
   - {from: normals_a.cloud, to: filter_a.cloud}
@@ -68,6 +69,7 @@ connections:
   - {from: source.model, to: eval_a.model}
   - {from: fuse.cloud, to: crop_b.cloud}
   - {from: filter_b.estimate, to: crop_b.estimate, delay: 1}
+  - {from: source.groundtruth, to: crop_b.groundtruth}
   - {from: crop_b.cloud, to: voxel_b.cloud}
   - {from: voxel_b.cloud, to: normals_b.cloud}
   - {from: normals_b.cloud, to: filter_b.cloud}

@@ -54,6 +54,7 @@ connections:
   - {from: filter.estimate, to: source.estimate, delay: 1}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: source.groundtruth, to: crop.groundtruth}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}

@@ -1,8 +1,9 @@
 # PCL's tracker (tpsc.pcl_tracker: KLDAdaptiveParticleFilterOMPTracker, set up as PCL's tracking
 # tutorial) on the same source and the same preprocessing nodes as pipelines/pcd_sequence.yaml
-# (sequence source -> fuse -> crop around the previous estimate -> voxel grid); it gets no
-# normals, primitive detector or constraint solver, because it uses none of them (use_normal:
-# false, as in the tutorial). Same --set keys as pcd_sequence.yaml (docs/real-data.md):
+# (sequence source -> fuse -> crop around the previous estimate, on frame 0 around the ground
+# truth -> voxel grid); it gets no normals, primitive detector or constraint solver, because it
+# uses none of them (use_normal: false, as in the tutorial). Same --set keys as pcd_sequence.yaml
+# (docs/real-data.md):
 #   tpsc make-sequence ../shared/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
 #   tpsc run pipelines/pcl_baseline.yaml --set source.cameras=/tmp/seq/cameras.yaml \
 #       --set source.groundtruth=/tmp/seq/groundtruth.txt --set model.file=/tmp/seq/model.yaml --out /tmp/run
@@ -44,6 +45,7 @@ connections:
   - {from: filter.estimate, to: source.estimate, delay: 1}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: source.groundtruth, to: crop.groundtruth}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: filter.cloud}
   - {from: model.model, to: filter.model}

@@ -45,6 +45,7 @@ connections:
   - {from: source.frame, to: fuse.frame}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: source.groundtruth, to: crop.groundtruth}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}

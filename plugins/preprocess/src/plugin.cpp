@@ -99,14 +99,22 @@ class Crop final : public Counting {
   bool process(FrameIO& io) override {
     auto in = io.input<PointCloud>("cloud");
     auto est = io.input<tpsc::sdk::Estimate>("estimate");
+    auto gt = io.input<tpsc::sdk::GroundTruth>("groundtruth");
+    // The ground truth stands in for the estimate only until the first estimate arrives (frame 0
+    // of a delayed feedback edge); after that a lost track never falls back to it.
+    if (est) seen_estimate_ = true;
     PointCloud out;
     if (in) {
       const float* c = nullptr;
       float p[3];
+      auto position = [&p](const tpsc::sdk::Pose& pose) {
+        for (int k = 0; k < 3; ++k) p[k] = static_cast<float>(pose.t[static_cast<std::size_t>(k)]);
+        return p;
+      };
       if (est && est->state != tpsc::sdk::TrackState::Lost) {
-        for (int k = 0; k < 3; ++k)
-          p[k] = static_cast<float>(est->world_from_object.t[static_cast<std::size_t>(k)]);
-        c = p;
+        c = position(est->world_from_object);
+      } else if (!seen_estimate_ && gt && gt->valid) {
+        c = position(gt->world_from_object);
       } else if (has_center_) {
         c = center_;
       }
@@ -121,17 +129,25 @@ class Crop final : public Counting {
     i.type = "tpsc.crop";
     i.kind = ComponentKind::Preprocessor;
     i.description =
-        "keeps the finite points within `radius` of the predicted object position (the previous "
-        "estimate; `center` or everything while there is none or the track is lost)";
+        "keeps the finite points within `radius` of the predicted object position: the previous "
+        "estimate (unless lost); before the first estimate has arrived (frame 0) the ground "
+        "truth's position if `groundtruth` is connected and valid; else `center`; else "
+        "everything";
     i.params = {ParamSpec::real("radius", 0.25, "crop sphere radius [m]").range(1e-3, 100.0),
                 ParamSpec::list("center", {},
-                                "crop centre [m] while no estimate is available "
-                                "(unset: pass everything through)")
+                                "crop centre [m] while no usable estimate (none yet, or lost) "
+                                "nor ground truth is available (unset: pass everything through)")
                     .size(3)
                     .no_default()};
     i.inputs = {port<PointCloud>("cloud", "world-frame cloud"),
                 port<tpsc::sdk::Estimate>(
-                    "estimate", "previous frame's estimate (connect with delay: 1)", true)};
+                    "estimate", "previous frame's estimate (connect with delay: 1)", true),
+                port<tpsc::sdk::GroundTruth>(
+                    "groundtruth",
+                    "ground truth (world_from_object): the crop centre until the first estimate "
+                    "has arrived, for filters started from it (init: groundtruth); never used "
+                    "after that, not even while the track is lost",
+                    true)};
     i.outputs = {port<PointCloud>("cloud", "cropped cloud")};
     i.factory = tpsc::sdk::make_component<Crop>;
     return i;
@@ -141,6 +157,7 @@ class Crop final : public Counting {
   float radius_ = 0.25f;
   float center_[3] = {0, 0, 0};
   bool has_center_ = false;
+  bool seen_estimate_ = false;  // an estimate input was present on some earlier or this frame
 };
 
 class Voxel final : public Counting {
