@@ -7,6 +7,8 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "tpsc/preprocess/preprocess.h"
 #include "tpsc/preprocess/test_scene.h"
@@ -132,6 +134,112 @@ TEST(VoxelGrid, OwnHashAndPclGiveOnePointPerOccupiedVoxel) {
   EXPECT_LE(a.size(), 1000u);
   // PCL's grid is anchored at its own origin: counts agree to within a few percent.
   EXPECT_NEAR(double(b.size()), double(a.size()), 0.05 * a.size());
+}
+
+// Bit-for-bit equality of two clouds (NaN normals included), every channel.
+void expect_same_cloud(const sdk::PointCloud& a, const sdk::PointCloud& b,
+                       const std::string& what) {
+  auto bytes = [](const std::vector<float>& v) {
+    return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+  };
+  EXPECT_EQ(a.size(), b.size()) << what;
+  EXPECT_TRUE(bytes(a.xyz) == bytes(b.xyz)) << what;
+  EXPECT_TRUE(bytes(a.normal) == bytes(b.normal)) << what;
+  EXPECT_EQ(a.rgb, b.rgb) << what;
+  EXPECT_EQ(a.sensor, b.sensor) << what;
+  EXPECT_EQ(a.viewpoints, b.viewpoints) << what;
+  EXPECT_EQ(a.frame_id, b.frame_id) << what;
+  EXPECT_EQ(a.stamp, b.stamp) << what;
+}
+
+// A random cloud in a box of `extent` at `origin`: clusters (several points per voxel), NaN/inf
+// points, normals with some NaN, colours and sensors where asked.
+sdk::PointCloud random_cloud(std::mt19937& rng, std::size_t n, float extent, float origin,
+                             bool normals, bool colors, bool sensors) {
+  std::uniform_real_distribution<float> u(0.0f, extent), nd(-1.0f, 1.0f), jitter(-0.003f, 0.003f);
+  std::uniform_int_distribution<int> byte(0, 255), pick(0, 99);
+  sdk::PointCloud c;
+  c.stamp = 1.5;
+  c.viewpoints = {{0.f, 0.f, 1.f}, {1.f, 0.f, 1.f}};
+  float last[3] = {origin, origin, origin};
+  for (std::size_t i = 0; i < n; ++i) {
+    float p[3];
+    const int r = pick(rng);
+    for (int k = 0; k < 3; ++k)
+      p[k] = r < 60 ? last[k] + jitter(rng) : origin + u(rng);  // 60 %: near the previous one
+    if (r == 99) p[1] = kNaN;
+    if (r == 98) p[2] = std::numeric_limits<float>::infinity();
+    for (int k = 0; k < 3; ++k) {
+      c.xyz.push_back(p[k]);
+      if (std::isfinite(p[k])) last[k] = p[k];
+    }
+    if (normals)
+      for (int k = 0; k < 3; ++k) c.normal.push_back(r == 97 ? kNaN : nd(rng));
+    if (colors)
+      for (int k = 0; k < 3; ++k) c.rgb.push_back(static_cast<std::uint8_t>(byte(rng)));
+    if (sensors) c.sensor.push_back(static_cast<std::uint8_t>(r % 2));
+  }
+  return c;
+}
+
+TEST(VoxelGrid, DenseGridGivesTheHashedGridsCloudBitForBit) {
+  std::mt19937 rng(11);
+  pre::VoxelWorkspace ws;  // reused across very different boxes: stale cells must read empty
+  int cases = 0;
+  for (float extent : {0.02f, 0.3f, 0.5f, 1.5f})
+    for (float origin : {-0.7f, 0.0f, 3.0f})
+      for (int channels = 0; channels < 8; ++channels)
+        for (float leaf : {0.005f, 0.0123f}) {
+          const std::size_t n = 200 + static_cast<std::size_t>(rng() % 20000);
+          const sdk::PointCloud c =
+              random_cloud(rng, n, extent, origin, channels & 1, channels & 2, channels & 4);
+          sdk::PointCloud dense, hashed, fresh;
+          pre::voxel_grid(c, leaf, dense, ws);
+          pre::voxel_grid_hash(c, leaf, hashed);
+          pre::voxel_grid(c, leaf, fresh);  // its own workspace
+          const std::string what = "extent " + std::to_string(extent) + " origin " +
+                                   std::to_string(origin) + " channels " +
+                                   std::to_string(channels) + " leaf " + std::to_string(leaf);
+          expect_same_cloud(dense, hashed, what);
+          expect_same_cloud(fresh, hashed, what);
+          EXPECT_GT(dense.size(), 0u);
+          ++cases;
+        }
+  EXPECT_EQ(cases, 192);
+}
+
+TEST(VoxelGrid, DenseGridSurvivesTheStampWrappingAndFallsBackToTheHashForSparseBoxes) {
+  std::mt19937 rng(3);
+  const sdk::PointCloud c = random_cloud(rng, 5000, 0.3f, 0.0f, true, true, true);
+  sdk::PointCloud ref, out;
+  pre::voxel_grid_hash(c, 0.005f, ref);
+  pre::VoxelWorkspace ws;
+  pre::voxel_grid(c, 0.005f, out, ws);
+  expect_same_cloud(out, ref, "first");
+  // Near the end of the stamp range: the grid is cleared and restarted, same result.
+  ws.stamp = std::numeric_limits<std::uint32_t>::max() - 100;
+  pre::voxel_grid(c, 0.005f, out, ws);
+  expect_same_cloud(out, ref, "wrapped");
+  EXPECT_LT(ws.stamp, 1000000u);
+  pre::voxel_grid(c, 0.005f, out, ws);
+  expect_same_cloud(out, ref, "after the wrap");
+  // Two far-apart points: 400^3 cells of 5 mm, far too sparse for a dense grid (the workspace
+  // stays small), the hashed result.
+  sdk::PointCloud sparse;
+  push(sparse, 0.f, 0.f, 0.f);
+  push(sparse, 2.f, 2.f, 2.f);
+  const std::size_t before = ws.cells.size();
+  pre::voxel_grid(sparse, 0.005f, out, ws);
+  EXPECT_EQ(ws.cells.size(), before);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_FLOAT_EQ(out.xyz[3], 2.f);
+  // More than 2^21 cells along one axis (the hashed key wraps there): still the hashed result.
+  sdk::PointCloud line;
+  for (int i = 0; i < 4; ++i) push(line, static_cast<float>(i) * 1.5f, 0.f, 0.f);
+  push(line, 0.0001f, 0.f, 0.f);
+  pre::voxel_grid_hash(line, 1e-6f, ref);
+  pre::voxel_grid(line, 1e-6f, out, ws);
+  expect_same_cloud(out, ref, "long line");
 }
 
 // A plane z = 0 seen from above (sensor 0) for x < 0 and from below (sensor 1) for x >= 0.

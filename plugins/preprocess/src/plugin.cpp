@@ -173,7 +173,7 @@ class Voxel final : public Counting {
       if (pcl_)
         tpsc::pre::voxel_grid_pcl(*in, leaf_, out);
       else
-        tpsc::pre::voxel_grid(*in, leaf_, out);
+        tpsc::pre::voxel_grid(*in, leaf_, out, ws_);
       count(in->size(), out.size());
     }
     io.output<PointCloud>("cloud", std::move(out));
@@ -186,7 +186,8 @@ class Voxel final : public Counting {
     i.description = "voxel-grid downsampling: the mean point (xyz, rgb, normal) per voxel";
     i.params = {ParamSpec::real("leaf", 0.005, "leaf size [m]").range(1e-4, 1.0),
                 ParamSpec::string("method", "hash",
-                                  "hash (own hashed grid, keeps the first point's sensor) | pcl "
+                                  "hash (own grid: dense over the bounding box, hashed where that "
+                                  "is sparse; keeps the first point's sensor) | pcl "
                                   "(pcl::VoxelGrid)")
                     .one_of({"hash", "pcl"})};
     i.inputs = {port<PointCloud>("cloud", "cloud")};
@@ -198,6 +199,7 @@ class Voxel final : public Counting {
  private:
   float leaf_ = 0.005f;
   bool pcl_ = false;
+  tpsc::pre::VoxelWorkspace ws_;  // reused every frame
 };
 
 class Normals final : public Counting {

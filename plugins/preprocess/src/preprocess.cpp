@@ -214,68 +214,46 @@ void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
   gather(in, keep, out);
 }
 
-void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
-  const std::size_t n = in.size();
-  const bool normals = in.has_normals(), colors = in.has_colors();
-  const bool sensors = in.sensor.size() == n && n > 0;
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
-  for (std::size_t i = 0; i < n; ++i) {
-    const float* p = &in.xyz[3 * i];
-    if (!finite3(p)) continue;
-    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]);
+namespace {
+
+using VoxelAcc = VoxelWorkspace::Acc;
+
+// Adds finite point i (p = its xyz) to its voxel's sums: the same additions in the same order
+// (the points' order) on the hashed and the dense path.
+inline void voxel_add(VoxelAcc& a, const sdk::PointCloud& in, std::size_t i, const float* p,
+                      bool normals, bool colors) {
+  a.x += p[0];
+  a.y += p[1];
+  a.z += p[2];
+  if (normals) {
+    const float* q = &in.normal[3 * i];
+    if (finite3(q)) {
+      a.nx += q[0];
+      a.ny += q[1];
+      a.nz += q[2];
+    }
   }
-  const float inv = 1.0f / leaf;
-  struct Acc {
-    float x, y, z, nx, ny, nz;
-    std::uint32_t r, g, b, count;
-  };
-  std::vector<Acc> acc;
-  std::vector<std::uint8_t> sen;
-  acc.reserve(n / 4 + 16);
-  CellMap map(std::min<std::size_t>(n, 1u << 22));
-  for (std::size_t i = 0; i < n; ++i) {
-    const float* p = &in.xyz[3 * i];
-    if (!finite3(p)) continue;
-    const auto ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
-    const auto iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
-    const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
-    const std::uint64_t key = (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
-    bool inserted;
-    const std::uint32_t id =
-        map.find_or_insert(key, static_cast<std::uint32_t>(acc.size()), inserted);
-    if (inserted) {
-      acc.push_back(Acc{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
-      sen.push_back(sensors ? in.sensor[i] : 0);
-    }
-    Acc& a = acc[id];
-    a.x += p[0];
-    a.y += p[1];
-    a.z += p[2];
-    if (normals) {
-      const float* q = &in.normal[3 * i];
-      if (finite3(q)) {
-        a.nx += q[0];
-        a.ny += q[1];
-        a.nz += q[2];
-      }
-    }
-    if (colors) {
-      a.r += in.rgb[3 * i];
-      a.g += in.rgb[3 * i + 1];
-      a.b += in.rgb[3 * i + 2];
-    }
-    ++a.count;
+  if (colors) {
+    a.r += in.rgb[3 * i];
+    a.g += in.rgb[3 * i + 1];
+    a.b += in.rgb[3 * i + 2];
   }
+  ++a.count;
+}
+
+// The output cloud: one point per voxel, the means.
+void voxel_output(const sdk::PointCloud& in, const std::vector<VoxelAcc>& acc,
+                  const std::vector<std::uint8_t>& sen, bool normals, bool colors, bool sensors,
+                  sdk::PointCloud& out) {
   const std::size_t m = acc.size();
   sdk::PointCloud o;
   copy_meta(in, o);
   o.xyz.resize(3 * m);
   if (normals) o.normal.resize(3 * m);
   if (colors) o.rgb.resize(3 * m);
-  if (sensors) o.sensor = sen;
+  if (sensors) o.sensor.assign(sen.begin(), sen.begin() + static_cast<std::ptrdiff_t>(m));
   for (std::size_t k = 0; k < m; ++k) {
-    const Acc& a = acc[k];
+    const VoxelAcc& a = acc[k];
     const float w = 1.0f / static_cast<float>(a.count);
     o.xyz[3 * k] = a.x * w;
     o.xyz[3 * k + 1] = a.y * w;
@@ -295,6 +273,113 @@ void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
     }
   }
   out = std::move(o);
+}
+
+}  // namespace
+
+void voxel_grid_hash(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
+  const std::size_t n = in.size();
+  const bool normals = in.has_normals(), colors = in.has_colors();
+  const bool sensors = in.sensor.size() == n && n > 0;
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]);
+  }
+  const float inv = 1.0f / leaf;
+  std::vector<VoxelAcc> acc;
+  std::vector<std::uint8_t> sen;
+  acc.reserve(n / 4 + 16);
+  CellMap map(std::min<std::size_t>(n, 1u << 22));
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    const auto ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
+    const auto iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
+    const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
+    const std::uint64_t key = (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
+    bool inserted;
+    const std::uint32_t id =
+        map.find_or_insert(key, static_cast<std::uint32_t>(acc.size()), inserted);
+    if (inserted) {
+      acc.push_back(VoxelAcc{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+      sen.push_back(sensors ? in.sensor[i] : 0);
+    }
+    voxel_add(acc[id], in, i, p, normals, colors);
+  }
+  voxel_output(in, acc, sen, normals, colors, sensors, out);
+}
+
+void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
+  VoxelWorkspace ws;
+  voxel_grid(in, leaf, out, ws);
+}
+
+void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out, VoxelWorkspace& ws) {
+  const std::size_t n = in.size();
+  const bool normals = in.has_normals(), colors = in.has_colors();
+  const bool sensors = in.sensor.size() == n && n > 0;
+  const float fmax = std::numeric_limits<float>::max();
+  float lo[3] = {fmax, fmax, fmax}, hi[3] = {-fmax, -fmax, -fmax};
+  std::size_t finite = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    ++finite;
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(lo[c], p[c]);
+      hi[c] = std::max(hi[c], p[c]);
+    }
+  }
+  const float inv = 1.0f / leaf;
+  // Cells per axis: p <= hi gives (p - lo) * inv <= (hi - lo) * inv (rounding is monotonic), so
+  // every point's cell index is below dim. At most 2^21 per axis, where the hashed key of
+  // voxel_grid_hash() is exact (beyond, it wraps and would merge voxels: keep its result).
+  std::size_t dim[3] = {1, 1, 1};
+  double cells = 1;
+  if (finite >= (std::size_t{1} << 31)) return voxel_grid_hash(in, leaf, out);
+  if (finite > 0)
+    for (int c = 0; c < 3; ++c) {
+      const float e = (hi[c] - lo[c]) * inv;
+      if (!(e < float(1 << 21))) return voxel_grid_hash(in, leaf, out);
+      dim[c] = static_cast<std::size_t>(static_cast<std::uint64_t>(e)) + 1;
+      cells *= static_cast<double>(dim[c]);
+    }
+  // A sparse box (few points in many cells) is cheaper hashed than touching its pages.
+  if (cells > double(kVoxelDenseMaxCells) || cells > 64.0 * static_cast<double>(finite) + 65536.0)
+    return voxel_grid_hash(in, leaf, out);
+  const std::size_t ncells = dim[0] * dim[1] * dim[2];
+  if (ws.cells.size() < ncells) ws.cells.resize(ncells, 0);  // new cells hold 0 < stamp: empty
+  // Entries are id + stamp with id < the voxel count; an older entry must read as >= it.
+  if (ws.stamp == 0 || ws.stamp > std::numeric_limits<std::uint32_t>::max() - finite - 1) {
+    std::fill(ws.cells.begin(), ws.cells.end(), 0u);
+    ws.stamp = 1;
+  }
+  ws.acc.clear();
+  ws.sensor.clear();
+  std::uint32_t* __restrict grid = ws.cells.data();
+  const std::uint32_t stamp = ws.stamp;
+  const std::size_t dx = dim[0], dxy = dim[0] * dim[1];
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    const auto ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
+    const auto iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
+    const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
+    std::uint32_t& e = grid[iz * dxy + iy * dx + ix];
+    std::uint32_t id = e - stamp;  // an older entry wraps to >= the voxel count
+    if (id >= ws.acc.size()) {
+      id = static_cast<std::uint32_t>(ws.acc.size());
+      e = stamp + id;
+      ws.acc.push_back(VoxelAcc{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+      ws.sensor.push_back(sensors ? in.sensor[i] : 0);
+    }
+    voxel_add(ws.acc[id], in, i, p, normals, colors);
+  }
+  ws.stamp += static_cast<std::uint32_t>(ws.acc.size());
+  voxel_output(in, ws.acc, ws.sensor, normals, colors, sensors, out);
 }
 
 void orient_normals(sdk::PointCloud& c) {

@@ -3,8 +3,10 @@
 // All functions accept empty clouds and non-finite points; none of them throws on bad data.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "tpsc/sdk/types.h"
 
@@ -21,8 +23,33 @@ void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
 
 // Voxel grid with leaf size `leaf`: one point per occupied voxel, the mean of its points
 // (position, colour; normals summed and renormalised), sensor of its first point. Output order =
-// order of each voxel's first point, so the result is deterministic.
+// order of each voxel's first point, so the result is deterministic. Voxel (i, j, k) =
+// floor((p - min) / leaf) per axis, min = the finite points' minimum.
 void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
+
+// Scratch memory of voxel_grid() kept between calls (e.g. a node's member), so that a frame
+// costs no allocation, zero filling or page faults once it has grown. One per caller (not
+// shared between threads).
+struct VoxelWorkspace {
+  struct Acc {
+    float x, y, z, nx, ny, nz;
+    std::uint32_t r, g, b, count;
+  };
+  // Dense grid over the finite points' bounding box: cell -> voxel id + `stamp`; an entry below
+  // `stamp` was written by an earlier call and means "empty", so no clearing between calls.
+  std::vector<std::uint32_t> cells;
+  std::uint32_t stamp = 1;
+  std::vector<Acc> acc;
+  std::vector<std::uint8_t> sensor;
+};
+// The same result as voxel_grid(in, leaf, out), bit for bit: a dense grid when the bounding
+// box has at most kVoxelDenseMaxCells cells (and not many more than points), else the hashed
+// grid of voxel_grid_hash().
+void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out, VoxelWorkspace& ws);
+inline constexpr std::size_t kVoxelDenseMaxCells = std::size_t{1} << 22;
+// The hashed grid alone (open addressing on the 3 x 21-bit voxel key), the fallback for large
+// boxes; tests compare it with the dense path.
+void voxel_grid_hash(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
 // The same through pcl::VoxelGrid (centroid per voxel), for comparison.
 void voxel_grid_pcl(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out);
 
