@@ -13,7 +13,8 @@ seed: 1
 nodes:
   - name: source
     type: tpsc.sequence
-    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15}
+    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15,
+             roi_initial: groundtruth}  # frame 0: read around the pose the filter starts from
   - name: model
     type: tpsc.model
     params: {file: ""}
@@ -39,7 +40,7 @@ nodes:
     type: tpsc.particle_filter
     params:
       adapt_particles: true
-      min_particles: 150
+      min_particles: 60   # K = 60 + 240 * free DoF / 6: 60 when the constraints fix the pose
       max_particles: 300
       init: groundtruth
       likelihood:

@@ -17,7 +17,8 @@ seed: 1
 nodes:
   - name: source
     type: tpsc.sequence
-    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15}
+    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15,
+             roi_initial: groundtruth}  # frame 0: read around the pose the filter starts from
   - name: model
     type: tpsc.model
     params: {file: ""}

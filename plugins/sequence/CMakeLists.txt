@@ -9,6 +9,6 @@ add_library(tpsc_sequence_core STATIC
   src/model_io.cpp)
 target_include_directories(tpsc_sequence_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tpsc_sequence_core PUBLIC tpsc_sdk tpsc_model_core
-  PRIVATE tpsc_pcl yaml-cpp tpsc_warnings)
+  PRIVATE tpsc_pcl yaml-cpp OpenMP::OpenMP_CXX tpsc_warnings)
 
 tpsc_add_plugin(tpsc_sequence SOURCES src/plugin.cpp LIBRARIES tpsc_sequence_core)

@@ -1,6 +1,7 @@
 #include "tpsc/sequence/cloud_io.h"
 
 #include <fcntl.h>
+#include <omp.h>
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
 #include <pcl/io/lzf.h>
@@ -289,20 +290,18 @@ struct Column {
   std::size_t stride = 0;
   std::uint8_t type = 0;
   int size = 0;
+  std::uint32_t offset = 0;  // in a point (binary PCD, whose rows come from Decoded::fetch)
 };
 
 struct Decoded {
   std::vector<Column> columns;
   std::uint32_t width = 0, height = 0;
-  // What the columns hold: the rows from v0 on (all: v0 = 0; a region of a binary PCD: only
-  // its rows).
-  std::uint32_t v0 = 0;
-  std::size_t local(std::size_t u, std::size_t v) const { return (v - v0) * width + u; }
-  // Binary PCD: the rows are read on demand, a few at a time, into one small reused buffer
-  // (`fetch(v, rows)` points the columns at rows [v, v + rows)); reading a whole 5 MB frame at
-  // once costs more in page faults of its buffer than in copying, and a small buffer stays in
-  // the cache for the conversion. Unset: all rows are in memory.
-  std::function<bool(std::uint32_t v, std::uint32_t rows, std::string& why)> fetch;
+  // Binary PCD: the rows are read on demand, a few at a time, each thread into a small buffer
+  // of its own (`fetch(v, rows)` returns rows [v, v + rows); the columns' `offset` locates a
+  // field in a point); reading a whole 5 MB frame at once costs more in page faults of its
+  // buffer than in copying, and a small buffer stays in the cache for the conversion. Unset:
+  // all rows are in memory, at the columns' `base`.
+  std::function<const std::uint8_t*(std::uint32_t v, std::uint32_t rows, std::string& why)> fetch;
   int fd = -1;
   Decoded() = default;
   Decoded(const Decoded&) = delete;
@@ -359,28 +358,24 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
     }
     const std::size_t step = header.point_step;
     for (const auto& fl : header.fields)
-      d.columns.push_back({fl.name, nullptr, step, fl.datatype, type_size(fl.datatype)});
-    std::vector<std::uint32_t> offsets;
-    for (const auto& fl : header.fields) offsets.push_back(fl.offset);
-    d.fetch = [&d, offsets, data_idx, step](std::uint32_t v, std::uint32_t rows,
-                                            std::string& error) {
+      d.columns.push_back({fl.name, nullptr, step, fl.datatype, type_size(fl.datatype), fl.offset});
+    d.fetch = [&d, data_idx, step](std::uint32_t v, std::uint32_t rows,
+                                   std::string& error) -> const std::uint8_t* {
       std::size_t left = std::size_t{rows} * d.width * step;
-      std::uint8_t* buf = body.get(std::max<std::size_t>(left, 1));
+      std::uint8_t* buf = body.get(std::max<std::size_t>(left, 1));  // this thread's
       std::uint8_t* to = buf;
       std::uint64_t at = data_idx + std::uint64_t{v} * d.width * step;
       while (left > 0) {
         const ssize_t got = ::pread(d.fd, to, left, static_cast<off_t>(at));
         if (got <= 0) {
           error = "truncated: short read of the binary data";
-          return false;
+          return nullptr;
         }
         to += got;
         left -= static_cast<std::size_t>(got);
         at += static_cast<std::uint64_t>(got);
       }
-      for (std::size_t c = 0; c < d.columns.size(); ++c) d.columns[c].base = buf + offsets[c];
-      d.v0 = v;
-      return true;
+      return buf;
     };
     return true;
   }
@@ -562,35 +557,66 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   // u = fx x/z + cx and v = fy y/z + cy over the finite points of every `lattice`-th pixel.
   const bool fit = organized && u0 == 0 && v0 == 0 && u1 == d.width - 1 && v1 == d.height - 1;
   const std::size_t lattice = std::max<std::size_t>(1, n / 5000);
-  std::size_t until_sample = 1;
-  double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
-  std::size_t samples = 0;
-  std::size_t k = 0;  // points kept
   const float r2 = roi.radius * roi.radius;
-  // Rows in chunks of ~256 kB when they are read on demand.
+  // Rows in chunks of ~256 kB, converted in parallel, each into its own part of the scratch
+  // (read on demand into its thread's buffer for a binary PCD); the parts are joined in row
+  // order and their sums added in chunk order, so nothing depends on the number of threads.
+  const std::size_t cols = m ? std::size_t{u1} - u0 + 1 : 0;
+  const std::size_t rows_total = m ? std::size_t{v1} - v0 + 1 : 0;
   const std::size_t chunk =
       d.fetch ? std::max<std::size_t>(
                     1, (std::size_t{256} << 10) / (std::size_t{d.width} * d.columns[0].stride))
-              : std::size_t{d.height};
-  for (std::size_t vb = v0; vb <= v1; vb += chunk) {
+              : std::max<std::size_t>(1, rows_total);
+  const std::size_t chunks = (rows_total + chunk - 1) / chunk;
+  struct Part {
+    std::size_t kept = 0, samples = 0;
+    double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
+    std::string error;
+  };
+  std::vector<Part> parts(chunks);
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(static) num_threads(threads) if (chunks > 1 && threads > 1)
+  for (std::ptrdiff_t c = 0; c < static_cast<std::ptrdiff_t>(chunks); ++c) {
+    Part& part = parts[static_cast<std::size_t>(c)];
+    const std::size_t vb = v0 + static_cast<std::size_t>(c) * chunk;
     const std::size_t ve = std::min<std::size_t>(v1, vb + chunk - 1);
-    std::string why;
-    if (d.fetch &&
-        !d.fetch(static_cast<std::uint32_t>(vb), static_cast<std::uint32_t>(ve - vb + 1), why))
-      return fail(why);
+    const std::uint8_t* rows = nullptr;  // rows [vb, ve] of a binary PCD
+    if (d.fetch) {
+      rows = d.fetch(static_cast<std::uint32_t>(vb), static_cast<std::uint32_t>(ve - vb + 1),
+                     part.error);
+      if (!rows) continue;
+    }
+    const std::size_t row0 = rows ? vb : 0;  // the first row the columns hold
+    auto column = [rows](const Column* f) {
+      Column x;
+      if (!f) return x;
+      x.base = rows ? rows + f->offset : f->base;
+      x.stride = f->stride;
+      x.type = f->type;
+      x.size = f->size;
+      return x;
+    };
+    const Column cx = column(fx), cy = column(fy), cz = column(fz), crgb = column(frgb),
+                 cr = column(fr), cg = column(fg), cb = column(fb), cnx = column(fnx),
+                 cny = column(fny), cnz = column(fnz), clabel = column(flabel);
+    // The first pixel of the chunk sampled for the fit: every lattice-th of the image.
+    const std::size_t idx0 = vb * d.width;
+    std::size_t until_sample = (idx0 + lattice - 1) / lattice * lattice - idx0 + 1;
+    const std::size_t first = (vb - v0) * cols;  // this chunk's part of the scratch
+    std::size_t k = first;
     for (std::size_t v = vb; v <= ve; ++v)
       for (std::size_t u = u0; u <= u1; ++u) {
         const bool sample = fit && --until_sample == 0;
         if (sample) until_sample = lattice;
-        const std::size_t i = d.local(u, v);  // where the point is stored
+        const std::size_t i = (v - row0) * d.width + u;  // where the point is stored
         float x, y, z;
         if (xyz_f32) {
-          x = read_f32(*fx, i);
-          y = read_f32(*fy, i);
-          z = read_f32(*fz, i);
+          x = read_f32(cx, i);
+          y = read_f32(cy, i);
+          z = read_f32(cz, i);
           if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
         } else {
-          const double dx = read_any(*fx, i), dy = read_any(*fy, i), dz = read_any(*fz, i);
+          const double dx = read_any(cx, i), dy = read_any(cy, i), dz = read_any(cz, i);
           if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
           x = static_cast<float>(dx);
           y = static_cast<float>(dy);
@@ -598,15 +624,15 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         }
         if (sample && z > 0) {
           const double a = x / z, b = y / z;
-          su += static_cast<double>(u);
-          sa += a;
-          saa += a * a;
-          sau += a * static_cast<double>(u);
-          sv += static_cast<double>(v);
-          sb += b;
-          sbb += b * b;
-          sbv += b * static_cast<double>(v);
-          ++samples;
+          part.su += static_cast<double>(u);
+          part.sa += a;
+          part.saa += a * a;
+          part.sau += a * static_cast<double>(u);
+          part.sv += static_cast<double>(v);
+          part.sb += b;
+          part.sbb += b * b;
+          part.sbv += b * static_cast<double>(v);
+          ++part.samples;
         }
         if (roi.enabled) {
           const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
@@ -616,27 +642,27 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         xyz[3 * k + 1] = y;
         xyz[3 * k + 2] = z;
         if (frgb) {
-          std::uint32_t c;
-          std::memcpy(&c, at(*frgb, i), 4);
-          rgb[3 * k] = static_cast<std::uint8_t>((c >> 16) & 0xff);
-          rgb[3 * k + 1] = static_cast<std::uint8_t>((c >> 8) & 0xff);
-          rgb[3 * k + 2] = static_cast<std::uint8_t>(c & 0xff);
+          std::uint32_t word;
+          std::memcpy(&word, at(crgb, i), 4);
+          rgb[3 * k] = static_cast<std::uint8_t>((word >> 16) & 0xff);
+          rgb[3 * k + 1] = static_cast<std::uint8_t>((word >> 8) & 0xff);
+          rgb[3 * k + 2] = static_cast<std::uint8_t>(word & 0xff);
         } else if (separate_rgb) {
-          auto chan = [&](const Column* f) {
-            double c = read_any(*f, i);
-            if (f->type == pcl::PCLPointField::FLOAT32 || f->type == pcl::PCLPointField::FLOAT64)
-              c = c <= 1.0 ? c * 255.0 : c;
-            if (!std::isfinite(c)) c = 0;
-            return static_cast<std::uint8_t>(std::clamp(std::lround(c), 0L, 255L));
+          auto chan = [&](const Column& f) {
+            double value = read_any(f, i);
+            if (f.type == pcl::PCLPointField::FLOAT32 || f.type == pcl::PCLPointField::FLOAT64)
+              value = value <= 1.0 ? value * 255.0 : value;
+            if (!std::isfinite(value)) value = 0;
+            return static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
           };
-          rgb[3 * k] = chan(fr);
-          rgb[3 * k + 1] = chan(fg);
-          rgb[3 * k + 2] = chan(fb);
+          rgb[3 * k] = chan(cr);
+          rgb[3 * k + 1] = chan(cg);
+          rgb[3 * k + 2] = chan(cb);
         }
         if (normals) {
-          float nx = static_cast<float>(read_any(*fnx, i));
-          float ny = static_cast<float>(read_any(*fny, i));
-          float nz = static_cast<float>(read_any(*fnz, i));
+          float nx = static_cast<float>(read_any(cnx, i));
+          float ny = static_cast<float>(read_any(cny, i));
+          float nz = static_cast<float>(read_any(cnz, i));
           const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
           if (std::isfinite(len) && len > 1e-6f) {
             nx /= len;
@@ -650,16 +676,41 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
           nrm[3 * k + 2] = nz;
         }
         if (organized) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
-        if (flabel) label[k] = static_cast<std::uint32_t>(read_any(*flabel, i));
+        if (flabel) label[k] = static_cast<std::uint32_t>(read_any(clabel, i));
         ++k;
       }
+    part.kept = k - first;
+  }
+  std::size_t k = 0, samples = 0;
+  double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
+  for (const Part& p : parts) {
+    if (!p.error.empty()) return fail(p.error);
+    k += p.kept;
+    samples += p.samples;
+    su += p.su;
+    sa += p.sa;
+    saa += p.saa;
+    sau += p.sau;
+    sv += p.sv;
+    sb += p.sb;
+    sbb += p.sbb;
+    sbv += p.sbv;
   }
   if (k == 0) return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
-  pc.xyz.assign(xyz, xyz + 3 * k);
-  if (colors) pc.rgb.assign(rgb, rgb + 3 * k);
-  if (normals) pc.normal.assign(nrm, nrm + 3 * k);
-  if (organized) out.pixel.assign(pixel, pixel + k);
-  if (flabel) out.label.assign(label, label + k);
+  // Joined in row order (reserve + append: no zero fill of what is then overwritten).
+  auto join = [&](auto& to, const auto* from, std::size_t per_point) {
+    to.clear();
+    to.reserve(per_point * k);
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const auto* part = from + per_point * (c * chunk * cols);
+      to.insert(to.end(), part, part + per_point * parts[c].kept);
+    }
+  };
+  join(pc.xyz, xyz, 3);
+  if (colors) join(pc.rgb, rgb, 3);
+  if (normals) join(pc.normal, nrm, 3);
+  if (organized) join(out.pixel, pixel, 1);
+  if (flabel) join(out.label, label, 1);
   pc.viewpoints = {{0.0f, 0.0f, 0.0f}};
   if (samples >= 10) {
     const double dm = static_cast<double>(samples);

@@ -72,6 +72,8 @@ class SequenceSource : public sdk::Node {
                 "the previous estimate (organized binary PCD: only the rows its projection "
                 "covers); the whole frame while there is no estimate or the track is lost")
             .range(0.0, 100.0),
+        P::integer("threads", 1, "threads reading and converting a frame (0: OpenMP's default)")
+            .range(0, 256),
         P::string("roi_initial", "whole",
                   "roi_radius before the first estimate (frame 0): whole = read the whole frame, "
                   "groundtruth = only the points within roi_radius of this frame's ground-truth "
@@ -104,6 +106,7 @@ class SequenceSource : public sdk::Node {
     o.start = static_cast<int>(p.get_int("start"));
     o.max_frames = static_cast<int>(p.get_int("max_frames"));
     o.stride = static_cast<int>(p.get_int("stride"));
+    o.threads = static_cast<int>(p.get_int("threads"));
     std::string err;
     const std::string cams = resolve(p.get_string("cameras"), c);
     if (!cams.empty()) {

@@ -522,6 +522,7 @@ bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error,
   LoadOptions lo;
   lo.require_color = opt_.require_color;
   lo.keep_labels = false;
+  lo.threads = opt_.threads;
   for (std::size_t c = 0; c < e.files.size(); ++c) {
     LoadedCloud loaded;
     const bool roi = hints && c < hints->roi.size() && hints->roi[c].enabled;

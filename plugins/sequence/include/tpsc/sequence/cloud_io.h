@@ -50,6 +50,7 @@ struct LoadOptions {
   bool keep_normals = true;    // read normal_x/y/z when present
   bool keep_labels = true;     // read `label` when present
   Roi roi;                     // off by default
+  int threads = 1;             // conversion threads (0: OpenMP's default)
 };
 
 // Loads a .pcd or .ply file. Returns false and sets `error` to "<file>: <reason>" on failure

@@ -48,6 +48,7 @@ struct SequenceOptions {
   std::string pattern;      // optional: only file names containing this substring
   std::string timestamps;   // "auto" (list file, then names, then rate_hz), "names", "rate", "list"
   double rate_hz = 30.0;    // used when no stamps come from a list file or the names
+  int threads = 1;          // threads converting a frame (0: OpenMP's default)
   std::string groundtruth;  // TUM (.txt/.tum) or Choi & Christensen .motion; empty: none
   std::string groundtruth_format = "auto";  // auto | tum | motion
   std::string groundtruth_frame = "auto";   // auto (tum: world, motion: camera) | world | camera
