@@ -62,6 +62,7 @@ connections:
   - {from: filter.estimate, to: detector.estimate, delay: 1}
   - {from: detector.primitives, to: solver.primitives}
   - {from: model.model, to: solver.model}
+  - {from: model.model, to: detector.model}
   - {from: filter.estimate, to: solver.estimate, delay: 1}
   - {from: normals.cloud, to: filter.cloud}
   - {from: solver.constraints, to: filter.constraints}
