@@ -4,7 +4,7 @@
 # The CUDA kernel and plugin tests, then the full-TPSC GPU pipeline (pipelines/tpsc_cuda.yaml,
 # render included) under prefetch 2/0 and OpenMP's passive/active waiting and a few team sizes
 # (the render's OpenMP team and the frame loop share the host's cores), and the CPU pipeline
-# (pipelines/tpsc.yaml) on the same host for reference. Logs under $OUT.
+# (pipelines/tpsc.yaml) on the same host for reference. Logs under $OUT. TESTS=0: no tests.
 set -u
 OUT=${OUT:-$PWD/device_out}; mkdir -p "$OUT"
 ROOT=$(cd "$(dirname "$0")/.." && pwd); D="$ROOT/.devcarry"
@@ -14,11 +14,13 @@ S="$OUT/summary.txt"; T="$D/bin/tpsc"
 log() { echo "== $*" | tee -a "$S"; }
 log "$(date -u)"; nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee -a "$S"
 nproc | sed 's/^/cores: /' | tee -a "$S"
+if [ "${TESTS:-1}" = 1 ]; then
 log "CUDA tests"
 timeout 150 "$D/bin/tpsc_cuda_tests" --gtest_color=no > "$OUT/tests.log" 2>&1; echo "rc=$?" | tee -a "$S"
 grep -E "^\[ *(OK|FAILED|PASSED|SKIPPED) |parity|predict|field cells|max" "$OUT/tests.log" | tee -a "$S"
 timeout 60 "$D/bin/tpsc_cuda_plugin_tests" --gtest_color=no > "$OUT/plugin_tests.log" 2>&1; echo "plugin tests rc=$?" | tee -a "$S"
 grep -E "^\[ *(OK|PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
+fi
 run() {  # label, pipeline, extra args...
   local label=$1 p=$2; shift 2
   timeout 60 "$T" run "$ROOT/pipelines/$p" --out "/tmp/run_$label" --set evaluation.plots=false "$@" > "$OUT/run_$label.log" 2>&1

@@ -10,7 +10,7 @@ JOBS=${JOBS:-1}
 cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON \
       -DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_CUDA_COMPILER_LAUNCHER=ccache >/dev/null
 targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
-[ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation"
+[ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model"
 cmake --build "$B" -j"$JOBS" --target $targets
 grep -q '^/.devcarry/' "$ROOT/.git/info/exclude" 2>/dev/null || echo '/.devcarry/' >> "$ROOT/.git/info/exclude"
 D="$ROOT/.devcarry"
@@ -19,9 +19,16 @@ cp "$B"/tests/cuda/tpsc_cuda_tests "$B"/tests/cuda/tpsc_cuda_plugin_tests "$B"/t
 [ -x "$B/apps/tpsc/tpsc" ] && [ "${WITH_PIPELINE:-1}" = 1 ] && cp "$B/apps/tpsc/tpsc" "$D/bin/"
 for p in tpsc_cuda tpsc_filter tpsc_likelihood; do cp "$B/plugins/$p.so" "$D/plugins/"; done
 if [ "${WITH_PIPELINE:-1}" = 1 ]; then
-  for p in tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation; do
+  for p in tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation \
+           tpsc_sequence tpsc_pcl_tracker tpsc_model; do
     [ -f "$B/plugins/$p.so" ] && cp "$B/plugins/$p.so" "$D/plugins/"
   done
+fi
+# Two labelled real scenes, for `tpsc make-sequence` + `tpsc compare` there (../shared does not
+# travel with the working tree).
+REAL="$ROOT/../shared/data/real/mosd"
+if [ "${WITH_PIPELINE:-1}" = 1 ] && [ -f "$REAL/test0.pcd" ]; then
+  mkdir -p "$D/data" && cp "$REAL/test0.pcd" "$REAL/test31.pcd" "$D/data/"
 fi
 strip --strip-unneeded "$D"/bin/* "$D"/plugins/*.so 2>/dev/null || true
 # Shared libraries: everything ldd resolves except glibc's own and the CUDA driver.
