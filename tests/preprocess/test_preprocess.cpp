@@ -290,6 +290,34 @@ TEST(Normals, IsolatedPointsWithoutNeighboursAreDropped) {
   EXPECT_EQ(c.size(), n - 1);
 }
 
+TEST(Normals, GridNormalsAreTheSameBitsForAnyThreadCountAndBothNeighbourModes) {
+  tpsc::pre::testing::BoxScene sc;
+  sc.width = 256;
+  sc.height = 212;
+  sc.noise = 0.002;
+  const sdk::RgbdFrame f = tpsc::pre::testing::render(sc);
+  sdk::PointCloud fused, crop, vox;
+  pre::fuse(f, fused);
+  const float c[3] = {0.f, 0.f, 0.035f};
+  pre::crop_sphere(fused, c, 0.2f, crop);
+  pre::voxel_grid(crop, 0.004f, vox);
+  for (int k : {0, 8}) {
+    sdk::PointCloud ref;
+    for (int threads : {1, 2, 3}) {
+      sdk::PointCloud out = vox;
+      pre::NormalOptions o;
+      o.k = k;
+      o.threads = threads;
+      pre::normals_grid(out, o);
+      ASSERT_GT(out.size(), 1000u);
+      if (threads == 1)
+        ref = out;
+      else
+        expect_same_cloud(out, ref, "k " + std::to_string(k) + ", " + std::to_string(threads));
+    }
+  }
+}
+
 TEST(Mls, SmoothsAPlaneAndOrientsItsNormals) {
   sdk::PointCloud c = two_sided_plane(), out;
   pre::mls(c, 0.02f, 2, out);

@@ -1,5 +1,6 @@
 #include "tpsc/preprocess/preprocess.h"
 
+#include <emmintrin.h>
 #include <omp.h>
 
 #include <Eigen/Core>
@@ -499,111 +500,168 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   std::vector<float> nrm(3 * n);
   std::vector<std::uint8_t> ok(n, 0);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
-  const long long nn = static_cast<long long>(n);
+  // Work per occupied cell: all its points have the same 3x3x3 candidate cells, so their
+  // candidates are gathered once per cell into one contiguous list (in the order a per-point
+  // scan would visit them: z, y, then x rows), which each point of the cell then scans.
+  std::vector<std::uint32_t> occupied;
+  occupied.reserve(n);
+  for (std::size_t c = 0; c < ncells; ++c)
+    if (start[c + 1] > start[c]) occupied.push_back(static_cast<std::uint32_t>(c));
+  const long long nocc = static_cast<long long>(occupied.size());
   // Raw pointers: inside the parallel region the vectors would be reached through the shared
   // closure and their data pointers reloaded for every neighbour.
   const float* __restrict px_s = sx.data();
   const float* __restrict py_s = sy.data();
   const float* __restrict pz_s = sz.data();
   const std::uint32_t* __restrict st = start.data();
+  const std::uint32_t* __restrict ord = order.data();
+  const std::uint32_t* __restrict occ = occupied.data();
   const int kk = opt.k;
 #pragma omp parallel num_threads(threads)
   {
     std::vector<std::pair<float, std::uint32_t>> cand;
     cand.reserve(256);
-    // Offsets of the neighbours within the radius, gathered without a branch per candidate (the
-    // radius test passes for about a third of them, unpredictably), then summed in order: the
-    // same additions as summing them in the scan, one misprediction-free pass fewer.
-    std::vector<float> nb(3 * 256);
-#pragma omp for schedule(dynamic, 256)
-    for (long long i = 0; i < nn; ++i) {
-      const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
-      const int cx = cell_axis(px, 0), cy = cell_axis(py, 1), cz = cell_axis(pz, 2);
+    // The cell's candidates (coordinates, sorted index) and, per point, the offsets of those
+    // within the radius, gathered without a branch per candidate (the radius test passes for
+    // about a third of them, unpredictably), then summed in order: the same additions as
+    // summing them in the scan.
+    std::vector<float> lx(256), ly(256), lz(256), nb(3 * 256);
+    std::vector<std::uint32_t> lk(256);
+#pragma omp for schedule(dynamic, 16)
+    for (long long oc = 0; oc < nocc; ++oc) {
+      const std::size_t c = occ[oc];
+      const int cx = static_cast<int>(c % static_cast<std::size_t>(dim[0]));
+      const int cy = static_cast<int>((c / static_cast<std::size_t>(dim[0])) %
+                                      static_cast<std::size_t>(dim[1]));
+      const int cz = static_cast<int>(
+          c / (static_cast<std::size_t>(dim[0]) * static_cast<std::size_t>(dim[1])));
       const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, dim[0] - 1);
-      // Accumulate relative to p for precision.
-      double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
-      // Products in the offsets' own type (float from the scan, double for the k nearest).
-      auto accumulate = [&](auto dx, auto dy, auto dz) {
-        sum[0] += dx;
-        sum[1] += dy;
-        sum[2] += dz;
-        sq[0] += dx * dx;
-        sq[1] += dx * dy;
-        sq[2] += dx * dz;
-        sq[3] += dy * dy;
-        sq[4] += dy * dz;
-        sq[5] += dz * dz;
-      };
-      int count = 0;
-      cand.clear();
+      std::size_t len = 0;
       for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dim[2] - 1); ++z)
         for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dim[1] - 1); ++y) {
           const std::size_t row = (static_cast<std::size_t>(z) * dim[1] + y) * dim[0];
           const std::uint32_t b = st[row + x0], e = st[row + x1 + 1];
-          if (kk > 0) {
-            for (std::uint32_t k = b; k < e; ++k) {
-              const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
-              if (dx * dx + dy * dy + dz * dz <= r2)
-                cand.emplace_back(dx * dx + dy * dy + dz * dz, k);
-            }
-            continue;
+          if (lx.size() < len + (e - b)) {
+            const std::size_t cap = 2 * (len + (e - b));
+            lx.resize(cap);
+            ly.resize(cap);
+            lz.resize(cap);
+            lk.resize(cap);
           }
-          if (nb.size() < 3 * (static_cast<std::size_t>(count) + (e - b)))
-            nb.resize(2 * 3 * (static_cast<std::size_t>(count) + (e - b)));
-          float* __restrict q = nb.data() + 3 * count;
+          for (std::uint32_t k = b; k < e; ++k, ++len) {
+            lx[len] = px_s[k];
+            ly[len] = py_s[k];
+            lz[len] = pz_s[k];
+            lk[len] = k;
+          }
+        }
+      // Padding to a multiple of 4 for the SIMD scan: +inf is never within the radius.
+      const std::size_t padded = (len + 3) & ~std::size_t{3};
+      if (lx.size() < padded) {
+        lx.resize(padded);
+        ly.resize(padded);
+        lz.resize(padded);
+        lk.resize(padded);
+      }
+      for (std::size_t j = len; j < padded; ++j) {
+        lx[j] = ly[j] = lz[j] = std::numeric_limits<float>::infinity();
+        lk[j] = 0;
+      }
+      if (nb.size() < 3 * padded) nb.resize(3 * padded);
+      const float* __restrict qx = lx.data();
+      const float* __restrict qy = ly.data();
+      const float* __restrict qz = lz.data();
+      for (std::uint32_t kc = st[c]; kc < st[c + 1]; ++kc) {
+        const std::size_t i = ord[kc];
+        const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
+        // Accumulate relative to p for precision.
+        double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
+        // Products in the offsets' own type (float from the scan, double for the k nearest).
+        auto accumulate = [&](auto dx, auto dy, auto dz) {
+          sum[0] += dx;
+          sum[1] += dy;
+          sum[2] += dz;
+          sq[0] += dx * dx;
+          sq[1] += dx * dy;
+          sq[2] += dx * dz;
+          sq[3] += dy * dy;
+          sq[4] += dy * dz;
+          sq[5] += dz * dz;
+        };
+        int count = 0;
+        if (kk > 0) {
+          cand.clear();
+          for (std::size_t j = 0; j < len; ++j) {
+            const float dx = qx[j] - px, dy = qy[j] - py, dz = qz[j] - pz;
+            if (dx * dx + dy * dy + dz * dz <= r2)
+              cand.emplace_back(dx * dx + dy * dy + dz * dz, lk[j]);
+          }
+          if (static_cast<int>(cand.size()) > kk) {
+            std::nth_element(cand.begin(), cand.begin() + kk, cand.end());
+            cand.resize(static_cast<std::size_t>(kk));
+          }
+          for (const auto& cd : cand) {
+            accumulate(static_cast<double>(px_s[cd.second] - px),
+                       static_cast<double>(py_s[cd.second] - py),
+                       static_cast<double>(pz_s[cd.second] - pz));
+            ++count;
+          }
+        } else {
+          float* __restrict q = nb.data();
           int m = 0;
-          for (std::uint32_t k = b; k < e; ++k) {
-            const float dx = px_s[k] - px, dy = py_s[k] - py, dz = pz_s[k] - pz;
-            const float d2 = dx * dx + dy * dy + dz * dz;
-            q[3 * m] = dx;
-            q[3 * m + 1] = dy;
-            q[3 * m + 2] = dz;
-            m += d2 <= r2;
+          // Four candidates at a time (SSE2: the same IEEE float operations as the scalar
+          // (dx*dx + dy*dy) + dz*dz), the list padded with +inf (never within the radius).
+          const __m128 vpx = _mm_set1_ps(px), vpy = _mm_set1_ps(py), vpz = _mm_set1_ps(pz);
+          const __m128 vr2 = _mm_set1_ps(r2);
+          for (std::size_t j = 0; j < len; j += 4) {
+            const __m128 dx = _mm_sub_ps(_mm_loadu_ps(qx + j), vpx);
+            const __m128 dy = _mm_sub_ps(_mm_loadu_ps(qy + j), vpy);
+            const __m128 dz = _mm_sub_ps(_mm_loadu_ps(qz + j), vpz);
+            const __m128 d2 =
+                _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+            const int in = _mm_movemask_ps(_mm_cmple_ps(d2, vr2));
+            alignas(16) float ax[4], ay[4], az[4];
+            _mm_store_ps(ax, dx);
+            _mm_store_ps(ay, dy);
+            _mm_store_ps(az, dz);
+            for (int l = 0; l < 4; ++l) {
+              q[3 * m] = ax[l];
+              q[3 * m + 1] = ay[l];
+              q[3 * m + 2] = az[l];
+              m += (in >> l) & 1;
+            }
           }
-          count += m;
+          for (int j = 0; j < m; ++j)  // float offsets, as in the scan
+            accumulate(q[3 * j], q[3 * j + 1], q[3 * j + 2]);
+          count = m;
         }
-      if (kk <= 0) {
-        const float* q = nb.data();
-        for (int j = 0; j < count; ++j)  // float offsets, as in the scan
-          accumulate(q[3 * j], q[3 * j + 1], q[3 * j + 2]);
-      }
-      if (opt.k > 0) {
-        if (static_cast<int>(cand.size()) > opt.k) {
-          std::nth_element(cand.begin(), cand.begin() + opt.k, cand.end());
-          cand.resize(static_cast<std::size_t>(opt.k));
+        if (count < std::max(3, opt.min_neighbours)) continue;
+        const double w = 1.0 / count;
+        const double m0 = sum[0] * w, m1 = sum[1] * w, m2 = sum[2] * w;
+        Eigen::Matrix3d C;
+        C(0, 0) = sq[0] * w - m0 * m0;
+        C(0, 1) = C(1, 0) = sq[1] * w - m0 * m1;
+        C(0, 2) = C(2, 0) = sq[2] * w - m0 * m2;
+        C(1, 1) = sq[3] * w - m1 * m1;
+        C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
+        C(2, 2) = sq[5] * w - m2 * m2;
+        Eigen::Vector3d v;
+        if (!smallest_eigenvector(C, v)) {
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+          es.computeDirect(C);
+          v = es.eigenvectors().col(0);
         }
-        for (const auto& c : cand) {
-          accumulate(static_cast<double>(sx[c.second] - px), static_cast<double>(sy[c.second] - py),
-                     static_cast<double>(sz[c.second] - pz));
-          ++count;
-        }
+        const double l = v.norm();
+        if (!(l > 0) || !std::isfinite(l)) continue;
+        v /= l;
+        float vp[3];
+        viewpoint_of(cloud, i, vp);
+        if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
+        nrm[3 * i] = static_cast<float>(v.x());
+        nrm[3 * i + 1] = static_cast<float>(v.y());
+        nrm[3 * i + 2] = static_cast<float>(v.z());
+        ok[i] = 1;
       }
-      if (count < std::max(3, opt.min_neighbours)) continue;
-      const double w = 1.0 / count;
-      const double m0 = sum[0] * w, m1 = sum[1] * w, m2 = sum[2] * w;
-      Eigen::Matrix3d C;
-      C(0, 0) = sq[0] * w - m0 * m0;
-      C(0, 1) = C(1, 0) = sq[1] * w - m0 * m1;
-      C(0, 2) = C(2, 0) = sq[2] * w - m0 * m2;
-      C(1, 1) = sq[3] * w - m1 * m1;
-      C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
-      C(2, 2) = sq[5] * w - m2 * m2;
-      Eigen::Vector3d v;
-      if (!smallest_eigenvector(C, v)) {
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-        es.computeDirect(C);
-        v = es.eigenvectors().col(0);
-      }
-      const double l = v.norm();
-      if (!(l > 0) || !std::isfinite(l)) continue;
-      v /= l;
-      float vp[3];
-      viewpoint_of(cloud, static_cast<std::size_t>(i), vp);
-      if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
-      nrm[3 * i] = static_cast<float>(v.x());
-      nrm[3 * i + 1] = static_cast<float>(v.y());
-      nrm[3 * i + 2] = static_cast<float>(v.z());
-      ok[i] = 1;
     }
   }
   cloud.normal.swap(nrm);
