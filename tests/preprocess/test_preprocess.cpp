@@ -32,6 +32,52 @@ void push(sdk::PointCloud& c, float x, float y, float z, std::uint8_t s = 0) {
   c.sensor.push_back(s);
 }
 
+// Bit-for-bit equality of two clouds (NaN normals included), every channel.
+void expect_same_cloud(const sdk::PointCloud& a, const sdk::PointCloud& b,
+                       const std::string& what) {
+  auto bytes = [](const std::vector<float>& v) {
+    return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+  };
+  EXPECT_EQ(a.size(), b.size()) << what;
+  EXPECT_TRUE(bytes(a.xyz) == bytes(b.xyz)) << what;
+  EXPECT_TRUE(bytes(a.normal) == bytes(b.normal)) << what;
+  EXPECT_EQ(a.rgb, b.rgb) << what;
+  EXPECT_EQ(a.sensor, b.sensor) << what;
+  EXPECT_EQ(a.viewpoints, b.viewpoints) << what;
+  EXPECT_EQ(a.frame_id, b.frame_id) << what;
+  EXPECT_EQ(a.stamp, b.stamp) << what;
+}
+
+// A random cloud in a box of `extent` at `origin`: clusters (several points per voxel), NaN/inf
+// points, normals with some NaN, colours and sensors where asked.
+sdk::PointCloud random_cloud(std::mt19937& rng, std::size_t n, float extent, float origin,
+                             bool normals, bool colors, bool sensors) {
+  std::uniform_real_distribution<float> u(0.0f, extent), nd(-1.0f, 1.0f), jitter(-0.003f, 0.003f);
+  std::uniform_int_distribution<int> byte(0, 255), pick(0, 99);
+  sdk::PointCloud c;
+  c.stamp = 1.5;
+  c.viewpoints = {{0.f, 0.f, 1.f}, {1.f, 0.f, 1.f}};
+  float last[3] = {origin, origin, origin};
+  for (std::size_t i = 0; i < n; ++i) {
+    float p[3];
+    const int r = pick(rng);
+    for (int k = 0; k < 3; ++k)
+      p[k] = r < 60 ? last[k] + jitter(rng) : origin + u(rng);  // 60 %: near the previous one
+    if (r == 99) p[1] = kNaN;
+    if (r == 98) p[2] = std::numeric_limits<float>::infinity();
+    for (int k = 0; k < 3; ++k) {
+      c.xyz.push_back(p[k]);
+      if (std::isfinite(p[k])) last[k] = p[k];
+    }
+    if (normals)
+      for (int k = 0; k < 3; ++k) c.normal.push_back(r == 97 ? kNaN : nd(rng));
+    if (colors)
+      for (int k = 0; k < 3; ++k) c.rgb.push_back(static_cast<std::uint8_t>(byte(rng)));
+    if (sensors) c.sensor.push_back(static_cast<std::uint8_t>(r % 2));
+  }
+  return c;
+}
+
 TEST(Fuse, PutsAPointSeenByTwoCamerasAtTheSameWorldPosition) {
   const Eigen::Vector3d W(0.1, -0.2, 0.05);
   const Eigen::Vector3d e0(1.0, 0.2, 0.8), e1(-0.7, 0.9, 1.1);
@@ -103,6 +149,31 @@ TEST(Crop, KeepsPointsWithinTheRadiusAndDropsTheRestAndNonFinite) {
   EXPECT_EQ(out.size(), 4u);
 }
 
+TEST(Crop, ReusedOutputAndIndexBufferGiveTheSameCloudAsAFreshOne) {
+  std::mt19937 rng(8);
+  sdk::PointCloud reused;
+  std::vector<std::uint32_t> keep;
+  // Alternating channels and sizes: a reused buffer must not keep stale normals, colours or
+  // sensors, nor stale points past the new size.
+  for (int round = 0; round < 6; ++round) {
+    const sdk::PointCloud c = random_cloud(rng, round % 2 ? 3000 : 12000, 0.5f, -0.25f,
+                                           round % 3 == 0, round % 2 == 0, round != 4);
+    const float center[3] = {0.f, 0.f, 0.f};
+    for (const float* ctr : {center, static_cast<const float*>(nullptr)}) {
+      sdk::PointCloud fresh;
+      pre::crop_sphere(c, ctr, 0.2f, fresh);
+      pre::crop_sphere(c, ctr, 0.2f, reused, keep);
+      expect_same_cloud(reused, fresh, "round " + std::to_string(round));
+      EXPECT_GT(fresh.size(), 0u);
+      EXPECT_LT(fresh.size(), c.size());
+      // In place (as normals_grid drops the non-finite points): the same again.
+      sdk::PointCloud inplace = c;
+      pre::crop_sphere(inplace, ctr, 0.2f, inplace, keep);
+      expect_same_cloud(inplace, fresh, "in place, round " + std::to_string(round));
+    }
+  }
+}
+
 TEST(VoxelGrid, AveragesEachVoxelAndKeepsColoursNormalsAndSensor) {
   sdk::PointCloud c;
   push(c, 0.001f, 0.001f, 0.001f, 2);
@@ -134,52 +205,6 @@ TEST(VoxelGrid, OwnHashAndPclGiveOnePointPerOccupiedVoxel) {
   EXPECT_LE(a.size(), 1000u);
   // PCL's grid is anchored at its own origin: counts agree to within a few percent.
   EXPECT_NEAR(double(b.size()), double(a.size()), 0.05 * a.size());
-}
-
-// Bit-for-bit equality of two clouds (NaN normals included), every channel.
-void expect_same_cloud(const sdk::PointCloud& a, const sdk::PointCloud& b,
-                       const std::string& what) {
-  auto bytes = [](const std::vector<float>& v) {
-    return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
-  };
-  EXPECT_EQ(a.size(), b.size()) << what;
-  EXPECT_TRUE(bytes(a.xyz) == bytes(b.xyz)) << what;
-  EXPECT_TRUE(bytes(a.normal) == bytes(b.normal)) << what;
-  EXPECT_EQ(a.rgb, b.rgb) << what;
-  EXPECT_EQ(a.sensor, b.sensor) << what;
-  EXPECT_EQ(a.viewpoints, b.viewpoints) << what;
-  EXPECT_EQ(a.frame_id, b.frame_id) << what;
-  EXPECT_EQ(a.stamp, b.stamp) << what;
-}
-
-// A random cloud in a box of `extent` at `origin`: clusters (several points per voxel), NaN/inf
-// points, normals with some NaN, colours and sensors where asked.
-sdk::PointCloud random_cloud(std::mt19937& rng, std::size_t n, float extent, float origin,
-                             bool normals, bool colors, bool sensors) {
-  std::uniform_real_distribution<float> u(0.0f, extent), nd(-1.0f, 1.0f), jitter(-0.003f, 0.003f);
-  std::uniform_int_distribution<int> byte(0, 255), pick(0, 99);
-  sdk::PointCloud c;
-  c.stamp = 1.5;
-  c.viewpoints = {{0.f, 0.f, 1.f}, {1.f, 0.f, 1.f}};
-  float last[3] = {origin, origin, origin};
-  for (std::size_t i = 0; i < n; ++i) {
-    float p[3];
-    const int r = pick(rng);
-    for (int k = 0; k < 3; ++k)
-      p[k] = r < 60 ? last[k] + jitter(rng) : origin + u(rng);  // 60 %: near the previous one
-    if (r == 99) p[1] = kNaN;
-    if (r == 98) p[2] = std::numeric_limits<float>::infinity();
-    for (int k = 0; k < 3; ++k) {
-      c.xyz.push_back(p[k]);
-      if (std::isfinite(p[k])) last[k] = p[k];
-    }
-    if (normals)
-      for (int k = 0; k < 3; ++k) c.normal.push_back(r == 97 ? kNaN : nd(rng));
-    if (colors)
-      for (int k = 0; k < 3; ++k) c.rgb.push_back(static_cast<std::uint8_t>(byte(rng)));
-    if (sensors) c.sensor.push_back(static_cast<std::uint8_t>(r % 2));
-  }
-  return c;
 }
 
 TEST(VoxelGrid, DenseGridGivesTheHashedGridsCloudBitForBit) {

@@ -38,25 +38,33 @@ class Counting : public tpsc::sdk::Node {
   std::uint64_t frames_ = 0, in_ = 0, out_ = 0;
 };
 
+// Output clouds of earlier frames that nobody holds any more, reused (their vectors keep their
+// capacity): no allocation, zero filling and page faults per frame. A small pool, since with
+// the host's prefetch a node may run a few frames ahead of its consumers, in another thread
+// (the fence orders our writes after their last reads).
+class CloudPool {
+ public:
+  std::shared_ptr<PointCloud> take() {
+    for (auto& b : pool_)
+      if (b.use_count() == 1) {
+        std::atomic_thread_fence(std::memory_order_acquire);
+        return b;
+      }
+    auto buf = std::make_shared<PointCloud>();
+    if (pool_.size() < 6) pool_.push_back(buf);
+    return buf;
+  }
+
+ private:
+  std::vector<std::shared_ptr<PointCloud>> pool_;
+};
+
 class Fuse final : public Counting {
  public:
   bool process(FrameIO& io) override {
     auto frame = io.input<tpsc::sdk::RgbdFrame>("frame");
-    // Reuse an earlier frame's cloud that nobody holds any more (the usual case: crop copies
-    // what it keeps): no 6 MB allocation and page faults per frame. A small pool, since with
-    // the host's prefetch this node may run a few frames ahead of its consumers, in another
-    // thread (the fence orders our writes after their last reads).
-    std::shared_ptr<PointCloud> buf;
-    for (auto& b : pool_)
-      if (b.use_count() == 1) {
-        std::atomic_thread_fence(std::memory_order_acquire);
-        buf = b;
-        break;
-      }
-    if (!buf) {
-      buf = std::make_shared<PointCloud>();
-      if (pool_.size() < 6) pool_.push_back(buf);
-    }
+    // The usual case: crop copies what it keeps, so last frame's 6 MB cloud is free again.
+    std::shared_ptr<PointCloud> buf = pool_.take();
     PointCloud& out = *buf;
     if (frame) {
       tpsc::pre::fuse(*frame, out);
@@ -83,7 +91,7 @@ class Fuse final : public Counting {
   }
 
  private:
-  std::vector<std::shared_ptr<PointCloud>> pool_;
+  CloudPool pool_;
 };
 
 class Crop final : public Counting {
@@ -103,7 +111,8 @@ class Crop final : public Counting {
     // The ground truth stands in for the estimate only until the first estimate arrives (frame 0
     // of a delayed feedback edge); after that a lost track never falls back to it.
     if (est) seen_estimate_ = true;
-    PointCloud out;
+    std::shared_ptr<PointCloud> buf = pool_.take();
+    PointCloud& out = *buf;
     if (in) {
       const float* c = nullptr;
       float p[3];
@@ -118,10 +127,12 @@ class Crop final : public Counting {
       } else if (has_center_) {
         c = center_;
       }
-      tpsc::pre::crop_sphere(*in, c, radius_, out);
+      tpsc::pre::crop_sphere(*in, c, radius_, out, keep_);
       count(in->size(), out.size());
+    } else {
+      out = PointCloud{};
     }
-    io.output<PointCloud>("cloud", std::move(out));
+    io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(std::move(buf)));
     return true;
   }
   static ComponentInfo info() {
@@ -158,6 +169,8 @@ class Crop final : public Counting {
   float center_[3] = {0, 0, 0};
   bool has_center_ = false;
   bool seen_estimate_ = false;  // an estimate input was present on some earlier or this frame
+  CloudPool pool_;
+  std::vector<std::uint32_t> keep_;  // crop_sphere's index buffer, reused
 };
 
 class Voxel final : public Counting {

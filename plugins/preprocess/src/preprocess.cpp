@@ -24,28 +24,60 @@ void copy_meta(const sdk::PointCloud& in, sdk::PointCloud& out) {
   out.viewpoints = in.viewpoints;
 }
 
-// Gathers the selected points (indices) of `in` into `out`, all channels.
-void gather(const sdk::PointCloud& in, const std::vector<std::uint32_t>& idx,
+// Gathers the selected points (indices, increasing) of `in` into `out`, all channels. `out` may
+// be `in` (compacted in place: idx[k] >= k) or a buffer reused from an earlier call: its
+// vectors keep their capacity and are resized to the result.
+void gather(const sdk::PointCloud& in, const std::uint32_t* idx, std::size_t m,
             sdk::PointCloud& out) {
   const bool normals = in.has_normals(), colors = in.has_colors();
   const bool sensors = in.sensor.size() == in.size() && !in.sensor.empty();
-  const std::size_t m = idx.size();
-  std::vector<float> xyz(3 * m), nrm(normals ? 3 * m : 0);
-  std::vector<std::uint8_t> rgb(colors ? 3 * m : 0), sen(sensors ? m : 0);
-  for (std::size_t k = 0; k < m; ++k) {
-    const std::size_t i = idx[k];
-    for (int c = 0; c < 3; ++c) xyz[3 * k + c] = in.xyz[3 * i + c];
-    if (normals)
-      for (int c = 0; c < 3; ++c) nrm[3 * k + c] = in.normal[3 * i + c];
-    if (colors)
-      for (int c = 0; c < 3; ++c) rgb[3 * k + c] = in.rgb[3 * i + c];
-    if (sensors) sen[k] = in.sensor[i];
-  }
   copy_meta(in, out);
-  out.xyz.swap(xyz);
-  out.normal.swap(nrm);
-  out.rgb.swap(rgb);
-  out.sensor.swap(sen);
+  if (&in != &out) {
+    out.xyz.resize(3 * m);
+    out.normal.resize(normals ? 3 * m : 0);
+    out.rgb.resize(colors ? 3 * m : 0);
+    out.sensor.resize(sensors ? m : 0);
+  }
+  // One channel at a time; in place the same loops run forward (idx[k] >= k) over the same
+  // arrays, so only distinct arrays may be declared non-aliasing.
+  const std::uint32_t* ix = idx;
+  auto copy3 = [m, ix](const auto* src, auto* dst) {
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t i = ix[k];
+      dst[3 * k] = src[3 * i];
+      dst[3 * k + 1] = src[3 * i + 1];
+      dst[3 * k + 2] = src[3 * i + 2];
+    }
+  };
+  auto copy3r = [m, ix](const auto* __restrict src, auto* __restrict dst) {
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t i = ix[k];
+      dst[3 * k] = src[3 * i];
+      dst[3 * k + 1] = src[3 * i + 1];
+      dst[3 * k + 2] = src[3 * i + 2];
+    }
+  };
+  const bool same = &in == &out;
+  auto channel3 = [&](const auto* src, auto* dst) {
+    if (same)
+      copy3(src, dst);
+    else
+      copy3r(src, dst);
+  };
+  channel3(in.xyz.data(), out.xyz.data());
+  if (normals) channel3(in.normal.data(), out.normal.data());
+  if (colors) channel3(in.rgb.data(), out.rgb.data());
+  if (sensors) {
+    const std::uint8_t* src = in.sensor.data();
+    std::uint8_t* dst = out.sensor.data();
+    for (std::size_t k = 0; k < m; ++k) dst[k] = src[ix[k]];
+  }
+  if (&in == &out) {
+    out.xyz.resize(3 * m);
+    out.normal.resize(normals ? 3 * m : 0);
+    out.rgb.resize(colors ? 3 * m : 0);
+    out.sensor.resize(sensors ? m : 0);
+  }
 }
 
 // Open-addressing map from a 64-bit cell key to a dense id (insertion order).
@@ -195,24 +227,35 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
 
 void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
                  sdk::PointCloud& out) {
-  const std::size_t n = in.size();
   std::vector<std::uint32_t> keep;
-  keep.reserve(center ? std::min<std::size_t>(n, 1u << 16) : n);
+  crop_sphere(in, center, radius, out, keep);
+}
+
+void crop_sphere(const sdk::PointCloud& in, const float* center, float radius, sdk::PointCloud& out,
+                 std::vector<std::uint32_t>& keep) {
+  const std::size_t n = in.size();
+  // Scratch of at least n entries (kept between calls, never shrunk: no zero filling per
+  // call), written without a branch per point: the index always, the count only if kept.
+  if (keep.size() < n) keep.resize(n);
+  std::uint32_t* __restrict kp = keep.data();
+  std::size_t m = 0;
   const float r2 = radius * radius;
-  const float* p = in.xyz.data();
+  const float* __restrict p = in.xyz.data();
   if (center) {
     const float cx = center[0], cy = center[1], cz = center[2];
     for (std::size_t i = 0; i < n; ++i) {
       const float dx = p[3 * i] - cx, dy = p[3 * i + 1] - cy, dz = p[3 * i + 2] - cz;
-      // NaN compares false: dropped.
-      if (dx * dx + dy * dy + dz * dz <= r2) keep.push_back(static_cast<std::uint32_t>(i));
+      kp[m] = static_cast<std::uint32_t>(i);
+      m += dx * dx + dy * dy + dz * dz <= r2;  // NaN compares false: dropped
     }
   } else {
-    for (std::size_t i = 0; i < n; ++i)
-      if (finite3(p + 3 * i)) keep.push_back(static_cast<std::uint32_t>(i));
+    for (std::size_t i = 0; i < n; ++i) {
+      kp[m] = static_cast<std::uint32_t>(i);
+      m += finite3(p + 3 * i);
+    }
   }
-  if (&in == &out && keep.size() == n) return;
-  gather(in, keep, out);
+  if (&in == &out && m == n) return;
+  gather(in, kp, m, out);
 }
 
 namespace {
@@ -669,7 +712,7 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   keep.reserve(n);
   for (std::size_t i = 0; i < n; ++i)
     if (ok[i]) keep.push_back(static_cast<std::uint32_t>(i));
-  if (keep.size() != n) gather(cloud, keep, cloud);
+  if (keep.size() != n) gather(cloud, keep.data(), keep.size(), cloud);
 }
 
 }  // namespace tpsc::pre

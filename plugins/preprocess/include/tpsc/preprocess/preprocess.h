@@ -18,8 +18,13 @@ namespace tpsc::pre {
 void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out);
 
 // Keeps finite points within `radius` of `center` (all finite points when center is null).
+// `out` may be `in`, or a cloud reused from an earlier call (its vectors keep their capacity).
 void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
                  sdk::PointCloud& out);
+// The same with a scratch buffer for the kept indices, kept between calls (no allocation); it
+// grows to in.size() entries and never shrinks.
+void crop_sphere(const sdk::PointCloud& in, const float* center, float radius, sdk::PointCloud& out,
+                 std::vector<std::uint32_t>& keep);
 
 // Voxel grid with leaf size `leaf`: one point per occupied voxel, the mean of its points
 // (position, colour; normals summed and renormalised), sensor of its first point. Output order =
