@@ -156,6 +156,47 @@ void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
   }
 }
 
+int target_particles(const FilterOptions& opt, int free_dof) {
+  if (!opt.adapt_particles && !opt.kld) return opt.particles;
+  const int f = std::clamp(free_dof, 0, 6);
+  const double k =
+      opt.min_particles + (opt.max_particles - opt.min_particles) * static_cast<double>(f) / 6.0;
+  return static_cast<int>(std::lround(k));
+}
+
+int kld_particles(const FilterOptions& opt, int frame, const sdk::ParticleSet& particles,
+                  const std::vector<double>& weights) {
+  // k = number of histogram bins (translation bin_t, rotation-vector bin_r) that the posterior
+  // occupies, counted over a max_particles systematic resample of the weighted set. Fox's
+  // sequential version grows k while it draws; ours takes the full support at once, which is the
+  // larger k and hence the conservative (larger) n, and keeps the draws parallel and
+  // thread-count independent.
+  std::vector<std::uint32_t> idx;
+  const double u = rng::uniform(opt.seed, static_cast<std::uint32_t>(frame), kKldStream);
+  systematic_resample(weights, u, static_cast<std::size_t>(opt.max_particles), idx);
+  std::vector<std::array<int, 6>> bins;
+  bins.reserve(idx.size());
+  std::uint32_t prev = std::numeric_limits<std::uint32_t>::max();
+  for (std::uint32_t i : idx) {
+    if (i == prev) continue;  // systematic output is sorted: duplicates are adjacent
+    prev = i;
+    std::array<int, 6> b{};
+    for (int k = 0; k < 3; ++k)
+      b[k] = static_cast<int>(std::floor(particles.t[3 * i + k] / opt.kld_bin_t));
+    double w[3];
+    const double q[4] = {particles.q[4 * i], particles.q[4 * i + 1], particles.q[4 * i + 2],
+                         particles.q[4 * i + 3]};
+    geom::rotvec_from_quat(q, w);
+    for (int k = 0; k < 3; ++k) b[3 + k] = static_cast<int>(std::floor(w[k] / opt.kld_bin_r));
+    bins.push_back(b);
+  }
+  std::sort(bins.begin(), bins.end());
+  const int k = static_cast<int>(std::unique(bins.begin(), bins.end()) - bins.begin());
+  const double n = kld_bound(k, opt.kld_epsilon, opt.kld_delta);
+  return static_cast<int>(
+      std::clamp(std::ceil(n), double(opt.min_particles), double(opt.max_particles)));
+}
+
 const sdk::PointCloud* finite_points(const sdk::PointCloud& scene, sdk::PointCloud& buffer) {
   const bool nrm = scene.has_normals(), col = scene.has_colors();
   const bool sen = scene.sensor.size() == scene.size();
@@ -190,65 +231,17 @@ ParticleFilter::ParticleFilter(FilterOptions options,
                                std::shared_ptr<sdk::LikelihoodModel> likelihood)
     : opt_(options), likelihood_(std::move(likelihood)) {
   if (!likelihood_) throw std::invalid_argument("particle filter: no likelihood model");
-  if (opt_.particles < 1) throw std::invalid_argument("particles must be >= 1");
-  if (opt_.min_particles < 1 || opt_.max_particles < opt_.min_particles)
-    throw std::invalid_argument("need 1 <= min_particles <= max_particles");
-  alpha_base_ = alpha_c_ = likelihood_->color_weight();
+  book_ = TrackBookkeeping(opt_, likelihood_->color_weight());
 }
 
 void ParticleFilter::set_model(const sdk::ObjectModel& model) { likelihood_->set_model(model); }
-
-int ParticleFilter::target_particles(int free_dof) const {
-  if (!opt_.adapt_particles && !opt_.kld) return opt_.particles;
-  const int f = std::clamp(free_dof, 0, 6);
-  const double k =
-      opt_.min_particles + (opt_.max_particles - opt_.min_particles) * static_cast<double>(f) / 6.0;
-  return static_cast<int>(std::lround(k));
-}
 
 void ParticleFilter::initialize(const sdk::Pose& pose) {
   spread_initial_particles(opt_, pose, particles_);
   const int n = static_cast<int>(particles_.size());
   weights_.assign(static_cast<std::size_t>(n), 1.0 / n);
-  alpha_c_ = alpha_base_;
-  likelihood_->set_color_weight(alpha_c_);
-  noise_gain_ = particle_gain_ = 1.0;
-  good_streak_ = 0;
-  have_prev_ = false;
-  for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
+  likelihood_->set_color_weight(book_.restart());
   initialized_ = true;
-}
-
-int ParticleFilter::kld_particles(int frame) const {
-  // k = number of histogram bins (translation bin_t, rotation-vector bin_r) that the posterior
-  // occupies, counted over a max_particles systematic resample of the weighted set. Fox's
-  // sequential version grows k while it draws; ours takes the full support at once, which is the
-  // larger k and hence the conservative (larger) n, and keeps the draws parallel and
-  // thread-count independent.
-  std::vector<std::uint32_t> idx;
-  const double u = rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame), kKldStream);
-  systematic_resample(weights_, u, static_cast<std::size_t>(opt_.max_particles), idx);
-  std::vector<std::array<int, 6>> bins;
-  bins.reserve(idx.size());
-  std::uint32_t prev = std::numeric_limits<std::uint32_t>::max();
-  for (std::uint32_t i : idx) {
-    if (i == prev) continue;  // systematic output is sorted: duplicates are adjacent
-    prev = i;
-    std::array<int, 6> b{};
-    for (int k = 0; k < 3; ++k)
-      b[k] = static_cast<int>(std::floor(particles_.t[3 * i + k] / opt_.kld_bin_t));
-    double w[3];
-    const double q[4] = {particles_.q[4 * i], particles_.q[4 * i + 1], particles_.q[4 * i + 2],
-                         particles_.q[4 * i + 3]};
-    geom::rotvec_from_quat(q, w);
-    for (int k = 0; k < 3; ++k) b[3 + k] = static_cast<int>(std::floor(w[k] / opt_.kld_bin_r));
-    bins.push_back(b);
-  }
-  std::sort(bins.begin(), bins.end());
-  const int k = static_cast<int>(std::unique(bins.begin(), bins.end()) - bins.begin());
-  const double n = kld_bound(k, opt_.kld_epsilon, opt_.kld_delta);
-  return static_cast<int>(
-      std::clamp(std::ceil(n), double(opt_.min_particles), double(opt_.max_particles)));
 }
 
 void ParticleFilter::resample_to(int frame, std::size_t n) {
@@ -266,17 +259,14 @@ void ParticleFilter::resample_to(int frame, std::size_t n) {
 
 void ParticleFilter::predict(int frame, const sdk::Subspace& sub) {
   const long n = static_cast<long>(particles_.size());
-  const double nt = opt_.noise_t * noise_gain_, nr = opt_.noise_r * noise_gain_;
+  const double nt = book_.noise_t(), nr = book_.noise_r();
   float* T = particles_.t.data();
   float* Q = particles_.q.data();
   const std::uint64_t seed = opt_.seed;
   const auto stream = static_cast<std::uint32_t>(frame);
-  const double g = opt_.velocity;
-  const double vt[3] = {g * vel_t_[0], g * vel_t_[1], g * vel_t_[2]};
-  const double vr[3] = {g * vel_r_[0], g * vel_r_[1], g * vel_r_[2]};
-  double vq[4];
-  geom::quat_from_rotvec(vr, vq);
-  const bool drift = g > 0.0;
+  double vt[3], vq[4];
+  book_.drift(vt, vq);
+  const bool drift = book_.drifts();
 #pragma omp parallel for schedule( \
     static) if (n >= 4096)  // ~0.4 us per particle: threads only pay off for large K
   for (long i = 0; i < n; ++i) {
@@ -317,23 +307,6 @@ sdk::Pose ParticleFilter::mean_pose() const {
   return p;
 }
 
-void ParticleFilter::adapt(sdk::TrackState state) {
-  if (!opt_.adapt_color) return;
-  if (state != sdk::TrackState::Tracking) {
-    good_streak_ = 0;
-    alpha_c_ = std::min(std::max(opt_.color_max, alpha_base_), alpha_c_ + opt_.color_step);
-    noise_gain_ = std::min(opt_.noise_gain_max, noise_gain_ + opt_.noise_gain_step);
-    particle_gain_ = std::min(opt_.particle_gain_max, particle_gain_ + 0.25);
-  } else if (++good_streak_ >= opt_.recovery_frames) {
-    alpha_c_ = std::max(alpha_base_, alpha_c_ - opt_.color_decay);
-    noise_gain_ = std::max(1.0, noise_gain_ - opt_.noise_gain_step);
-    particle_gain_ = std::max(1.0, particle_gain_ - 0.25);
-  }
-  likelihood_->set_color_weight(alpha_c_);
-  alpha_c_ = likelihood_->color_weight();  // models without colour stay at 0
-  if (alpha_c_ < alpha_base_) alpha_base_ = alpha_c_;
-}
-
 sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointCloud* cloud,
                                    const sdk::ConstraintSet* constraints) {
   if (!initialized_) throw std::logic_error("particle filter stepped before initialize()");
@@ -342,8 +315,8 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
 
   // 1. Particle count for this frame, and resampling of the previous weighted set into it.
   auto t0 = Clock::now();
-  int K = opt_.kld ? kld_particles(frame) : target_particles(free_dof);
-  K = std::max(1, static_cast<int>(std::lround(K * particle_gain_)));
+  const int K = book_.particle_count(opt_.kld ? kld_particles(opt_, frame, particles_, weights_)
+                                              : target_particles(free_dof));
   resample_to(frame, static_cast<std::size_t>(K));
   last_.resample_ms = ms_since(t0);
 
@@ -382,51 +355,18 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
   }
   last_.weight_ms = ms_since(t0);
 
-  // Estimate.
-  sdk::Estimate e;
-  e.index = frame;
-  e.stamp = stamp;
-  e.world_from_object = mean_pose();
-  e.particles = K;
-  e.effective_sample_size = effective_sample_size(weights_);
-  e.best_likelihood = have ? std::exp(log_best) : 0.0;
-  e.mean_distance = (have && best < result_.distance.size()) ? result_.distance[best] : 1.0;
-  e.free_dof = free_dof;
-  if (constraints) e.constraints = constraints->active;
-  // Tracking state.
-  const double ess_frac = e.effective_sample_size / K;
-  if (!have || log_best < std::log(opt_.lost_likelihood) || ess_frac < opt_.lost_ess)
-    e.state = sdk::TrackState::Lost;
-  else if (log_best < std::log(opt_.degraded_likelihood) || ess_frac < opt_.degraded_ess)
-    e.state = sdk::TrackState::Degraded;
-  else
-    e.state = sdk::TrackState::Tracking;
-  e.color_weight = alpha_c_;  // the weight this frame was evaluated with
-  // Velocity of the estimate (used only with velocity > 0).
-  if (e.state == sdk::TrackState::Lost) {
-    have_prev_ = false;
-    for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
-  } else {
-    if (have_prev_) {
-      const auto& p = prev_;
-      const auto& c = e.world_from_object;
-      const Eigen::Quaterniond qp(p.q[3], p.q[0], p.q[1], p.q[2]),
-          qc(c.q[3], c.q[0], c.q[1], c.q[2]);
-      Eigen::Quaterniond dq = qc * qp.conjugate();
-      const double dqa[4] = {dq.x(), dq.y(), dq.z(), dq.w()};
-      double w[3];
-      geom::rotvec_from_quat(dqa, w);
-      for (int k = 0; k < 3; ++k) {
-        vel_t_[k] = 0.6 * (c.t[k] - p.t[k]) + 0.4 * vel_t_[k];
-        vel_r_[k] = 0.6 * w[k] + 0.4 * vel_r_[k];
-      }
-    }
-    prev_ = e.world_from_object;
-    have_prev_ = true;
-  }
-  // 6. Adaptation for the next frame.
-  adapt(e.state);
-  return e;
+  // 4.-6. Estimate, state, velocity and the adaptation for the next frame.
+  FrameMeasurement m;
+  m.mean = mean_pose();
+  m.particles = K;
+  m.effective_sample_size = effective_sample_size(weights_);
+  m.weighted = have;
+  m.log_best = log_best;
+  if (have && best < result_.distance.size()) m.best_distance = result_.distance[best];
+  return book_.conclude(frame, stamp, m, free_dof, constraints, [this](double alpha_c) {
+    likelihood_->set_color_weight(alpha_c);
+    return likelihood_->color_weight();
+  });
 }
 
 }  // namespace tpsc::filter

@@ -106,13 +106,12 @@ class CudaParticleFilter {
   void particles(sdk::ParticleSet& out) const { gpu_->get_particles(out); }  // download (tests)
   void weights(std::vector<double>& out) const { gpu_->get_weights(out); }
   const GpuTimings& last_timings() const { return last_; }
-  double color_weight() const { return alpha_c_; }
+  double color_weight() const { return book_.color_weight(); }
   unsigned long long point_evaluations() const { return gpu_->read_evals(); }
-  int target_particles(int free_dof) const;
+  int target_particles(int free_dof) const { return filter::target_particles(opt_, free_dof); }
 
  private:
-  int kld_particles(int frame) const;
-  void adapt(sdk::TrackState state);
+  int kld_particles(int frame) const;  // downloads the weighted set
 
   filter::FilterOptions opt_;
   std::shared_ptr<sdk::CudaLikelihood> likelihood_;
@@ -120,15 +119,9 @@ class CudaParticleFilter {
   std::unique_ptr<cuda::EventTimer> ev_;
   bool initialized_ = false;
   sdk::PointCloud clean_;
-  double alpha_base_ = 0.0, alpha_c_ = 0.0;
-  double noise_gain_ = 1.0, particle_gain_ = 1.0;
-  int good_streak_ = 0;
+  // State, recovery adaptation and velocity: filter::ParticleFilter's, in tpsc_filter_core.
+  filter::TrackBookkeeping book_;
   GpuTimings last_;
-  // Velocity model state (filter::ParticleFilter's, option velocity > 0).
-  bool have_prev_ = false;
-  sdk::Pose prev_;
-  double vel_t_[3] = {0, 0, 0};
-  double vel_r_[3] = {0, 0, 0};
 };
 
 }  // namespace tpsc::cuda_plugin

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "tpsc/filter/filter_options.h"
+#include "tpsc/filter/track_bookkeeping.h"
 #include "tpsc/sdk/component.h"
 #include "tpsc/sdk/types.h"
 
@@ -57,48 +59,23 @@ const sdk::PointCloud* finite_points(const sdk::PointCloud& scene, sdk::PointClo
 
 // ---- The filter -------------------------------------------------------------------------------
 
-struct FilterOptions {
-  std::uint64_t seed = 1;
-  // Particle count.
-  int particles = 500;           // fixed K when no adaptation is on
-  bool adapt_particles = false;  // K = min + (max - min) * free_dof / 6
-  int min_particles = 150;
-  int max_particles = 500;
-  bool kld = false;          // KLD sampling (Fox 2003) between min and max
-  double kld_bin_t = 0.005;  // bin size, metres
-  double kld_bin_r = 0.05;   // bin size, radians (rotation vector components)
-  double kld_epsilon = 0.05;
-  double kld_delta = 0.01;
-  // Process noise w_def (per axis standard deviation, per frame), and the initial spread.
-  double noise_t = 0.004;
-  double noise_r = 0.03;
-  // (beyond) Constant-velocity drift: each particle is moved by `velocity` times the smoothed
-  // frame-to-frame motion of the estimate before the projection and the noise. 0 = the paper's
-  // pure Brownian motion. Reset to zero while the track is lost.
-  double velocity = 0.0;
-  double init_spread_t = 0.005;
-  double init_spread_r = 0.03;
-  // Tracking state: best likelihood (exp(-D^2/sigma) of the best particle) and ESS (fraction
-  // of K) thresholds.
-  double degraded_likelihood = 1e-8;
-  double lost_likelihood = 1e-20;
-  double degraded_ess = 0.0;
-  double lost_ess = 0.0;
-  // Colour-weight adaptation (method.md §5.6, paper Fig. 7).
-  bool adapt_color = true;
-  double color_max = 0.6;       // alpha_c ceiling while recovering
-  double color_step = 0.1;      // added per degraded/lost frame
-  double color_decay = 0.05;    // removed per tracking frame once recovered, down to the base
-  double noise_gain_max = 3.0;  // process-noise multiplier ceiling while recovering
-  double noise_gain_step = 0.5;
-  double particle_gain_max = 2.0;  // particle-count multiplier ceiling while recovering
-  int recovery_frames = 3;         // tracking frames in a row before decaying back
-};
-
 // The initial particle set around `pose` (init_spread_t/r, Philox draws keyed by the seed), of
 // max_particles when K adapts, else `particles`: one definition for the CPU and CUDA filters.
 void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
                               sdk::ParticleSet& out);
+
+// The particle count the particle adaptation asks for at `free_dof` free degrees of freedom:
+// `particles` when neither adapt_particles nor kld is on, else
+// min + (max - min) * free_dof / 6 (free_dof clamped to 0..6), rounded.
+int target_particles(const FilterOptions& opt, int free_dof);
+
+// KLD sampling (kld: true): the particle count for this frame from the previous weighted set
+// (`particles` with normalized `weights`). k = the number of histogram bins (translation
+// kld_bin_t, rotation-vector kld_bin_r) occupied by a max_particles systematic resample (Philox
+// stream 0xFFFFFFF1, keyed by `frame`); n = kld_bound(k), rounded up and clamped to
+// [min_particles, max_particles]. The CPU filter passes its own set, the CUDA filter a download.
+int kld_particles(const FilterOptions& opt, int frame, const sdk::ParticleSet& particles,
+                  const std::vector<double>& weights);
 
 struct FilterTimings {
   double predict_ms = 0, weight_ms = 0, resample_ms = 0;
@@ -121,18 +98,16 @@ class ParticleFilter {
   const sdk::ParticleSet& particles() const { return particles_; }
   const std::vector<double>& weights() const { return weights_; }
   const FilterTimings& last_timings() const { return last_; }
-  double color_weight() const { return alpha_c_; }
-  double noise_gain() const { return noise_gain_; }
+  double color_weight() const { return book_.color_weight(); }
+  double noise_gain() const { return book_.noise_gain(); }
   const FilterOptions& options() const { return opt_; }
 
   // Exposed for tests: the count the particle adaptation asks for this frame.
-  int target_particles(int free_dof) const;
+  int target_particles(int free_dof) const { return filter::target_particles(opt_, free_dof); }
 
  private:
   void resample_to(int frame, std::size_t n);
   void predict(int frame, const sdk::Subspace& sub);
-  int kld_particles(int frame) const;
-  void adapt(sdk::TrackState state);
   sdk::Pose mean_pose() const;
 
   FilterOptions opt_;
@@ -145,16 +120,8 @@ class ParticleFilter {
   sdk::ParticleSet scratch_;
   sdk::PointCloud clean_;  // the cloud without non-finite points, when it had some
   sdk::LikelihoodModel::Result result_;
-  // Adaptation state.
-  double alpha_base_ = 0.0, alpha_c_ = 0.0;
-  double noise_gain_ = 1.0, particle_gain_ = 1.0;
-  int good_streak_ = 0;
+  TrackBookkeeping book_;  // state, recovery adaptation, velocity (shared with the CUDA filter)
   FilterTimings last_;
-  // Velocity model state.
-  bool have_prev_ = false;
-  sdk::Pose prev_;
-  double vel_t_[3] = {0, 0, 0};
-  double vel_r_[3] = {0, 0, 0};  // world-frame rotation vector per frame
 };
 
 }  // namespace tpsc::filter
