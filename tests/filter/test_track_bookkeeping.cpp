@@ -1,0 +1,329 @@
+// filter::TrackBookkeeping and the particle-count functions, the host-side decisions that the CPU
+// and the CUDA particle filter share: state thresholds, the recovery adaptation (colour weight,
+// noise and particle gains), the velocity estimate, the adapted and the KLD particle count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "tpsc/filter/particle_filter.h"
+#include "tpsc/filter/track_bookkeeping.h"
+
+using namespace tpsc;
+using filter::FilterOptions;
+using filter::FrameMeasurement;
+using filter::TrackBookkeeping;
+using sdk::TrackState;
+
+namespace {
+
+// The likelihood end of ColorWeightSink: takes what it is given, clamped to [0, limit], and
+// counts the calls.
+struct RecordingLikelihood {
+  double limit = 1.0;
+  int calls = 0;
+  double last = -1.0;
+  filter::ColorWeightSink sink() {
+    return [this](double a) {
+      ++calls;
+      last = a < 0.0 ? 0.0 : (a > limit ? limit : a);
+      return last;
+    };
+  }
+};
+
+FilterOptions recovery_options() {
+  FilterOptions o;
+  o.adapt_color = true;
+  o.color_max = 0.6;
+  o.color_step = 0.1;
+  o.color_decay = 0.05;
+  o.noise_gain_max = 3.0;
+  o.noise_gain_step = 0.5;
+  o.particle_gain_max = 2.0;
+  o.recovery_frames = 3;
+  return o;
+}
+
+FrameMeasurement measured(double x, bool weighted = true) {
+  FrameMeasurement m;
+  m.mean.t = {x, 0.0, 0.5};
+  m.mean.q = {0, 0, 0, 1};
+  m.particles = 200;
+  m.effective_sample_size = 100;  // ESS/K = 0.5
+  m.weighted = weighted;
+  m.log_best = weighted ? -1.0 : -std::numeric_limits<double>::infinity();
+  m.best_distance = 0.25;
+  return m;
+}
+
+}  // namespace
+
+// ---- construction -------------------------------------------------------------------------------
+
+TEST(TrackBookkeeping, RejectsParticleCountsTheFilterCannotHonour) {
+  FilterOptions o;
+  o.particles = 0;
+  EXPECT_THROW(TrackBookkeeping(o, 0.1), std::invalid_argument);
+  o = FilterOptions{};
+  o.min_particles = 0;
+  EXPECT_THROW(TrackBookkeeping(o, 0.1), std::invalid_argument);
+  o = FilterOptions{};
+  o.min_particles = 300;
+  o.max_particles = 200;
+  EXPECT_THROW(TrackBookkeeping(o, 0.1), std::invalid_argument);
+  o.max_particles = 300;
+  EXPECT_NO_THROW(TrackBookkeeping(o, 0.1));
+}
+
+// ---- state
+// ----------------------------------------------------------------------------------------
+
+TEST(TrackBookkeeping, StateThresholdsOnBestLikelihoodAndEssFraction) {
+  FilterOptions o;
+  o.lost_likelihood = 1e-20;
+  o.degraded_likelihood = 1e-8;
+  o.lost_ess = 0.05;
+  o.degraded_ess = 0.2;
+  const TrackBookkeeping b(o, 0.0);
+  const double lost = std::log(1e-20), degraded = std::log(1e-8);
+  EXPECT_EQ(b.classify(false, 0.0, 1.0), TrackState::Lost) << "no weighted cloud";
+  EXPECT_EQ(b.classify(true, lost - 1e-9, 1.0), TrackState::Lost);
+  EXPECT_EQ(b.classify(true, lost, 1.0), TrackState::Degraded) << "thresholds are strict";
+  EXPECT_EQ(b.classify(true, degraded - 1e-9, 1.0), TrackState::Degraded);
+  EXPECT_EQ(b.classify(true, degraded, 1.0), TrackState::Tracking);
+  EXPECT_EQ(b.classify(true, 0.0, 0.04), TrackState::Lost) << "ESS below lost_ess";
+  EXPECT_EQ(b.classify(true, 0.0, 0.05), TrackState::Degraded);
+  EXPECT_EQ(b.classify(true, 0.0, 0.19), TrackState::Degraded) << "ESS below degraded_ess";
+  EXPECT_EQ(b.classify(true, 0.0, 0.2), TrackState::Tracking);
+}
+
+TEST(TrackBookkeeping, EstimateCarriesTheMeasurementAndTheWeightItWasEvaluatedWith) {
+  FilterOptions o = recovery_options();
+  o.lost_likelihood = 0.5;  // log_best -1 < log 0.5: lost
+  TrackBookkeeping b(o, 0.1);
+  RecordingLikelihood lik;
+  sdk::ConstraintSet cs;
+  cs.active = {"bottom coincident support"};
+  const sdk::Estimate e = b.conclude(7, 0.25, measured(0.3), 3, &cs, lik.sink());
+  EXPECT_EQ(e.index, 7);
+  EXPECT_DOUBLE_EQ(e.stamp, 0.25);
+  EXPECT_DOUBLE_EQ(e.world_from_object.t[0], 0.3);
+  EXPECT_EQ(e.particles, 200);
+  EXPECT_DOUBLE_EQ(e.effective_sample_size, 100.0);
+  EXPECT_DOUBLE_EQ(e.best_likelihood, std::exp(-1.0));
+  EXPECT_DOUBLE_EQ(e.mean_distance, 0.25);
+  EXPECT_EQ(e.free_dof, 3);
+  ASSERT_EQ(e.constraints.size(), 1u);
+  EXPECT_EQ(e.state, TrackState::Lost);
+  EXPECT_DOUBLE_EQ(e.color_weight, 0.1) << "the weight before this frame's adaptation";
+  EXPECT_NEAR(b.color_weight(), 0.2, 1e-12) << "raised for the next frame";
+  EXPECT_EQ(lik.calls, 1);
+
+  const sdk::Estimate n = b.conclude(8, 0.3, measured(0.3, false), 6, nullptr, lik.sink());
+  EXPECT_EQ(n.state, TrackState::Lost);
+  EXPECT_DOUBLE_EQ(n.best_likelihood, 0.0);
+  EXPECT_DOUBLE_EQ(n.mean_distance, 1.0) << "no distance without a weighted cloud";
+  EXPECT_TRUE(n.constraints.empty());
+}
+
+// ---- recovery adaptation ------------------------------------------------------------------------
+
+TEST(TrackBookkeeping, ColourAndGainsRiseWhileNotTrackingBoundedByTheirCeilings) {
+  TrackBookkeeping b(recovery_options(), 0.1);
+  RecordingLikelihood lik;
+  const double alpha[] = {0.2, 0.3, 0.4, 0.5, 0.6, 0.6, 0.6};
+  const double noise[] = {1.5, 2.0, 2.5, 3.0, 3.0, 3.0, 3.0};
+  const double part[] = {1.25, 1.5, 1.75, 2.0, 2.0, 2.0, 2.0};
+  for (int i = 0; i < 7; ++i) {
+    b.adapt(i % 2 ? TrackState::Degraded : TrackState::Lost, lik.sink());
+    EXPECT_NEAR(b.color_weight(), alpha[i], 1e-12) << "frame " << i;
+    EXPECT_NEAR(lik.last, alpha[i], 1e-12) << "handed to the likelihood";
+    EXPECT_DOUBLE_EQ(b.noise_gain(), noise[i]);
+    EXPECT_DOUBLE_EQ(b.particle_gain(), part[i]);
+  }
+  EXPECT_EQ(b.particle_count(150), 300);
+  EXPECT_DOUBLE_EQ(b.noise_t(), recovery_options().noise_t * 3.0);
+  EXPECT_DOUBLE_EQ(b.noise_r(), recovery_options().noise_r * 3.0);
+}
+
+TEST(TrackBookkeeping, DecaysBackOnlyAfterRecoveryFramesTrackingFramesAndNotBelowTheBase) {
+  TrackBookkeeping b(recovery_options(), 0.1);
+  RecordingLikelihood lik;
+  for (int i = 0; i < 6; ++i) b.adapt(TrackState::Lost, lik.sink());
+  ASSERT_NEAR(b.color_weight(), 0.6, 1e-12);
+  // recovery_frames = 3: the first two tracking frames hold the raised values.
+  b.adapt(TrackState::Tracking, lik.sink());
+  b.adapt(TrackState::Tracking, lik.sink());
+  EXPECT_NEAR(b.color_weight(), 0.6, 1e-12);
+  EXPECT_DOUBLE_EQ(b.noise_gain(), 3.0);
+  // A degraded frame restarts the count.
+  b.adapt(TrackState::Degraded, lik.sink());
+  b.adapt(TrackState::Tracking, lik.sink());
+  b.adapt(TrackState::Tracking, lik.sink());
+  EXPECT_NEAR(b.color_weight(), 0.6, 1e-12);
+  b.adapt(TrackState::Tracking, lik.sink());  // the third in a row: decay starts
+  EXPECT_NEAR(b.color_weight(), 0.55, 1e-12);
+  EXPECT_DOUBLE_EQ(b.noise_gain(), 2.5);
+  EXPECT_DOUBLE_EQ(b.particle_gain(), 1.75);
+  b.adapt(TrackState::Tracking, lik.sink());  // and goes on every tracking frame
+  EXPECT_NEAR(b.color_weight(), 0.50, 1e-12);
+  for (int i = 0; i < 30; ++i) b.adapt(TrackState::Tracking, lik.sink());
+  EXPECT_DOUBLE_EQ(b.color_weight(), 0.1) << "down to the configured weight, not below";
+  EXPECT_DOUBLE_EQ(b.noise_gain(), 1.0);
+  EXPECT_DOUBLE_EQ(b.particle_gain(), 1.0);
+  EXPECT_EQ(b.particle_count(150), 150);
+}
+
+TEST(TrackBookkeeping, ABaseAboveTheColourCeilingIsKept) {
+  TrackBookkeeping b(recovery_options(), 0.8);  // color_max 0.6 < configured 0.8
+  RecordingLikelihood lik;
+  b.adapt(TrackState::Lost, lik.sink());
+  EXPECT_DOUBLE_EQ(b.color_weight(), 0.8);
+  b.adapt(TrackState::Tracking, lik.sink());
+  b.adapt(TrackState::Tracking, lik.sink());
+  b.adapt(TrackState::Tracking, lik.sink());
+  EXPECT_DOUBLE_EQ(b.color_weight(), 0.8);
+}
+
+TEST(TrackBookkeeping, ALikelihoodWithoutColourKeepsTheWeightAtZero) {
+  TrackBookkeeping b(recovery_options(), 0.3);
+  RecordingLikelihood lik;
+  lik.limit = 0.0;  // D_p: set_color_weight is a no-op, color_weight() reports 0
+  b.adapt(TrackState::Lost, lik.sink());
+  EXPECT_DOUBLE_EQ(b.color_weight(), 0.0);
+  EXPECT_DOUBLE_EQ(b.base_color_weight(), 0.0) << "the base follows what the model takes";
+  EXPECT_DOUBLE_EQ(b.noise_gain(), 1.5) << "the gains adapt regardless";
+  EXPECT_DOUBLE_EQ(b.restart(), 0.0);
+}
+
+TEST(TrackBookkeeping, AdaptationOffNeverCallsTheLikelihoodAndKeepsUnitGains) {
+  FilterOptions o = recovery_options();
+  o.adapt_color = false;
+  TrackBookkeeping b(o, 0.2);
+  RecordingLikelihood lik;
+  for (int i = 0; i < 5; ++i) b.adapt(TrackState::Lost, lik.sink());
+  EXPECT_EQ(lik.calls, 0);
+  EXPECT_DOUBLE_EQ(b.color_weight(), 0.2);
+  EXPECT_DOUBLE_EQ(b.noise_gain(), 1.0);
+  EXPECT_EQ(b.particle_count(150), 150);
+}
+
+TEST(TrackBookkeeping, RestartReturnsToTheBaseWithUnitGainsAndNoVelocity) {
+  FilterOptions o = recovery_options();
+  o.velocity = 1.0;
+  TrackBookkeeping b(o, 0.1);
+  RecordingLikelihood lik;
+  b.conclude(0, 0.0, measured(0.0), 6, nullptr, lik.sink());
+  b.conclude(1, 0.1, measured(0.01), 6, nullptr, lik.sink());
+  for (int i = 0; i < 3; ++i) b.adapt(TrackState::Lost, lik.sink());
+  EXPECT_DOUBLE_EQ(b.restart(), 0.1);
+  EXPECT_DOUBLE_EQ(b.color_weight(), 0.1);
+  EXPECT_DOUBLE_EQ(b.noise_gain(), 1.0);
+  EXPECT_DOUBLE_EQ(b.particle_gain(), 1.0);
+  double t[3], q[4];
+  b.drift(t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "the motion before the restart is forgotten";
+  EXPECT_DOUBLE_EQ(q[3], 1.0);
+  b.conclude(2, 0.2, measured(0.5), 6, nullptr, lik.sink());
+  b.drift(t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "no motion from the estimate before the restart";
+}
+
+// ---- velocity -----------------------------------------------------------------------------------
+
+TEST(TrackBookkeeping, VelocityIsTheSmoothedMotionOfTheEstimateAndForgottenWhenLost) {
+  FilterOptions o;
+  o.adapt_color = false;
+  o.velocity = 0.5;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  EXPECT_TRUE(b.drifts());
+  double t[3], q[4];
+  b.conclude(0, 0.0, measured(0.0), 6, nullptr, lik.sink());
+  b.drift(t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "one estimate is no motion";
+  // +1 cm in x and +0.1 rad about z per frame.
+  FrameMeasurement m = measured(0.01);
+  m.mean.q = {0, 0, std::sin(0.05), std::cos(0.05)};
+  b.conclude(1, 0.1, m, 6, nullptr, lik.sink());
+  b.drift(t, q);
+  EXPECT_NEAR(t[0], 0.5 * 0.6 * 0.01, 1e-12);  // velocity * (0.6 new + 0.4 * 0 old)
+  EXPECT_NEAR(t[1], 0.0, 1e-15);
+  EXPECT_NEAR(2 * std::atan2(q[2], q[3]), 0.5 * 0.6 * 0.1, 1e-9);
+  m = measured(0.02);
+  m.mean.q = {0, 0, std::sin(0.1), std::cos(0.1)};
+  b.conclude(2, 0.2, m, 6, nullptr, lik.sink());
+  b.drift(t, q);
+  EXPECT_NEAR(t[0], 0.5 * (0.6 * 0.01 + 0.4 * 0.6 * 0.01), 1e-12);
+  // A lost frame forgets the motion, and the next estimate starts a new one.
+  b.conclude(3, 0.3, measured(0.5, false), 6, nullptr, lik.sink());
+  b.drift(t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0);
+  EXPECT_DOUBLE_EQ(q[3], 1.0);
+  b.conclude(4, 0.4, measured(0.9), 6, nullptr, lik.sink());
+  b.drift(t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "no motion across the lost frame";
+
+  o.velocity = 0.0;
+  EXPECT_FALSE(TrackBookkeeping(o, 0.0).drifts());
+}
+
+// ---- particle counts ----------------------------------------------------------------------------
+
+TEST(ParticleCount, GainIsRoundedAndNeverBelowOne) {
+  FilterOptions o = recovery_options();
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  EXPECT_EQ(b.particle_count(0), 1);
+  b.adapt(TrackState::Lost, lik.sink());  // particle gain 1.25
+  EXPECT_EQ(b.particle_count(3), 4);      // 3.75
+  EXPECT_EQ(b.particle_count(2), 3);      // 2.5 rounds away from zero
+}
+
+TEST(ParticleCount, TargetIsFixedWithoutAdaptationAndClampsTheFreeDof) {
+  FilterOptions o;
+  o.particles = 77;
+  o.min_particles = 150;
+  o.max_particles = 500;
+  EXPECT_EQ(filter::target_particles(o, 3), 77);
+  o.adapt_particles = true;
+  EXPECT_EQ(filter::target_particles(o, -2), 150);
+  EXPECT_EQ(filter::target_particles(o, 2), 267);  // 150 + 350 / 3 = 266.67
+  EXPECT_EQ(filter::target_particles(o, 9), 500);
+}
+
+TEST(ParticleCount, KldCountIsClampedBetweenMinAndMaxParticles) {
+  FilterOptions o;
+  o.kld = true;
+  o.min_particles = 120;
+  o.max_particles = 400;
+  const int n = 400;
+  sdk::ParticleSet ps;
+  ps.resize(n);
+  for (int i = 0; i < n; ++i) {
+    // Each particle in its own translation bin (2 bins apart), identity rotation.
+    ps.t[3 * i] = static_cast<float>(0.01 * i + 0.0025);
+    ps.t[3 * i + 1] = 0.0025f;
+    ps.t[3 * i + 2] = 0.5025f;
+    ps.q[4 * i + 3] = 1.0f;
+  }
+  // All weight on one particle: one bin, bound 1, clamped up to min.
+  std::vector<double> w(n, 0.0);
+  w[17] = 1.0;
+  EXPECT_EQ(filter::kld_particles(o, 3, ps, w), 120);
+  // Uniform over 400 distinct bins: the bound (~ 4700) is clamped down to max.
+  w.assign(n, 1.0 / n);
+  EXPECT_GT(filter::kld_bound(n, o.kld_epsilon, o.kld_delta), 400.0);
+  EXPECT_EQ(filter::kld_particles(o, 3, ps, w), 400);
+  // In between: 10 equally weighted particles = 10 bins -> ceil(kld_bound(10)).
+  w.assign(n, 0.0);
+  for (int i = 0; i < 10; ++i) w[i] = 0.1;
+  o.min_particles = 1;
+  const int expected = static_cast<int>(std::ceil(filter::kld_bound(10, 0.05, 0.01)));
+  ASSERT_GT(expected, 1);
+  ASSERT_LT(expected, 400);
+  EXPECT_EQ(filter::kld_particles(o, 3, ps, w), expected);
+}
