@@ -127,6 +127,49 @@ TEST(Fuse, ReusedOutputBufferAndThreadCountGiveTheSameCloudAsAFreshOne) {
   }
 }
 
+TEST(Fuse, AllFiniteChunksGiveTheSameBitsAsChunksWithInvalidPoints) {
+  pre::testing::BoxScene sc;
+  sc.cameras = 2;
+  const sdk::RgbdFrame f = pre::testing::render(sc);
+  // dense: only the finite points (every chunk takes the all-finite path); holes: the same
+  // points with a NaN point after every 5000 (every chunk takes the per-point path).
+  sdk::RgbdFrame dense = f, holes = f;
+  for (std::size_t v = 0; v < f.views.size(); ++v) {
+    sdk::PointCloud d, h;
+    const sdk::PointCloud& in = f.views[v];
+    for (std::size_t i = 0; i < in.size(); ++i) {
+      const float* p = &in.xyz[3 * i];
+      if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) continue;
+      for (sdk::PointCloud* c : {&d, &h}) {
+        c->xyz.insert(c->xyz.end(), p, p + 3);
+        c->rgb.insert(c->rgb.end(), &in.rgb[3 * i], &in.rgb[3 * i] + 3);
+      }
+      if (d.size() % 5000 == 0) {
+        h.xyz.insert(h.xyz.end(), {kNaN, 0.f, 0.f});
+        h.rgb.insert(h.rgb.end(), {1, 2, 3});
+      }
+    }
+    ASSERT_GT(d.size(), 50000u);
+    dense.views[v] = d;
+    holes.views[v] = h;
+  }
+  for (bool colours : {true, false}) {
+    if (!colours)
+      for (sdk::RgbdFrame* fr : {&dense, &holes})
+        for (auto& v : fr->views) v.rgb.clear();
+    sdk::PointCloud a, b;
+    pre::fuse(dense, a);
+    pre::fuse(holes, b);
+    expect_same_cloud(a, b, colours ? "colours" : "white");
+    ASSERT_EQ(a.size(), dense.views[0].size() + dense.views[1].size());
+    EXPECT_EQ(a.sensor.front(), 0);
+    EXPECT_EQ(a.sensor.back(), 1);
+    if (!colours) {
+      EXPECT_EQ(a.rgb[0], 255);
+    }
+  }
+}
+
 TEST(Crop, KeepsPointsWithinTheRadiusAndDropsTheRestAndNonFinite) {
   sdk::PointCloud c;
   push(c, 0.f, 0.f, 0.f, 0);

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -163,7 +164,10 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
       chunks.push_back({v, b, std::min(n, b + kChunk), 0});
   }
   const long long nc = static_cast<long long>(chunks.size());
-#pragma omp parallel for schedule(dynamic, 1)
+  // A few chunks (a cropped view: ~20 k points) are done faster by this thread alone than by
+  // waking a team twice (measured: 0.063 vs 0.074-0.098 ms on 18 k points, 2 shared cores).
+  const bool team = nc > 4;
+#pragma omp parallel for schedule(dynamic, 1) if (team)
   for (long long c = 0; c < nc; ++c) {
     Chunk& ch = chunks[static_cast<std::size_t>(c)];
     const float* src = frame.views[ch.view].xyz.data();
@@ -188,7 +192,7 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
   std::uint8_t* drgb = out.rgb.data();
   std::uint8_t* dsen = out.sensor.data();
   float* dnrm = any_normals ? out.normal.data() : nullptr;
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(dynamic, 1) if (team)
   for (long long c = 0; c < nc; ++c) {
     const Chunk& ch = chunks[static_cast<std::size_t>(c)];
     const sdk::PointCloud& in = frame.views[ch.view];
@@ -197,6 +201,27 @@ void fuse(const sdk::RgbdFrame& frame, sdk::PointCloud& out) {
     const Eigen::Vector3f& t = xf[ch.view].t;
     const float* src = in.xyz.data();
     std::size_t o = ch.offset;
+    const std::size_t len = ch.end - ch.begin;
+    const bool dense = (c + 1 < nc ? chunks[static_cast<std::size_t>(c) + 1].offset : m) - o == len;
+    if (dense && !dnrm) {
+      // Every point of the chunk is finite (a cropped or an invalid-free view, as a sequence's
+      // ROI read gives): one channel at a time, the colours and sensors as block copies. The
+      // same transform expression as below (the same float operations).
+      const float* __restrict s3 = src + 3 * ch.begin;
+      float* __restrict d3 = dst + 3 * o;
+      for (std::size_t j = 0; j < len; ++j) {
+        const Eigen::Vector3f w = R * Eigen::Vector3f(s3[3 * j], s3[3 * j + 1], s3[3 * j + 2]) + t;
+        d3[3 * j] = w.x();
+        d3[3 * j + 1] = w.y();
+        d3[3 * j + 2] = w.z();
+      }
+      if (colors)
+        std::memcpy(drgb + 3 * o, in.rgb.data() + 3 * ch.begin, 3 * len);
+      else
+        std::memset(drgb + 3 * o, 255, 3 * len);
+      std::memset(dsen + o, static_cast<int>(ch.view), len);
+      continue;
+    }
     for (std::size_t i = ch.begin; i < ch.end; ++i) {
       const float* p = src + 3 * i;
       if (!finite3(p)) continue;
