@@ -310,6 +310,15 @@ inline void voxel_add(VoxelAcc& a, const sdk::PointCloud& in, std::size_t i, con
   ++a.count;
 }
 
+// The voxel of finite point p, counted from the box corner lo in cells of 1 / inv (the same
+// arithmetic on the hashed and the dense path).
+inline void voxel_of(const float* p, const float* lo, float inv, std::uint64_t& ix,
+                     std::uint64_t& iy, std::uint64_t& iz) {
+  ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
+  iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
+  iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
+}
+
 // The output cloud: one point per voxel, the means.
 void voxel_output(const sdk::PointCloud& in, const std::vector<VoxelAcc>& acc,
                   const std::vector<std::uint8_t>& sen, bool normals, bool colors, bool sensors,
@@ -365,9 +374,8 @@ void voxel_grid_hash(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out
   for (std::size_t i = 0; i < n; ++i) {
     const float* p = &in.xyz[3 * i];
     if (!finite3(p)) continue;
-    const auto ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
-    const auto iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
-    const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
+    std::uint64_t ix, iy, iz;
+    voxel_of(p, lo, inv, ix, iy, iz);
     const std::uint64_t key = (ix & 0x1FFFFF) | ((iy & 0x1FFFFF) << 21) | ((iz & 0x1FFFFF) << 42);
     bool inserted;
     const std::uint32_t id =
@@ -434,9 +442,8 @@ void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out, Vox
   for (std::size_t i = 0; i < n; ++i) {
     const float* p = &in.xyz[3 * i];
     if (!finite3(p)) continue;
-    const auto ix = static_cast<std::uint64_t>((p[0] - lo[0]) * inv);
-    const auto iy = static_cast<std::uint64_t>((p[1] - lo[1]) * inv);
-    const auto iz = static_cast<std::uint64_t>((p[2] - lo[2]) * inv);
+    std::uint64_t ix, iy, iz;
+    voxel_of(p, lo, inv, ix, iy, iz);
     std::uint32_t& e = grid[iz * dxy + iy * dx + ix];
     std::uint32_t id = e - stamp;  // an older entry wraps to >= the voxel count
     if (id >= ws.acc.size()) {
