@@ -47,6 +47,7 @@ connections:
   - {from: source.frame, to: fuse.frame}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
+  - {from: source.groundtruth, to: crop.groundtruth}  # frame 0: around the starting pose
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}
