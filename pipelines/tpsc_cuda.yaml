@@ -15,7 +15,9 @@ frames: 150
 nodes:
   - name: source
     type: tpsc.synthetic
-    params: {object: juice, cameras: 3}
+    # The render runs ahead in the prefetch thread beside the frame loop's OpenMP stages: leaving
+    # them 4 cores (threads: -4) gave 205-208 fps against 178-191 with all cores (16-core host).
+    params: {object: juice, cameras: 3, threads: -4}
   - name: fuse
     type: tpsc.fuse
   - name: crop

@@ -303,10 +303,16 @@ TEST(SyntheticDeterminism, SameSeedGivesIdenticalCloudsWhateverTheThreadCount) {
   omp_set_num_threads(std::max(2, threads));
   const sdk::RgbdFrame b = scene.render_frame(20, o, 7);
   omp_set_num_threads(threads);
+  // The renderer's own team size (RenderOptions::threads, the node's `threads`) likewise.
+  synthetic::RenderOptions three = o;
+  three.threads = 3;
+  const sdk::RgbdFrame c = scene.render_frame(20, three, 7);
   ASSERT_EQ(a.views.size(), 3u);
-  for (std::size_t c = 0; c < 3; ++c) {
-    EXPECT_EQ(a.views[c].xyz, b.views[c].xyz);
-    EXPECT_EQ(a.views[c].rgb, b.views[c].rgb);
+  for (std::size_t v = 0; v < 3; ++v) {
+    EXPECT_EQ(a.views[v].xyz, b.views[v].xyz);
+    EXPECT_EQ(a.views[v].rgb, b.views[v].rgb);
+    EXPECT_EQ(a.views[v].xyz, c.views[v].xyz);
+    EXPECT_EQ(a.views[v].rgb, c.views[v].rgb);
   }
 }
 

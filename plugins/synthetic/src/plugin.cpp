@@ -1,4 +1,6 @@
 // Plugin tpsc_synthetic: node `tpsc.synthetic`, the built-in default scene (docs/synthetic.md).
+#include <omp.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -55,6 +57,11 @@ class SyntheticNode : public sdk::Node {
             .range(0.3, 10),
         P::real("camera_height", 0.75, "camera height above the table top [m]").range(-1, 5),
         P::integer("stride", 1, "render every stride-th pixel in x and y").range(1, 16),
+        P::integer("threads", 0,
+                   "OpenMP threads casting rays: 0 = OpenMP's default, -N = all cores but N (at "
+                   "least 1; with prefetch the render runs beside the frame loop's own OpenMP "
+                   "stages, which then keep N cores)")
+            .range(-1024, 1024),
         P::boolean("write", false,
                    "also write <out>/<node>/cloud_%04d_cam%d.pcd, groundtruth.txt (TUM), "
                    "cameras.yaml"),
@@ -117,6 +124,8 @@ class SyntheticNode : public sdk::Node {
       throw std::invalid_argument(config.name + ": max_range must be > min_range");
     opt_.shading = p.get_double("shading");
     opt_.stride = static_cast<int>(p.get_int("stride"));
+    const int threads = static_cast<int>(p.get_int("threads"));
+    opt_.threads = threads >= 0 ? threads : std::max(1, omp_get_num_procs() + threads);
     const std::int64_t s = p.get_int("seed");
     seed_ = s >= 0 ? static_cast<std::uint64_t>(s) : config.seed;
     model_ = std::make_shared<const sdk::ObjectModel>(m.object);

@@ -4,6 +4,8 @@
 // pixel rectangle (projection of its bounding box corners), so a pixel only tests the primitives
 // whose rectangle contains it. Rays are r(t) = o + t d with d = R_wc (x, y, 1): t is the camera z.
 // Surfaces are one-sided (outward normals): bodies are closed solids.
+#include <omp.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -397,7 +399,8 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
   // frames: on a busy machine every region costs a thread wake-up.
   std::size_t rays = 0;
   for (int c = 0; c < ncam; ++c) rays += static_cast<std::size_t>(cols[c]) * nrows[c];
-#pragma omp parallel if (rays > 60000)
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
+#pragma omp parallel if (rays > 60000) num_threads(threads)
   {
 #pragma omp for schedule(dynamic, 8)
     for (int gr = 0; gr < total_rows; ++gr) {

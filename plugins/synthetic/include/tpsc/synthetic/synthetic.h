@@ -31,6 +31,7 @@ struct NoiseModel {
 struct RenderOptions {
   NoiseModel noise;
   int stride = 1;         // render every stride-th pixel in x and y
+  int threads = 0;        // OpenMP threads casting rays (0: OpenMP's default)
   double shading = 0.25;  // Lambert shading amount from an overhead light (0 = flat colours)
 };
 
