@@ -309,8 +309,7 @@ struct Decoded {
   ~Decoded() {
     if (fd >= 0) ::close(fd);
   }
-  const std::uint8_t* own = nullptr;  // the bytes the columns point into (fast path)
-  pcl::PCLPointCloud2 blob;           // ... or PCL's blob (ascii PCD, PLY)
+  pcl::PCLPointCloud2 blob;  // PCL's blob (ascii PCD, PLY), the columns' bytes
   const Column* find(const char* name) const {
     for (const auto& c : columns)
       if (c.name == name) return &c;
@@ -389,7 +388,6 @@ bool read_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, i
     ~Closer() { std::fclose(f); }
   } closer{f};
   std::uint8_t* dst = body.get(std::max<std::size_t>(bytes, 1));
-  d.own = dst;
   if (std::fseek(f, static_cast<long>(data_idx), SEEK_SET) != 0) {
     why = "cannot seek to the data";
     return false;
@@ -426,6 +424,50 @@ inline float read_f32(const Column& c, std::size_t i) {
   return v;
 }
 inline double read_any(const Column& c, std::size_t i) { return read_number(at(c, i), c.type); }
+
+// Least squares of u = fx x/z + cx and v = fy y/z + cy (two independent 1-D regressions) over
+// the samples added, pixel (u, v) seeing camera-frame point (x, y, z).
+struct IntrinsicsFit {
+  double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
+  std::size_t samples = 0;
+  void add(double u, double v, float x, float y, float z) {
+    const double a = x / z, b = y / z;
+    su += u;
+    sa += a;
+    saa += a * a;
+    sau += a * u;
+    sv += v;
+    sb += b;
+    sbb += b * b;
+    sbv += b * v;
+    ++samples;
+  }
+  void add(const IntrinsicsFit& o) {
+    su += o.su;
+    sa += o.sa;
+    saa += o.saa;
+    sau += o.sau;
+    sv += o.sv;
+    sb += o.sb;
+    sbb += o.sbb;
+    sbv += o.sbv;
+    samples += o.samples;
+  }
+  std::optional<sdk::CameraIntrinsics> solve(std::uint32_t width, std::uint32_t height) const {
+    if (samples < 10) return std::nullopt;
+    const double dm = static_cast<double>(samples);
+    const double da = saa - sa * sa / dm, db = sbb - sb * sb / dm;
+    sdk::CameraIntrinsics K;
+    K.width = static_cast<int>(width);
+    K.height = static_cast<int>(height);
+    K.fx = da > 0 ? (sau - sa * su / dm) / da : 0;
+    K.cx = (su - K.fx * sa) / dm;
+    K.fy = db > 0 ? (sbv - sb * sv / dm) / db : 0;
+    K.cy = (sv - K.fy * sb) / dm;
+    if (!(std::isfinite(K.fx) && std::isfinite(K.fy) && K.fx > 0 && K.fy > 0)) return std::nullopt;
+    return K;
+  }
+};
 
 }  // namespace
 
@@ -569,8 +611,8 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
               : std::max<std::size_t>(1, rows_total);
   const std::size_t chunks = (rows_total + chunk - 1) / chunk;
   struct Part {
-    std::size_t kept = 0, samples = 0;
-    double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
+    std::size_t kept = 0;
+    IntrinsicsFit fit;
     std::string error;
   };
   std::vector<Part> parts(chunks);
@@ -622,18 +664,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
           y = static_cast<float>(dy);
           z = static_cast<float>(dz);
         }
-        if (sample && z > 0) {
-          const double a = x / z, b = y / z;
-          part.su += static_cast<double>(u);
-          part.sa += a;
-          part.saa += a * a;
-          part.sau += a * static_cast<double>(u);
-          part.sv += static_cast<double>(v);
-          part.sb += b;
-          part.sbb += b * b;
-          part.sbv += b * static_cast<double>(v);
-          ++part.samples;
-        }
+        if (sample && z > 0) part.fit.add(static_cast<double>(u), static_cast<double>(v), x, y, z);
         if (roi.enabled) {
           const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
           if (dx * dx + dy * dy + dz * dz > r2) continue;
@@ -681,20 +712,12 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       }
     part.kept = k - first;
   }
-  std::size_t k = 0, samples = 0;
-  double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
+  std::size_t k = 0;
+  IntrinsicsFit fit_sums;
   for (const Part& p : parts) {
     if (!p.error.empty()) return fail(p.error);
     k += p.kept;
-    samples += p.samples;
-    su += p.su;
-    sa += p.sa;
-    saa += p.saa;
-    sau += p.sau;
-    sv += p.sv;
-    sb += p.sb;
-    sbb += p.sbb;
-    sbv += p.sbv;
+    fit_sums.add(p.fit);
   }
   if (k == 0) return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
   // Joined in row order (reserve + append: no zero fill of what is then overwritten).
@@ -712,18 +735,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   if (organized) join(out.pixel, pixel, 1);
   if (flabel) join(out.label, label, 1);
   pc.viewpoints = {{0.0f, 0.0f, 0.0f}};
-  if (samples >= 10) {
-    const double dm = static_cast<double>(samples);
-    const double da = saa - sa * sa / dm, db = sbb - sb * sb / dm;
-    sdk::CameraIntrinsics K;
-    K.width = static_cast<int>(d.width);
-    K.height = static_cast<int>(d.height);
-    K.fx = da > 0 ? (sau - sa * su / dm) / da : 0;
-    K.cx = (su - K.fx * sa) / dm;
-    K.fy = db > 0 ? (sbv - sb * sv / dm) / db : 0;
-    K.cy = (sv - K.fy * sb) / dm;
-    if (std::isfinite(K.fx) && std::isfinite(K.fy) && K.fx > 0 && K.fy > 0) out.intrinsics = K;
-  }
+  out.intrinsics = fit_sums.solve(d.width, d.height);
   return true;
 }
 
