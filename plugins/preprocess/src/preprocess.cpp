@@ -33,12 +33,15 @@ void gather(const sdk::PointCloud& in, const std::uint32_t* idx, std::size_t m,
   const bool normals = in.has_normals(), colors = in.has_colors();
   const bool sensors = in.sensor.size() == in.size() && !in.sensor.empty();
   copy_meta(in, out);
-  if (&in != &out) {
+  const bool same = &in == &out;
+  // Into another cloud: sized first; in place: shrunk once the points are moved down.
+  auto size_out = [&] {
     out.xyz.resize(3 * m);
     out.normal.resize(normals ? 3 * m : 0);
     out.rgb.resize(colors ? 3 * m : 0);
     out.sensor.resize(sensors ? m : 0);
-  }
+  };
+  if (!same) size_out();
   // One channel at a time; in place the same loops run forward (idx[k] >= k) over the same
   // arrays, so only distinct arrays may be declared non-aliasing.
   const std::uint32_t* ix = idx;
@@ -58,7 +61,6 @@ void gather(const sdk::PointCloud& in, const std::uint32_t* idx, std::size_t m,
       dst[3 * k + 2] = src[3 * i + 2];
     }
   };
-  const bool same = &in == &out;
   auto channel3 = [&](const auto* src, auto* dst) {
     if (same)
       copy3(src, dst);
@@ -73,12 +75,7 @@ void gather(const sdk::PointCloud& in, const std::uint32_t* idx, std::size_t m,
     std::uint8_t* dst = out.sensor.data();
     for (std::size_t k = 0; k < m; ++k) dst[k] = src[ix[k]];
   }
-  if (&in == &out) {
-    out.xyz.resize(3 * m);
-    out.normal.resize(normals ? 3 * m : 0);
-    out.rgb.resize(colors ? 3 * m : 0);
-    out.sensor.resize(sensors ? m : 0);
-  }
+  if (same) size_out();
 }
 
 // Open-addressing map from a 64-bit cell key to a dense id (insertion order).
@@ -353,19 +350,12 @@ void voxel_output(const sdk::PointCloud& in, const std::vector<VoxelAcc>& acc,
   out = std::move(o);
 }
 
-}  // namespace
-
-void voxel_grid_hash(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
+// The hashed grid with the finite points' minimum `lo` already known.
+void voxel_grid_hash(const sdk::PointCloud& in, float leaf, const float lo[3],
+                     sdk::PointCloud& out) {
   const std::size_t n = in.size();
   const bool normals = in.has_normals(), colors = in.has_colors();
   const bool sensors = in.sensor.size() == n && n > 0;
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
-  for (std::size_t i = 0; i < n; ++i) {
-    const float* p = &in.xyz[3 * i];
-    if (!finite3(p)) continue;
-    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]);
-  }
   const float inv = 1.0f / leaf;
   std::vector<VoxelAcc> acc;
   std::vector<std::uint8_t> sen;
@@ -387,6 +377,19 @@ void voxel_grid_hash(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out
     voxel_add(acc[id], in, i, p, normals, colors);
   }
   voxel_output(in, acc, sen, normals, colors, sensors, out);
+}
+
+}  // namespace
+
+void voxel_grid_hash(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    const float* p = &in.xyz[3 * i];
+    if (!finite3(p)) continue;
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]);
+  }
+  voxel_grid_hash(in, leaf, lo, out);
 }
 
 void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out) {
@@ -416,17 +419,17 @@ void voxel_grid(const sdk::PointCloud& in, float leaf, sdk::PointCloud& out, Vox
   // voxel_grid_hash() is exact (beyond, it wraps and would merge voxels: keep its result).
   std::size_t dim[3] = {1, 1, 1};
   double cells = 1;
-  if (finite >= (std::size_t{1} << 31)) return voxel_grid_hash(in, leaf, out);
+  if (finite >= (std::size_t{1} << 31)) return voxel_grid_hash(in, leaf, lo, out);
   if (finite > 0)
     for (int c = 0; c < 3; ++c) {
       const float e = (hi[c] - lo[c]) * inv;
-      if (!(e < float(1 << 21))) return voxel_grid_hash(in, leaf, out);
+      if (!(e < float(1 << 21))) return voxel_grid_hash(in, leaf, lo, out);
       dim[c] = static_cast<std::size_t>(static_cast<std::uint64_t>(e)) + 1;
       cells *= static_cast<double>(dim[c]);
     }
   // A sparse box (few points in many cells) is cheaper hashed than touching its pages.
   if (cells > double(kVoxelDenseMaxCells) || cells > 64.0 * static_cast<double>(finite) + 65536.0)
-    return voxel_grid_hash(in, leaf, out);
+    return voxel_grid_hash(in, leaf, lo, out);
   const std::size_t ncells = dim[0] * dim[1] * dim[2];
   if (ws.cells.size() < ncells) ws.cells.resize(ncells, 0);  // new cells hold 0 < stamp: empty
   // Entries are id + stamp with id < the voxel count; an older entry must read as >= it.
@@ -602,6 +605,12 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
     // summing them in the scan.
     std::vector<float> lx(256), ly(256), lz(256), nb(3 * 256);
     std::vector<std::uint32_t> lk(256);
+    auto grow_lists = [&](std::size_t size) {
+      lx.resize(size);
+      ly.resize(size);
+      lz.resize(size);
+      lk.resize(size);
+    };
 #pragma omp for schedule(dynamic, 16)
     for (long long oc = 0; oc < nocc; ++oc) {
       const std::size_t c = occ[oc];
@@ -616,13 +625,7 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
         for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dim[1] - 1); ++y) {
           const std::size_t row = (static_cast<std::size_t>(z) * dim[1] + y) * dim[0];
           const std::uint32_t b = st[row + x0], e = st[row + x1 + 1];
-          if (lx.size() < len + (e - b)) {
-            const std::size_t cap = 2 * (len + (e - b));
-            lx.resize(cap);
-            ly.resize(cap);
-            lz.resize(cap);
-            lk.resize(cap);
-          }
+          if (lx.size() < len + (e - b)) grow_lists(2 * (len + (e - b)));
           for (std::uint32_t k = b; k < e; ++k, ++len) {
             lx[len] = px_s[k];
             ly[len] = py_s[k];
@@ -632,12 +635,7 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
         }
       // Padding to a multiple of 4 for the SIMD scan: +inf is never within the radius.
       const std::size_t padded = (len + 3) & ~std::size_t{3};
-      if (lx.size() < padded) {
-        lx.resize(padded);
-        ly.resize(padded);
-        lz.resize(padded);
-        lk.resize(padded);
-      }
+      if (lx.size() < padded) grow_lists(padded);
       for (std::size_t j = len; j < padded; ++j) {
         lx[j] = ly[j] = lz[j] = std::numeric_limits<float>::infinity();
         lk[j] = 0;
