@@ -542,7 +542,7 @@ RunResult Pipeline::run() {
   std::string error_text;
   int frames_done = 0;
   double loop_s = 0;
-  double first_s = 0;  // end of frame 0 (no estimate yet: nothing cropped, the slowest frame)
+  double first_s = 0;  // end of frame 0 (the filter starts; no feedback from a previous frame)
   std::vector<double> waits;             // prefetch: how long the main thread waited for each frame
   std::vector<std::string> ahead_names;  // the prefetched nodes
   int depth_used = 0;
