@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <random>
 
 #include "realdata_common.h"
 #include "tpsc/sequence/cloud_io.h"
@@ -319,6 +320,67 @@ TEST(RealSequence, AsciiBinaryAndCompressedPcdReadIdentically) {
     EXPECT_NE(err.find("bad.pcd: malformed"), std::string::npos) << err;
     EXPECT_EQ(err.find('\n'), std::string::npos) << err;
   }
+}
+
+// The region's row spans hold every pixel from which a point of the sphere can be seen, when a
+// point's pixel lies up to `margin` pixels from its projection, and they are the silhouette, not
+// its rectangle: about pi/4 of the rectangle's pixels.
+TEST(RealSequence, RegionSpansHoldEveryPixelThatCanSeeTheSphere) {
+  sdk::CameraIntrinsics K;
+  K.width = 640;
+  K.height = 480;
+  K.fx = 525;
+  K.fy = 520;
+  K.cx = 319.5;
+  K.cy = 239.5;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+  int checked = 0, tight = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const float c[3] = {0.6f * unit(rng), 0.45f * unit(rng), 1.45f + 1.05f * unit(rng)};
+    const float radius = 0.165f + 0.135f * unit(rng);
+    const double margin = trial % 4 == 0 ? 0.0 : 3.0 * (0.5 + 0.5 * unit(rng));
+    SCOPED_TRACE(testing::Message() << "trial " << trial << " centre " << c[0] << " " << c[1] << " "
+                                    << c[2] << " radius " << radius << " margin " << margin);
+    const seq::Roi roi = seq::roi_for_sphere(c, radius, K, margin);
+    ASSERT_TRUE(roi.enabled);
+    if (c[2] - radius < 0.05f) continue;  // the whole image
+    if (roi.u0 > roi.u1 || roi.v0 > roi.v1) {
+      EXPECT_TRUE(roi.span.empty());
+    } else {
+      ASSERT_EQ(roi.span.size(), 2 * (std::size_t{roi.v1} - roi.v0 + 1));
+    }
+    for (int s = 0; s < 4000; ++s) {
+      float d[3] = {unit(rng), unit(rng), unit(rng)};
+      const float len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      if (!(len > 1e-3f) || len > 1.0f) continue;
+      const float scale = (s % 2 ? 1.0f / len : 1.0f) * radius;  // half on the surface
+      const double x = c[0] + scale * d[0], y = c[1] + scale * d[1], z = c[2] + scale * d[2];
+      const double u = std::lround(K.fx * x / z + K.cx + margin * unit(rng));
+      const double v = std::lround(K.fy * y / z + K.cy + margin * unit(rng));
+      if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+      ++checked;
+      ASSERT_GE(v, roi.v0);
+      ASSERT_LE(v, roi.v1);
+      const std::size_t j = static_cast<std::size_t>(v) - roi.v0;
+      ASSERT_GE(u, roi.span[2 * j]) << "row " << v;
+      ASSERT_LE(u, roi.span[2 * j + 1]) << "row " << v;
+    }
+    // Well inside the image and wide: the spans cover at most 85 % of the rectangle.
+    const double pr = K.fx * radius / c[2];
+    if (roi.u0 > 0 && roi.v0 > 0 && roi.u1 + 1u < 640u && roi.v1 + 1u < 480u && pr > 40 &&
+        margin < 1.0) {
+      std::size_t in_spans = 0;
+      for (std::size_t j = 0; 2 * j < roi.span.size(); ++j)
+        if (roi.span[2 * j] <= roi.span[2 * j + 1])
+          in_spans += roi.span[2 * j + 1] - roi.span[2 * j] + 1;
+      const double rect = (roi.u1 - roi.u0 + 1.0) * (roi.v1 - roi.v0 + 1.0);
+      EXPECT_LT(static_cast<double>(in_spans), 0.85 * rect);
+      ++tight;
+    }
+  }
+  EXPECT_GT(checked, 100000);
+  EXPECT_GT(tight, 5);
 }
 
 // A region of interest keeps exactly the points of the whole frame that lie within its sphere, in

@@ -8,6 +8,7 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <unistd.h>
+#include <xmmintrin.h>
 
 #include <algorithm>
 #include <cctype>
@@ -290,7 +291,7 @@ struct Column {
   std::size_t stride = 0;
   std::uint8_t type = 0;
   int size = 0;
-  std::uint32_t offset = 0;  // in a point (binary PCD, whose rows come from Decoded::fetch)
+  std::uint32_t offset = 0;  // in a point (interleaved data; binary PCD rows: Decoded::fetch)
 };
 
 struct Decoded {
@@ -322,7 +323,7 @@ void columns_of_blob(Decoded& d) {
   d.height = d.blob.height;
   for (const auto& f : d.blob.fields)
     d.columns.push_back({f.name, d.blob.data.data() + f.offset, d.blob.point_step, f.datatype,
-                         type_size(f.datatype)});
+                         type_size(f.datatype), f.offset});
 }
 
 // Per-thread scratch buffers of the direct PCD reader, kept between frames: a fresh multi-MB
@@ -426,10 +427,16 @@ inline float read_f32(const Column& c, std::size_t i) {
 inline double read_any(const Column& c, std::size_t i) { return read_number(at(c, i), c.type); }
 
 // Least squares of u = fx x/z + cx and v = fy y/z + cy (two independent 1-D regressions) over
-// the samples added, pixel (u, v) seeing camera-frame point (x, y, z).
+// the samples added, pixel (u, v) seeing camera-frame point (x, y, z). The samples are kept too:
+// their largest residual bounds how far a point's pixel lies from its projection (the margin
+// of roi_for_sphere).
 struct IntrinsicsFit {
+  struct Sample {
+    float u, v;
+    double a, b;  // x / z, y / z
+  };
   double su = 0, sa = 0, saa = 0, sau = 0, sv = 0, sb = 0, sbb = 0, sbv = 0;
-  std::size_t samples = 0;
+  std::vector<Sample> samples;
   void add(double u, double v, float x, float y, float z) {
     const double a = x / z, b = y / z;
     su += u;
@@ -440,7 +447,7 @@ struct IntrinsicsFit {
     sb += b;
     sbb += b * b;
     sbv += b * v;
-    ++samples;
+    samples.push_back({static_cast<float>(u), static_cast<float>(v), a, b});
   }
   void add(const IntrinsicsFit& o) {
     su += o.su;
@@ -451,11 +458,14 @@ struct IntrinsicsFit {
     sb += o.sb;
     sbb += o.sbb;
     sbv += o.sbv;
-    samples += o.samples;
+    samples.insert(samples.end(), o.samples.begin(), o.samples.end());
   }
-  std::optional<sdk::CameraIntrinsics> solve(std::uint32_t width, std::uint32_t height) const {
-    if (samples < 10) return std::nullopt;
-    const double dm = static_cast<double>(samples);
+  // The intrinsics, and in `residual` the largest |u - (fx a + cx)| or |v - (fy b + cy)|.
+  std::optional<sdk::CameraIntrinsics> solve(std::uint32_t width, std::uint32_t height,
+                                             double& residual) const {
+    residual = 0;
+    if (samples.size() < 10) return std::nullopt;
+    const double dm = static_cast<double>(samples.size());
     const double da = saa - sa * sa / dm, db = sbb - sb * sb / dm;
     sdk::CameraIntrinsics K;
     K.width = static_cast<int>(width);
@@ -465,6 +475,9 @@ struct IntrinsicsFit {
     K.fy = db > 0 ? (sbv - sb * sv / dm) / db : 0;
     K.cy = (sv - K.fy * sb) / dm;
     if (!(std::isfinite(K.fx) && std::isfinite(K.fy) && K.fx > 0 && K.fy > 0)) return std::nullopt;
+    for (const Sample& s : samples)
+      residual = std::max(
+          {residual, std::fabs(s.u - (K.fx * s.a + K.cx)), std::fabs(s.v - (K.fy * s.b + K.cy))});
     return K;
   }
 };
@@ -590,7 +603,9 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   float* xyz = reinterpret_cast<float*>(room(s_xyz, 12));
   std::uint8_t* rgb = colors ? room(s_rgb, 3) : nullptr;
   float* nrm = normals ? reinterpret_cast<float*>(room(s_normal, 12)) : nullptr;
-  auto* pixel = organized ? reinterpret_cast<std::uint32_t*>(room(s_pixel, 4)) : nullptr;
+  auto* pixel = organized && options.keep_pixels
+                    ? reinterpret_cast<std::uint32_t*>(room(s_pixel, 4))
+                    : nullptr;
   auto* label = flabel ? reinterpret_cast<std::uint32_t*>(room(s_label, 4)) : nullptr;
   const bool xyz_f32 = fx->type == pcl::PCLPointField::FLOAT32 &&
                        fy->type == pcl::PCLPointField::FLOAT32 &&
@@ -646,8 +661,93 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
     std::size_t until_sample = (idx0 + lattice - 1) / lattice * lattice - idx0 + 1;
     const std::size_t first = (vb - v0) * cols;  // this chunk's part of the scratch
     std::size_t k = first;
-    for (std::size_t v = vb; v <= ve; ++v)
-      for (std::size_t u = u0; u <= u1; ++u) {
+    // Point i (stored at pixel (u, v)) is kept: its outputs go to slot k.
+    auto emit = [&](std::size_t i, std::size_t u, std::size_t v, float x, float y, float z) {
+      xyz[3 * k] = x;
+      xyz[3 * k + 1] = y;
+      xyz[3 * k + 2] = z;
+      if (frgb) {
+        std::uint32_t word;
+        std::memcpy(&word, at(crgb, i), 4);
+        rgb[3 * k] = static_cast<std::uint8_t>((word >> 16) & 0xff);
+        rgb[3 * k + 1] = static_cast<std::uint8_t>((word >> 8) & 0xff);
+        rgb[3 * k + 2] = static_cast<std::uint8_t>(word & 0xff);
+      } else if (separate_rgb) {
+        auto chan = [&](const Column& f) {
+          double value = read_any(f, i);
+          if (f.type == pcl::PCLPointField::FLOAT32 || f.type == pcl::PCLPointField::FLOAT64)
+            value = value <= 1.0 ? value * 255.0 : value;
+          if (!std::isfinite(value)) value = 0;
+          return static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+        };
+        rgb[3 * k] = chan(cr);
+        rgb[3 * k + 1] = chan(cg);
+        rgb[3 * k + 2] = chan(cb);
+      }
+      if (normals) {
+        float nx = static_cast<float>(read_any(cnx, i));
+        float ny = static_cast<float>(read_any(cny, i));
+        float nz = static_cast<float>(read_any(cnz, i));
+        const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+        if (std::isfinite(len) && len > 1e-6f) {
+          nx /= len;
+          ny /= len;
+          nz /= len;
+        } else {
+          nx = ny = nz = std::nanf("");
+        }
+        nrm[3 * k] = nx;
+        nrm[3 * k + 1] = ny;
+        nrm[3 * k + 2] = nz;
+      }
+      if (pixel) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
+      if (flabel) label[k] = static_cast<std::uint32_t>(read_any(clabel, i));
+      ++k;
+    };
+    // The interleaved float x y z of a binary PCD (x, y, z at 0, 4, 8 bytes of a point of at
+    // least 16): 4 pixels at a time, one 16-byte load each, the sphere test in SSE (the scalar
+    // expression: a NaN or inf coordinate fails it as the finite test would).
+    const bool simd = roi.enabled && !fit && xyz_f32 && cy.base == cx.base + 4 &&
+                      cz.base == cx.base + 8 && cx.stride >= 16 && cy.stride == cx.stride &&
+                      cz.stride == cx.stride && fx->offset + 16 <= cx.stride;
+    const __m128 vcx = _mm_set1_ps(roi.center[0]), vcy = _mm_set1_ps(roi.center[1]),
+                 vcz = _mm_set1_ps(roi.center[2]), vr2 = _mm_set1_ps(r2);
+    const bool spans = !fit && roi.span.size() == 2 * (std::size_t{roi.v1} - roi.v0 + 1);
+    for (std::size_t v = vb; v <= ve; ++v) {
+      std::size_t ua = u0, ub = u1;
+      if (spans && v >= roi.v0 && v <= roi.v1) {
+        ua = std::max<std::size_t>(ua, roi.span[2 * (v - roi.v0)]);
+        ub = std::min<std::size_t>(ub, roi.span[2 * (v - roi.v0) + 1]);
+        if (ua > ub) continue;
+      }
+      std::size_t u = ua;
+      if (simd) {
+        const std::size_t s = cx.stride;
+        for (; u + 3 <= ub; u += 4) {
+          const std::size_t i = (v - row0) * d.width + u;
+          const std::uint8_t* p = at(cx, i);
+          __m128 X = _mm_loadu_ps(reinterpret_cast<const float*>(p));
+          __m128 Y = _mm_loadu_ps(reinterpret_cast<const float*>(p + s));
+          __m128 Z = _mm_loadu_ps(reinterpret_cast<const float*>(p + 2 * s));
+          __m128 W = _mm_loadu_ps(reinterpret_cast<const float*>(p + 3 * s));
+          _MM_TRANSPOSE4_PS(X, Y, Z, W);
+          const __m128 dx = _mm_sub_ps(X, vcx), dy = _mm_sub_ps(Y, vcy), dz = _mm_sub_ps(Z, vcz);
+          const __m128 d2 =
+              _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+          unsigned mask = static_cast<unsigned>(_mm_movemask_ps(_mm_cmple_ps(d2, vr2)));
+          if (mask == 0) continue;
+          alignas(16) float lx[4], ly[4], lz[4];
+          _mm_store_ps(lx, X);
+          _mm_store_ps(ly, Y);
+          _mm_store_ps(lz, Z);
+          for (; mask; mask &= mask - 1) {
+            const int l = __builtin_ctz(mask);
+            emit(i + static_cast<std::size_t>(l), u + static_cast<std::size_t>(l), v, lx[l], ly[l],
+                 lz[l]);
+          }
+        }
+      }
+      for (; u <= ub; ++u) {
         const bool sample = fit && --until_sample == 0;
         if (sample) until_sample = lattice;
         const std::size_t i = (v - row0) * d.width + u;  // where the point is stored
@@ -669,47 +769,9 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
           const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
           if (dx * dx + dy * dy + dz * dz > r2) continue;
         }
-        xyz[3 * k] = x;
-        xyz[3 * k + 1] = y;
-        xyz[3 * k + 2] = z;
-        if (frgb) {
-          std::uint32_t word;
-          std::memcpy(&word, at(crgb, i), 4);
-          rgb[3 * k] = static_cast<std::uint8_t>((word >> 16) & 0xff);
-          rgb[3 * k + 1] = static_cast<std::uint8_t>((word >> 8) & 0xff);
-          rgb[3 * k + 2] = static_cast<std::uint8_t>(word & 0xff);
-        } else if (separate_rgb) {
-          auto chan = [&](const Column& f) {
-            double value = read_any(f, i);
-            if (f.type == pcl::PCLPointField::FLOAT32 || f.type == pcl::PCLPointField::FLOAT64)
-              value = value <= 1.0 ? value * 255.0 : value;
-            if (!std::isfinite(value)) value = 0;
-            return static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
-          };
-          rgb[3 * k] = chan(cr);
-          rgb[3 * k + 1] = chan(cg);
-          rgb[3 * k + 2] = chan(cb);
-        }
-        if (normals) {
-          float nx = static_cast<float>(read_any(cnx, i));
-          float ny = static_cast<float>(read_any(cny, i));
-          float nz = static_cast<float>(read_any(cnz, i));
-          const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-          if (std::isfinite(len) && len > 1e-6f) {
-            nx /= len;
-            ny /= len;
-            nz /= len;
-          } else {
-            nx = ny = nz = std::nanf("");
-          }
-          nrm[3 * k] = nx;
-          nrm[3 * k + 1] = ny;
-          nrm[3 * k + 2] = nz;
-        }
-        if (organized) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
-        if (flabel) label[k] = static_cast<std::uint32_t>(read_any(clabel, i));
-        ++k;
+        emit(i, u, v, x, y, z);
       }
+    }
     part.kept = k - first;
   }
   std::size_t k = 0;
@@ -732,10 +794,10 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   join(pc.xyz, xyz, 3);
   if (colors) join(pc.rgb, rgb, 3);
   if (normals) join(pc.normal, nrm, 3);
-  if (organized) join(out.pixel, pixel, 1);
+  if (pixel) join(out.pixel, pixel, 1);
   if (flabel) join(out.label, label, 1);
   pc.viewpoints = {{0.0f, 0.0f, 0.0f}};
-  out.intrinsics = fit_sums.solve(d.width, d.height);
+  out.intrinsics = fit_sums.solve(d.width, d.height, out.intrinsics_residual);
   return true;
 }
 
@@ -779,18 +841,30 @@ bool save_pcd(const std::string& path, const sdk::PointCloud& cloud, std::string
   return true;
 }
 
-Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K) {
+Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K,
+                   double margin) {
   Roi r;
   r.enabled = true;
   for (int k = 0; k < 3; ++k) r.center[k] = center[k];
   r.radius = radius;
   const double X = center[0], Y = center[1], Z = center[2], R = radius;
-  if (Z - R < 0.05 || K.width <= 0 || K.height <= 0) return r;  // whole image, sphere test only
-  auto range = [&](double c, double f, double p, int size, std::uint32_t& lo, std::uint32_t& hi) {
-    const double a = p + f * std::min((c - R) / (Z - R), (c - R) / (Z + R));
-    const double b = p + f * std::max((c + R) / (Z - R), (c + R) / (Z + R));
-    const double l = std::floor(std::min(a, b)) - 2, h = std::ceil(std::max(a, b)) + 2;
-    if (h < 0 || l > size - 1) {  // outside the image: an empty rectangle
+  if (Z - R < 0.05 || K.width <= 0 || K.height <= 0 || !(K.fx > 0) || !(K.fy > 0))
+    return r;  // whole image, sphere test only
+  margin = std::max(0.0, margin);
+  const double pad = margin + 1.0;
+  // Normalised image coordinates a = x / z, b = y / z. The silhouette's extreme a are the rays
+  // tangent to the sphere's disc in the xz plane (angles th -+ al); its leftmost / rightmost
+  // points lie on the rows b_left / b_right (the tangent points' y / z). Likewise for b.
+  const double thx = std::atan2(X, Z), alx = std::asin(R / std::hypot(X, Z));
+  const double thy = std::atan2(Y, Z), aly = std::asin(R / std::hypot(Y, Z));
+  const double a_min = std::tan(thx - alx), a_max = std::tan(thx + alx);
+  const double b_min = std::tan(thy - aly), b_max = std::tan(thy + aly);
+  const double b_left = Y / (Z + R * std::sin(thx - alx));
+  const double b_right = Y / (Z - R * std::sin(thx + alx));
+  auto clamp_range = [&](double l, double h, int size, std::uint32_t& lo, std::uint32_t& hi) {
+    l = std::floor(l);
+    h = std::ceil(h);
+    if (h < 0 || l > size - 1 || l > h) {  // outside the image: an empty range
       lo = 1;
       hi = 0;
       return;
@@ -798,8 +872,52 @@ Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrins
     lo = static_cast<std::uint32_t>(std::max(0.0, l));
     hi = static_cast<std::uint32_t>(std::min<double>(size - 1, h));
   };
-  range(X, K.fx, K.cx, K.width, r.u0, r.u1);
-  range(Y, K.fy, K.cy, K.height, r.v0, r.v1);
+  clamp_range(K.cx + K.fx * a_min - pad, K.cx + K.fx * a_max + pad, K.width, r.u0, r.u1);
+  clamp_range(K.cy + K.fy * b_min - pad, K.cy + K.fy * b_max + pad, K.height, r.v0, r.v1);
+  if (r.u0 > r.u1 || r.v0 > r.v1) {
+    r.u0 = r.v0 = 1;
+    r.u1 = r.v1 = 0;
+    return r;
+  }
+  // Row b of the silhouette: the rays (a, b, 1) within R of the centre,
+  // A a^2 - 2 X k a + (Q (b^2 + 1) - k^2) <= 0 with Q = |c|^2 - R^2, k = Y b + Z, A = Q - X^2
+  // (> 0: the sphere lies in z > R).
+  const double Q = X * X + Y * Y + Z * Z - R * R, A = Q - X * X;
+  auto row_lo_hi = [&](double b, double& lo, double& hi) {
+    const double k = Y * b + Z;
+    const double q = X * X * k * k - A * (Q * (b * b + 1.0) - k * k);
+    const double s = std::sqrt(std::max(0.0, q));
+    lo = (X * k - s) / A;
+    hi = (X * k + s) / A;
+  };
+  const std::size_t rows = std::size_t{r.v1} - r.v0 + 1;
+  r.span.resize(2 * rows);
+  for (std::size_t j = 0; j < rows; ++j) {
+    // The rows of the silhouette a pixel of row v may see: [v - pad, v + pad], within the
+    // silhouette's own rows. Over such an interval the leftmost a (a convex function of b) is at
+    // an end or at b_left; the rightmost likewise.
+    const double v = static_cast<double>(r.v0 + j);
+    const double b1 = std::max(b_min, (v - pad - K.cy) / K.fy);
+    const double b2 = std::min(b_max, (v + pad - K.cy) / K.fy);
+    std::uint32_t& lo = r.span[2 * j];
+    std::uint32_t& hi = r.span[2 * j + 1];
+    if (b1 > b2) {
+      lo = 1;
+      hi = 0;
+      continue;
+    }
+    double l1, h1, l2, h2;
+    row_lo_hi(b1, l1, h1);
+    row_lo_hi(b2, l2, h2);
+    double l = std::min(l1, l2), h = std::max(h1, h2);
+    if (b_left >= b1 && b_left <= b2) l = a_min;
+    if (b_right >= b1 && b_right <= b2) h = a_max;
+    clamp_range(K.cx + K.fx * l - pad, K.cx + K.fx * h + pad, K.width, lo, hi);
+    if (lo <= hi) {  // within the rectangle (its bounds are these, up to rounding)
+      lo = std::max(lo, r.u0);
+      hi = std::min(hi, r.u1);
+    }
+  }
   return r;
 }
 

@@ -173,8 +173,10 @@ class SequenceSource : public sdk::Node {
                                      static_cast<float>(c.t[2])};
             sdk::CameraIntrinsics none;
             none.width = none.height = 0;  // whole image, sphere test only
-            hints.roi.push_back(seq::roi_for_sphere(centre, roi_radius_,
-                                                    have_intrinsics() ? intrinsics_[k] : none));
+            hints.roi.push_back(
+                have_intrinsics()
+                    ? seq::roi_for_sphere(centre, roi_radius_, intrinsics_[k], residuals_[k])
+                    : seq::roi_for_sphere(centre, roi_radius_, none));
           }
         }
       }
@@ -187,8 +189,10 @@ class SequenceSource : public sdk::Node {
       if (roi_radius_ > 0 && !have_intrinsics()) {
         bool all = true;
         for (const auto& cam : f.frame.cameras) all = all && cam.intrinsics.width > 0;
-        if (all && f.frame.cameras.size() == cameras_.size())
+        if (all && f.frame.cameras.size() == cameras_.size()) {
           for (const auto& cam : f.frame.cameras) intrinsics_.push_back(cam.intrinsics);
+          residuals_ = f.intrinsics_residual;
+        }
       }
       if (realtime_) pace(f.frame.stamp);
       f.frame.index = io.index;
@@ -230,6 +234,7 @@ class SequenceSource : public sdk::Node {
   std::vector<seq::CameraSpec> cameras_;
   bool have_intrinsics() const { return intrinsics_.size() == cameras_.size(); }
   std::vector<sdk::CameraIntrinsics> intrinsics_;  // per camera, from the first whole frame
+  std::vector<double> residuals_;  // their fits' largest residuals (pixels): the ROI's margin
   float roi_radius_ = 0.0f;
   bool roi_from_groundtruth_ = false;
   bool had_estimate_ = false;

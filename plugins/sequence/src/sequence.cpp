@@ -522,6 +522,7 @@ bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error,
   LoadOptions lo;
   lo.require_color = opt_.require_color;
   lo.keep_labels = false;
+  lo.keep_pixels = false;
   lo.threads = opt_.threads;
   for (std::size_t c = 0; c < e.files.size(); ++c) {
     LoadedCloud loaded;
@@ -534,16 +535,19 @@ bool Sequence::read(std::size_t i, SequenceFrame& out, std::string& error,
     sdk::Camera cam;
     cam.name = opt_.cameras[c].name;
     cam.world_from_camera = opt_.cameras[c].world_from_camera;
-    if (hints && c < hints->intrinsics.size() && hints->intrinsics[c].width > 0)
+    double residual = 0;
+    if (hints && c < hints->intrinsics.size() && hints->intrinsics[c].width > 0) {
       cam.intrinsics = hints->intrinsics[c];
-    else if (loaded.intrinsics)
+    } else if (loaded.intrinsics) {
       cam.intrinsics = *loaded.intrinsics;
-    else
+      residual = loaded.intrinsics_residual;
+    } else
       cam.intrinsics.width = cam.intrinsics.height = 0;  // unknown
     loaded.cloud.frame_id = cam.name;
     loaded.cloud.stamp = e.stamp;
     loaded.cloud.viewpoints = {{0.0f, 0.0f, 0.0f}};
     out.frame.cameras.push_back(cam);
+    out.intrinsics_residual.push_back(residual);
     out.frame.views.push_back(std::move(loaded.cloud));
   }
   out.groundtruth.index = static_cast<int>(i);

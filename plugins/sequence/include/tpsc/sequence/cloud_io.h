@@ -26,29 +26,38 @@ struct LoadedCloud {
   // u = fx x/z + cx and v = fy y/z + cy over the finite points of a pixel lattice, ~5000 of
   // them); none when the cloud is not organized, or only a region of it was read.
   std::optional<sdk::CameraIntrinsics> intrinsics;
+  // With intrinsics: the largest distance, in pixels along u or v, between a fitted sample's
+  // pixel and its point's projection (a margin for roi_for_sphere).
+  double intrinsics_residual = 0;
   bool organized() const { return height > 1; }
 };
 
 // A region of interest: only the points within `radius` of `center` (the file's frame) are kept;
 // of an organized file only the pixel rectangle [u0, u1] x [v0, v1] is looked at (binary PCD: only
-// those rows are read).
+// those rows are read), and of row v only the columns [span[2 (v - v0)], span[2 (v - v0) + 1]]
+// when `span` holds a pair per row of the rectangle (a pair with first > second: none).
 struct Roi {
   bool enabled = false;
   float center[3] = {0, 0, 0};
   float radius = 0;
   std::uint32_t u0 = 0, v0 = 0, u1 = UINT32_MAX, v1 = UINT32_MAX;
+  std::vector<std::uint32_t> span;
 };
 
-// The pixel rectangle that contains the projection of the sphere (center, radius), camera frame
-// (x right, y down, z forward), for pinhole intrinsics K; the whole image when the sphere reaches
-// behind z = 0.05 m or K is unknown (width 0): the sphere test alone. Conservative (tangent
-// bounds), padded by 2 pixels.
-Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K);
+// The pixels that can see a point of the sphere (center, radius), camera frame (x right, y down,
+// z forward), for pinhole intrinsics K: each row's exact span of the sphere's silhouette, widened
+// to every pixel within `margin` pixels (along u and v) of it, plus one pixel; `margin` bounds
+// how far a point's pixel may lie from its projection (LoadedCloud::intrinsics_residual). The
+// whole image when the sphere reaches behind z = 0.05 m or K is unknown (width 0): the sphere
+// test alone.
+Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K,
+                   double margin = 1.0);
 
 struct LoadOptions {
   bool require_color = false;  // a file without rgb/rgba (or red/green/blue) is an error
   bool keep_normals = true;    // read normal_x/y/z when present
   bool keep_labels = true;     // read `label` when present
+  bool keep_pixels = true;     // fill LoadedCloud::pixel (organized files)
   Roi roi;                     // off by default
   int threads = 1;             // conversion threads (0: OpenMP's default)
 };

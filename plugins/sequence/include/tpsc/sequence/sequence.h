@@ -64,6 +64,9 @@ struct SequenceFrame {
   sdk::RgbdFrame frame;
   sdk::GroundTruth groundtruth;  // valid == false when there is none for this frame
   std::vector<std::string> files;
+  // Per camera whose intrinsics were fitted to this frame: the fit's largest residual in pixels
+  // (LoadedCloud::intrinsics_residual); 0 otherwise.
+  std::vector<double> intrinsics_residual;
 };
 
 class Sequence {
