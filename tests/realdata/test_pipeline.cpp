@@ -181,6 +181,62 @@ TEST(RealSequencePlugin, FirstFrameIsReadAroundTheGroundTruthWithRoiInitial) {
   EXPECT_DOUBLE_EQ(part.cameras[0].intrinsics.cy, whole.cameras[0].intrinsics.cy);
 }
 
+// read_ahead reads frame i+1 in the background around a predicted centre with a larger radius;
+// every frame still holds exactly the points a direct read gives (trimmed to roi_radius around
+// its own estimate), also where the estimate jumps beyond the margin (read again) and after the
+// track is lost (read whole).
+TEST(RealSequencePlugin, ReadAheadDeliversTheSamePointsAsADirectRead) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  const fs::path& d = built_sequence();
+  const std::string common = "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
+                             (d / "groundtruth.txt").string() +
+                             "', roi_radius: 0.15, roi_initial: groundtruth, ";
+  auto direct = make("tpsc.sequence", common + "read_ahead: 0}");
+  auto ahead = make("tpsc.sequence", common + "read_ahead: 0.01}");
+  std::shared_ptr<const sdk::GroundTruth> last_gt;
+  int frames = 0;
+  for (int i = 0;; ++i) {
+    SCOPED_TRACE(testing::Message() << "frame " << i);
+    sdk::FrameIO a, b;
+    a.index = b.index = i;
+    if (last_gt) {
+      // The estimate of frame i-1: its ground truth, 5 cm off at frame 12, lost at frame 25.
+      auto e = std::make_shared<sdk::Estimate>();
+      e->index = i - 1;
+      e->world_from_object = last_gt->world_from_object;
+      if (i == 12) e->world_from_object.t[0] += 0.05;
+      if (i == 25) e->state = sdk::TrackState::Lost;
+      for (sdk::FrameIO* io : {&a, &b})
+        io->inputs()["estimate"] = sdk::FrameIO::Packet{sdk::PortType<sdk::Estimate>::name, e};
+    }
+    const bool more = direct->process(a);
+    ASSERT_EQ(ahead->process(b), more);
+    if (!more) break;
+    ++frames;
+    const auto& fa = *std::static_pointer_cast<const sdk::RgbdFrame>(a.outputs().at("frame").data);
+    const auto& fb = *std::static_pointer_cast<const sdk::RgbdFrame>(b.outputs().at("frame").data);
+    ASSERT_EQ(fa.views.size(), 1u);
+    ASSERT_EQ(fb.views.size(), 1u);
+    EXPECT_GT(fa.views[0].size(), 3000u);
+    EXPECT_EQ(fa.views[0].xyz, fb.views[0].xyz);
+    EXPECT_EQ(fa.views[0].rgb, fb.views[0].rgb);
+    last_gt = std::static_pointer_cast<const sdk::GroundTruth>(a.outputs().at("groundtruth").data);
+  }
+  EXPECT_EQ(frames, 40);
+  sdk::Report r;
+  ahead->finish(r);
+  double used = -1, missed = -1;
+  for (const auto& [k, v] : r.entries()) {
+    if (k == "read_ahead_used") used = std::stod(v);
+    if (k == "read_ahead_missed") missed = std::stod(v);
+  }
+  // Read again: 12 (the jump), 13 and 14 (predicted with the jump's step); 25 (lost) is read
+  // whole, its read-ahead wasted, and 26 directly (nothing was read ahead while lost).
+  EXPECT_EQ(missed, 4);
+  EXPECT_EQ(used, 34);
+}
+
 namespace {
 nlohmann::json run_pipeline(const std::string& file, const std::vector<std::string>& extra,
                             const fs::path& out) {

@@ -2,10 +2,15 @@
 #include "tpsc/sdk/plugin.h"
 
 #include <chrono>
+#include <cmath>
+#include <condition_variable>
 #include <filesystem>
+#include <functional>
+#include <mutex>
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
@@ -24,6 +29,61 @@ std::string resolve(const std::string& p, const sdk::Config& c) {
     return (fs::path(c.pipeline_dir) / p).string();
   return p;
 }
+
+// One background job at a time on a thread of its own (started with the first job): the read of
+// the next frame while the pipeline works on this one.
+class Worker {
+ public:
+  Worker() = default;
+  Worker(const Worker&) = delete;
+  Worker& operator=(const Worker&) = delete;
+  ~Worker() {
+    wait();
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  // Runs `job` in the background (after the previous one has finished).
+  void submit(std::function<void()> job) {
+    wait();
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      job_ = std::move(job);
+      busy_ = true;
+    }
+    if (!thread_.joinable()) thread_ = std::thread([this] { loop(); });
+    cv_.notify_all();
+  }
+  // Until the submitted job (if any) has finished; what it wrote is then visible here.
+  void wait() {
+    std::unique_lock<std::mutex> lk(m_);
+    cv_.wait(lk, [this] { return !busy_; });
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lk(m_);
+    for (;;) {
+      cv_.wait(lk, [this] { return stop_ || job_; });
+      if (stop_) return;
+      std::function<void()> job = std::move(job_);
+      job_ = nullptr;
+      lk.unlock();
+      job();
+      lk.lock();
+      busy_ = false;
+      cv_.notify_all();
+    }
+  }
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::function<void()> job_;
+  bool busy_ = false, stop_ = false;
+  std::thread thread_;
+};
 
 class SequenceSource : public sdk::Node {
  public:
@@ -74,6 +134,13 @@ class SequenceSource : public sdk::Node {
             .range(0.0, 100.0),
         P::integer("threads", 1, "threads reading and converting a frame (0: OpenMP's default)")
             .range(0, 256),
+        P::real("read_ahead", 0.0,
+                "> 0 with roi_radius: read frame i+1 in a background thread while the pipeline "
+                "works on frame i, around frame i's centre moved by its last step, with radius "
+                "roi_radius + read_ahead [m]; frame i+1 is then delivered with exactly the points "
+                "it would have without (trimmed to roi_radius around its own centre), or read "
+                "again when that sphere is not inside what was read (0: off)")
+            .range(0.0, 10.0),
         P::string("roi_initial", "whole",
                   "roi_radius before the first estimate (frame 0): whole = read the whole frame, "
                   "groundtruth = only the points within roi_radius of this frame's ground-truth "
@@ -133,6 +200,7 @@ class SequenceSource : public sdk::Node {
 #endif
     roi_radius_ = static_cast<float>(p.get_double("roi_radius"));
     roi_from_groundtruth_ = p.get_string("roi_initial") == "groundtruth";
+    read_ahead_ = static_cast<float>(p.get_double("read_ahead"));
     cameras_ = o.cameras;
     realtime_ = p.get_bool("realtime");
     speed_ = p.get_double("speed");
@@ -143,6 +211,12 @@ class SequenceSource : public sdk::Node {
   }
 
   bool process(sdk::FrameIO& io) override {
+    if (roi_radius_ > 0) {
+      auto est = io.input<sdk::Estimate>("estimate");
+      if (est) had_estimate_ = true;
+      estimate_ = est && est->state != sdk::TrackState::Lost;
+      if (estimate_) estimate_pose_ = est->world_from_object;
+    }
     while (next_ < seq_.size()) {
       const std::size_t i = next_++;
       seq::SequenceFrame f;
@@ -150,40 +224,14 @@ class SequenceSource : public sdk::Node {
       // Region of interest around the previous estimate; before the first estimate, around
       // this frame's ground truth with roi_initial: groundtruth. Its pixel rectangle needs the
       // intrinsics (fitted to the first frame, read whole: then only the sphere test applies).
-      seq::Sequence::ReadHints hints;
-      bool use_hints = false;
-      if (roi_radius_ > 0) {
-        auto est = io.input<sdk::Estimate>("estimate");
-        if (est) had_estimate_ = true;
-        sdk::Pose centre_pose;
-        bool have_centre = false;
-        if (est && est->state != sdk::TrackState::Lost && have_intrinsics()) {
-          centre_pose = est->world_from_object;
-          have_centre = true;
-        } else if (!had_estimate_ && roi_from_groundtruth_) {
-          have_centre = seq_.groundtruth(i, centre_pose);
-        }
-        if (have_centre) {
-          use_hints = true;
-          if (have_intrinsics()) hints.intrinsics = intrinsics_;
-          for (std::size_t k = 0; k < cameras_.size(); ++k) {
-            const sdk::Pose c =
-                seq::compose(seq::inverse(cameras_[k].world_from_camera), centre_pose);
-            const float centre[3] = {static_cast<float>(c.t[0]), static_cast<float>(c.t[1]),
-                                     static_cast<float>(c.t[2])};
-            sdk::CameraIntrinsics none;
-            none.width = none.height = 0;  // whole image, sphere test only
-            hints.roi.push_back(
-                have_intrinsics()
-                    ? seq::roi_for_sphere(centre, roi_radius_, intrinsics_[k], residuals_[k])
-                    : seq::roi_for_sphere(centre, roi_radius_, none));
-          }
-        }
-      }
-      if (!seq_.read(i, f, err, use_hints ? &hints : nullptr)) {
+      sdk::Pose centre;
+      const bool have_centre = roi_radius_ > 0 && centre_of(i, centre);
+      if (!(have_centre && take_read_ahead(i, centre, f)) &&
+          !read(i, have_centre ? &centre : nullptr, roi_radius_, f, err)) {
         errors_.push_back(err);
         if (stop_on_error_) throw std::runtime_error(err);
         log_(sdk::LogLevel::Warn, name_ + ": skipped frame " + std::to_string(i) + ": " + err);
+        last_centre_.reset();
         continue;
       }
       if (roi_radius_ > 0 && !have_intrinsics()) {
@@ -194,6 +242,9 @@ class SequenceSource : public sdk::Node {
           residuals_ = f.intrinsics_residual;
         }
       }
+      if (have_centre && read_ahead_ > 0 && have_intrinsics() && next_ < seq_.size())
+        start_read_ahead(next_, centre);
+      last_centre_ = have_centre ? std::optional<sdk::Pose>(centre) : std::nullopt;
       if (realtime_) pace(f.frame.stamp);
       f.frame.index = io.index;
       f.groundtruth.index = io.index;
@@ -213,10 +264,116 @@ class SequenceSource : public sdk::Node {
     r.set("skipped", static_cast<double>(errors_.size()));
     r.set("with_groundtruth", static_cast<double>(with_gt_));
     r.set("timestamps", seq_.timestamp_source());
+    if (read_ahead_ > 0) {
+      r.set("read_ahead_used", static_cast<double>(ahead_used_));
+      r.set("read_ahead_missed", static_cast<double>(ahead_missed_));
+    }
     if (!errors_.empty()) r.set("first_error", errors_.front());
   }
 
  private:
+  // The ROI centre of frame i (world_from_object), if it has one: the previous estimate unless
+  // lost; before the first estimate, frame i's ground truth with roi_initial: groundtruth.
+  bool centre_of(std::size_t i, sdk::Pose& centre) const {
+    if (estimate_ && have_intrinsics()) {
+      centre = estimate_pose_;
+      return true;
+    }
+    return !had_estimate_ && roi_from_groundtruth_ && seq_.groundtruth(i, centre);
+  }
+
+  // The sphere (centre, radius) in camera k's frame, as load_cloud tests it.
+  void camera_centre(std::size_t k, const sdk::Pose& centre, float out[3]) const {
+    const sdk::Pose c = seq::compose(seq::inverse(cameras_[k].world_from_camera), centre);
+    for (int a = 0; a < 3; ++a) out[a] = static_cast<float>(c.t[a]);
+  }
+
+  // Reads frame i: within `radius` of `centre` when given, else whole.
+  bool read(std::size_t i, const sdk::Pose* centre, float radius, seq::SequenceFrame& f,
+            std::string& err) const {
+    if (!centre) return seq_.read(i, f, err, nullptr);
+    seq::Sequence::ReadHints hints;
+    if (have_intrinsics()) hints.intrinsics = intrinsics_;
+    for (std::size_t k = 0; k < cameras_.size(); ++k) {
+      float c[3];
+      camera_centre(k, *centre, c);
+      sdk::CameraIntrinsics none;
+      none.width = none.height = 0;  // whole image, sphere test only
+      hints.roi.push_back(have_intrinsics()
+                              ? seq::roi_for_sphere(c, radius, intrinsics_[k], residuals_[k])
+                              : seq::roi_for_sphere(c, radius, none));
+    }
+    return seq_.read(i, f, err, &hints);
+  }
+
+  // Frame i+1 in the background, around frame i's centre moved by its last step (constant
+  // velocity), with the radius grown by read_ahead.
+  void start_read_ahead(std::size_t i, const sdk::Pose& centre) {
+    worker_.wait();  // a job for a frame not taken (its frame had no centre) may still run
+    ahead_.index = i;
+    ahead_.centre = centre;
+    if (last_centre_)
+      for (int a = 0; a < 3; ++a) ahead_.centre.t[a] += centre.t[a] - last_centre_->t[a];
+    ahead_.radius = roi_radius_ + read_ahead_;
+    ahead_.pending = true;
+    worker_.submit([this] {
+      ahead_.frame = seq::SequenceFrame{};
+      ahead_.ok = read(ahead_.index, &ahead_.centre, ahead_.radius, ahead_.frame, ahead_.error);
+    });
+  }
+
+  // The frame read ahead for i, if there is one and its sphere holds the sphere of `centre`:
+  // trimmed to that sphere (the points, in the order, that the direct read gives). A view left
+  // empty is read again directly (which then reads it whole, as without read-ahead).
+  bool take_read_ahead(std::size_t i, const sdk::Pose& centre, seq::SequenceFrame& f) {
+    if (!ahead_.pending) return false;
+    worker_.wait();
+    ahead_.pending = false;
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a)
+      d2 += (centre.t[a] - ahead_.centre.t[a]) * (centre.t[a] - ahead_.centre.t[a]);
+    // 0.1 mm to spare: far above the float rounding of the two sphere tests.
+    const bool inside = std::sqrt(d2) + roi_radius_ + 1e-4 <= ahead_.radius;
+    if (ahead_.index != i || !ahead_.ok || !inside ||
+        ahead_.frame.frame.views.size() != cameras_.size()) {
+      ++ahead_missed_;
+      return false;
+    }
+    const float r2 = roi_radius_ * roi_radius_;
+    for (std::size_t k = 0; k < cameras_.size(); ++k) {
+      float c[3];
+      camera_centre(k, centre, c);
+      sdk::PointCloud& v = ahead_.frame.frame.views[k];
+      const std::size_t n = v.size();
+      const bool normals = v.has_normals(), colors = v.has_colors();
+      const bool sensors = v.sensor.size() == n;
+      std::size_t m = 0;
+      for (std::size_t j = 0; j < n; ++j) {
+        const float* p = &v.xyz[3 * j];
+        const float dx = p[0] - c[0], dy = p[1] - c[1], dz = p[2] - c[2];
+        if (dx * dx + dy * dy + dz * dz > r2) continue;
+        for (int a = 0; a < 3; ++a) {
+          v.xyz[3 * m + a] = p[a];
+          if (normals) v.normal[3 * m + a] = v.normal[3 * j + a];
+          if (colors) v.rgb[3 * m + a] = v.rgb[3 * j + a];
+        }
+        if (sensors) v.sensor[m] = v.sensor[j];
+        ++m;
+      }
+      if (m == 0) {
+        ++ahead_missed_;
+        return false;
+      }
+      v.xyz.resize(3 * m);
+      if (normals) v.normal.resize(3 * m);
+      if (colors) v.rgb.resize(3 * m);
+      if (sensors) v.sensor.resize(m);
+    }
+    f = std::move(ahead_.frame);
+    ++ahead_used_;
+    return true;
+  }
+
   void pace(double stamp) {
     using clock = std::chrono::steady_clock;
     if (!started_) {
@@ -235,9 +392,20 @@ class SequenceSource : public sdk::Node {
   bool have_intrinsics() const { return intrinsics_.size() == cameras_.size(); }
   std::vector<sdk::CameraIntrinsics> intrinsics_;  // per camera, from the first whole frame
   std::vector<double> residuals_;  // their fits' largest residuals (pixels): the ROI's margin
-  float roi_radius_ = 0.0f;
+  float roi_radius_ = 0.0f, read_ahead_ = 0.0f;
   bool roi_from_groundtruth_ = false;
-  bool had_estimate_ = false;
+  bool had_estimate_ = false, estimate_ = false;
+  sdk::Pose estimate_pose_;               // the last estimate (when not lost)
+  std::optional<sdk::Pose> last_centre_;  // the ROI centre of the frame delivered last
+  struct Ahead {
+    bool pending = false, ok = false;
+    std::size_t index = 0;
+    sdk::Pose centre;
+    float radius = 0.0f;
+    seq::SequenceFrame frame;
+    std::string error;
+  } ahead_;  // written by worker_'s job, read after wait()
+  std::size_t ahead_used_ = 0, ahead_missed_ = 0;
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   std::string name_;
   bool realtime_ = false, stop_on_error_ = false, started_ = false;
@@ -245,6 +413,7 @@ class SequenceSource : public sdk::Node {
   std::chrono::steady_clock::time_point t0_;
   std::size_t next_ = 0, delivered_ = 0, with_gt_ = 0;
   std::vector<std::string> errors_;
+  Worker worker_;  // last: destroyed (its job finished) before the rest
 };
 
 }  // namespace
