@@ -241,11 +241,14 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
   const float hc = h_, ih = inv_h_, ox = ox_, oy = oy_, oz = oz_;
   const int nx = nx_, ny = ny_, nz = nz_;
   const float rr = R * ih;
-  // z slabs of about equal work: plane iz is weighted by the number of points whose z range
-  // [za, zb] (the loop below) covers it. The slab split does not change the result.
-  slab_.assign(static_cast<std::size_t>(nth) + 1, nz);
+  // z slabs of about equal work, 4 per thread taken as threads come free (a thread that the
+  // OS holds back, e.g. for the source's read-ahead, delays only its current slab): plane iz is
+  // weighted by the number of points whose z range [za, zb] (the loop below) covers it. The
+  // slab split does not change the result.
+  const int nslab = nth > 1 ? std::min(nz, 4 * nth) : 1;
+  slab_.assign(static_cast<std::size_t>(nslab) + 1, nz);
   slab_[0] = 0;
-  if (nth > 1) {
+  if (nslab > 1) {
     std::vector<int>& wz = plane_work_;
     wz.assign(static_cast<std::size_t>(nz) + 1, 0);
     for (std::uint32_t k = 0; k < m; ++k) {
@@ -263,154 +266,157 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
     }
     long long acc = 0;
     int t = 1;
-    for (int iz = 0; iz < nz && t < nth; ++iz) {
+    for (int iz = 0; iz < nz && t < nslab; ++iz) {
       acc += wz[iz];
-      while (t < nth && acc * nth >= total * t) slab_[t++] = iz + 1;
+      while (t < nslab && acc * nslab >= total * t) slab_[t++] = iz + 1;
     }
-    for (; t < nth; ++t) slab_[t] = nz;
+    for (; t < nslab; ++t) slab_[t] = nz;
   }
   const int* slab = slab_.data();
 #pragma omp parallel num_threads(nth)
   {
-    // Thread t owns the z slab [z0, z1) and splats every point into it, in slot order: a later
+    // Slab t, [z0, z1), is one thread's: it splats every point into it, in slot order: a later
     // slot replaces only at a strictly smaller d2, so ties go to the smaller slot, and the
     // result does not depend on the thread count or the slab split.
-    const int t = omp_get_thread_num();
-    const int z0 = slab[t], z1 = slab[t + 1];
-    // 0xFF bytes: kNone in cell_, NaN in best_ (!(NaN <= d2) holds: the first point wins).
-    if (z1 > z0) {
-      std::memset(out + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(std::uint32_t));
-      std::memset(best + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(float));
-    }
-    const __m128 vR2 = _mm_set1_ps(R2), vh = _mm_set1_ps(hc);
-    const __m128 lane = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
-    const __m128i ilane = _mm_setr_epi32(0, 1, 2, 3);
-    // The plane-window path (below) needs the rounding of u, dx and d2 to stay far below one
-    // cell: coordinates within 2^16 cells of the origin and a ball of at most ~28 cells.
-    constexpr int kMaxVec = 16;
-    const float span =
-        std::max({std::fabs(ox), std::fabs(oy), std::fabs(oz), std::fabs(ox + fx_ * hc),
-                  std::fabs(oy + fy_ * hc), std::fabs(oz + fz_ * hc)}) *
-        ih;
-    const bool fast = span < 65536.0f && 2.0f * rr + 3.0f < 4.0f * (kMaxVec - 1);
-    const std::ptrdiff_t lo_idx = static_cast<std::ptrdiff_t>(plane) * z0,
-                         hi_idx = static_cast<std::ptrdiff_t>(plane) * z1;
-    for (std::uint32_t k = 0; k < m && z1 > z0; ++k) {
-      const float px = sp[3 * k], py = sp[3 * k + 1], pz = sp[3 * k + 2];
-      // Cell i has its centre at o + (i + 0.5) h; the ball |c - p| <= R spans
-      // i in [(p - o - R) / h - 0.5, (p - o + R) / h - 0.5].
-      const float w = (pz - oz) * ih - 0.5f;
-      const int za = std::max(z0, iceil(w - rr));
-      const int zb = std::min(z1 - 1, ifloor(w + rr));
-      if (za > zb) continue;
-      const float v = (py - oy) * ih - 0.5f, u = (px - ox) * ih - 0.5f;
-      const float x0 = ox + 0.5f * hc - px;
-      const __m128 vx0 = _mm_set1_ps(x0);
-      const __m128i vk = _mm_set1_epi32(static_cast<int>(k));
-      for (int iz = za; iz <= zb; ++iz) {
-        const float dz = oz + (static_cast<float>(iz) + 0.5f) * hc - pz;
-        const float rz = R2 - dz * dz;
-        if (rz < 0.0f) continue;
-        const float ry = std::sqrt(rz) * ih;
-        const int ya = std::max(0, iceil(v - ry));
-        const int yb = std::min(ny - 1, ifloor(v + ry));
-        if (fast) {
-          // One x window for the whole plane: the union of its rows' ranges (rx <= ry holds in
-          // float, so [iceil(u - ry) - 1, ifloor(u + ry) + 1] contains every row's range).
-          // A cell of the window outside its row's range is a cell more than one cell beyond
-          // that row's ball chord: its d2 exceeds R2 by about h^2 or more, far above the float
-          // rounding (guarded by `fast`), so the d2 <= R2 test rejects it exactly as the row
-          // range did, and rows with ryz < 0 take nothing either. Same result, no sqrt per row.
-          const int xa = std::max(0, iceil(u - ry) - 1);
-          const int xb = std::min(nx - 1, ifloor(u + ry) + 1);
-          const int nvp = (xb - xa + 4) >> 2;
-          if (xa <= xb && 4 * nvp <= nx) {
-            const int ws = xa + 4 * nvp - 1 <= nx - 1 ? xa : nx - 4 * nvp;
-            __m128 mask[kMaxVec], wdx[kMaxVec];
-            const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
-            for (int j = 0; j < nvp; ++j) {
-              const __m128i idx = _mm_add_epi32(_mm_set1_epi32(ws + 4 * j), ilane);
-              mask[j] = _mm_castsi128_ps(
-                  _mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
-              // dx = x0 + float(ix) h per lane, float(ix) = float(ws + 4 j) + lane exactly.
-              const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(ws + 4 * j)), lane);
-              wdx[j] = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
-            }
-            for (int iy = ya; iy <= yb; ++iy) {
-              const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
-              const float dyz = dz * dz + dy * dy;
-              const std::size_t row = plane * static_cast<std::size_t>(iz) +
-                                      static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
-              float* __restrict brow = best + row + ws;
-              std::uint32_t* __restrict orow = out + row + ws;
-              const __m128 vdyz = _mm_set1_ps(dyz);
+#pragma omp for schedule(dynamic, 1)
+    for (int t = 0; t < nslab; ++t) {
+      const int z0 = slab[t], z1 = slab[t + 1];
+      // 0xFF bytes: kNone in cell_, NaN in best_ (!(NaN <= d2) holds: the first point wins).
+      if (z1 > z0) {
+        std::memset(out + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(std::uint32_t));
+        std::memset(best + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(float));
+      }
+      const __m128 vR2 = _mm_set1_ps(R2), vh = _mm_set1_ps(hc);
+      const __m128 lane = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
+      const __m128i ilane = _mm_setr_epi32(0, 1, 2, 3);
+      // The plane-window path (below) needs the rounding of u, dx and d2 to stay far below one
+      // cell: coordinates within 2^16 cells of the origin and a ball of at most ~28 cells.
+      constexpr int kMaxVec = 16;
+      const float span =
+          std::max({std::fabs(ox), std::fabs(oy), std::fabs(oz), std::fabs(ox + fx_ * hc),
+                    std::fabs(oy + fy_ * hc), std::fabs(oz + fz_ * hc)}) *
+          ih;
+      const bool fast = span < 65536.0f && 2.0f * rr + 3.0f < 4.0f * (kMaxVec - 1);
+      const std::ptrdiff_t lo_idx = static_cast<std::ptrdiff_t>(plane) * z0,
+                           hi_idx = static_cast<std::ptrdiff_t>(plane) * z1;
+      for (std::uint32_t k = 0; k < m && z1 > z0; ++k) {
+        const float px = sp[3 * k], py = sp[3 * k + 1], pz = sp[3 * k + 2];
+        // Cell i has its centre at o + (i + 0.5) h; the ball |c - p| <= R spans
+        // i in [(p - o - R) / h - 0.5, (p - o + R) / h - 0.5].
+        const float w = (pz - oz) * ih - 0.5f;
+        const int za = std::max(z0, iceil(w - rr));
+        const int zb = std::min(z1 - 1, ifloor(w + rr));
+        if (za > zb) continue;
+        const float v = (py - oy) * ih - 0.5f, u = (px - ox) * ih - 0.5f;
+        const float x0 = ox + 0.5f * hc - px;
+        const __m128 vx0 = _mm_set1_ps(x0);
+        const __m128i vk = _mm_set1_epi32(static_cast<int>(k));
+        for (int iz = za; iz <= zb; ++iz) {
+          const float dz = oz + (static_cast<float>(iz) + 0.5f) * hc - pz;
+          const float rz = R2 - dz * dz;
+          if (rz < 0.0f) continue;
+          const float ry = std::sqrt(rz) * ih;
+          const int ya = std::max(0, iceil(v - ry));
+          const int yb = std::min(ny - 1, ifloor(v + ry));
+          if (fast) {
+            // One x window for the whole plane: the union of its rows' ranges (rx <= ry holds in
+            // float, so [iceil(u - ry) - 1, ifloor(u + ry) + 1] contains every row's range).
+            // A cell of the window outside its row's range is a cell more than one cell beyond
+            // that row's ball chord: its d2 exceeds R2 by about h^2 or more, far above the float
+            // rounding (guarded by `fast`), so the d2 <= R2 test rejects it exactly as the row
+            // range did, and rows with ryz < 0 take nothing either. Same result, no sqrt per row.
+            const int xa = std::max(0, iceil(u - ry) - 1);
+            const int xb = std::min(nx - 1, ifloor(u + ry) + 1);
+            const int nvp = (xb - xa + 4) >> 2;
+            if (xa <= xb && 4 * nvp <= nx) {
+              const int ws = xa + 4 * nvp - 1 <= nx - 1 ? xa : nx - 4 * nvp;
+              __m128 mask[kMaxVec], wdx[kMaxVec];
+              const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
               for (int j = 0; j < nvp; ++j) {
-                const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(wdx[j], wdx[j]));
-                const __m128 b = _mm_loadu_ps(brow + 4 * j);
-                const __m128 take =
-                    _mm_and_ps(mask[j], _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
-                _mm_storeu_ps(brow + 4 * j,
-                              _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
-                const __m128i ti = _mm_castps_si128(take);
-                __m128i* op = reinterpret_cast<__m128i*>(orow + 4 * j);
-                const __m128i o = _mm_loadu_si128(op);
-                _mm_storeu_si128(op, _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
+                const __m128i idx = _mm_add_epi32(_mm_set1_epi32(ws + 4 * j), ilane);
+                mask[j] = _mm_castsi128_ps(
+                    _mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
+                // dx = x0 + float(ix) h per lane, float(ix) = float(ws + 4 j) + lane exactly.
+                const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(ws + 4 * j)), lane);
+                wdx[j] = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
               }
+              for (int iy = ya; iy <= yb; ++iy) {
+                const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
+                const float dyz = dz * dz + dy * dy;
+                const std::size_t row = plane * static_cast<std::size_t>(iz) +
+                                        static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
+                float* __restrict brow = best + row + ws;
+                std::uint32_t* __restrict orow = out + row + ws;
+                const __m128 vdyz = _mm_set1_ps(dyz);
+                for (int j = 0; j < nvp; ++j) {
+                  const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(wdx[j], wdx[j]));
+                  const __m128 b = _mm_loadu_ps(brow + 4 * j);
+                  const __m128 take =
+                      _mm_and_ps(mask[j], _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
+                  _mm_storeu_ps(brow + 4 * j,
+                                _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
+                  const __m128i ti = _mm_castps_si128(take);
+                  __m128i* op = reinterpret_cast<__m128i*>(orow + 4 * j);
+                  const __m128i o = _mm_loadu_si128(op);
+                  _mm_storeu_si128(op,
+                                   _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
+                }
+              }
+              continue;
             }
-            continue;
           }
-        }
-        for (int iy = ya; iy <= yb; ++iy) {
-          const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
-          const float dyz = dz * dz + dy * dy;
-          const float ryz = R2 - dyz;
-          if (ryz < 0.0f) continue;
-          const float rx = std::sqrt(ryz) * ih;
-          // One cell of slack each side; the d2 <= R2 test below is the exact rule.
-          const int xa = std::max(0, iceil(u - rx) - 1);
-          const int xb = std::min(nx - 1, ifloor(u + rx) + 1);
-          const std::size_t row = plane * static_cast<std::size_t>(iz) +
-                                  static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
-          float* __restrict brow = best + row;
-          std::uint32_t* __restrict orow = out + row;
-          // Per cell: dx = x0 + ix h, d2 = dyz + dx dx, taken iff d2 <= R2 and !(best <= d2).
-          // (Only for far-from-origin scenes or huge balls; the plane window above is the
-          // usual path.) SSE2, 4 cells at a time on 4-cell boundaries of the whole array (a
-          // load then matches an earlier store exactly); lanes outside [xa, xb] are masked off
-          // and write back what they read; near the ends of this thread's slab (where such
-          // lanes could be another thread's cells) the scalar loop runs. float(ix) =
-          // float(s) + lane is exact.
-          const std::ptrdiff_t s0 =
-              xa - static_cast<std::ptrdiff_t>((row + static_cast<std::size_t>(xa)) & 3u);
-          if (static_cast<std::ptrdiff_t>(row) + s0 < lo_idx ||
-              static_cast<std::ptrdiff_t>(row) + xb + 4 > hi_idx) {
-            for (int ix = xa; ix <= xb; ++ix) {
-              const float dx = x0 + static_cast<float>(ix) * hc;
-              const float d2 = dyz + dx * dx;
-              const float b = brow[ix];
-              const bool take = (d2 <= R2) & !(b <= d2);
-              brow[ix] = take ? d2 : b;
-              orow[ix] = take ? k : orow[ix];
+          for (int iy = ya; iy <= yb; ++iy) {
+            const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
+            const float dyz = dz * dz + dy * dy;
+            const float ryz = R2 - dyz;
+            if (ryz < 0.0f) continue;
+            const float rx = std::sqrt(ryz) * ih;
+            // One cell of slack each side; the d2 <= R2 test below is the exact rule.
+            const int xa = std::max(0, iceil(u - rx) - 1);
+            const int xb = std::min(nx - 1, ifloor(u + rx) + 1);
+            const std::size_t row = plane * static_cast<std::size_t>(iz) +
+                                    static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
+            float* __restrict brow = best + row;
+            std::uint32_t* __restrict orow = out + row;
+            // Per cell: dx = x0 + ix h, d2 = dyz + dx dx, taken iff d2 <= R2 and !(best <= d2).
+            // (Only for far-from-origin scenes or huge balls; the plane window above is the
+            // usual path.) SSE2, 4 cells at a time on 4-cell boundaries of the whole array (a
+            // load then matches an earlier store exactly); lanes outside [xa, xb] are masked off
+            // and write back what they read; near the ends of this thread's slab (where such
+            // lanes could be another thread's cells) the scalar loop runs. float(ix) =
+            // float(s) + lane is exact.
+            const std::ptrdiff_t s0 =
+                xa - static_cast<std::ptrdiff_t>((row + static_cast<std::size_t>(xa)) & 3u);
+            if (static_cast<std::ptrdiff_t>(row) + s0 < lo_idx ||
+                static_cast<std::ptrdiff_t>(row) + xb + 4 > hi_idx) {
+              for (int ix = xa; ix <= xb; ++ix) {
+                const float dx = x0 + static_cast<float>(ix) * hc;
+                const float d2 = dyz + dx * dx;
+                const float b = brow[ix];
+                const bool take = (d2 <= R2) & !(b <= d2);
+                brow[ix] = take ? d2 : b;
+                orow[ix] = take ? k : orow[ix];
+              }
+              continue;
             }
-            continue;
-          }
-          const __m128 vdyz = _mm_set1_ps(dyz);
-          const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
-          for (int s = static_cast<int>(s0); s <= xb; s += 4) {
-            const __m128i idx = _mm_add_epi32(_mm_set1_epi32(s), ilane);
-            const __m128 mask =
-                _mm_castsi128_ps(_mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
-            const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(s)), lane);
-            const __m128 dx = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
-            const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(dx, dx));
-            const __m128 b = _mm_loadu_ps(brow + s);
-            const __m128 take =
-                _mm_and_ps(mask, _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
-            _mm_storeu_ps(brow + s, _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
-            const __m128i ti = _mm_castps_si128(take);
-            __m128i* op = reinterpret_cast<__m128i*>(orow + s);
-            const __m128i o = _mm_loadu_si128(op);
-            _mm_storeu_si128(op, _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
+            const __m128 vdyz = _mm_set1_ps(dyz);
+            const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
+            for (int s = static_cast<int>(s0); s <= xb; s += 4) {
+              const __m128i idx = _mm_add_epi32(_mm_set1_epi32(s), ilane);
+              const __m128 mask = _mm_castsi128_ps(
+                  _mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
+              const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(s)), lane);
+              const __m128 dx = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
+              const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(dx, dx));
+              const __m128 b = _mm_loadu_ps(brow + s);
+              const __m128 take =
+                  _mm_and_ps(mask, _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
+              _mm_storeu_ps(brow + s, _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
+              const __m128i ti = _mm_castps_si128(take);
+              __m128i* op = reinterpret_cast<__m128i*>(orow + s);
+              const __m128i o = _mm_loadu_si128(op);
+              _mm_storeu_si128(op, _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
+            }
           }
         }
       }
