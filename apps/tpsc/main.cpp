@@ -3,8 +3,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <iostream>
 
 #include "command.h"
@@ -84,8 +88,33 @@ void guarded(int& rc, const std::function<int()>& body) {
 
 }  // namespace tpsc::cli
 
+namespace {
+// OpenMP reads its waiting policy once, when libgomp loads (before main). Under the default
+// policy a team's worker spins for a while after each parallel region and so takes its core from
+// the pipeline's other threads (prefetched sources, the sequence source's read-ahead): the real
+// sequence ran ~15 % slower end to end on 2 cores (docs/real-data.md). Unless the user chose a
+// policy, the commands that run pipelines run tpsc again with OMP_WAIT_POLICY=passive.
+void prefer_passive_openmp(int argc, char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY")) return;
+  const char* runs[] = {"run", "compare", "bench", "eval"};
+  bool pipeline = false;
+  for (int i = 1; i < argc; ++i) {
+    if (argv[i][0] == '-') {
+      if (std::strcmp(argv[i], "--plugin-path") == 0) ++i;  // its value
+      continue;
+    }
+    for (const char* r : runs) pipeline = pipeline || std::strcmp(argv[i], r) == 0;
+    break;  // the subcommand
+  }
+  if (!pipeline || setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+  execv("/proc/self/exe", argv);  // returns only if that failed: go on with the default policy
+  unsetenv("OMP_WAIT_POLICY");
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace tpsc::cli;
+  prefer_passive_openmp(argc, argv);
   auto logger = spdlog::stderr_color_mt("tpsc");
   logger->set_pattern("tpsc: %^%l%$: %v");
   spdlog::set_default_logger(logger);

@@ -214,6 +214,7 @@ tpsc::lik::ParticleDetail reference(const sdk::ObjectModel& model, const sdk::Po
   return d;
 }
 
+// Both kernels: 4 lanes (SSE2) and, where the CPU has AVX2, 8 lanes.
 TEST(FieldIdentity, EvaluationMatchesAOnePassReferenceBitForBit) {
   const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
   // Scene: the model moved, with noise, a few recoloured points, two cameras (back faces
@@ -238,42 +239,45 @@ TEST(FieldIdentity, EvaluationMatchesAOnePassReferenceBitForBit) {
   }
   scene.viewpoints = {{1.0f, 0.2f, 0.0f}, {-0.5f, -1.0f, 0.2f}};
   for (const auto variant :
-       {tpsc::lik::Variant::Point, tpsc::lik::Variant::Color, tpsc::lik::Variant::Fused}) {
-    tpsc::lik::Settings s;
-    s.structure = tpsc::lik::Structure::Field;
-    tpsc::lik::Likelihood L(variant, s);
-    L.set_model(model);
-    L.prepare(scene);
-    ASSERT_EQ(L.active_structure(), tpsc::lik::Structure::Field);
-    std::normal_distribution<double> u(0.0, 1.0);
-    int checked = 0;
-    for (int i = 0; i < 200; ++i) {
-      const double spread = i < 150 ? 0.01 : 0.2;  // some far off, partly outside the field
-      const Eigen::Vector3d t = ts + spread * Eigen::Vector3d(u(rng), u(rng), u(rng));
-      const Eigen::Vector3d ax(u(rng), u(rng), u(rng));
-      const Eigen::Quaterniond q =
-          Eigen::Quaterniond(Eigen::AngleAxisd(i % 3 == 2 ? 3.0 : 0.1 * u(rng), ax.normalized())) *
-          qs;
-      const float tf[3] = {static_cast<float>(t[0]), static_cast<float>(t[1]),
-                           static_cast<float>(t[2])};
-      // Unnormalised on purpose (the likelihood normalises).
-      const float qf[4] = {static_cast<float>(1.3 * q.x()), static_cast<float>(1.3 * q.y()),
-                           static_cast<float>(1.3 * q.z()), static_cast<float>(1.3 * q.w())};
-      const auto got = L.evaluate_one(tf, qf);
-      const auto ref = reference(model, scene, L.field(), s, tf, qf);
-      ASSERT_EQ(got.visible, ref.visible) << i;
-      ASSERT_EQ(got.dp, ref.dp) << i;
-      if (variant != tpsc::lik::Variant::Point) {
-        ASSERT_EQ(got.matched, ref.matched) << i;
-        ASSERT_EQ(got.dc, ref.dc) << i;
-        if (variant == tpsc::lik::Variant::Fused) {
-          ASSERT_EQ(got.df, ref.df) << i;
+       {tpsc::lik::Variant::Point, tpsc::lik::Variant::Color, tpsc::lik::Variant::Fused})
+    for (const bool avx2 : {false, true}) {
+      SCOPED_TRACE(avx2 ? "avx2" : "sse2");
+      tpsc::lik::Settings s;
+      s.structure = tpsc::lik::Structure::Field;
+      s.avx2 = avx2;
+      tpsc::lik::Likelihood L(variant, s);
+      L.set_model(model);
+      L.prepare(scene);
+      ASSERT_EQ(L.active_structure(), tpsc::lik::Structure::Field);
+      std::normal_distribution<double> u(0.0, 1.0);
+      int checked = 0;
+      for (int i = 0; i < 200; ++i) {
+        const double spread = i < 150 ? 0.01 : 0.2;  // some far off, partly outside the field
+        const Eigen::Vector3d t = ts + spread * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        const Eigen::Vector3d ax(u(rng), u(rng), u(rng));
+        const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(
+                                         i % 3 == 2 ? 3.0 : 0.1 * u(rng), ax.normalized())) *
+                                     qs;
+        const float tf[3] = {static_cast<float>(t[0]), static_cast<float>(t[1]),
+                             static_cast<float>(t[2])};
+        // Unnormalised on purpose (the likelihood normalises).
+        const float qf[4] = {static_cast<float>(1.3 * q.x()), static_cast<float>(1.3 * q.y()),
+                             static_cast<float>(1.3 * q.z()), static_cast<float>(1.3 * q.w())};
+        const auto got = L.evaluate_one(tf, qf);
+        const auto ref = reference(model, scene, L.field(), s, tf, qf);
+        ASSERT_EQ(got.visible, ref.visible) << i;
+        ASSERT_EQ(got.dp, ref.dp) << i;
+        if (variant != tpsc::lik::Variant::Point) {
+          ASSERT_EQ(got.matched, ref.matched) << i;
+          ASSERT_EQ(got.dc, ref.dc) << i;
+          if (variant == tpsc::lik::Variant::Fused) {
+            ASSERT_EQ(got.df, ref.df) << i;
+          }
         }
+        checked += ref.matched > 0 && ref.visible > ref.matched;
       }
-      checked += ref.matched > 0 && ref.visible > ref.matched;
+      EXPECT_GT(checked, 50);  // partial matches occur, not only all-or-nothing
     }
-    EXPECT_GT(checked, 50);  // partial matches occur, not only all-or-nothing
-  }
 }
 
 }  // namespace

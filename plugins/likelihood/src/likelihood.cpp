@@ -1,12 +1,14 @@
 #include "tpsc/likelihood/likelihood.h"
 
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <omp.h>
 #include <xmmintrin.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 
 #include "tpsc/likelihood/color.h"
@@ -137,7 +139,7 @@ bool Likelihood::prepare_field(const sdk::PointCloud& scene) {
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t k = slot[i];
     if (k == FieldGrid::kNone) continue;
-    FieldPoint& f = frec_[k];
+    FieldRecord& f = frec_[k];
     f.x = scene.xyz[3 * i];
     f.y = scene.xyz[3 * i + 1];
     f.z = scene.xyz[3 * i + 2];
@@ -157,7 +159,7 @@ bool Likelihood::prepare_field(const sdk::PointCloud& scene) {
     f.pad = 0;
   }
   constexpr float kFar = 1e15f;
-  frec_[m] = FieldPoint{kFar, kFar, kFar, 0.0f, 0.0f, 0.0f, 0u, 0u};
+  frec_[m] = FieldRecord{kFar, kFar, kFar, 0.0f, 0.0f, 0.0f, 0u, 0u};
   return true;
 }
 
@@ -186,142 +188,143 @@ struct ParticleHistograms {
 
 }  // namespace
 
-template <bool kColor>
-ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4]) const {
-  float q[4] = {q_in[0], q_in[1], q_in[2], q_in[3]};
-  sdk::geom::quat_normalize(q);
-  float R[9];
-  sdk::geom::quat_to_matrix(q, R);
-  const float tx = t[0], ty = t[1], tz = t[2];
-  const float inv_r = 1.0f / s_.radius;
-  const float r2 = s_.radius * s_.radius;
-  const float half_beta = (scene_normals_ && model_normals_) ? 0.5f * s_.beta : 0.0f;
-  const std::size_t n = mx_.size();
-  const float* vp = vp_.data();
-  const int nvp = num_vp_;
-  const bool vis_test = model_normals_;
-  // Field geometry in locals (no aliasing through `this` in the loop).
-  const float ox = field_.ox(), oy = field_.oy(), oz = field_.oz(), ih = field_.inv_h();
-  const int fnx = field_.nx(), fny = field_.ny(), fnz = field_.nz();
-  const float umax = static_cast<float>(fnx) - 0.5f, vmax = static_cast<float>(fny) - 0.5f,
-              wmax = static_cast<float>(fnz) - 0.5f;
-  const std::uint32_t* cells = field_.cells();
-  const std::uint32_t none = static_cast<std::uint32_t>(field_.slots());  // sentinel record
-  const bool empty_field = cells == nullptr || fnx == 0;
-  const FieldPoint* rec = frec_.data();
-  const float* mx = mx_.data();
-  const float* my = my_.data();
-  const float* mz = mz_.data();
-  const float* mnx = mnx_.data();
-  const float* mny = mny_.data();
-  const float* mnz = mnz_.data();
-  const std::uint16_t* mbin = mbin_.data();
+namespace {
+
+// What the field kernel reads, in locals (no aliasing through `this` in the loops).
+struct FieldView {
+  const float *mx, *my, *mz, *mnx, *mny, *mnz;  // model, SoA
+  const std::uint16_t* mbin;
+  std::size_t n;
+  const float* vp;  // viewpoints, 3 each
+  int nvp;
+  bool vis_test;
+  float ox, oy, oz, ih, umax, vmax, wmax;  // field geometry
+  int fnx, fny;
+  const std::uint32_t* cells;
+  std::uint32_t none;  // the sentinel record's slot
+  const FieldRecord* rec;
+  float inv_r, r2, half_beta;
+};
+
+struct FieldSums {
   double sum = 0.0;
   int visible = 0, matched = 0;
-  const int nbins = s_.hue_bins * s_.sat_bins;
-  ParticleHistograms<kColor> hist(nbins);
-  std::uint32_t* hm = hist.model;
-  std::uint32_t* hs = hist.scene;
-  if (empty_field) {
-    // No scene point: every visible point has e = 1.
-    for (std::size_t i = 0; i < n; ++i) {
-      bool vis = !vis_test;
-      const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
-      const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
-      const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
-      const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
-      const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
-      const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
-      for (int v = 0; v < nvp; ++v)
-        vis |= nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz) > 0.0f;
-      visible += vis;
-    }
-    sum = visible;
-    return finish_detail(sum, visible, 0, hm, hs, nbins);
+};
+
+constexpr std::size_t kBlock = 256;
+
+// Pass 1's results for a block of model points (padded for 8 lanes).
+struct FieldBlock {
+  alignas(64) float x[kBlock + 8], y[kBlock + 8], z[kBlock + 8];
+  alignas(64) float nx[kBlock + 8], ny[kBlock + 8], nz[kBlock + 8];
+  alignas(64) std::int32_t cell[kBlock + 8];
+  alignas(64) std::int32_t vis[kBlock + 8];
+};
+
+// Pass 1 for model points [b0, b0 + cnt): transform, visibility and cell, with no memory
+// indirection (vectorised, at the width of the kernel it is inlined into); lanes up to `pad`
+// are invisible. The same IEEE operations at any width.
+inline __attribute__((always_inline)) void field_pass1(const FieldView& f, const float R[9],
+                                                       const float t[3], std::size_t b0,
+                                                       std::size_t cnt, std::size_t pad,
+                                                       FieldBlock& b) {
+  const float tx = t[0], ty = t[1], tz = t[2];
+  const float ox = f.ox, oy = f.oy, oz = f.oz, ih = f.ih;
+  const float umax = f.umax, vmax = f.vmax, wmax = f.wmax;
+  const int fnx = f.fnx, fny = f.fny;
+  const float *mx = f.mx + b0, *my = f.my + b0, *mz = f.mz + b0;
+  const float *mnx = f.mnx + b0, *mny = f.mny + b0, *mnz = f.mnz + b0;
+  const std::int32_t all_vis = !f.vis_test;
+#pragma omp simd
+  for (std::size_t j = 0; j < cnt; ++j) {
+    const float nx = R[0] * mnx[j] + R[1] * mny[j] + R[2] * mnz[j];
+    const float ny = R[3] * mnx[j] + R[4] * mny[j] + R[5] * mnz[j];
+    const float nz = R[6] * mnx[j] + R[7] * mny[j] + R[8] * mnz[j];
+    const float px = R[0] * mx[j] + R[1] * my[j] + R[2] * mz[j] + tx;
+    const float py = R[3] * mx[j] + R[4] * my[j] + R[5] * mz[j] + ty;
+    const float pz = R[6] * mx[j] + R[7] * my[j] + R[8] * mz[j] + tz;
+    // Cell, branch-free: clamp (NaN -> 0) for a safe address, -1 outside the field.
+    const float u = (px - ox) * ih, v = (py - oy) * ih, w = (pz - oz) * ih;
+    const bool inside = (u >= 0.0f) & (v >= 0.0f) & (w >= 0.0f) & (u < umax + 0.5f) &
+                        (v < vmax + 0.5f) & (w < wmax + 0.5f);
+    float uc = u > 0.0f ? u : 0.0f, vc = v > 0.0f ? v : 0.0f, wc = w > 0.0f ? w : 0.0f;
+    uc = uc < umax ? uc : umax;
+    vc = vc < vmax ? vc : vmax;
+    wc = wc < wmax ? wc : wmax;
+    const std::int32_t c =
+        (static_cast<std::int32_t>(wc) * fny + static_cast<std::int32_t>(vc)) * fnx +
+        static_cast<std::int32_t>(uc);
+    b.cell[j] = inside ? c : -1;
+    b.vis[j] = all_vis;
+    b.x[j] = px;
+    b.y[j] = py;
+    b.z[j] = pz;
+    b.nx[j] = nx;
+    b.ny[j] = ny;
+    b.nz[j] = nz;
   }
-  // Blocks of model points in two passes: pass 1 (no memory indirection, vectorised) transforms,
-  // tests visibility and computes the cell; pass 2 does the two dependent loads per visible
-  // point and the exact distance. The arithmetic per point is the same as in one pass.
-  constexpr std::size_t kBlock = 256;
-  const __m128 vinv_r = _mm_set1_ps(inv_r), vr2 = _mm_set1_ps(r2),
-               vhalf_beta = _mm_set1_ps(half_beta), vone = _mm_set1_ps(1.0f);
-  alignas(64) float bx[kBlock], by[kBlock], bz[kBlock], bnx[kBlock], bny[kBlock], bnz[kBlock];
-  alignas(64) std::int32_t bcell[kBlock];
-  alignas(64) std::int32_t bvis[kBlock];
-  for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
-    const std::size_t cnt = std::min(kBlock, n - b0);
+  // Visibility, one viewpoint at a time (a simple loop each: vectorised).
+  for (int v = 0; v < f.nvp && f.vis_test; ++v) {
+    const float cx = f.vp[3 * v], cy = f.vp[3 * v + 1], cz = f.vp[3 * v + 2];
 #pragma omp simd
-    for (std::size_t j = 0; j < cnt; ++j) {
-      const std::size_t i = b0 + j;
-      const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
-      const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
-      const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
-      const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
-      const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
-      const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
-      // Cell, branch-free: clamp (NaN -> 0) for a safe address, -1 outside the field.
-      const float u = (px - ox) * ih, v = (py - oy) * ih, w = (pz - oz) * ih;
-      const bool inside = (u >= 0.0f) & (v >= 0.0f) & (w >= 0.0f) & (u < umax + 0.5f) &
-                          (v < vmax + 0.5f) & (w < wmax + 0.5f);
-      float uc = u > 0.0f ? u : 0.0f, vc = v > 0.0f ? v : 0.0f, wc = w > 0.0f ? w : 0.0f;
-      uc = uc < umax ? uc : umax;
-      vc = vc < vmax ? vc : vmax;
-      wc = wc < wmax ? wc : wmax;
-      const std::int32_t c =
-          (static_cast<std::int32_t>(wc) * fny + static_cast<std::int32_t>(vc)) * fnx +
-          static_cast<std::int32_t>(uc);
-      bcell[j] = inside ? c : -1;
-      bvis[j] = !vis_test;
-      bx[j] = px;
-      by[j] = py;
-      bz[j] = pz;
-      bnx[j] = nx;
-      bny[j] = ny;
-      bnz[j] = nz;
-    }
-    // Visibility, one viewpoint at a time (a simple loop each: vectorised).
-    for (int v = 0; v < nvp && vis_test; ++v) {
-      const float cx = vp[3 * v], cy = vp[3 * v + 1], cz = vp[3 * v + 2];
-#pragma omp simd
-      for (std::size_t j = 0; j < cnt; ++j)
-        bvis[j] |= bnx[j] * (cx - bx[j]) + bny[j] * (cy - by[j]) + bnz[j] * (cz - bz[j]) > 0.0f;
-    }
-    // Pass 2, 4 points at a time (SSE2): per lane the candidate slot (scalar loads), its
-    // record as two 16-byte loads, transposed to SoA, then the exact distance, normal term and
-    // e with the scalar expressions lane by lane. D_p's double sum stays in model order: the
-    // lanes are added one after the other, an invisible lane adding +0.0 (exact: the sum is
-    // never -0.0). Lanes past cnt are padded as invisible.
-    for (std::size_t j = cnt; j < ((cnt + 3) & ~std::size_t{3}); ++j) {
-      bcell[j] = -1;
-      bvis[j] = 0;
-      bx[j] = by[j] = bz[j] = bnx[j] = bny[j] = bnz[j] = 0.0f;
-    }
+    for (std::size_t j = 0; j < cnt; ++j)
+      b.vis[j] |=
+          b.nx[j] * (cx - b.x[j]) + b.ny[j] * (cy - b.y[j]) + b.nz[j] * (cz - b.z[j]) > 0.0f;
+  }
+  for (std::size_t j = cnt; j < pad; ++j) {
+    b.cell[j] = -1;
+    b.vis[j] = 0;
+    b.x[j] = b.y[j] = b.z[j] = b.nx[j] = b.ny[j] = b.nz[j] = 0.0f;
+  }
+}
+
+// Lane l's candidate record: its cell's slot, or the sentinel (outside the field, no point).
+inline const FieldRecord* field_record(const FieldView& f, std::int32_t c) {
+  std::uint32_t k = f.cells[c < 0 ? 0 : c];
+  k = (c >= 0 && k < f.none) ? k : f.none;
+  return f.rec + k;
+}
+
+// 4 bits at a time (no POPCNT in the x86-64 baseline: __builtin_popcount is a library call).
+inline int bits4(unsigned m) { return static_cast<int>((0x4332322132212110ull >> (4 * m)) & 0xF); }
+
+// One particle's D_p sum, visible / matched counts and histograms over the field: pass 2 per
+// group of 4 lanes (SSE2): the candidate slots (scalar loads), their records as two 16-byte loads
+// each, transposed to SoA, then the exact distance, normal term and e with the scalar
+// expressions lane by lane. D_p's double sum stays in model order: the lanes are added one after
+// the other, an invisible lane adding +0.0 (exact: the sum is never -0.0).
+template <bool kColor>
+void field_particle_sse(const FieldView& f, const float R[9], const float t[3], FieldSums& out,
+                        std::uint32_t* hm, std::uint32_t* hs) {
+  const __m128 vinv_r = _mm_set1_ps(f.inv_r), vr2 = _mm_set1_ps(f.r2),
+               vhalf_beta = _mm_set1_ps(f.half_beta), vone = _mm_set1_ps(1.0f);
+  FieldBlock b;
+  double sum = 0.0;
+  int visible = 0, matched = 0;
+  for (std::size_t b0 = 0; b0 < f.n; b0 += kBlock) {
+    const std::size_t cnt = std::min(kBlock, f.n - b0);
+    field_pass1(f, R, t, b0, cnt, (cnt + 3) & ~std::size_t{3}, b);
     for (std::size_t j = 0; j < cnt; j += 4) {
       const __m128i vis = _mm_cmpgt_epi32(
-          _mm_load_si128(reinterpret_cast<const __m128i*>(bvis + j)), _mm_setzero_si128());
+          _mm_load_si128(reinterpret_cast<const __m128i*>(b.vis + j)), _mm_setzero_si128());
       const int vmask = _mm_movemask_ps(_mm_castsi128_ps(vis));
       if (vmask == 0) continue;  // sum += 0.0 four times: nothing
-      const FieldPoint* f[4];
-      for (int l = 0; l < 4; ++l) {
-        const std::int32_t c = bcell[j + l];
-        std::uint32_t k = cells[c < 0 ? 0 : c];
-        k = (c >= 0 && k < none) ? k : none;
-        f[l] = rec + k;
-      }
-      __m128 X = _mm_load_ps(&f[0]->x), Y = _mm_load_ps(&f[1]->x), Z = _mm_load_ps(&f[2]->x),
-             NX = _mm_load_ps(&f[3]->x);
+      const FieldRecord* r[4];
+      for (int l = 0; l < 4; ++l) r[l] = field_record(f, b.cell[j + l]);
+      __m128 X = _mm_load_ps(&r[0]->x), Y = _mm_load_ps(&r[1]->x), Z = _mm_load_ps(&r[2]->x),
+             NX = _mm_load_ps(&r[3]->x);
       _MM_TRANSPOSE4_PS(X, Y, Z, NX);  // rows x, y, z, nx of lanes 0..3
-      __m128 NY = _mm_load_ps(&f[0]->ny), NZ = _mm_load_ps(&f[1]->ny), BN = _mm_load_ps(&f[2]->ny),
-             PD = _mm_load_ps(&f[3]->ny);
+      __m128 NY = _mm_load_ps(&r[0]->ny), NZ = _mm_load_ps(&r[1]->ny), BN = _mm_load_ps(&r[2]->ny),
+             PD = _mm_load_ps(&r[3]->ny);
       _MM_TRANSPOSE4_PS(NY, NZ, BN, PD);  // rows ny, nz, bin, pad
-      const __m128 dx = _mm_sub_ps(X, _mm_load_ps(bx + j));
-      const __m128 dy = _mm_sub_ps(Y, _mm_load_ps(by + j));
-      const __m128 dz = _mm_sub_ps(Z, _mm_load_ps(bz + j));
+      const __m128 dx = _mm_sub_ps(X, _mm_load_ps(b.x + j));
+      const __m128 dy = _mm_sub_ps(Y, _mm_load_ps(b.y + j));
+      const __m128 dz = _mm_sub_ps(Z, _mm_load_ps(b.z + j));
       const __m128 d2 =
           _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
       const __m128 dot = _mm_add_ps(
-          _mm_add_ps(_mm_mul_ps(_mm_load_ps(bnx + j), NX), _mm_mul_ps(_mm_load_ps(bny + j), NY)),
-          _mm_mul_ps(_mm_load_ps(bnz + j), NZ));
+          _mm_add_ps(_mm_mul_ps(_mm_load_ps(b.nx + j), NX), _mm_mul_ps(_mm_load_ps(b.ny + j), NY)),
+          _mm_mul_ps(_mm_load_ps(b.nz + j), NZ));
       const __m128 e0 = _mm_add_ps(_mm_mul_ps(_mm_sqrt_ps(d2), vinv_r),
                                    _mm_mul_ps(vhalf_beta, _mm_sub_ps(vone, dot)));
       const __m128 hit = _mm_cmple_ps(d2, vr2);
@@ -333,21 +336,184 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
       sum += _mm_cvtsd_f64(_mm_unpackhi_pd(elo, elo));
       sum += _mm_cvtsd_f64(ehi);
       sum += _mm_cvtsd_f64(_mm_unpackhi_pd(ehi, ehi));
-      visible += __builtin_popcount(static_cast<unsigned>(vmask));
+      visible += bits4(static_cast<unsigned>(vmask));
       if constexpr (kColor) {
-        const int hmask = _mm_movemask_ps(_mm_and_ps(hit, _mm_castsi128_ps(vis)));
+        const unsigned hmask =
+            static_cast<unsigned>(_mm_movemask_ps(_mm_and_ps(hit, _mm_castsi128_ps(vis))));
         alignas(16) std::uint32_t sb[4];
         _mm_store_si128(reinterpret_cast<__m128i*>(sb), _mm_castps_si128(BN));
-        matched += __builtin_popcount(static_cast<unsigned>(hmask));
+        matched += bits4(hmask);
         for (int l = 0; l < 4; ++l) {
-          const std::uint32_t h = (static_cast<unsigned>(hmask) >> l) & 1u;
-          hm[mbin[b0 + j + l < n ? b0 + j + l : 0]] += h;
+          const std::uint32_t h = (hmask >> l) & 1u;
+          hm[f.mbin[b0 + j + l < f.n ? b0 + j + l : 0]] += h;
           hs[sb[l]] += h;
         }
       }
     }
   }
-  return finish_detail(sum, visible, matched, hm, hs, nbins);
+  out.sum = sum;
+  out.visible = visible;
+  out.matched = matched;
+}
+
+// The same with pass 1 and pass 2 8 lanes wide (AVX2; no FMA: the same IEEE operations and the
+// same model-order sum, so the same bits as field_particle_sse).
+template <bool kColor>
+__attribute__((target("avx2"))) void field_particle_avx2(const FieldView& f, const float R[9],
+                                                         const float t[3], FieldSums& out,
+                                                         std::uint32_t* hm, std::uint32_t* hs) {
+  const __m256 vinv_r = _mm256_set1_ps(f.inv_r), vr2 = _mm256_set1_ps(f.r2),
+               vhalf_beta = _mm256_set1_ps(f.half_beta), vone = _mm256_set1_ps(1.0f);
+  // Four 8-lane rows from the 16-byte halves of records 0..7: lane l of row k is record l's
+  // float k (records l and l + 4 share a 128-bit half of each row).
+  auto rows = [](const FieldRecord* const* r, std::size_t off, __m256& a, __m256& b, __m256& c,
+                 __m256& d) __attribute__((target("avx2"))) {
+    auto half = [&](int l) {
+      return reinterpret_cast<const float*>(reinterpret_cast<const char*>(r[l]) + off);
+    };
+    const __m256 r0 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(half(0))), _mm_load_ps(half(4)), 1);
+    const __m256 r1 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(half(1))), _mm_load_ps(half(5)), 1);
+    const __m256 r2 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(half(2))), _mm_load_ps(half(6)), 1);
+    const __m256 r3 =
+        _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(half(3))), _mm_load_ps(half(7)), 1);
+    const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpacklo_ps(r2, r3);
+    const __m256 t2 = _mm256_unpackhi_ps(r0, r1), t3 = _mm256_unpackhi_ps(r2, r3);
+    a = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+    b = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+    c = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    d = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  };
+  FieldBlock b;
+  double sum = 0.0;
+  int visible = 0, matched = 0;
+  for (std::size_t b0 = 0; b0 < f.n; b0 += kBlock) {
+    const std::size_t cnt = std::min(kBlock, f.n - b0);
+    field_pass1(f, R, t, b0, cnt, (cnt + 7) & ~std::size_t{7}, b);
+    for (std::size_t j = 0; j < cnt; j += 8) {
+      const __m256i vis = _mm256_cmpgt_epi32(
+          _mm256_load_si256(reinterpret_cast<const __m256i*>(b.vis + j)), _mm256_setzero_si256());
+      const unsigned vmask = static_cast<unsigned>(_mm256_movemask_ps(_mm256_castsi256_ps(vis)));
+      if (vmask == 0) continue;
+      const FieldRecord* r[8];
+      for (int l = 0; l < 8; ++l) r[l] = field_record(f, b.cell[j + l]);
+      __m256 X, Y, Z, NX, NY, NZ, BN, PD;
+      rows(r, offsetof(FieldRecord, x), X, Y, Z, NX);
+      rows(r, offsetof(FieldRecord, ny), NY, NZ, BN, PD);
+      (void)PD;
+      const __m256 dx = _mm256_sub_ps(X, _mm256_load_ps(b.x + j));
+      const __m256 dy = _mm256_sub_ps(Y, _mm256_load_ps(b.y + j));
+      const __m256 dz = _mm256_sub_ps(Z, _mm256_load_ps(b.z + j));
+      const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                      _mm256_mul_ps(dz, dz));
+      const __m256 dot = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_load_ps(b.nx + j), NX),
+                                                     _mm256_mul_ps(_mm256_load_ps(b.ny + j), NY)),
+                                       _mm256_mul_ps(_mm256_load_ps(b.nz + j), NZ));
+      const __m256 e0 = _mm256_add_ps(_mm256_mul_ps(_mm256_sqrt_ps(d2), vinv_r),
+                                      _mm256_mul_ps(vhalf_beta, _mm256_sub_ps(vone, dot)));
+      const __m256 hit = _mm256_cmp_ps(d2, vr2, _CMP_LE_OQ);
+      const __m256 use = _mm256_and_ps(hit, _mm256_cmp_ps(e0, vone, _CMP_LT_OQ));
+      __m256 e = _mm256_or_ps(_mm256_and_ps(use, e0), _mm256_andnot_ps(use, vone));
+      e = _mm256_and_ps(e, _mm256_castsi256_ps(vis));  // invisible: +0.0
+      alignas(32) double ev[8];
+      _mm256_store_pd(ev, _mm256_cvtps_pd(_mm256_castps256_ps128(e)));
+      _mm256_store_pd(ev + 4, _mm256_cvtps_pd(_mm256_extractf128_ps(e, 1)));
+      for (int l = 0; l < 8; ++l) sum += ev[l];
+      visible += bits4(vmask & 15u) + bits4(vmask >> 4);
+      if constexpr (kColor) {
+        const unsigned hmask =
+            static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(hit, _mm256_castsi256_ps(vis))));
+        alignas(32) std::uint32_t sb[8];
+        _mm256_store_si256(reinterpret_cast<__m256i*>(sb), _mm256_castps_si256(BN));
+        matched += bits4(hmask & 15u) + bits4(hmask >> 4);
+        for (int l = 0; l < 8; ++l) {
+          const std::uint32_t h = (hmask >> l) & 1u;
+          hm[f.mbin[b0 + j + l < f.n ? b0 + j + l : 0]] += h;
+          hs[sb[l]] += h;
+        }
+      }
+    }
+  }
+  out.sum = sum;
+  out.visible = visible;
+  out.matched = matched;
+}
+
+bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+
+}  // namespace
+
+template <bool kColor>
+ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4]) const {
+  float q[4] = {q_in[0], q_in[1], q_in[2], q_in[3]};
+  sdk::geom::quat_normalize(q);
+  float R[9];
+  sdk::geom::quat_to_matrix(q, R);
+  const int nbins = s_.hue_bins * s_.sat_bins;
+  ParticleHistograms<kColor> hist(nbins);
+  std::uint32_t* hm = hist.model;
+  std::uint32_t* hs = hist.scene;
+  const std::size_t n = mx_.size();
+  const std::uint32_t* cells = field_.cells();
+  if (cells == nullptr || field_.nx() == 0) {
+    // No scene point: every visible point has e = 1.
+    const float tx = t[0], ty = t[1], tz = t[2];
+    const float *mx = mx_.data(), *my = my_.data(), *mz = mz_.data();
+    const float *mnx = mnx_.data(), *mny = mny_.data(), *mnz = mnz_.data();
+    const float* vp = vp_.data();
+    int visible = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      bool vis = !model_normals_;
+      const float nx = R[0] * mnx[i] + R[1] * mny[i] + R[2] * mnz[i];
+      const float ny = R[3] * mnx[i] + R[4] * mny[i] + R[5] * mnz[i];
+      const float nz = R[6] * mnx[i] + R[7] * mny[i] + R[8] * mnz[i];
+      const float px = R[0] * mx[i] + R[1] * my[i] + R[2] * mz[i] + tx;
+      const float py = R[3] * mx[i] + R[4] * my[i] + R[5] * mz[i] + ty;
+      const float pz = R[6] * mx[i] + R[7] * my[i] + R[8] * mz[i] + tz;
+      for (int v = 0; v < num_vp_; ++v)
+        vis |= nx * (vp[3 * v] - px) + ny * (vp[3 * v + 1] - py) + nz * (vp[3 * v + 2] - pz) > 0.0f;
+      visible += vis;
+    }
+    return finish_detail(visible, visible, 0, hm, hs, nbins);
+  }
+  FieldView f;
+  f.mx = mx_.data();
+  f.my = my_.data();
+  f.mz = mz_.data();
+  f.mnx = mnx_.data();
+  f.mny = mny_.data();
+  f.mnz = mnz_.data();
+  f.mbin = mbin_.data();
+  f.n = n;
+  f.vp = vp_.data();
+  f.nvp = num_vp_;
+  f.vis_test = model_normals_;
+  f.ox = field_.ox();
+  f.oy = field_.oy();
+  f.oz = field_.oz();
+  f.ih = field_.inv_h();
+  f.fnx = field_.nx();
+  f.fny = field_.ny();
+  f.umax = static_cast<float>(field_.nx()) - 0.5f;
+  f.vmax = static_cast<float>(field_.ny()) - 0.5f;
+  f.wmax = static_cast<float>(field_.nz()) - 0.5f;
+  f.cells = cells;
+  f.none = static_cast<std::uint32_t>(field_.slots());
+  f.rec = frec_.data();
+  f.inv_r = 1.0f / s_.radius;
+  f.r2 = s_.radius * s_.radius;
+  f.half_beta = (scene_normals_ && model_normals_) ? 0.5f * s_.beta : 0.0f;
+  FieldSums sums;
+  if (s_.avx2 && cpu_has_avx2())
+    field_particle_avx2<kColor>(f, R, t, sums, hm, hs);
+  else
+    field_particle_sse<kColor>(f, R, t, sums, hm, hs);
+  return finish_detail(sums.sum, sums.visible, sums.matched, hm, hs, nbins);
 }
 
 ParticleDetail Likelihood::finish_detail(double sum, int visible, int matched,

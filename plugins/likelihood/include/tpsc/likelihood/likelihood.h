@@ -27,6 +27,15 @@ struct Settings {
   Structure structure = Structure::Dense;
   float field_cell = 0.0f;  // field cell size h [m]; 0: r / 2
   std::size_t field_max_bytes = std::size_t{64} << 20;
+  // The field's kernel 8 lanes wide (AVX2) where the CPU has it; false: 4 lanes (SSE2). The
+  // same bits either way.
+  bool avx2 = true;
+};
+
+// The field structure's scene point: one 32-byte record (one cache line per lookup).
+struct alignas(32) FieldRecord {
+  float x, y, z, nx, ny, nz;
+  std::uint32_t bin, pad;
 };
 
 // What one particle gives (tests, debugging).
@@ -81,12 +90,7 @@ class Likelihood {
   DenseGrid dense_;
   HashGrid hash_;
   FieldGrid field_;
-  // Field: scene points in slot order, one 32-byte record each (one cache line per lookup).
-  struct alignas(32) FieldPoint {
-    float x, y, z, nx, ny, nz;
-    std::uint32_t bin, pad;
-  };
-  std::vector<FieldPoint> frec_;
+  std::vector<FieldRecord> frec_;  // field: scene points in slot order (+ a sentinel)
   std::vector<float> snx_, sny_, snz_;
   std::vector<std::uint16_t> sbin_;
   bool scene_normals_ = false;
