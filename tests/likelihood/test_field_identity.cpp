@@ -82,9 +82,11 @@ TEST(FieldIdentity, CellsAndLatticeMatchTheDocumentedRuleByBruteForce) {
     const int n = hr < 0.2f ? 150 : (hr < 0.3f ? 300 : 900);
     std::vector<float> xyz = cloud(rng, n, lattice);
     for (float& x : xyz) x += cs.offset;
-    for (const int threads : {1, 2}) {
+    for (const int threads : {1, 2, 3, 4}) {
+      const bool avx2 = threads % 2 == 0;  // 2 and 4 threads splat 8 cells at a time (if AVX2)
       FieldGrid f;
-      ASSERT_TRUE(f.build(xyz.data(), xyz.size() / 3, r, h, std::size_t{64} << 20, threads, false));
+      ASSERT_TRUE(
+          f.build(xyz.data(), xyz.size() / 3, r, h, std::size_t{64} << 20, threads, false, avx2));
       // Slots: finite points in input order.
       std::vector<float> sxyz;
       float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};

@@ -125,7 +125,7 @@ bool Likelihood::prepare_field(const sdk::PointCloud& scene) {
   // No growing of the cell: a coarse field on a wide uncropped scene (frame 0, or while the
   // track is lost and the crop passes everything) gives distances too poor to re-acquire the
   // object; the exact grid is used for such a frame instead.
-  if (!field_.build(scene.xyz.data(), n, s_.radius, h, s_.field_max_bytes, threads, false))
+  if (!field_.build(scene.xyz.data(), n, s_.radius, h, s_.field_max_bytes, threads, false, s_.avx2))
     return false;
   const std::size_t m = field_.slots();
   scene_n_ = m;

@@ -1,6 +1,7 @@
 #include "tpsc/likelihood/neighbours.h"
 
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -177,8 +178,67 @@ void HashGrid::build(const float* xyz, std::size_t n, float r) {
   mem_ = pts_.size() * sizeof(GridPoint) + table_.size() * sizeof(Entry);
 }
 
+namespace {
+
+bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+
+// The fast path's plane window [xa, xb] for rows [ya, yb] of plane iz, 8 cells at a time (AVX2):
+// per cell the arithmetic and the rule of the 4-lane loop in FieldGrid::build, so the same
+// field. False (nothing written) when the window takes more than two vectors or the row is
+// narrower than the window.
+__attribute__((target("avx2"))) bool splat_window_avx2(float* best, std::uint32_t* out,
+                                                       std::size_t plane, int iz, int ya, int yb,
+                                                       int xa, int xb, int nx, float oy, float hc,
+                                                       float py, float dz, float x0, float R2,
+                                                       std::uint32_t k) {
+  const int nv = (xb - xa + 8) >> 3;
+  if (nv > 2 || 8 * nv > nx) return false;
+  const int ws = xa + 8 * nv - 1 <= nx - 1 ? xa : nx - 8 * nv;
+  const __m256 vx0 = _mm256_set1_ps(x0), vh = _mm256_set1_ps(hc), vR2 = _mm256_set1_ps(R2);
+  const __m256 lane = _mm256_setr_ps(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f);
+  const __m256i ilane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i lo = _mm256_set1_epi32(xa - 1), hi = _mm256_set1_epi32(xb + 1);
+  const __m256i vk = _mm256_set1_epi32(static_cast<int>(k));
+  __m256 mask[2], wdx[2];
+  for (int j = 0; j < nv; ++j) {
+    const __m256i idx = _mm256_add_epi32(_mm256_set1_epi32(ws + 8 * j), ilane);
+    mask[j] = _mm256_castsi256_ps(
+        _mm256_and_si256(_mm256_cmpgt_epi32(idx, lo), _mm256_cmpgt_epi32(hi, idx)));
+    const __m256 fx = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(ws + 8 * j)), lane);
+    wdx[j] = _mm256_add_ps(vx0, _mm256_mul_ps(fx, vh));
+  }
+  for (int iy = ya; iy <= yb; ++iy) {
+    const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
+    const float dyz = dz * dz + dy * dy;
+    const std::size_t row = plane * static_cast<std::size_t>(iz) +
+                            static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
+    float* __restrict brow = best + row + ws;
+    std::uint32_t* __restrict orow = out + row + ws;
+    const __m256 vdyz = _mm256_set1_ps(dyz);
+    for (int j = 0; j < nv; ++j) {
+      const __m256 d2 = _mm256_add_ps(vdyz, _mm256_mul_ps(wdx[j], wdx[j]));
+      const __m256 b = _mm256_loadu_ps(brow + 8 * j);
+      const __m256 take = _mm256_and_ps(mask[j], _mm256_and_ps(_mm256_cmp_ps(d2, vR2, _CMP_LE_OQ),
+                                                               _mm256_cmp_ps(b, d2, _CMP_NLE_UQ)));
+      _mm256_storeu_ps(brow + 8 * j,
+                       _mm256_or_ps(_mm256_and_ps(take, d2), _mm256_andnot_ps(take, b)));
+      const __m256i ti = _mm256_castps_si256(take);
+      __m256i* op = reinterpret_cast<__m256i*>(orow + 8 * j);
+      const __m256i o = _mm256_loadu_si256(op);
+      _mm256_storeu_si256(op,
+                          _mm256_or_si256(_mm256_and_si256(ti, vk), _mm256_andnot_si256(ti, o)));
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
 bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::size_t max_bytes,
-                      int threads, bool grow) {
+                      int threads, bool grow, bool avx2) {
   // cell_ and best_ keep their size between frames (resize below initialises only growth; the
   // build overwrites every cell anyway).
   nx_ = ny_ = nz_ = 0;
@@ -297,6 +357,7 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
                     std::fabs(oy + fy_ * hc), std::fabs(oz + fz_ * hc)}) *
           ih;
       const bool fast = span < 65536.0f && 2.0f * rr + 3.0f < 4.0f * (kMaxVec - 1);
+      const bool wide = fast && avx2 && cpu_has_avx2();
       const std::ptrdiff_t lo_idx = static_cast<std::ptrdiff_t>(plane) * z0,
                            hi_idx = static_cast<std::ptrdiff_t>(plane) * z1;
       for (std::uint32_t k = 0; k < m && z1 > z0; ++k) {
@@ -327,6 +388,10 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
             // range did, and rows with ryz < 0 take nothing either. Same result, no sqrt per row.
             const int xa = std::max(0, iceil(u - ry) - 1);
             const int xb = std::min(nx - 1, ifloor(u + ry) + 1);
+            if (wide && xa <= xb &&
+                splat_window_avx2(best, out, plane, iz, ya, yb, xa, xb, nx, oy, hc, py, dz, x0, R2,
+                                  k))
+              continue;
             const int nvp = (xb - xa + 4) >> 2;
             if (xa <= xb && 4 * nvp <= nx) {
               const int ws = xa + 4 * nvp - 1 <= nx - 1 ? xa : nx - 4 * nvp;

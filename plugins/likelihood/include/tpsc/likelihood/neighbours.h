@@ -233,8 +233,9 @@ class FieldGrid {
   // xyz: n points; slot_of_point receives, per input point, its slot or kNone (non-finite).
   // When the field at cell size h would exceed max_bytes: with grow, the cell size is grown
   // until it fits (grown() true); without, nothing is built and build() returns false.
+  // avx2: splat 8 cells at a time where the CPU has AVX2 (the same field either way).
   bool build(const float* xyz, std::size_t n, float r, float h, std::size_t max_bytes, int threads,
-             bool grow = true);
+             bool grow = true, bool avx2 = true);
   // Candidate slot of the cell holding (px, py, pz), kNone outside the field or none.
   inline std::uint32_t candidate(float px, float py, float pz) const {
     const float u = (px - ox_) * inv_h_, v = (py - oy_) * inv_h_, w = (pz - oz_) * inv_h_;
