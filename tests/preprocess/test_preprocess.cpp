@@ -358,6 +358,7 @@ TEST(Normals, IsolatedPointsWithoutNeighboursAreDropped) {
   EXPECT_EQ(c.size(), n - 1);
 }
 
+// ... and for both scans of the candidates (4 lanes, and 8 where the CPU has AVX2).
 TEST(Normals, GridNormalsAreTheSameBitsForAnyThreadCountAndBothNeighbourModes) {
   tpsc::pre::testing::BoxScene sc;
   sc.width = 256;
@@ -371,11 +372,12 @@ TEST(Normals, GridNormalsAreTheSameBitsForAnyThreadCountAndBothNeighbourModes) {
   pre::voxel_grid(crop, 0.004f, vox);
   for (int k : {0, 8}) {
     sdk::PointCloud ref;
-    for (int threads : {1, 2, 3}) {
+    for (int threads : {1, 2, 3, 4}) {
       sdk::PointCloud out = vox;
       pre::NormalOptions o;
       o.k = k;
       o.threads = threads;
+      o.avx2 = threads % 2 == 0;
       pre::normals_grid(out, o);
       ASSERT_GT(out.size(), 1000u);
       if (threads == 1)

@@ -1,6 +1,7 @@
 #include "tpsc/preprocess/preprocess.h"
 
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <omp.h>
 
 #include <Eigen/Core>
@@ -521,6 +522,87 @@ bool smallest_eigenvector(const Eigen::Matrix3d& C, Eigen::Vector3d& v) {
 
 }  // namespace
 
+namespace {
+
+bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+
+// The offsets q - p of the candidates q within sqrt(r2) of p, in list order, into ox, oy, oz
+// (each with room for len + 8); returns their count. len is a multiple of 8, the list padded
+// with +inf (never within the radius). 4 candidates at a time (SSE2: the IEEE float operations
+// of the scalar (dx*dx + dy*dy) + dz*dz), each lane written at the count, which it then
+// advances if within: no branch per candidate (about a third pass, unpredictably).
+int within_sse(const float* qx, const float* qy, const float* qz, std::size_t len, float px,
+               float py, float pz, float r2, float* ox, float* oy, float* oz) {
+  const __m128 vpx = _mm_set1_ps(px), vpy = _mm_set1_ps(py), vpz = _mm_set1_ps(pz);
+  const __m128 vr2 = _mm_set1_ps(r2);
+  int m = 0;
+  for (std::size_t j = 0; j < len; j += 4) {
+    const __m128 dx = _mm_sub_ps(_mm_loadu_ps(qx + j), vpx);
+    const __m128 dy = _mm_sub_ps(_mm_loadu_ps(qy + j), vpy);
+    const __m128 dz = _mm_sub_ps(_mm_loadu_ps(qz + j), vpz);
+    const __m128 d2 =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    const int in = _mm_movemask_ps(_mm_cmple_ps(d2, vr2));
+    alignas(16) float ax[4], ay[4], az[4];
+    _mm_store_ps(ax, dx);
+    _mm_store_ps(ay, dy);
+    _mm_store_ps(az, dz);
+    for (int l = 0; l < 4; ++l) {
+      ox[m] = ax[l];
+      oy[m] = ay[l];
+      oz[m] = az[l];
+      m += (in >> l) & 1;
+    }
+  }
+  return m;
+}
+
+// Lane permutations that move the lanes set in an 8-bit mask to the front, in order.
+struct CompressTable {
+  alignas(32) std::int32_t perm[256][8];
+  int count[256];
+  CompressTable() {
+    for (int mask = 0; mask < 256; ++mask) {
+      int k = 0;
+      for (int l = 0; l < 8; ++l)
+        if (mask >> l & 1) perm[mask][k++] = l;
+      count[mask] = k;
+      for (int l = k; l < 8; ++l) perm[mask][l] = 0;
+    }
+  }
+};
+const CompressTable kCompress;
+
+// The same, 8 candidates at a time (AVX2), the lanes within packed to the front by one
+// permutation: the same offsets in the same order.
+__attribute__((target("avx2"))) int within_avx2(const float* qx, const float* qy, const float* qz,
+                                                std::size_t len, float px, float py, float pz,
+                                                float r2, float* ox, float* oy, float* oz) {
+  const __m256 vpx = _mm256_set1_ps(px), vpy = _mm256_set1_ps(py), vpz = _mm256_set1_ps(pz);
+  const __m256 vr2 = _mm256_set1_ps(r2);
+  int m = 0;
+  for (std::size_t j = 0; j < len; j += 8) {
+    const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(qx + j), vpx);
+    const __m256 dy = _mm256_sub_ps(_mm256_loadu_ps(qy + j), vpy);
+    const __m256 dz = _mm256_sub_ps(_mm256_loadu_ps(qz + j), vpz);
+    const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                    _mm256_mul_ps(dz, dz));
+    const int in = _mm256_movemask_ps(_mm256_cmp_ps(d2, vr2, _CMP_LE_OQ));
+    if (in == 0) continue;
+    const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompress.perm[in]));
+    _mm256_storeu_ps(ox + m, _mm256_permutevar8x32_ps(dx, perm));
+    _mm256_storeu_ps(oy + m, _mm256_permutevar8x32_ps(dy, perm));
+    _mm256_storeu_ps(oz + m, _mm256_permutevar8x32_ps(dz, perm));
+    m += kCompress.count[in];
+  }
+  return m;
+}
+
+}  // namespace
+
 void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   // Finite points only.
   crop_sphere(cloud, nullptr, 0.0f, cloud);
@@ -595,6 +677,7 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   const std::uint32_t* __restrict ord = order.data();
   const std::uint32_t* __restrict occ = occupied.data();
   const int kk = opt.k;
+  const bool wide = opt.avx2 && cpu_has_avx2();
 #pragma omp parallel num_threads(threads)
   {
     std::vector<std::pair<float, std::uint32_t>> cand;
@@ -603,7 +686,7 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
     // within the radius, gathered without a branch per candidate (the radius test passes for
     // about a third of them, unpredictably), then summed in order: the same additions as
     // summing them in the scan.
-    std::vector<float> lx(256), ly(256), lz(256), nb(3 * 256);
+    std::vector<float> lx(256), ly(256), lz(256), nbx(256), nby(256), nbz(256);
     std::vector<std::uint32_t> lk(256);
     auto grow_lists = [&](std::size_t size) {
       lx.resize(size);
@@ -633,14 +716,18 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
             lk[len] = k;
           }
         }
-      // Padding to a multiple of 4 for the SIMD scan: +inf is never within the radius.
-      const std::size_t padded = (len + 3) & ~std::size_t{3};
+      // Padding to a multiple of 8 for the SIMD scan: +inf is never within the radius.
+      const std::size_t padded = (len + 7) & ~std::size_t{7};
       if (lx.size() < padded) grow_lists(padded);
       for (std::size_t j = len; j < padded; ++j) {
         lx[j] = ly[j] = lz[j] = std::numeric_limits<float>::infinity();
         lk[j] = 0;
       }
-      if (nb.size() < 3 * padded) nb.resize(3 * padded);
+      if (nbx.size() < padded + 8) {
+        nbx.resize(padded + 8);
+        nby.resize(padded + 8);
+        nbz.resize(padded + 8);
+      }
       const float* __restrict qx = lx.data();
       const float* __restrict qy = ly.data();
       const float* __restrict qz = lz.data();
@@ -680,32 +767,12 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
             ++count;
           }
         } else {
-          float* __restrict q = nb.data();
-          int m = 0;
-          // Four candidates at a time (SSE2: the same IEEE float operations as the scalar
-          // (dx*dx + dy*dy) + dz*dz), the list padded with +inf (never within the radius).
-          const __m128 vpx = _mm_set1_ps(px), vpy = _mm_set1_ps(py), vpz = _mm_set1_ps(pz);
-          const __m128 vr2 = _mm_set1_ps(r2);
-          for (std::size_t j = 0; j < len; j += 4) {
-            const __m128 dx = _mm_sub_ps(_mm_loadu_ps(qx + j), vpx);
-            const __m128 dy = _mm_sub_ps(_mm_loadu_ps(qy + j), vpy);
-            const __m128 dz = _mm_sub_ps(_mm_loadu_ps(qz + j), vpz);
-            const __m128 d2 =
-                _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-            const int in = _mm_movemask_ps(_mm_cmple_ps(d2, vr2));
-            alignas(16) float ax[4], ay[4], az[4];
-            _mm_store_ps(ax, dx);
-            _mm_store_ps(ay, dy);
-            _mm_store_ps(az, dz);
-            for (int l = 0; l < 4; ++l) {
-              q[3 * m] = ax[l];
-              q[3 * m + 1] = ay[l];
-              q[3 * m + 2] = az[l];
-              m += (in >> l) & 1;
-            }
-          }
+          const int m = wide ? within_avx2(qx, qy, qz, padded, px, py, pz, r2, nbx.data(),
+                                           nby.data(), nbz.data())
+                             : within_sse(qx, qy, qz, padded, px, py, pz, r2, nbx.data(),
+                                          nby.data(), nbz.data());
           for (int j = 0; j < m; ++j)  // float offsets, as in the scan
-            accumulate(q[3 * j], q[3 * j + 1], q[3 * j + 2]);
+            accumulate(nbx[j], nby[j], nbz[j]);
           count = m;
         }
         if (count < std::max(3, opt.min_neighbours)) continue;

@@ -63,6 +63,7 @@ struct NormalOptions {
   int k = 0;               // > 0: the k nearest within radius instead of all within radius
   int min_neighbours = 3;  // fewer (the point itself included): the point is dropped
   int threads = 0;         // 0: all OpenMP threads
+  bool avx2 = true;        // scan 8 candidates at a time where the CPU has AVX2 (same normals)
 };
 // Normals by PCA of the neighbourhood (own uniform grid, cell size = radius), oriented towards
 // the viewpoint of the sensor that saw each point. Points without a normal are dropped.
