@@ -147,6 +147,27 @@ TEST(CropPlugin, AfterALostEstimateItDoesNotFallBackToTheGroundTruth) {
       cluster_of(crop_frame(*crop2, 0, estimate_at(2.0, sdk::TrackState::Lost), truth_at(1.0))), 0);
 }
 
+// A sphere that holds every point passes the input cloud on as it is (no copy); one that drops
+// points gives a cloud of its own with the kept points in order.
+TEST(CropPlugin, PassesTheInputOnWhenNothingIsDropped) {
+  auto crop = make_crop("{radius: 1.5}");
+  if (!crop) GTEST_SKIP() << "tpsc_preprocess plugin not built";
+  const auto in = three_clusters();
+  auto run = [&](double x) {
+    sdk::FrameIO io;
+    io.inputs()["cloud"] = {"PointCloud", in};
+    io.inputs()["estimate"] = {"Estimate", estimate_at(x, sdk::TrackState::Tracking)};
+    crop->process(io);
+    return std::static_pointer_cast<const sdk::PointCloud>(io.outputs().at("cloud").data);
+  };
+  EXPECT_EQ(run(1.0).get(), in.get());  // all three clusters within 1.5 m of x = 1
+  const auto out = run(2.0);            // clusters 1 and 2
+  EXPECT_NE(out.get(), in.get());
+  ASSERT_EQ(out->size(), 20u);
+  EXPECT_EQ(out->xyz, std::vector<float>(in->xyz.begin() + 30, in->xyz.end()));
+  EXPECT_EQ(run(1.0).get(), in.get());
+}
+
 TEST(CropPlugin, ShippedPipelineCropsFrameZeroAroundTheGroundTruth) {
   // pipelines/only3d.yaml, frame 0 only: no estimate yet, so the crop keeps a small part of the
   // fused frame only if the ground truth reaches it (without it, it passes everything on).

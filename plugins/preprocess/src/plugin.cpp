@@ -111,8 +111,6 @@ class Crop final : public Counting {
     // The ground truth stands in for the estimate only until the first estimate arrives (frame 0
     // of a delayed feedback edge); after that a lost track never falls back to it.
     if (est) seen_estimate_ = true;
-    std::shared_ptr<PointCloud> buf = pool_.take();
-    PointCloud& out = *buf;
     if (in) {
       const float* c = nullptr;
       float p[3];
@@ -127,12 +125,18 @@ class Crop final : public Counting {
       } else if (has_center_) {
         c = center_;
       }
-      tpsc::pre::crop_sphere(*in, c, radius_, out, keep_);
-      count(in->size(), out.size());
+      const std::size_t m = tpsc::pre::crop_indices(*in, c, radius_, keep_);
+      count(in->size(), m);
+      if (m == in->size()) {  // nothing to drop (the source read only the sphere): no copy
+        io.output<PointCloud>("cloud", in);
+        return true;
+      }
+      std::shared_ptr<PointCloud> buf = pool_.take();
+      tpsc::pre::gather_points(*in, keep_.data(), m, *buf);
+      io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(std::move(buf)));
     } else {
-      out = PointCloud{};
+      io.output<PointCloud>("cloud", PointCloud{});
     }
-    io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(std::move(buf)));
     return true;
   }
   static ComponentInfo info() {

@@ -256,6 +256,13 @@ void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
 
 void crop_sphere(const sdk::PointCloud& in, const float* center, float radius, sdk::PointCloud& out,
                  std::vector<std::uint32_t>& keep) {
+  const std::size_t m = crop_indices(in, center, radius, keep);
+  if (&in == &out && m == in.size()) return;
+  gather(in, keep.data(), m, out);
+}
+
+std::size_t crop_indices(const sdk::PointCloud& in, const float* center, float radius,
+                         std::vector<std::uint32_t>& keep) {
   const std::size_t n = in.size();
   // Scratch of at least n entries (kept between calls, never shrunk: no zero filling per
   // call), written without a branch per point: the index always, the count only if kept.
@@ -277,8 +284,12 @@ void crop_sphere(const sdk::PointCloud& in, const float* center, float radius, s
       m += finite3(p + 3 * i);
     }
   }
-  if (&in == &out && m == n) return;
-  gather(in, kp, m, out);
+  return m;
+}
+
+void gather_points(const sdk::PointCloud& in, const std::uint32_t* keep, std::size_t m,
+                   sdk::PointCloud& out) {
+  gather(in, keep, m, out);
 }
 
 namespace {

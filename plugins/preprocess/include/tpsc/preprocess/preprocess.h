@@ -25,6 +25,14 @@ void crop_sphere(const sdk::PointCloud& in, const float* center, float radius,
 // grows to in.size() entries and never shrinks.
 void crop_sphere(const sdk::PointCloud& in, const float* center, float radius, sdk::PointCloud& out,
                  std::vector<std::uint32_t>& keep);
+// Its two halves: the increasing indices of the points crop_sphere keeps, into `keep` (grown to
+// in.size(), never shrunk), returning their count (in.size(): every point is kept, and a caller
+// may pass `in` on as it is); and the copy of points keep[0..m) into `out` (may be `in`), every
+// channel.
+std::size_t crop_indices(const sdk::PointCloud& in, const float* center, float radius,
+                         std::vector<std::uint32_t>& keep);
+void gather_points(const sdk::PointCloud& in, const std::uint32_t* keep, std::size_t m,
+                   sdk::PointCloud& out);
 
 // Voxel grid with leaf size `leaf`: one point per occupied voxel, the mean of its points
 // (position, colour; normals summed and renormalised), sensor of its first point. Output order =
