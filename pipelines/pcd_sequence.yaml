@@ -27,10 +27,10 @@ nodes:
     params: {radius: 0.15}
   - name: voxel
     type: tpsc.voxel_grid
-    params: {leaf: 0.0055}  # 5.5 mm with 15 mm normals: lower RMS than 5 / 12 mm, fewer points
+    params: {leaf: 0.007}  # 7 mm with 18 mm normals: lower RMS than 5 / 12 mm, 1/2 the points
   - name: normals
     type: tpsc.normals
-    params: {radius: 0.015}
+    params: {radius: 0.018}
   - name: detector
     type: tpsc.primitive_detector
     params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5,

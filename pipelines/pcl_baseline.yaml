@@ -31,7 +31,7 @@ nodes:
     params: {radius: 0.15}
   - name: voxel
     type: tpsc.voxel_grid
-    params: {leaf: 0.0055}  # as in pcd_sequence.yaml
+    params: {leaf: 0.007}  # as in pcd_sequence.yaml
   - name: filter
     type: tpsc.pcl_tracker
     params:

@@ -7,6 +7,10 @@
 #include <filesystem>
 #include <functional>
 #include <mutex>
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#endif
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -65,6 +69,7 @@ class Worker {
 
  private:
   void loop() {
+    idle_priority();
     std::unique_lock<std::mutex> lk(m_);
     for (;;) {
       cv_.wait(lk, [this] { return stop_ || job_; });
@@ -77,6 +82,14 @@ class Worker {
       busy_ = false;
       cv_.notify_all();
     }
+  }
+  // This thread only gets a core the pipeline leaves idle (SCHED_IDLE): the frame loop's
+  // OpenMP teams keep both cores of a 2-core machine, the read fills the gaps between them.
+  static void idle_priority() {
+#if defined(__linux__)
+    sched_param none{};
+    pthread_setschedparam(pthread_self(), SCHED_IDLE, &none);
+#endif
   }
   std::mutex m_;
   std::condition_variable cv_;
