@@ -8,8 +8,9 @@
 #include <functional>
 #include <mutex>
 #if defined(__linux__)
-#include <pthread.h>
-#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 #endif
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -69,7 +70,7 @@ class Worker {
 
  private:
   void loop() {
-    idle_priority();
+    lower_priority();
     std::unique_lock<std::mutex> lk(m_);
     for (;;) {
       cv_.wait(lk, [this] { return stop_ || job_; });
@@ -83,12 +84,12 @@ class Worker {
       cv_.notify_all();
     }
   }
-  // This thread only gets a core the pipeline leaves idle (SCHED_IDLE): the frame loop's
-  // OpenMP teams keep both cores of a 2-core machine, the read fills the gaps between them.
-  static void idle_priority() {
+  // Nice 10 for this thread: where it and the frame loop's OpenMP teams want the same core, the
+  // teams get most of it (on 2 cores the read fills the gaps between them; SCHED_IDLE starved
+  // it behind a large box's frame, nice 0 slowed the teams: docs/real-data.md).
+  static void lower_priority() {
 #if defined(__linux__)
-    sched_param none{};
-    pthread_setschedparam(pthread_self(), SCHED_IDLE, &none);
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
 #endif
   }
   std::mutex m_;
