@@ -16,7 +16,7 @@ nodes:
     # frame 0 read around the pose the filter starts from (roi_initial); frame i+1 read in the
     # background while the pipeline works on frame i (read_ahead: the same points as without)
     params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15,
-             roi_initial: groundtruth, read_ahead: 0.01}
+             roi_initial: groundtruth, read_ahead: 0.005}
   - name: model
     type: tpsc.model
     params: {file: ""}
