@@ -5,21 +5,12 @@
 # sequences pinned to 2 cores (taskset -c 0,1; the CPU topology is logged: whether those are two
 # physical cores or two hyperthreads of one). Logs under $OUT. TESTS=0: no tests.
 set -u
-OUT=${OUT:-$PWD/device_out}; mkdir -p "$OUT"
-ROOT=$(cd "$(dirname "$0")/.." && pwd); D="$ROOT/.devcarry"
-mkdir -p /tmp/devcarry && tar -C /tmp/devcarry -xJf "$D/lib.tar.xz"
-export LD_LIBRARY_PATH=/tmp/devcarry/lib TPSC_PLUGIN_PATH="$D/plugins"
-S="$OUT/summary.txt"; T="$D/bin/tpsc"
-log() { echo "== $*" | tee -a "$S"; }
+. "$(dirname "$0")/device_env.sh"
 log "$(date -u)"; nvidia-smi --query-gpu=name --format=csv,noheader | tee -a "$S"
 lscpu | grep -E "Model name|^CPU\(s\)|Thread|Core|Socket" | tee -a "$S"
 for c in 0 1; do echo "cpu$c siblings: $(cat /sys/devices/system/cpu/cpu$c/topology/thread_siblings_list)"; done | tee -a "$S"
 if [ "${TESTS:-1}" = 1 ]; then
-  log "CUDA tests"
-  timeout 150 "$D/bin/tpsc_cuda_tests" --gtest_color=no > "$OUT/tests.log" 2>&1; echo "rc=$?" | tee -a "$S"
-  grep -E "^\[ *(FAILED|PASSED|SKIPPED) |parity|max" "$OUT/tests.log" | tail -12 | tee -a "$S"
-  timeout 60 "$D/bin/tpsc_cuda_plugin_tests" --gtest_color=no > "$OUT/plugin_tests.log" 2>&1; echo "plugin tests rc=$?" | tee -a "$S"
-  grep -E "^\[ *(PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
+  cuda_tests "^\[ *(FAILED|PASSED|SKIPPED) |parity|max"
 fi
 for sc in "test0 20" "test31 30"; do
   set -- $sc

@@ -6,19 +6,11 @@
 # (taskset -c 0,1, OMP_NUM_THREADS=2); the uncropped room frame; Nsight Compute on the field and
 # exact likelihood kernels at 100 000 particles; the full-TPSC GPU pipeline. Logs under $OUT.
 set -u
-OUT=${OUT:-$PWD/device_out}; mkdir -p "$OUT"
-ROOT=$(cd "$(dirname "$0")/.." && pwd); D="$ROOT/.devcarry"
-mkdir -p /tmp/devcarry && tar -C /tmp/devcarry -xJf "$D/lib.tar.xz"
-export LD_LIBRARY_PATH=/tmp/devcarry/lib TPSC_PLUGIN_PATH="$D/plugins"
-S="$OUT/summary.txt"; B="$D/bin/tpsc_cuda_bench"; T="$D/bin/tpsc"
-log() { echo "== $*" | tee -a "$S"; }
+. "$(dirname "$0")/device_env.sh"
+B="$D/bin/tpsc_cuda_bench"
 log "$(date -u)"; nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee -a "$S"
 nproc | sed 's/^/cores: /' | tee -a "$S"
-log "CUDA tests"
-timeout 150 "$D/bin/tpsc_cuda_tests" --gtest_color=no > "$OUT/tests.log" 2>&1; echo "rc=$?" | tee -a "$S"
-grep -E "^\[ *(OK|FAILED|PASSED|SKIPPED) |parity|predict|field cells" "$OUT/tests.log" | tee -a "$S"
-timeout 60 "$D/bin/tpsc_cuda_plugin_tests" --gtest_color=no > "$OUT/plugin_tests.log" 2>&1; echo "plugin tests rc=$?" | tee -a "$S"
-grep -E "^\[ *(OK|PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
+cuda_tests "^\[ *(OK|FAILED|PASSED|SKIPPED) |parity|predict|field cells"
 log "bench roi 300k, all cores"
 timeout 120 "$B" --scene roi --structure field --particles 500,10000,100000 2>&1 | tee -a "$S"
 timeout 60 "$B" --scene roi --structure exact --particles 500,10000,100000 --cpu-max-particles 10000 --frames 10 2>&1 | tee -a "$S"

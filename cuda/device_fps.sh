@@ -6,20 +6,11 @@
 # (the render's OpenMP team and the frame loop share the host's cores), and the CPU pipeline
 # (pipelines/tpsc.yaml) on the same host for reference. Logs under $OUT. TESTS=0: no tests.
 set -u
-OUT=${OUT:-$PWD/device_out}; mkdir -p "$OUT"
-ROOT=$(cd "$(dirname "$0")/.." && pwd); D="$ROOT/.devcarry"
-mkdir -p /tmp/devcarry && tar -C /tmp/devcarry -xJf "$D/lib.tar.xz"
-export LD_LIBRARY_PATH=/tmp/devcarry/lib TPSC_PLUGIN_PATH="$D/plugins"
-S="$OUT/summary.txt"; T="$D/bin/tpsc"
-log() { echo "== $*" | tee -a "$S"; }
+. "$(dirname "$0")/device_env.sh"
 log "$(date -u)"; nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee -a "$S"
 nproc | sed 's/^/cores: /' | tee -a "$S"
 if [ "${TESTS:-1}" = 1 ]; then
-log "CUDA tests"
-timeout 150 "$D/bin/tpsc_cuda_tests" --gtest_color=no > "$OUT/tests.log" 2>&1; echo "rc=$?" | tee -a "$S"
-grep -E "^\[ *(OK|FAILED|PASSED|SKIPPED) |parity|predict|field cells|max" "$OUT/tests.log" | tee -a "$S"
-timeout 60 "$D/bin/tpsc_cuda_plugin_tests" --gtest_color=no > "$OUT/plugin_tests.log" 2>&1; echo "plugin tests rc=$?" | tee -a "$S"
-grep -E "^\[ *(OK|PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
+cuda_tests "^\[ *(OK|FAILED|PASSED|SKIPPED) |parity|predict|field cells|max"
 fi
 run() {  # label, pipeline, extra args...
   local label=$1 p=$2; shift 2
