@@ -226,15 +226,17 @@ TEST(RealSequencePlugin, ReadAheadDeliversTheSamePointsAsADirectRead) {
   EXPECT_EQ(frames, 40);
   sdk::Report r;
   ahead->finish(r);
-  double used = -1, missed = -1;
+  double used = -1, missed = -1, read_ms = -1;
   for (const auto& [k, v] : r.entries()) {
     if (k == "read_ahead_used") used = std::stod(v);
+    if (k == "read_ahead_ms_mean") read_ms = std::stod(v);
     if (k == "read_ahead_missed") missed = std::stod(v);
   }
   // Read again: 12 (the jump), 13 and 14 (predicted with the jump's step); 25 (lost) is read
   // whole, its read-ahead wasted, and 26 directly (nothing was read ahead while lost).
   EXPECT_EQ(missed, 4);
   EXPECT_EQ(used, 34);
+  EXPECT_GT(read_ms, 0.0);  // the background reads' mean wall time is reported
 }
 
 namespace {

@@ -281,6 +281,9 @@ class SequenceSource : public sdk::Node {
     if (read_ahead_ > 0) {
       r.set("read_ahead_used", static_cast<double>(ahead_used_));
       r.set("read_ahead_missed", static_cast<double>(ahead_missed_));
+      worker_.wait();
+      if (ahead_.reads > 0)
+        r.set("read_ahead_ms_mean", ahead_.ms / static_cast<double>(ahead_.reads));
     }
     if (!errors_.empty()) r.set("first_error", errors_.front());
   }
@@ -331,8 +334,12 @@ class SequenceSource : public sdk::Node {
     ahead_.radius = roi_radius_ + read_ahead_;
     ahead_.pending = true;
     worker_.submit([this] {
+      const auto t0 = std::chrono::steady_clock::now();
       ahead_.frame = seq::SequenceFrame{};
       ahead_.ok = read(ahead_.index, &ahead_.centre, ahead_.radius, ahead_.frame, ahead_.error);
+      ahead_.ms +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      ++ahead_.reads;
     });
   }
 
@@ -418,6 +425,8 @@ class SequenceSource : public sdk::Node {
     float radius = 0.0f;
     seq::SequenceFrame frame;
     std::string error;
+    double ms = 0;  // wall time of the reads (the report's read_ahead_ms_mean)
+    std::size_t reads = 0;
   } ahead_;  // written by worker_'s job, read after wait()
   std::size_t ahead_used_ = 0, ahead_missed_ = 0;
   std::function<void(sdk::LogLevel, const std::string&)> log_;
