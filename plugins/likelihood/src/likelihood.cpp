@@ -288,6 +288,27 @@ inline const FieldRecord* field_record(const FieldView& f, std::int32_t c) {
 // 4 bits at a time (no POPCNT in the x86-64 baseline: __builtin_popcount is a library call).
 inline int bits4(unsigned m) { return static_cast<int>((0x4332322132212110ull >> (4 * m)) & 0xF); }
 
+// A group of kLanes model points [i0, i0 + kLanes) after pass 2: their e (0 for invisible lanes)
+// added to D_p's double sum one after the other, in model order; the visible and matched
+// (`hit`: within r and visible) counts; per matched lane one count in the model point's and the
+// record's colour bin. The same for both kernel widths.
+template <bool kColor, int kLanes>
+inline __attribute__((always_inline)) void add_group(const FieldView& f, std::size_t i0,
+                                                     const float* e, unsigned vmask, unsigned hit,
+                                                     const std::uint32_t* bin, FieldSums& acc,
+                                                     std::uint32_t* hm, std::uint32_t* hs) {
+  for (int l = 0; l < kLanes; ++l) acc.sum += static_cast<double>(e[l]);
+  for (int q = 0; q < kLanes; q += 4) acc.visible += bits4((vmask >> q) & 15u);
+  if constexpr (kColor) {
+    for (int q = 0; q < kLanes; q += 4) acc.matched += bits4((hit >> q) & 15u);
+    for (int l = 0; l < kLanes; ++l) {
+      const std::uint32_t h = (hit >> l) & 1u;
+      hm[f.mbin[i0 + l < f.n ? i0 + l : 0]] += h;
+      hs[bin[l]] += h;
+    }
+  }
+}
+
 // One particle's D_p sum, visible / matched counts and histograms over the field: pass 2 per
 // group of 4 lanes (SSE2): the candidate slots (scalar loads), their records as two 16-byte loads
 // each, transposed to SoA, then the exact distance, normal term and e with the scalar
@@ -299,8 +320,7 @@ void field_particle_sse(const FieldView& f, const float R[9], const float t[3], 
   const __m128 vinv_r = _mm_set1_ps(f.inv_r), vr2 = _mm_set1_ps(f.r2),
                vhalf_beta = _mm_set1_ps(f.half_beta), vone = _mm_set1_ps(1.0f);
   FieldBlock b;
-  double sum = 0.0;
-  int visible = 0, matched = 0;
+  out = FieldSums{};
   for (std::size_t b0 = 0; b0 < f.n; b0 += kBlock) {
     const std::size_t cnt = std::min(kBlock, f.n - b0);
     field_pass1(f, R, t, b0, cnt, (cnt + 3) & ~std::size_t{3}, b);
@@ -331,29 +351,15 @@ void field_particle_sse(const FieldView& f, const float R[9], const float t[3], 
       const __m128 use = _mm_and_ps(hit, _mm_cmplt_ps(e0, vone));
       __m128 e = _mm_or_ps(_mm_and_ps(use, e0), _mm_andnot_ps(use, vone));
       e = _mm_and_ps(e, _mm_castsi128_ps(vis));  // invisible: +0.0
-      const __m128d elo = _mm_cvtps_pd(e), ehi = _mm_cvtps_pd(_mm_movehl_ps(e, e));
-      sum += _mm_cvtsd_f64(elo);
-      sum += _mm_cvtsd_f64(_mm_unpackhi_pd(elo, elo));
-      sum += _mm_cvtsd_f64(ehi);
-      sum += _mm_cvtsd_f64(_mm_unpackhi_pd(ehi, ehi));
-      visible += bits4(static_cast<unsigned>(vmask));
-      if constexpr (kColor) {
-        const unsigned hmask =
-            static_cast<unsigned>(_mm_movemask_ps(_mm_and_ps(hit, _mm_castsi128_ps(vis))));
-        alignas(16) std::uint32_t sb[4];
-        _mm_store_si128(reinterpret_cast<__m128i*>(sb), _mm_castps_si128(BN));
-        matched += bits4(hmask);
-        for (int l = 0; l < 4; ++l) {
-          const std::uint32_t h = (hmask >> l) & 1u;
-          hm[f.mbin[b0 + j + l < f.n ? b0 + j + l : 0]] += h;
-          hs[sb[l]] += h;
-        }
-      }
+      alignas(16) float ev[4];
+      alignas(16) std::uint32_t sb[4];
+      _mm_store_ps(ev, e);
+      _mm_store_si128(reinterpret_cast<__m128i*>(sb), _mm_castps_si128(BN));
+      const auto hmask =
+          static_cast<unsigned>(_mm_movemask_ps(_mm_and_ps(hit, _mm_castsi128_ps(vis))));
+      add_group<kColor, 4>(f, b0 + j, ev, static_cast<unsigned>(vmask), hmask, sb, out, hm, hs);
     }
   }
-  out.sum = sum;
-  out.visible = visible;
-  out.matched = matched;
 }
 
 // The same with pass 1 and pass 2 8 lanes wide (AVX2; no FMA: the same IEEE operations and the
@@ -387,8 +393,7 @@ __attribute__((target("avx2"))) void field_particle_avx2(const FieldView& f, con
     d = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
   };
   FieldBlock b;
-  double sum = 0.0;
-  int visible = 0, matched = 0;
+  out = FieldSums{};
   for (std::size_t b0 = 0; b0 < f.n; b0 += kBlock) {
     const std::size_t cnt = std::min(kBlock, f.n - b0);
     field_pass1(f, R, t, b0, cnt, (cnt + 7) & ~std::size_t{7}, b);
@@ -417,28 +422,15 @@ __attribute__((target("avx2"))) void field_particle_avx2(const FieldView& f, con
       const __m256 use = _mm256_and_ps(hit, _mm256_cmp_ps(e0, vone, _CMP_LT_OQ));
       __m256 e = _mm256_or_ps(_mm256_and_ps(use, e0), _mm256_andnot_ps(use, vone));
       e = _mm256_and_ps(e, _mm256_castsi256_ps(vis));  // invisible: +0.0
-      alignas(32) double ev[8];
-      _mm256_store_pd(ev, _mm256_cvtps_pd(_mm256_castps256_ps128(e)));
-      _mm256_store_pd(ev + 4, _mm256_cvtps_pd(_mm256_extractf128_ps(e, 1)));
-      for (int l = 0; l < 8; ++l) sum += ev[l];
-      visible += bits4(vmask & 15u) + bits4(vmask >> 4);
-      if constexpr (kColor) {
-        const unsigned hmask =
-            static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(hit, _mm256_castsi256_ps(vis))));
-        alignas(32) std::uint32_t sb[8];
-        _mm256_store_si256(reinterpret_cast<__m256i*>(sb), _mm256_castps_si256(BN));
-        matched += bits4(hmask & 15u) + bits4(hmask >> 4);
-        for (int l = 0; l < 8; ++l) {
-          const std::uint32_t h = (hmask >> l) & 1u;
-          hm[f.mbin[b0 + j + l < f.n ? b0 + j + l : 0]] += h;
-          hs[sb[l]] += h;
-        }
-      }
+      alignas(32) float ev[8];
+      alignas(32) std::uint32_t sb[8];
+      _mm256_store_ps(ev, e);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(sb), _mm256_castps_si256(BN));
+      const auto hmask =
+          static_cast<unsigned>(_mm256_movemask_ps(_mm256_and_ps(hit, _mm256_castsi256_ps(vis))));
+      add_group<kColor, 8>(f, b0 + j, ev, vmask, hmask, sb, out, hm, hs);
     }
   }
-  out.sum = sum;
-  out.visible = visible;
-  out.matched = matched;
 }
 
 bool cpu_has_avx2() {
