@@ -492,37 +492,86 @@ void orient_normals(sdk::PointCloud& c) {
 namespace {
 
 // Unit eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3x3 matrix
-// (a covariance), without trigonometry: the smallest root of the characteristic polynomial by
-// Newton from 0 (left of the smallest root the cubic is increasing and concave, so the iterates
-// rise monotonically to it), then the largest cross product of two rows of C - lambda I. Returns
-// false where that is ill-conditioned (a double smallest eigenvalue, no convergence): the caller
-// then uses Eigen's computeDirect. Agrees with it to ~1e-12 on well-conditioned matrices.
-bool smallest_eigenvector(const Eigen::Matrix3d& C, Eigen::Vector3d& v) {
+// (a covariance), without trigonometry, in three steps: the characteristic polynomial of
+// C / max|C| (eigen_poly), its smallest root by Newton from 0 (smallest_root: left of the smallest
+// root the cubic is increasing and concave, so the iterates rise monotonically to it), then the
+// largest cross product of two rows of C - lambda I (eigen_vector). A false step means
+// ill-conditioned (zero or non-finite matrix, no convergence, a double smallest eigenvalue): the
+// caller then uses Eigen's computeDirect. Agrees with it to ~1e-12 on well-conditioned matrices.
+struct EigenPoly {
+  double a, b, c, d, e,
+      f;              // C / max|C|: diagonal a b c, off-diagonal d = (0,1), e = (1,2), f = (0,2)
+  double c0, c1, c2;  // q(x) = x^3 - c2 x^2 + c1 x - c0 = (x - l1)(x - l2)(x - l3)
+};
+
+bool eigen_poly(const Eigen::Matrix3d& C, EigenPoly& p) {
   const double scale = C.cwiseAbs().maxCoeff();
   if (!(scale > 0) || !std::isfinite(scale)) return false;
   const Eigen::Matrix3d A = C / scale;
-  const double a = A(0, 0), b = A(1, 1), c = A(2, 2), d = A(0, 1), e = A(1, 2), f = A(0, 2);
-  // q(x) = x^3 - c2 x^2 + c1 x - c0 = (x - l1)(x - l2)(x - l3)
-  const double c2 = a + b + c;
-  const double c1 = a * b + a * c + b * c - d * d - e * e - f * f;
-  const double c0 = a * (b * c - e * e) - d * (d * c - e * f) + f * (d * e - b * f);
-  double x = 0.0;
-  if (-c0 < 0) {  // q(0) < 0: l1 > 0
-    bool converged = false;
-    for (int it = 0; it < 40; ++it) {
-      const double q = ((x - c2) * x + c1) * x - c0;
-      const double dq = (3 * x - 2 * c2) * x + c1;
-      if (!(dq > 0)) break;
-      const double step = -q / dq;
-      x += step;
-      if (std::fabs(step) <= 1e-15 * (1.0 + std::fabs(x))) {
-        converged = true;
-        break;
-      }
-    }
-    if (!converged) return false;
+  p.a = A(0, 0);
+  p.b = A(1, 1);
+  p.c = A(2, 2);
+  p.d = A(0, 1);
+  p.e = A(1, 2);
+  p.f = A(0, 2);
+  const double a = p.a, b = p.b, c = p.c, d = p.d, e = p.e, f = p.f;
+  p.c2 = a + b + c;
+  p.c1 = a * b + a * c + b * c - d * d - e * e - f * f;
+  p.c0 = a * (b * c - e * e) - d * (d * c - e * f) + f * (d * e - b * f);
+  return true;
+}
+
+bool smallest_root(const EigenPoly& p, double& x) {
+  x = 0.0;
+  if (!(-p.c0 < 0)) return true;  // q(0) >= 0: l1 = 0
+  for (int it = 0; it < 40; ++it) {
+    const double q = ((x - p.c2) * x + p.c1) * x - p.c0;
+    const double dq = (3 * x - 2 * p.c2) * x + p.c1;
+    if (!(dq > 0)) return false;
+    const double step = -q / dq;
+    x += step;
+    if (std::fabs(step) <= 1e-15 * (1.0 + std::fabs(x))) return true;
   }
-  const Eigen::Vector3d r0(a - x, d, f), r1(d, b - x, e), r2(f, e, c - x);
+  return false;
+}
+
+// smallest_root of four polynomials at once (AVX2, 4 doubles): each lane the same operations in
+// the same order as the scalar loop, frozen once it has converged or failed.
+__attribute__((target("avx2"))) void smallest_roots4(const EigenPoly* const p[4], double x[4],
+                                                     bool ok[4]) {
+  const __m256d c0 = _mm256_setr_pd(p[0]->c0, p[1]->c0, p[2]->c0, p[3]->c0);
+  const __m256d c1 = _mm256_setr_pd(p[0]->c1, p[1]->c1, p[2]->c1, p[3]->c1);
+  const __m256d c2 = _mm256_setr_pd(p[0]->c2, p[1]->c2, p[2]->c2, p[3]->c2);
+  const __m256d zero = _mm256_setzero_pd(), three = _mm256_set1_pd(3.0), two = _mm256_set1_pd(2.0),
+                one = _mm256_set1_pd(1.0), tol = _mm256_set1_pd(1e-15);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  __m256d vx = zero;
+  // Lanes iterating: -c0 < 0; the others keep x = 0 and succeed.
+  __m256d active = _mm256_cmp_pd(_mm256_xor_pd(c0, sign), zero, _CMP_LT_OQ);
+  __m256d failed = _mm256_setzero_pd();
+  for (int it = 0; it < 40 && _mm256_movemask_pd(active); ++it) {
+    const __m256d q = _mm256_sub_pd(
+        _mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_sub_pd(vx, c2), vx), c1), vx), c0);
+    const __m256d dq = _mm256_add_pd(
+        _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(three, vx), _mm256_mul_pd(two, c2)), vx), c1);
+    const __m256d bad = _mm256_andnot_pd(_mm256_cmp_pd(dq, zero, _CMP_GT_OQ), active);
+    failed = _mm256_or_pd(failed, bad);
+    active = _mm256_andnot_pd(bad, active);
+    const __m256d step = _mm256_div_pd(_mm256_xor_pd(q, sign), dq);
+    vx = _mm256_blendv_pd(vx, _mm256_add_pd(vx, step), active);
+    const __m256d absx = _mm256_andnot_pd(sign, vx), absstep = _mm256_andnot_pd(sign, step);
+    const __m256d done = _mm256_and_pd(
+        active, _mm256_cmp_pd(absstep, _mm256_mul_pd(tol, _mm256_add_pd(one, absx)), _CMP_LE_OQ));
+    active = _mm256_andnot_pd(done, active);
+  }
+  failed = _mm256_or_pd(failed, active);  // not converged in 40 steps
+  _mm256_storeu_pd(x, vx);
+  const int f = _mm256_movemask_pd(failed);
+  for (int l = 0; l < 4; ++l) ok[l] = !((f >> l) & 1);
+}
+
+bool eigen_vector(const EigenPoly& p, double x, Eigen::Vector3d& v) {
+  const Eigen::Vector3d r0(p.a - x, p.d, p.f), r1(p.d, p.b - x, p.e), r2(p.f, p.e, p.c - x);
   const Eigen::Vector3d x01 = r0.cross(r1), x02 = r0.cross(r2), x12 = r1.cross(r2);
   const double n01 = x01.squaredNorm(), n02 = x02.squaredNorm(), n12 = x12.squaredNorm();
   const double best = std::max({n01, n02, n12});
@@ -705,6 +754,56 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
       lz.resize(size);
       lk.resize(size);
     };
+    // Points whose covariance is known, waiting for their eigenvector: up to 4, whose smallest
+    // roots are found together (AVX2) or one by one; each point's normal depends only on its own
+    // covariance, so the order does not change the result.
+    struct Pending {
+      std::size_t i;
+      Eigen::Matrix3d C;
+      EigenPoly poly;
+    };
+    std::vector<Pending> pending;
+    pending.reserve(4);
+    // Point k of `pending`: its eigenvector from the root x (root_ok), else from Eigen's solver;
+    // normalised, oriented towards its sensor and stored.
+    auto solve_pending = [&](std::size_t k, bool root_ok, double x) {
+      const Pending& pd = pending[k];
+      const std::size_t i = pd.i;
+      Eigen::Vector3d v;
+      if (!root_ok || !eigen_vector(pd.poly, x, v)) {
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+        es.computeDirect(pd.C);
+        v = es.eigenvectors().col(0);
+      }
+      const double l = v.norm();
+      if (!(l > 0) || !std::isfinite(l)) return;
+      v /= l;
+      const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
+      float vp[3];
+      viewpoint_of(cloud, i, vp);
+      if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
+      nrm[3 * i] = static_cast<float>(v.x());
+      nrm[3 * i + 1] = static_cast<float>(v.y());
+      nrm[3 * i + 2] = static_cast<float>(v.z());
+      ok[i] = 1;
+    };
+    auto solve_all = [&] {
+      if (wide && pending.size() == 4) {
+        const EigenPoly* polys[4] = {&pending[0].poly, &pending[1].poly, &pending[2].poly,
+                                     &pending[3].poly};
+        double x[4];
+        bool good[4];
+        smallest_roots4(polys, x, good);
+        for (std::size_t k = 0; k < 4; ++k) solve_pending(k, good[k], x[k]);
+      } else {
+        for (std::size_t k = 0; k < pending.size(); ++k) {
+          double x;
+          const bool good = smallest_root(pending[k].poly, x);
+          solve_pending(k, good, x);
+        }
+      }
+      pending.clear();
+    };
 #pragma omp for schedule(dynamic, 16)
     for (long long oc = 0; oc < nocc; ++oc) {
       const std::size_t c = occ[oc];
@@ -796,23 +895,15 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
         C(1, 1) = sq[3] * w - m1 * m1;
         C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
         C(2, 2) = sq[5] * w - m2 * m2;
-        Eigen::Vector3d v;
-        if (!smallest_eigenvector(C, v)) {
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-          es.computeDirect(C);
-          v = es.eigenvectors().col(0);
+        pending.push_back({i, C, {}});
+        if (!eigen_poly(C, pending.back().poly)) {  // zero or non-finite: Eigen's solver
+          solve_pending(pending.size() - 1, false, 0.0);
+          pending.pop_back();
+        } else if (pending.size() == 4) {
+          solve_all();
         }
-        const double l = v.norm();
-        if (!(l > 0) || !std::isfinite(l)) continue;
-        v /= l;
-        float vp[3];
-        viewpoint_of(cloud, i, vp);
-        if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
-        nrm[3 * i] = static_cast<float>(v.x());
-        nrm[3 * i + 1] = static_cast<float>(v.y());
-        nrm[3 * i + 2] = static_cast<float>(v.z());
-        ok[i] = 1;
       }
+      solve_all();  // the cell's last points
     }
   }
   cloud.normal.swap(nrm);
