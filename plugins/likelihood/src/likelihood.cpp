@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "tpsc/likelihood/color.h"
+#include "tpsc/sdk/cpu.h"
 #include "tpsc/sdk/geometry.h"
 
 namespace tpsc::lik {
@@ -433,11 +434,6 @@ __attribute__((target("avx2"))) void field_particle_avx2(const FieldView& f, con
   }
 }
 
-bool cpu_has_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
-}
-
 }  // namespace
 
 template <bool kColor>
@@ -501,7 +497,7 @@ ParticleDetail Likelihood::particle_field(const float t[3], const float q_in[4])
   f.r2 = s_.radius * s_.radius;
   f.half_beta = (scene_normals_ && model_normals_) ? 0.5f * s_.beta : 0.0f;
   FieldSums sums;
-  if (s_.avx2 && cpu_has_avx2())
+  if (s_.avx2 && sdk::cpu_has_avx2())
     field_particle_avx2<kColor>(f, R, t, sums, hm, hs);
   else
     field_particle_sse<kColor>(f, R, t, sums, hm, hs);

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "tpsc/sdk/cpu.h"
+
 namespace tpsc::lik {
 
 Structure parse_structure(const std::string& s) {
@@ -179,11 +181,6 @@ void HashGrid::build(const float* xyz, std::size_t n, float r) {
 }
 
 namespace {
-
-bool cpu_has_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
-}
 
 // The fast path's plane window [xa, xb] for rows [ya, yb] of plane iz, 8 cells at a time (AVX2):
 // per cell the arithmetic and the rule of the 4-lane loop in FieldGrid::build, so the same
@@ -357,7 +354,7 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
                     std::fabs(oy + fy_ * hc), std::fabs(oz + fz_ * hc)}) *
           ih;
       const bool fast = span < 65536.0f && 2.0f * rr + 3.0f < 4.0f * (kMaxVec - 1);
-      const bool wide = fast && avx2 && cpu_has_avx2();
+      const bool wide = fast && avx2 && sdk::cpu_has_avx2();
       const std::ptrdiff_t lo_idx = static_cast<std::ptrdiff_t>(plane) * z0,
                            hi_idx = static_cast<std::ptrdiff_t>(plane) * z1;
       for (std::uint32_t k = 0; k < m && z1 > z0; ++k) {

@@ -13,6 +13,8 @@
 #include <limits>
 #include <vector>
 
+#include "tpsc/sdk/cpu.h"
+
 namespace tpsc::pre {
 namespace {
 
@@ -584,11 +586,6 @@ bool eigen_vector(const EigenPoly& p, double x, Eigen::Vector3d& v) {
 
 namespace {
 
-bool cpu_has_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
-}
-
 // The offsets q - p of the candidates q within sqrt(r2) of p, in list order, into ox, oy, oz
 // (each with room for len + 8); returns their count. len is a multiple of 8, the list padded
 // with +inf (never within the radius). 4 candidates at a time (SSE2: the IEEE float operations
@@ -737,7 +734,7 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
   const std::uint32_t* __restrict ord = order.data();
   const std::uint32_t* __restrict occ = occupied.data();
   const int kk = opt.k;
-  const bool wide = opt.avx2 && cpu_has_avx2();
+  const bool wide = opt.avx2 && sdk::cpu_has_avx2();
 #pragma omp parallel num_threads(threads)
   {
     std::vector<std::pair<float, std::uint32_t>> cand;
