@@ -443,6 +443,11 @@ TEST(RealSequence, RegionOfInterestKeepsExactlyThePointsInItsSphere) {
     EXPECT_EQ(part.cloud.xyz, xyz);
     EXPECT_EQ(part.cloud.rgb, rgb);
     EXPECT_EQ(part.pixel, pixel);
+    // Trimming the whole frame to the sphere gives the same points (the read-ahead's trim).
+    sdk::PointCloud trimmed = whole.cloud;
+    EXPECT_EQ(seq::keep_in_sphere(trimmed, centre, radius), pixel.size());
+    EXPECT_EQ(trimmed.xyz, xyz);
+    EXPECT_EQ(trimmed.rgb, rgb);
     // The whole image gives the intrinsics it was made with; a region gives none.
     ASSERT_TRUE(whole.intrinsics.has_value());
     EXPECT_EQ(whole.intrinsics->width, 64);

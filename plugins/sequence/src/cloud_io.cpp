@@ -841,6 +841,31 @@ bool save_pcd(const std::string& path, const sdk::PointCloud& cloud, std::string
   return true;
 }
 
+std::size_t keep_in_sphere(sdk::PointCloud& cloud, const float center[3], float radius) {
+  const std::size_t n = cloud.size();
+  const bool normals = cloud.has_normals(), colors = cloud.has_colors();
+  const bool sensors = cloud.sensor.size() == n;
+  const float r2 = radius * radius;
+  std::size_t m = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const float* p = &cloud.xyz[3 * j];
+    const float dx = p[0] - center[0], dy = p[1] - center[1], dz = p[2] - center[2];
+    if (dx * dx + dy * dy + dz * dz > r2) continue;  // as load_cloud's ROI test
+    for (int a = 0; a < 3; ++a) {
+      cloud.xyz[3 * m + a] = p[a];
+      if (normals) cloud.normal[3 * m + a] = cloud.normal[3 * j + a];
+      if (colors) cloud.rgb[3 * m + a] = cloud.rgb[3 * j + a];
+    }
+    if (sensors) cloud.sensor[m] = cloud.sensor[j];
+    ++m;
+  }
+  cloud.xyz.resize(3 * m);
+  if (normals) cloud.normal.resize(3 * m);
+  if (colors) cloud.rgb.resize(3 * m);
+  if (sensors) cloud.sensor.resize(m);
+  return m;
+}
+
 Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K,
                    double margin) {
   Roi r;

@@ -360,35 +360,13 @@ class SequenceSource : public sdk::Node {
       ++ahead_missed_;
       return false;
     }
-    const float r2 = roi_radius_ * roi_radius_;
     for (std::size_t k = 0; k < cameras_.size(); ++k) {
       float c[3];
       camera_centre(k, centre, c);
-      sdk::PointCloud& v = ahead_.frame.frame.views[k];
-      const std::size_t n = v.size();
-      const bool normals = v.has_normals(), colors = v.has_colors();
-      const bool sensors = v.sensor.size() == n;
-      std::size_t m = 0;
-      for (std::size_t j = 0; j < n; ++j) {
-        const float* p = &v.xyz[3 * j];
-        const float dx = p[0] - c[0], dy = p[1] - c[1], dz = p[2] - c[2];
-        if (dx * dx + dy * dy + dz * dz > r2) continue;
-        for (int a = 0; a < 3; ++a) {
-          v.xyz[3 * m + a] = p[a];
-          if (normals) v.normal[3 * m + a] = v.normal[3 * j + a];
-          if (colors) v.rgb[3 * m + a] = v.rgb[3 * j + a];
-        }
-        if (sensors) v.sensor[m] = v.sensor[j];
-        ++m;
-      }
-      if (m == 0) {
+      if (seq::keep_in_sphere(ahead_.frame.frame.views[k], c, roi_radius_) == 0) {
         ++ahead_missed_;
         return false;
       }
-      v.xyz.resize(3 * m);
-      if (normals) v.normal.resize(3 * m);
-      if (colors) v.rgb.resize(3 * m);
-      if (sensors) v.sensor.resize(m);
     }
     f = std::move(ahead_.frame);
     ++ahead_used_;

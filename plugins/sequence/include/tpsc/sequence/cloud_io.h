@@ -53,6 +53,11 @@ struct Roi {
 Roi roi_for_sphere(const float center[3], float radius, const sdk::CameraIntrinsics& K,
                    double margin = 1.0);
 
+// Keeps, in place and in order, the points of `cloud` within `radius` of `center` by the ROI
+// read's own sphere test, so that trimming a read of a larger sphere that holds this one gives
+// the points a read of this one gives. Returns how many are kept.
+std::size_t keep_in_sphere(sdk::PointCloud& cloud, const float center[3], float radius);
+
 struct LoadOptions {
   bool require_color = false;  // a file without rgb/rgba (or red/green/blue) is an error
   bool keep_normals = true;    // read normal_x/y/z when present
