@@ -202,6 +202,12 @@ struct Estimate {
   double color_weight = 0.0;     // alpha_c in use
   int free_dof = 6;
   std::vector<std::string> constraints;
+  // The estimate's motion (smoothed over recent frames, world frame) and how far from the
+  // estimate the filter will search on the next frame; regions (crop, ROI, detector) cover
+  // `search_radius` beyond the model's own extent.
+  Vec3 velocity{0.0, 0.0, 0.0};          // m/s
+  Vec3 angular_velocity{0.0, 0.0, 0.0};  // rad/s, world-frame rotation vector
+  double search_radius = 0.0;            // m, around the estimate moved by velocity
 };
 
 // Port type names. A third-party data type gets its own specialization with a unique name.
