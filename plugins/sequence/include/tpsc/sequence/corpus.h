@@ -1,0 +1,59 @@
+// The robustness corpus: a spec (YAML) of real sequences built from the shared mOSD scenes by
+// build_sequence, plus entries of the built-in synthetic scene, each tagged with its split
+// ("tune": defaults may be chosen on it; "holdout": only reported), speed class and variant.
+// Each built real sequence carries events.yaml (what happens when: jumps, lift-off, occlusion,
+// dropped frames, holds) and its ground truth's per-frame speed, read back by read_events.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tpsc/sequence/builder.h"
+
+namespace tpsc::seq {
+
+struct CorpusEntry {
+  std::string name;     // unique, e.g. "test0_l20_hand_jump"
+  std::string kind;     // "real" (built by build_sequence) or "synthetic" (the built-in scene)
+  std::string split;    // "tune" or "holdout"
+  std::string scene;    // "test0".."test43" or "synthetic"
+  std::uint32_t label = 0;
+  std::string speed;    // "slow" | "hand" | "fast"
+  std::string variant;  // "plain" | "liftoff" | "jump" | "occlusion" (| "drops" ...)
+  BuildOptions build;   // kind real: everything build_sequence needs (scene path resolved)
+  std::string object;   // kind synthetic: the built-in object (box, juice, milk, kinectbox)
+  double synthetic_speed = 1.0;  // kind synthetic: `source.speed` of tpsc.synthetic
+};
+
+struct CorpusSpec {
+  std::string name;
+  std::vector<CorpusEntry> entries;
+};
+
+// Reads a corpus YAML (one-line errors naming file, line and key); data_dir resolves scene names
+// ("test0" -> <data_dir>/mosd/test0.pcd).
+bool load_corpus_spec(const std::string& path, const std::string& data_dir, CorpusSpec& out,
+                      std::string& error);
+
+// Builds one real entry into dir (frames/, groundtruth.txt, cameras.yaml, model.yaml,
+// events.yaml). e.build.out_dir is ignored: dir is used.
+bool build_corpus_entry(const CorpusEntry& e, const std::string& dir, std::string& error);
+
+struct SequenceEvents {
+  double rate_hz = 30;
+  int frames = 0;
+  struct Jump {
+    int frame;
+    double cm, deg;
+  };
+  std::vector<Jump> jumps;
+  std::vector<int> drops;
+  int lift_first = -1, lift_last = -1, occlusion_first = -1, occlusion_last = -1;
+  double mean_mm = 0, max_mm = 0, mean_deg = 0, max_deg = 0;
+};
+
+// Reads <dir>/events.yaml (written by build_sequence for every real sequence).
+bool read_events(const std::string& dir, SequenceEvents& out, std::string& error);
+
+}  // namespace tpsc::seq
