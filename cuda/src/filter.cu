@@ -10,6 +10,7 @@
 
 #include "internal.h"
 #include "tpsc/sdk/geometry.h"
+#include "tpsc/sdk/motion.h"
 #include "tpsc/sdk/random.h"
 
 namespace tpsc::cuda {
@@ -43,31 +44,12 @@ struct Result {
 };
 
 __global__ void k_predict(float* __restrict__ T, float* __restrict__ Q, int n,
-                          const sdk::Subspace sub, const Drift drift, double nt, double nr,
-                          unsigned long long seed, unsigned stream) {
+                          const sdk::motion::Step motion, unsigned long long seed,
+                          unsigned stream) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= n) return;
-  double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
-  double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
-  geom::quat_normalize(q);
-  if (drift.on) {  // constant-velocity drift before the projection (CPU filter, velocity > 0)
-    double qd[4];
-    geom::quat_mul(drift.q, q, qd);
-    for (int k = 0; k < 4; ++k) q[k] = qd[k];
-    for (int k = 0; k < 3; ++k) t[k] += drift.t[k];
-  }
-  geom::project_pose(sub, t, q);
-  float xi[8];
-  rng::normal4(seed, stream, static_cast<unsigned>(i), 0, xi);
-  rng::normal4(seed, stream, static_cast<unsigned>(i), 1, xi + 4);
-  const double xt[3] = {xi[0], xi[1], xi[2]}, xr[3] = {xi[3], xi[4], xi[5]};
-  double dt[3], dr[3], dq[4], qn[4];
-  geom::subspace_noise(sub, nt, nr, xt, xr, dt, dr);
-  geom::quat_from_rotvec(dr, dq);
-  geom::quat_mul(dq, q, qn);
-  geom::quat_normalize(qn);
-  for (int k = 0; k < 3; ++k) T[3 * i + k] = static_cast<float>(t[k] + dt[k]);
-  for (int k = 0; k < 4; ++k) Q[4 * i + k] = static_cast<float>(qn[k]);
+  sdk::motion::predict_particle(motion, seed, stream, static_cast<unsigned>(i), T + 3 * i,
+                                Q + 4 * i);
 }
 
 // Normalized weights (uniform when the last weighting had none), as 2^52 fixed point, so that the
@@ -302,12 +284,12 @@ void ParticleFilterGpu::get_weights(std::vector<double>& w) const {
   for (double& v : w) v /= r.sums[0];
 }
 
-void ParticleFilterGpu::predict(const sdk::Subspace& sub, double w_t, double w_r,
-                                std::uint64_t seed, std::uint32_t frame, const Drift& drift) {
+void ParticleFilterGpu::predict(const sdk::motion::Step& motion, std::uint64_t seed,
+                                std::uint32_t stream) {
   Impl& m = *impl_;
   if (m.n == 0) return;
-  k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(
-      m.t.as<float>(), m.q.as<float>(), static_cast<int>(m.n), sub, drift, w_t, w_r, seed, frame);
+  k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(m.t.as<float>(), m.q.as<float>(),
+                                                        static_cast<int>(m.n), motion, seed, stream);
   TPSC_CUDA_CHECK(cudaGetLastError());
 }
 
@@ -360,7 +342,8 @@ EstimateStats ParticleFilterGpu::estimate() {
   return st;
 }
 
-void ParticleFilterGpu::resample(std::size_t n_out, std::uint64_t seed, std::uint32_t frame) {
+void ParticleFilterGpu::resample(std::size_t n_out, std::uint64_t seed, std::uint32_t frame,
+                                 std::uint32_t pass) {
   Impl& m = *impl_;
   if (n_out == 0) throw std::invalid_argument("resample: n_out must be >= 1");
   if (m.n == 0) throw std::logic_error("resample before set_particles");
@@ -376,7 +359,7 @@ void ParticleFilterGpu::resample(std::size_t n_out, std::uint64_t seed, std::uin
   m.temp.reserve(bytes);
   TPSC_CUDA_CHECK(cub::DeviceScan::InclusiveSum(m.temp.data(), bytes, m.qw.as<unsigned long long>(),
                                                 m.cum.as<unsigned long long>(), n, m.stream));
-  const double u = rng::uniform(seed, frame, 0);
+  const double u = rng::uniform(seed, frame, pass);
   k_resample<<<blocks_for(n_out, 256), 256, 0, m.stream>>>(
       m.cum.as<unsigned long long>(), n, static_cast<int>(n_out), u, m.t.as<float>(),
       m.q.as<float>(), m.t2.as<float>(), m.q2.as<float>());

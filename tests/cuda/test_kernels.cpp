@@ -201,28 +201,7 @@ TEST(CudaFilter, UnweightedReductionGivesUniformWeights) {
   EXPECT_NEAR(st.t[2], mean, 1e-9);
 }
 
-// The CPU filter's predict (plugins/filter particle_filter.cpp), for one particle.
-void cpu_predict(const sdk::Subspace& sub, double nt, double nr, std::uint64_t seed,
-                 std::uint32_t stream, std::uint32_t i, float* T, float* Q) {
-  namespace geom = sdk::geom;
-  double t[3] = {T[0], T[1], T[2]};
-  double q[4] = {Q[0], Q[1], Q[2], Q[3]};
-  geom::quat_normalize(q);
-  geom::project_pose(sub, t, q);
-  float xi[8];
-  sdk::rng::normal4(seed, stream, i, 0, xi);
-  sdk::rng::normal4(seed, stream, i, 1, xi + 4);
-  const double xt[3] = {xi[0], xi[1], xi[2]}, xr[3] = {xi[3], xi[4], xi[5]};
-  double dt[3], dr[3], dq[4], qn[4];
-  geom::subspace_noise(sub, nt, nr, xt, xr, dt, dr);
-  geom::quat_from_rotvec(dr, dq);
-  geom::quat_mul(dq, q, qn);
-  geom::quat_normalize(qn);
-  for (int k = 0; k < 3; ++k) T[k] = static_cast<float>(t[k] + dt[k]);
-  for (int k = 0; k < 4; ++k) Q[k] = static_cast<float>(qn[k]);
-}
-
-TEST(CudaFilter, PredictionUsesTheCpuDrawsAndProjection) {
+TEST(CudaFilter, PredictionIsTheCpuMotionModelParticleForParticle) {
   TPSC_REQUIRE_GPU();
   sdk::Subspace free_sub;  // unconstrained
   sdk::Subspace on_table;  // bottom face on z = 0, upright: z and roll/pitch controlled
@@ -242,17 +221,33 @@ TEST(CudaFilter, PredictionUsesTheCpuDrawsAndProjection) {
   on_table.sigma_r = 0.01;
   const sdk::Pose pose = test::pose_rpy(0.2, 0.1, 0.11, 0.1, -0.05, 1.0);
   const std::size_t n = 5000;
+  // Every branch of the motion model: drift, and the stop / free / wide (anchored) shares.
+  sdk::motion::Step motion;
+  motion.noise_t = 0.004;
+  motion.noise_r = 0.03;
+  motion.drift_t[0] = 0.008;
+  motion.drift_t[1] = -0.003;
+  const double w[3] = {0.0, 0.0, 0.05};
+  sdk::geom::quat_from_rotvec(w, motion.drift_q);
+  motion.stop_share = 0.2f;
+  motion.free_share = 0.15f;
+  motion.wide_share = 0.3f;
+  motion.wide_t = 0.03;
+  motion.wide_r = 0.2;
+  motion.anchored = 1;
+  motion.anchor_t[0] = 0.25;
   for (const sdk::Subspace* sub : {&free_sub, &on_table}) {
     sdk::ParticleSet p = test::particles_around(pose, n, 0.01, 0.05, 8);
     FilterHarness h(p);
-    h.f.predict(*sub, 0.004, 0.03, 77, 5);
+    motion.sub = *sub;
+    h.f.predict(motion, 77, 5);
     sdk::ParticleSet out;
     h.f.get_particles(out);
     double max_dt = 0, max_dq = 0;
     for (std::size_t i = 0; i < n; ++i) {
       float T[3] = {p.t[3 * i], p.t[3 * i + 1], p.t[3 * i + 2]};
       float Q[4] = {p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]};
-      cpu_predict(*sub, 0.004, 0.03, 77, 5, static_cast<std::uint32_t>(i), T, Q);
+      sdk::motion::predict_particle(motion, 77, 5, static_cast<std::uint32_t>(i), T, Q);
       for (int k = 0; k < 3; ++k)
         max_dt = std::max(max_dt, double(std::fabs(T[k] - out.t[3 * i + k])));
       for (int k = 0; k < 4; ++k)
@@ -262,11 +257,14 @@ TEST(CudaFilter, PredictionUsesTheCpuDrawsAndProjection) {
                 sub->unconstrained() ? "free" : "on table", max_dt, max_dq);
     EXPECT_LT(max_dt, 1e-6);
     EXPECT_LT(max_dq, 1e-6);
-    if (sub == &on_table) {  // the constraint holds after projection: bottom at z = 0 +- noise
-      double worst = 0;
-      for (std::size_t i = 0; i < n; ++i)
-        worst = std::max(worst, std::fabs(out.t[3 * i + 2] - 0.1));
-      EXPECT_LT(worst, 0.01);
+    if (sub == &on_table) {  // the constraint holds after projection, except for the free share
+      int held = 0, constrained = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (sdk::motion::shares_of(motion, 77, 5, static_cast<std::uint32_t>(i)).free) continue;
+        ++constrained;
+        held += std::fabs(out.t[3 * i + 2] - 0.1) < 0.01;
+      }
+      EXPECT_EQ(held, constrained);
     }
   }
 }

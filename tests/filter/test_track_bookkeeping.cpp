@@ -59,6 +59,21 @@ FrameMeasurement measured(double x, bool weighted = true) {
   return m;
 }
 
+// A measurement of the given best log-likelihood and ESS fraction.
+FrameMeasurement scored(bool weighted, double log_best, double ess_fraction) {
+  FrameMeasurement m = measured(0.0, weighted);
+  m.log_best = log_best;
+  m.effective_sample_size = ess_fraction * m.particles;
+  return m;
+}
+
+// The drift of the next frame's prediction, `dt` after the last estimate.
+void drift(const TrackBookkeeping& b, double last_stamp, double dt, double t[3], double q[4]) {
+  const sdk::motion::Step m = b.motion(sdk::Subspace{}, last_stamp + dt);
+  for (int k = 0; k < 3; ++k) t[k] = m.drift_t[k];
+  for (int k = 0; k < 4; ++k) q[k] = m.drift_q[k];
+}
+
 }  // namespace
 
 // ---- construction -------------------------------------------------------------------------------
@@ -89,15 +104,15 @@ TEST(TrackBookkeeping, StateThresholdsOnBestLikelihoodAndEssFraction) {
   o.degraded_ess = 0.2;
   const TrackBookkeeping b(o, 0.0);
   const double lost = std::log(1e-20), degraded = std::log(1e-8);
-  EXPECT_EQ(b.classify(false, 0.0, 1.0), TrackState::Lost) << "no weighted cloud";
-  EXPECT_EQ(b.classify(true, lost - 1e-9, 1.0), TrackState::Lost);
-  EXPECT_EQ(b.classify(true, lost, 1.0), TrackState::Degraded) << "thresholds are strict";
-  EXPECT_EQ(b.classify(true, degraded - 1e-9, 1.0), TrackState::Degraded);
-  EXPECT_EQ(b.classify(true, degraded, 1.0), TrackState::Tracking);
-  EXPECT_EQ(b.classify(true, 0.0, 0.04), TrackState::Lost) << "ESS below lost_ess";
-  EXPECT_EQ(b.classify(true, 0.0, 0.05), TrackState::Degraded);
-  EXPECT_EQ(b.classify(true, 0.0, 0.19), TrackState::Degraded) << "ESS below degraded_ess";
-  EXPECT_EQ(b.classify(true, 0.0, 0.2), TrackState::Tracking);
+  EXPECT_EQ(b.classify(scored(false, 0.0, 1.0)), TrackState::Lost) << "no weighted cloud";
+  EXPECT_EQ(b.classify(scored(true, lost - 1e-9, 1.0)), TrackState::Lost);
+  EXPECT_EQ(b.classify(scored(true, lost, 1.0)), TrackState::Degraded) << "thresholds are strict";
+  EXPECT_EQ(b.classify(scored(true, degraded - 1e-9, 1.0)), TrackState::Degraded);
+  EXPECT_EQ(b.classify(scored(true, degraded, 1.0)), TrackState::Tracking);
+  EXPECT_EQ(b.classify(scored(true, 0.0, 0.04)), TrackState::Lost) << "ESS below lost_ess";
+  EXPECT_EQ(b.classify(scored(true, 0.0, 0.05)), TrackState::Degraded);
+  EXPECT_EQ(b.classify(scored(true, 0.0, 0.19)), TrackState::Degraded) << "ESS below degraded_ess";
+  EXPECT_EQ(b.classify(scored(true, 0.0, 0.2)), TrackState::Tracking);
 }
 
 TEST(TrackBookkeeping, EstimateCarriesTheMeasurementAndTheWeightItWasEvaluatedWith) {
@@ -224,11 +239,11 @@ TEST(TrackBookkeeping, RestartReturnsToTheBaseWithUnitGainsAndNoVelocity) {
   EXPECT_DOUBLE_EQ(b.noise_gain(), 1.0);
   EXPECT_DOUBLE_EQ(b.particle_gain(), 1.0);
   double t[3], q[4];
-  b.drift(t, q);
+  drift(b, 0.1, 0.1, t, q);
   EXPECT_DOUBLE_EQ(t[0], 0.0) << "the motion before the restart is forgotten";
   EXPECT_DOUBLE_EQ(q[3], 1.0);
   b.conclude(2, 0.2, measured(0.5), 6, nullptr, lik.sink());
-  b.drift(t, q);
+  drift(b, 0.2, 0.1, t, q);
   EXPECT_DOUBLE_EQ(t[0], 0.0) << "no motion from the estimate before the restart";
 }
 
@@ -240,35 +255,42 @@ TEST(TrackBookkeeping, VelocityIsTheSmoothedMotionOfTheEstimateAndForgottenWhenL
   o.velocity = 0.5;
   TrackBookkeeping b(o, 0.0);
   RecordingLikelihood lik;
-  EXPECT_TRUE(b.drifts());
   double t[3], q[4];
   b.conclude(0, 0.0, measured(0.0), 6, nullptr, lik.sink());
-  b.drift(t, q);
+  drift(b, 0.0, 0.1, t, q);
   EXPECT_DOUBLE_EQ(t[0], 0.0) << "one estimate is no motion";
-  // +1 cm in x and +0.1 rad about z per frame.
+  // +1 cm in x and +0.1 rad about z per 0.1 s frame.
   FrameMeasurement m = measured(0.01);
   m.mean.q = {0, 0, std::sin(0.05), std::cos(0.05)};
-  b.conclude(1, 0.1, m, 6, nullptr, lik.sink());
-  b.drift(t, q);
-  EXPECT_NEAR(t[0], 0.5 * 0.6 * 0.01, 1e-12);  // velocity * (0.6 new + 0.4 * 0 old)
+  const sdk::Estimate e = b.conclude(1, 0.1, m, 6, nullptr, lik.sink());
+  EXPECT_NEAR(e.velocity[0], 0.6 * 0.1, 1e-12) << "m/s: 0.6 new + 0.4 * 0 old";
+  EXPECT_NEAR(e.angular_velocity[2], 0.6 * 1.0, 1e-9) << "rad/s";
+  drift(b, 0.1, 0.1, t, q);
+  EXPECT_NEAR(t[0], 0.5 * 0.6 * 0.01, 1e-12);  // velocity gain * v * dt
   EXPECT_NEAR(t[1], 0.0, 1e-15);
   EXPECT_NEAR(2 * std::atan2(q[2], q[3]), 0.5 * 0.6 * 0.1, 1e-9);
+  drift(b, 0.1, 0.2, t, q);
+  EXPECT_NEAR(t[0], 2 * 0.5 * 0.6 * 0.01, 1e-12) << "a dropped frame: twice the time, twice the drift";
   m = measured(0.02);
   m.mean.q = {0, 0, std::sin(0.1), std::cos(0.1)};
   b.conclude(2, 0.2, m, 6, nullptr, lik.sink());
-  b.drift(t, q);
+  drift(b, 0.2, 0.1, t, q);
   EXPECT_NEAR(t[0], 0.5 * (0.6 * 0.01 + 0.4 * 0.6 * 0.01), 1e-12);
   // A lost frame forgets the motion, and the next estimate starts a new one.
   b.conclude(3, 0.3, measured(0.5, false), 6, nullptr, lik.sink());
-  b.drift(t, q);
+  drift(b, 0.3, 0.1, t, q);
   EXPECT_DOUBLE_EQ(t[0], 0.0);
   EXPECT_DOUBLE_EQ(q[3], 1.0);
   b.conclude(4, 0.4, measured(0.9), 6, nullptr, lik.sink());
-  b.drift(t, q);
+  drift(b, 0.4, 0.1, t, q);
   EXPECT_DOUBLE_EQ(t[0], 0.0) << "no motion across the lost frame";
 
   o.velocity = 0.0;
-  EXPECT_FALSE(TrackBookkeeping(o, 0.0).drifts());
+  TrackBookkeeping still(o, 0.0);
+  still.conclude(0, 0.0, measured(0.0), 6, nullptr, lik.sink());
+  still.conclude(1, 0.1, measured(0.01), 6, nullptr, lik.sink());
+  drift(still, 0.1, 0.1, t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "velocity 0: no drift";
 }
 
 // ---- particle counts ----------------------------------------------------------------------------

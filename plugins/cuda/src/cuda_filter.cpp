@@ -64,45 +64,47 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
 
   // 1. Particle count, resampling of the previous weighted set into it.
   const int K = book_.particle_count(opt_.kld ? kld_particles(frame) : target_particles(free_dof));
-  gpu_->resample(static_cast<std::size_t>(K), opt_.seed, static_cast<std::uint32_t>(frame));
+  const auto fr = static_cast<std::uint32_t>(frame);
+  gpu_->resample(static_cast<std::size_t>(K), opt_.seed, fr, 0);
   ev_->record(kResampled, s);
 
   // 2./3. Prediction with projection and the adapted noise.
-  cuda::Drift drift;
-  drift.on = book_.drifts() ? 1 : 0;
-  book_.drift(drift.t, drift.q);
-  gpu_->predict(sub, book_.noise_t(), book_.noise_r(), opt_.seed, static_cast<std::uint32_t>(frame),
-                drift);
+  const sdk::motion::Step motion = book_.motion(sub, stamp);
+  gpu_->predict(motion, opt_.seed, filter::pass_stream(frame, 0));
   ev_->record(kPredicted, s);
 
-  // 5. Weighting (the CPU filter's cleaning of non-finite points, then one upload).
+  // 5. Weighting (the CPU filter's cleaning of non-finite points, then one upload), and the
+  // refinement passes the CPU filter makes, each with its own download of the reduction.
   const sdk::PointCloud* scene = cloud;
   if (scene) scene = filter::finite_points(*scene, clean_);
-  bool have = scene && !scene->empty();
-  if (have) {
-    likelihood_->prepare(*scene);
-    ev_->record(kGridBuilt, s);
-    likelihood_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(), gpu_->d_log_likelihood(),
-                                 gpu_->d_distance(), gpu_->d_evals());
-  } else {
-    ev_->record(kGridBuilt, s);
+  const bool have = scene && !scene->empty();
+  if (have) likelihood_->prepare(*scene);
+  ev_->record(kGridBuilt, s);
+  filter::FrameMeasurement m;
+  m.particles = K;
+  cuda::EstimateStats st;
+  for (int pass = 0; pass == 0 || book_.wants_refinement(m, pass - 1); ++pass) {
+    if (pass > 0) {
+      gpu_->resample(static_cast<std::size_t>(K), opt_.seed, fr, static_cast<std::uint32_t>(pass));
+      gpu_->predict(book_.refinement(motion), opt_.seed, filter::pass_stream(frame, pass));
+    }
+    if (have)
+      likelihood_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(),
+                                   gpu_->d_log_likelihood(), gpu_->d_distance(), gpu_->d_evals());
+    ev_->record(kWeighted, s);
+    gpu_->reduce(have);
+    ev_->record(kReduced, s);
+    st = gpu_->estimate();  // the download of this pass
+    m.weighted = have && st.valid;
+    m.log_best = m.weighted ? st.max_ll : -std::numeric_limits<double>::infinity();
+    m.best_distance = m.weighted ? st.best_distance : 1.0;
+    m.passes = pass + 1;
   }
-  ev_->record(kWeighted, s);
-  gpu_->reduce(have);
-  ev_->record(kReduced, s);
-  const cuda::EstimateStats st = gpu_->estimate();  // the one download
-  if (!st.valid) have = false;
-  const double log_best = have ? st.max_ll : -std::numeric_limits<double>::infinity();
 
   // Estimate, state, velocity and the adaptation for the next frame: the CPU filter's code.
-  filter::FrameMeasurement m;
   m.mean.t = {st.t[0], st.t[1], st.t[2]};
   m.mean.q = {st.q[0], st.q[1], st.q[2], st.q[3]};
-  m.particles = K;
   m.effective_sample_size = st.ess;
-  m.weighted = have;
-  m.log_best = log_best;
-  if (have) m.best_distance = st.best_distance;
   const sdk::Estimate e =
       book_.conclude(frame, stamp, m, free_dof, constraints, [this](double alpha_c) {
         likelihood_->set_color_weight(alpha_c);

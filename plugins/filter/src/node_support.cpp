@@ -51,6 +51,48 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
                       "(beyond) constant-velocity drift gain: 0 = Brownian motion (paper), 1 = "
                       "move particles by the smoothed last estimate motion")
           .range(0, 1.5),
+      ParamSpec::string("motion", d.motion,
+                        "'fixed': w_def = noise_t/noise_r for every particle (the paper); "
+                        "'adaptive': w_def follows the innovation, with stop/free/wide particle "
+                        "shares, refinement passes and a widening search while lost "
+                        "(docs/filter.md \"Motion\")")
+          .one_of({"fixed", "adaptive"}),
+      ParamSpec::real("noise_t_max", d.noise_t_max, "adaptive: ceiling of w_def, translation [m]")
+          .range(0, 1),
+      ParamSpec::real("noise_r_max", d.noise_r_max, "adaptive: ceiling of w_def, rotation [rad]")
+          .range(0, 3.2),
+      ParamSpec::real("innovation_gain", d.innovation_gain,
+                      "adaptive: w_def = noise + gain * innovation (estimate minus prediction)")
+          .range(0, 10),
+      ParamSpec::real("stop_share", d.stop_share,
+                      "adaptive: share of particles predicted without the drift").range(0, 1),
+      ParamSpec::real("free_share", d.free_share,
+                      "adaptive: share predicted without the constraints (they may stop holding)")
+          .range(0, 1),
+      ParamSpec::real("wide_share", d.wide_share,
+                      "adaptive: share with wide_gain x w_def (sudden moves)").range(0, 1),
+      ParamSpec::real("wide_gain", d.wide_gain, "adaptive: noise multiplier of the wide share")
+          .range(1, 100),
+      ParamSpec::integer("refine_passes", d.refine_passes,
+                         "adaptive: extra passes (resample, finer noise, weigh) when the best "
+                         "distance rises above its running level")
+          .range(0, 8),
+      ParamSpec::real("refine_scale", d.refine_scale,
+                      "adaptive: the refinement passes' noise, times the frame's w_def")
+          .range(0.01, 1),
+      ParamSpec::real("lost_wide_share", d.lost_wide_share,
+                      "adaptive: wide share while lost (started from the last good pose)")
+          .range(0, 1),
+      ParamSpec::real("search_t", d.search_t, "adaptive: first lost frame's search spread [m]")
+          .range(0, 2),
+      ParamSpec::real("search_t_max", d.search_t_max, "adaptive: largest search spread [m]")
+          .range(0, 2),
+      ParamSpec::real("search_r", d.search_r, "adaptive: first lost frame's search spread [rad]")
+          .range(0, 3.2),
+      ParamSpec::real("search_r_max", d.search_r_max, "adaptive: largest search spread [rad]")
+          .range(0, 3.2),
+      ParamSpec::real("search_growth", d.search_growth,
+                      "adaptive: the search spread's growth per lost frame").range(1, 10),
       ParamSpec::real("init_spread_t", d.init_spread_t, "initial particle spread [m, 1 sigma]")
           .range(0, 1),
       ParamSpec::real("init_spread_r", d.init_spread_r, "initial particle spread [rad, 1 sigma]")
@@ -62,6 +104,16 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
           .range(0, 1),
       ParamSpec::real("degraded_ess", d.degraded_ess, "ESS / K below this: degraded").range(0, 1),
       ParamSpec::real("lost_ess", d.lost_ess, "ESS / K below this: lost").range(0, 1),
+      ParamSpec::real("degraded_rise", d.degraded_rise,
+                      "best distance D above its running level by more than this: degraded "
+                      "(0 = off)")
+          .range(0, 1),
+      ParamSpec::real("lost_rise", d.lost_rise,
+                      "best distance D above its running level by more than this: lost (0 = off)")
+          .range(0, 1),
+      ParamSpec::real("reference_rate", d.reference_rate,
+                      "update of the best distance's running level per tracking frame")
+          .range(0, 1),
       ParamSpec::boolean("adapt_color", d.adapt_color,
                          "raise alpha_c, noise and K while degraded/lost, decay after recovery"),
       ParamSpec::real("color_max", d.color_max, "alpha_c ceiling while recovering").range(0, 1),
@@ -111,6 +163,25 @@ FilterOptions options_from_params(const sdk::Params& p, std::uint64_t seed,
   o.noise_t = p.get_double("noise_t");
   o.noise_r = p.get_double("noise_r");
   o.velocity = p.get_double("velocity");
+  o.motion = p.get_string("motion");
+  o.noise_t_max = p.get_double("noise_t_max");
+  o.noise_r_max = p.get_double("noise_r_max");
+  o.innovation_gain = p.get_double("innovation_gain");
+  o.stop_share = p.get_double("stop_share");
+  o.free_share = p.get_double("free_share");
+  o.wide_share = p.get_double("wide_share");
+  o.wide_gain = p.get_double("wide_gain");
+  o.refine_passes = static_cast<int>(p.get_int("refine_passes"));
+  o.refine_scale = p.get_double("refine_scale");
+  o.lost_wide_share = p.get_double("lost_wide_share");
+  o.search_t = p.get_double("search_t");
+  o.search_t_max = p.get_double("search_t_max");
+  o.search_r = p.get_double("search_r");
+  o.search_r_max = p.get_double("search_r_max");
+  o.search_growth = p.get_double("search_growth");
+  o.degraded_rise = p.get_double("degraded_rise");
+  o.lost_rise = p.get_double("lost_rise");
+  o.reference_rate = p.get_double("reference_rate");
   o.init_spread_t = p.get_double("init_spread_t");
   o.init_spread_r = p.get_double("init_spread_r");
   o.degraded_likelihood = p.get_double("degraded_likelihood");
@@ -127,6 +198,10 @@ FilterOptions options_from_params(const sdk::Params& p, std::uint64_t seed,
   if (o.min_particles > o.max_particles)
     throw std::invalid_argument(node + ": min_particles (" + std::to_string(o.min_particles) +
                                 ") > max_particles (" + std::to_string(o.max_particles) + ")");
+  if (o.lost_rise > 0 && o.degraded_rise > o.lost_rise)
+    throw std::invalid_argument(node + ": degraded_rise must be <= lost_rise");
+  if (o.search_t > o.search_t_max || o.search_r > o.search_r_max)
+    throw std::invalid_argument(node + ": search_t/search_r must be <= search_t_max/search_r_max");
   if (o.lost_likelihood > o.degraded_likelihood)
     throw std::invalid_argument(node + ": lost_likelihood must be <= degraded_likelihood");
   return o;

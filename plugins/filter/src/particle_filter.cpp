@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "tpsc/sdk/geometry.h"
+#include "tpsc/sdk/motion.h"
 #include "tpsc/sdk/random.h"
 
 namespace tpsc::filter {
@@ -25,6 +26,10 @@ double ms_since(Clock::time_point t0) {
 constexpr std::uint32_t kInitStream = 0xFFFFFFF0u;
 constexpr std::uint32_t kKldStream = 0xFFFFFFF1u;
 }  // namespace
+
+std::uint32_t pass_stream(int frame, int pass) {
+  return static_cast<std::uint32_t>(frame) ^ (static_cast<std::uint32_t>(pass) << 28);
+}
 
 double normalize_log_weights(const std::vector<double>& logw, std::vector<double>& w) {
   const std::size_t n = logw.size();
@@ -244,8 +249,9 @@ void ParticleFilter::initialize(const sdk::Pose& pose) {
   initialized_ = true;
 }
 
-void ParticleFilter::resample_to(int frame, std::size_t n) {
-  const double u = rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame), 0);
+void ParticleFilter::resample_to(int frame, std::size_t n, int pass) {
+  const double u = rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame),
+                                static_cast<std::uint32_t>(pass));
   systematic_resample(weights_, u, n, idx_);
   scratch_.resize(n);
   for (std::size_t j = 0; j < n; ++j) {
@@ -257,42 +263,40 @@ void ParticleFilter::resample_to(int frame, std::size_t n) {
   weights_.assign(n, 1.0 / static_cast<double>(n));
 }
 
-void ParticleFilter::predict(int frame, const sdk::Subspace& sub) {
+void ParticleFilter::predict(int frame, int pass, const sdk::motion::Step& motion) {
   const long n = static_cast<long>(particles_.size());
-  const double nt = book_.noise_t(), nr = book_.noise_r();
   float* T = particles_.t.data();
   float* Q = particles_.q.data();
   const std::uint64_t seed = opt_.seed;
-  const auto stream = static_cast<std::uint32_t>(frame);
-  double vt[3], vq[4];
-  book_.drift(vt, vq);
-  const bool drift = book_.drifts();
+  const std::uint32_t stream = pass_stream(frame, pass);
 #pragma omp parallel for schedule( \
     static) if (n >= 4096)  // ~0.4 us per particle: threads only pay off for large K
-  for (long i = 0; i < n; ++i) {
-    double t[3] = {T[3 * i], T[3 * i + 1], T[3 * i + 2]};
-    double q[4] = {Q[4 * i], Q[4 * i + 1], Q[4 * i + 2], Q[4 * i + 3]};
-    geom::quat_normalize(q);
-    if (drift) {
-      double qd[4];
-      geom::quat_mul(vq, q, qd);
-      for (int k = 0; k < 4; ++k) q[k] = qd[k];
-      for (int k = 0; k < 3; ++k) t[k] += vt[k];
+  for (long i = 0; i < n; ++i)
+    sdk::motion::predict_particle(motion, seed, stream, static_cast<std::uint32_t>(i), T + 3 * i,
+                                  Q + 4 * i);
+}
+
+bool ParticleFilter::weigh(double& log_best, std::size_t& best) {
+  result_.log_likelihood.clear();
+  result_.distance.clear();
+  likelihood_->evaluate(particles_, result_);
+  if (result_.log_likelihood.size() != particles_.size())
+    throw std::runtime_error("likelihood returned " +
+                             std::to_string(result_.log_likelihood.size()) + " values for " +
+                             std::to_string(particles_.size()) + " particles");
+  logw_.resize(particles_.size());
+  log_best = -std::numeric_limits<double>::infinity();
+  best = 0;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    const double v = result_.log_likelihood[i];
+    logw_[i] = std::isfinite(v) ? v : -std::numeric_limits<double>::infinity();
+    if (logw_[i] > log_best) {
+      log_best = logw_[i];
+      best = i;
     }
-    // s <- f_proj(s) + w   (eq. 2), w from the adapted covariance (eq. 3).
-    geom::project_pose(sub, t, q);
-    float xi[8];
-    rng::normal4(seed, stream, static_cast<std::uint32_t>(i), 0, xi);
-    rng::normal4(seed, stream, static_cast<std::uint32_t>(i), 1, xi + 4);
-    const double xt[3] = {xi[0], xi[1], xi[2]}, xr[3] = {xi[3], xi[4], xi[5]};
-    double dt[3], dr[3], dq[4], qn[4];
-    geom::subspace_noise(sub, nt, nr, xt, xr, dt, dr);
-    geom::quat_from_rotvec(dr, dq);
-    geom::quat_mul(dq, q, qn);  // world-frame rotation increment
-    geom::quat_normalize(qn);
-    for (int k = 0; k < 3; ++k) T[3 * i + k] = static_cast<float>(t[k] + dt[k]);
-    for (int k = 0; k < 4; ++k) Q[4 * i + k] = static_cast<float>(qn[k]);
   }
+  normalize_log_weights(logw_, weights_);
+  return std::isfinite(log_best);
 }
 
 sdk::Pose ParticleFilter::mean_pose() const {
@@ -312,57 +316,49 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
   if (!initialized_) throw std::logic_error("particle filter stepped before initialize()");
   const sdk::Subspace sub = constraints ? constraints->subspace : sdk::Subspace{};
   const int free_dof = sub.free_dof();
+  last_ = FilterTimings{};
 
   // 1. Particle count for this frame, and resampling of the previous weighted set into it.
   auto t0 = Clock::now();
   const int K = book_.particle_count(opt_.kld ? kld_particles(opt_, frame, particles_, weights_)
                                               : target_particles(free_dof));
-  resample_to(frame, static_cast<std::size_t>(K));
-  last_.resample_ms = ms_since(t0);
+  resample_to(frame, static_cast<std::size_t>(K), 0);
+  last_.resample_ms += ms_since(t0);
 
   // 2./3. Prediction with projection and the adapted noise.
   t0 = Clock::now();
-  predict(frame, sub);
-  last_.predict_ms = ms_since(t0);
+  const sdk::motion::Step motion = book_.motion(sub, stamp);
+  predict(frame, 0, motion);
+  last_.predict_ms += ms_since(t0);
 
-  // 5. Weighting.
+  // 5. Weighting, and the refinement passes of a frame whose likelihood dropped.
   t0 = Clock::now();
   const sdk::PointCloud* scene = cloud;
   if (scene) scene = finite_points(*scene, clean_);
-  bool have = scene && !scene->empty();
-  double log_best = -std::numeric_limits<double>::infinity();
+  FrameMeasurement m;
+  m.particles = K;
   std::size_t best = 0;
-  if (have) {
+  double refine_ms = 0;  // resampling and prediction of the refinement passes
+  if (scene && !scene->empty()) {
     likelihood_->prepare(*scene);
-    result_.log_likelihood.clear();
-    result_.distance.clear();
-    likelihood_->evaluate(particles_, result_);
-    if (result_.log_likelihood.size() != particles_.size())
-      throw std::runtime_error("likelihood returned " +
-                               std::to_string(result_.log_likelihood.size()) + " values for " +
-                               std::to_string(particles_.size()) + " particles");
-    logw_.resize(particles_.size());
-    for (std::size_t i = 0; i < particles_.size(); ++i) {
-      const double v = result_.log_likelihood[i];
-      logw_[i] = std::isfinite(v) ? v : -std::numeric_limits<double>::infinity();
-      if (logw_[i] > log_best) {
-        log_best = logw_[i];
-        best = i;
+    for (int pass = 0; pass == 0 || book_.wants_refinement(m, pass - 1); ++pass) {
+      if (pass > 0) {
+        const auto t1 = Clock::now();
+        resample_to(frame, static_cast<std::size_t>(K), pass);
+        predict(frame, pass, book_.refinement(motion));
+        refine_ms += ms_since(t1);
       }
+      m.weighted = weigh(m.log_best, best);
+      m.best_distance = m.weighted && best < result_.distance.size() ? result_.distance[best] : 1.0;
+      m.passes = pass + 1;
     }
-    if (!std::isfinite(log_best)) have = false;
-    normalize_log_weights(logw_, weights_);
   }
-  last_.weight_ms = ms_since(t0);
+  last_.weight_ms = ms_since(t0) - refine_ms;
+  last_.predict_ms += refine_ms;
 
   // 4.-6. Estimate, state, velocity and the adaptation for the next frame.
-  FrameMeasurement m;
   m.mean = mean_pose();
-  m.particles = K;
   m.effective_sample_size = effective_sample_size(weights_);
-  m.weighted = have;
-  m.log_best = log_best;
-  if (have && best < result_.distance.size()) m.best_distance = result_.distance[best];
   return book_.conclude(frame, stamp, m, free_dof, constraints, [this](double alpha_c) {
     likelihood_->set_color_weight(alpha_c);
     return likelihood_->color_weight();

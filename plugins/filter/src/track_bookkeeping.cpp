@@ -11,11 +11,24 @@ namespace tpsc::filter {
 
 namespace geom = sdk::geom;
 
+namespace {
+// The rotation (world-frame rotation vector) that takes pose a's orientation to b's.
+void rotation_between(const sdk::Pose& a, const sdk::Pose& b, double w[3]) {
+  const Eigen::Quaterniond qa(a.q[3], a.q[0], a.q[1], a.q[2]), qb(b.q[3], b.q[0], b.q[1], b.q[2]);
+  const Eigen::Quaterniond dq = qb * qa.conjugate();
+  const double d[4] = {dq.x(), dq.y(), dq.z(), dq.w()};
+  geom::rotvec_from_quat(d, w);
+}
+double norm3(const double v[3]) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+}  // namespace
+
 TrackBookkeeping::TrackBookkeeping(const FilterOptions& options, double color_weight)
     : opt_(options), alpha_base_(color_weight), alpha_c_(color_weight) {
   if (opt_.particles < 1) throw std::invalid_argument("particles must be >= 1");
   if (opt_.min_particles < 1 || opt_.max_particles < opt_.min_particles)
     throw std::invalid_argument("need 1 <= min_particles <= max_particles");
+  if (opt_.motion != "fixed" && opt_.motion != "adaptive")
+    throw std::invalid_argument("motion '" + opt_.motion + "': expected fixed or adaptive");
 }
 
 double TrackBookkeeping::restart() {
@@ -23,7 +36,12 @@ double TrackBookkeeping::restart() {
   noise_gain_ = particle_gain_ = 1.0;
   good_streak_ = 0;
   have_prev_ = false;
-  for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
+  for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = good_vel_t_[k] = 0.0;
+  innov_t_ = innov_r_ = 0.0;
+  have_ref_ = false;
+  ref_distance_ = 0.0;
+  lost_frames_ = 0;
+  have_good_ = false;
   return alpha_c_;
 }
 
@@ -31,18 +49,86 @@ int TrackBookkeeping::particle_count(int requested) const {
   return std::max(1, static_cast<int>(std::lround(requested * particle_gain_)));
 }
 
-void TrackBookkeeping::drift(double t[3], double q[4]) const {
-  const double g = opt_.velocity;
+double TrackBookkeeping::noise_t() const {
+  if (!adaptive()) return opt_.noise_t * noise_gain_;
+  const double w = opt_.noise_t + opt_.innovation_gain * innov_t_;
+  return std::min(std::max(opt_.noise_t, opt_.noise_t_max), w) * noise_gain_;
+}
+
+double TrackBookkeeping::noise_r() const {
+  if (!adaptive()) return opt_.noise_r * noise_gain_;
+  const double w = opt_.noise_r + opt_.innovation_gain * innov_r_;
+  return std::min(std::max(opt_.noise_r, opt_.noise_r_max), w) * noise_gain_;
+}
+
+double TrackBookkeeping::elapsed(double stamp) const {
+  const double dt = stamp - prev_stamp_;
+  return have_prev_ && dt > 0.0 && std::isfinite(dt) ? dt : frame_dt_;
+}
+
+void TrackBookkeeping::drift_over(double dt, double t[3], double q[4]) const {
+  const double g = opt_.velocity * dt;
   const double r[3] = {g * vel_r_[0], g * vel_r_[1], g * vel_r_[2]};
   for (int k = 0; k < 3; ++k) t[k] = g * vel_t_[k];
   geom::quat_from_rotvec(r, q);
 }
 
-sdk::TrackState TrackBookkeeping::classify(bool weighted, double log_best,
-                                           double ess_fraction) const {
-  if (!weighted || log_best < std::log(opt_.lost_likelihood) || ess_fraction < opt_.lost_ess)
+sdk::motion::Step TrackBookkeeping::motion(const sdk::Subspace& sub, double stamp) const {
+  sdk::motion::Step m;
+  m.sub = sub;
+  const bool drifts = opt_.velocity > 0.0;
+  if (drifts) drift_over(elapsed(stamp), m.drift_t, m.drift_q);
+  m.noise_t = noise_t();
+  m.noise_r = noise_r();
+  if (!adaptive()) return m;
+  if (drifts && norm3(m.drift_t) > 0.25 * opt_.noise_t) m.stop_share = float(opt_.stop_share);
+  if (!sub.unconstrained()) m.free_share = float(opt_.free_share);
+  m.wide_share = float(opt_.wide_share);
+  m.wide_t = opt_.wide_gain * m.noise_t;
+  m.wide_r = opt_.wide_gain * m.noise_r;
+  if (lost_frames_ > 0 && have_good_) {
+    // The widening search: from the last good pose moved along its velocity (at most half the
+    // largest search radius), ever wider while the object is not found.
+    const double grow = std::pow(opt_.search_growth, lost_frames_ - 1);
+    m.wide_share = float(std::max(opt_.wide_share, opt_.lost_wide_share));
+    m.wide_t = std::max(m.wide_t, std::min(opt_.search_t_max, opt_.search_t * grow));
+    m.wide_r = std::max(m.wide_r, std::min(opt_.search_r_max, opt_.search_r * grow));
+    const double dt = std::max(0.0, stamp - good_stamp_);
+    double travel[3], len = 0;
+    for (int k = 0; k < 3; ++k) travel[k] = good_vel_t_[k] * dt;
+    len = norm3(travel);
+    const double cap = 0.5 * opt_.search_t_max;
+    const double s = len > cap ? cap / len : 1.0;
+    m.anchored = 1;
+    for (int k = 0; k < 3; ++k) m.anchor_t[k] = good_.t[k] + s * travel[k];
+    for (int k = 0; k < 4; ++k) m.anchor_q[k] = good_.q[k];
+  }
+  return m;
+}
+
+sdk::motion::Step TrackBookkeeping::refinement(const sdk::motion::Step& first) const {
+  sdk::motion::Step m;
+  m.sub = first.sub;
+  m.noise_t = opt_.refine_scale * first.noise_t;
+  m.noise_r = opt_.refine_scale * first.noise_r;
+  m.free_share = first.free_share;
+  return m;
+}
+
+bool TrackBookkeeping::wants_refinement(const FrameMeasurement& m, int passes_done) const {
+  if (!adaptive() || passes_done >= opt_.refine_passes || !m.weighted) return false;
+  if (!have_ref_) return false;
+  return m.best_distance > ref_distance_ + 0.5 * std::max(opt_.degraded_rise, 0.02);
+}
+
+sdk::TrackState TrackBookkeeping::classify(const FrameMeasurement& m) const {
+  const double ess = m.particles > 0 ? m.effective_sample_size / m.particles : 0.0;
+  const double rise = have_ref_ ? m.best_distance - ref_distance_ : 0.0;
+  if (!m.weighted || m.log_best < std::log(opt_.lost_likelihood) || ess < opt_.lost_ess ||
+      (opt_.lost_rise > 0 && rise > opt_.lost_rise))
     return sdk::TrackState::Lost;
-  if (log_best < std::log(opt_.degraded_likelihood) || ess_fraction < opt_.degraded_ess)
+  if (m.log_best < std::log(opt_.degraded_likelihood) || ess < opt_.degraded_ess ||
+      (opt_.degraded_rise > 0 && rise > opt_.degraded_rise))
     return sdk::TrackState::Degraded;
   return sdk::TrackState::Tracking;
 }
@@ -60,36 +146,81 @@ sdk::Estimate TrackBookkeeping::conclude(int frame, double stamp, const FrameMea
   e.mean_distance = m.weighted ? m.best_distance : 1.0;
   e.free_dof = free_dof;
   if (constraints) e.constraints = constraints->active;
-  e.state = classify(m.weighted, m.log_best, e.effective_sample_size / m.particles);
+  e.state = classify(m);
   e.color_weight = alpha_c_;  // the weight this frame was evaluated with
-  update_velocity(e);
+  update_motion(e);
+  update_reference(e, m.best_distance);
   adapt(e.state, likelihood);  // for the next frame
+  for (int k = 0; k < 3; ++k) {
+    e.velocity[k] = vel_t_[k];
+    e.angular_velocity[k] = vel_r_[k];
+  }
+  e.search_radius = search_radius(e);
   return e;
 }
 
-void TrackBookkeeping::update_velocity(const sdk::Estimate& e) {
-  // An exponentially smoothed frame-to-frame motion (0.6 new, 0.4 old); a lost frame forgets
-  // it, since its estimate is no evidence of where the object went.
+void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
+  // The velocity: exponentially smoothed (0.6 new, 0.4 old) motion per second; a lost frame
+  // forgets it, since its estimate is no evidence of where the object went. The innovation: how
+  // far the estimate landed from where the drift predicted it, a peak that decays by 0.7 a frame.
+  const double dt = elapsed(e.stamp);
   if (e.state == sdk::TrackState::Lost) {
     have_prev_ = false;
     for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
     return;
   }
   if (have_prev_) {
-    const auto& p = prev_;
-    const auto& c = e.world_from_object;
-    const Eigen::Quaterniond qp(p.q[3], p.q[0], p.q[1], p.q[2]), qc(c.q[3], c.q[0], c.q[1], c.q[2]);
-    const Eigen::Quaterniond dq = qc * qp.conjugate();
-    const double dqa[4] = {dq.x(), dq.y(), dq.z(), dq.w()};
-    double w[3];
-    geom::rotvec_from_quat(dqa, w);
+    double w[3], dtr[3], dq[4];
+    rotation_between(prev_, e.world_from_object, w);
+    drift_over(dt, dtr, dq);
+    double it[3];
+    for (int k = 0; k < 3; ++k) it[k] = e.world_from_object.t[k] - (prev_.t[k] + dtr[k]);
+    double dr[3];
+    const double g = opt_.velocity * dt;
+    for (int k = 0; k < 3; ++k) dr[k] = w[k] - g * vel_r_[k];
+    innov_t_ = std::max(norm3(it), 0.7 * innov_t_);
+    innov_r_ = std::max(norm3(dr), 0.7 * innov_r_);
     for (int k = 0; k < 3; ++k) {
-      vel_t_[k] = 0.6 * (c.t[k] - p.t[k]) + 0.4 * vel_t_[k];
-      vel_r_[k] = 0.6 * w[k] + 0.4 * vel_r_[k];
+      vel_t_[k] = 0.6 * (e.world_from_object.t[k] - prev_.t[k]) / dt + 0.4 * vel_t_[k];
+      vel_r_[k] = 0.6 * w[k] / dt + 0.4 * vel_r_[k];
     }
+    frame_dt_ = dt;
   }
   prev_ = e.world_from_object;
+  prev_stamp_ = e.stamp;
   have_prev_ = true;
+}
+
+void TrackBookkeeping::update_reference(const sdk::Estimate& e, double best_distance) {
+  if (e.state == sdk::TrackState::Lost) {
+    ++lost_frames_;
+    return;
+  }
+  lost_frames_ = 0;
+  if (e.state != sdk::TrackState::Tracking) return;
+  have_good_ = true;
+  good_ = e.world_from_object;
+  good_stamp_ = e.stamp;
+  for (int k = 0; k < 3; ++k) good_vel_t_[k] = vel_t_[k];
+  if (!have_ref_) {
+    ref_distance_ = best_distance;
+    have_ref_ = true;
+  } else {
+    ref_distance_ += opt_.reference_rate * (best_distance - ref_distance_);
+  }
+}
+
+double TrackBookkeeping::search_radius(const sdk::Estimate& e) const {
+  // Three sigma of the widest share of the next prediction, around the estimate moved by its
+  // velocity; while lost, around the anchor, so the distance to it is added.
+  const sdk::motion::Step m = motion(sdk::Subspace{}, e.stamp + frame_dt_);
+  double r = 3.0 * std::max(m.noise_t, m.wide_share > 0 ? m.wide_t : 0.0);
+  if (m.anchored) {
+    double d[3];
+    for (int k = 0; k < 3; ++k) d[k] = m.anchor_t[k] - e.world_from_object.t[k];
+    r += norm3(d);
+  }
+  return r;
 }
 
 void TrackBookkeeping::adapt(sdk::TrackState state, const ColorWeightSink& likelihood) {

@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "tpsc/sdk/motion.h"
 #include "tpsc/sdk/types.h"
 
 namespace tpsc::cuda {
@@ -199,14 +200,6 @@ struct EstimateStats {
   double ess = 0;  // (sum w)^2 / sum w^2
 };
 
-// Constant-velocity drift applied to every particle before the projection (the CPU filter's
-// `velocity` option): q <- dq * q, t <- t + dt.
-struct Drift {
-  int on = 0;
-  double t[3] = {0, 0, 0};
-  double q[4] = {0, 0, 0, 1};
-};
-
 // Particles on the device and the filter's stages (method.md §5), all on one stream.
 class ParticleFilterGpu {
  public:
@@ -229,18 +222,17 @@ class ParticleFilterGpu {
   // Normalized weights of the last reduce() (uniform when there were none). Download (KLD, tests).
   void get_weights(std::vector<double>& w) const;
 
-  // s <- project(s) then + noise (eq. 2, 3) with the CPU filter's draws: normal4(seed, frame,
-  // particle, slots 0 and 1), in double precision as on the CPU.
-  void predict(const sdk::Subspace& sub, double w_t, double w_r, std::uint64_t seed,
-               std::uint32_t frame, const Drift& drift = Drift{});
+  // The CPU filter's prediction, particle for particle: sdk::motion::predict_particle with the
+  // Philox stream `stream` (filter::pass_stream of the frame and pass), in double precision.
+  void predict(const sdk::motion::Step& motion, std::uint64_t seed, std::uint32_t stream);
   // After the likelihood filled d_log_likelihood/d_distance (weighted) or without weighting
   // (uniform weights): weights exp(ll - max) and the sums of the estimate, enqueued with their one
   // download; estimate() waits for it.
   void reduce(bool weighted);
   EstimateStats estimate();  // eigen-solves the 4x4 on the host
-  // Systematic resampling of the current weights to n_out particles, u = uniform(seed, frame, 0)
-  // as in the CPU filter. Weights are uniform afterwards.
-  void resample(std::size_t n_out, std::uint64_t seed, std::uint32_t frame);
+  // Systematic resampling of the current weights to n_out particles, u = uniform(seed, frame,
+  // pass) as in the CPU filter. Weights are uniform afterwards.
+  void resample(std::size_t n_out, std::uint64_t seed, std::uint32_t frame, std::uint32_t pass = 0);
 
   struct Impl;
 

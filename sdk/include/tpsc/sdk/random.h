@@ -60,4 +60,12 @@ TPSC_HD float uniform(std::uint64_t seed, std::uint32_t stream, std::uint32_t in
   return static_cast<float>(r.v[0] >> 8) * (1.0f / 16777216.0f);
 }
 
+// Four uniform draws in [0, 1) for (seed, stream, index, slot), independent of normal4's.
+TPSC_HD void uniform4(std::uint64_t seed, std::uint32_t stream, std::uint32_t index,
+                      std::uint32_t slot, float out[4]) {
+  const U4 r = philox4x32(U4{{index, slot, stream, 0x7572u}}, static_cast<std::uint32_t>(seed),
+                          static_cast<std::uint32_t>(seed >> 32));
+  for (int i = 0; i < 4; ++i) out[i] = static_cast<float>(r.v[i] >> 8) * (1.0f / 16777216.0f);
+}
+
 }  // namespace tpsc::sdk::rng

@@ -59,6 +59,10 @@ const sdk::PointCloud* finite_points(const sdk::PointCloud& scene, sdk::PointClo
 
 // ---- The filter -------------------------------------------------------------------------------
 
+// The Philox stream of a frame's prediction pass: the frame number for the first pass, so that
+// the refinement passes draw independently of it and of other frames.
+std::uint32_t pass_stream(int frame, int pass);
+
 // The initial particle set around `pose` (init_spread_t/r, Philox draws keyed by the seed), of
 // max_particles when K adapts, else `particles`: one definition for the CPU and CUDA filters.
 void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
@@ -106,8 +110,11 @@ class ParticleFilter {
   int target_particles(int free_dof) const { return filter::target_particles(opt_, free_dof); }
 
  private:
-  void resample_to(int frame, std::size_t n);
-  void predict(int frame, const sdk::Subspace& sub);
+  void resample_to(int frame, std::size_t n, int pass);
+  void predict(int frame, int pass, const sdk::motion::Step& motion);
+  // Evaluates the likelihood of every particle (prepare() done) into normalized weights; the
+  // best log-likelihood and its particle. False when no value is finite.
+  bool weigh(double& log_best, std::size_t& best);
   sdk::Pose mean_pose() const;
 
   FilterOptions opt_;

@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "tpsc/filter/filter_options.h"
+#include "tpsc/sdk/motion.h"
 #include "tpsc/sdk/types.h"
 
 namespace tpsc::filter {
@@ -24,6 +25,7 @@ struct FrameMeasurement {
   bool weighted = false;
   double log_best = -std::numeric_limits<double>::infinity();  // max log-likelihood
   double best_distance = 1.0;                                  // D of the best particle
+  int passes = 1;  // weightings this frame: 1 + refinement passes
 };
 
 // Hands a colour weight to the filter's likelihood and returns the weight it took (the model
@@ -38,30 +40,39 @@ class TrackBookkeeping {
   // not 1 <= min_particles <= max_particles).
   TrackBookkeeping(const FilterOptions& options, double color_weight);
 
-  // A new track (the filter's initialize()): alpha_c back to its base, gains 1, no velocity.
-  // Returns the colour weight to hand to the likelihood.
+  // A new track (the filter's initialize()): alpha_c back to its base, gains 1, no velocity, no
+  // reference level. Returns the colour weight to hand to the likelihood.
   double restart();
 
   // K for this frame: `requested` (target_particles or kld_particles) times the particle gain of
   // the recovery adaptation, rounded, at least 1.
   int particle_count(int requested) const;
-  // Process noise w_def (noise_t, noise_r) times the noise gain of the recovery adaptation.
-  double noise_t() const { return opt_.noise_t * noise_gain_; }
-  double noise_r() const { return opt_.noise_r * noise_gain_; }
-  // (beyond) Constant-velocity drift for this frame's prediction: `velocity` times the smoothed
-  // frame-to-frame motion of the estimate, as a translation `t` and a world-frame rotation `q`
-  // (x y z w). drifts() is false for velocity 0 (then t = 0 and q = identity).
-  bool drifts() const { return opt_.velocity > 0.0; }
-  void drift(double t[3], double q[4]) const;
+  // Process noise w_def of this frame: noise_t / noise_r times the noise gain of the recovery
+  // adaptation, and with motion "adaptive" widened by the innovation (up to noise_t_max/r_max).
+  double noise_t() const;
+  double noise_r() const;
 
-  // Tracking state: lost without a weighted cloud, or when the best log-likelihood is below
-  // log(lost_likelihood), or ESS/K below lost_ess; degraded below log(degraded_likelihood) or
-  // degraded_ess; tracking otherwise.
-  sdk::TrackState classify(bool weighted, double log_best, double ess_fraction) const;
+  // The motion of this frame's prediction (sdk/motion.h) under the solver's subspace `sub`, for
+  // a frame stamped `stamp`: the drift is `velocity` times the estimate's smoothed velocity over
+  // the time since the last estimate; "adaptive" adds the stop/free/wide shares and, while lost,
+  // the widening search from the anchor (the last good pose moved along its velocity).
+  sdk::motion::Step motion(const sdk::Subspace& sub, double stamp) const;
+  // A refinement pass after `first`: no drift, no wide share, refine_scale x its noise.
+  sdk::motion::Step refinement(const sdk::motion::Step& first) const;
+  // Whether a weighted frame measured `m` gets another refinement pass (motion "adaptive", fewer
+  // than refine_passes done): when its best distance rose above the running level.
+  bool wants_refinement(const FrameMeasurement& m, int passes_done) const;
 
-  // Ends the frame: the estimate (the weight it was evaluated with, its state), then the
-  // velocity from the previous estimate (reset while lost) and the recovery adaptation for the
-  // next frame, which hands the new colour weight to `likelihood` (adapt_color only).
+  // Tracking state of a frame (see docs/filter.md "State"): lost without a weighted cloud, or
+  // when the best likelihood is below lost_likelihood, or ESS/K below lost_ess, or the best
+  // distance rose lost_rise above its running level; degraded likewise with the degraded_*
+  // thresholds; tracking otherwise.
+  sdk::TrackState classify(const FrameMeasurement& m) const;
+
+  // Ends the frame: the estimate (the weight it was evaluated with, its state, its velocity and
+  // the next search radius), then the velocity, innovation and reference level from it, and the
+  // recovery adaptation for the next frame, which hands the new colour weight to `likelihood`
+  // (adapt_color only).
   sdk::Estimate conclude(int frame, double stamp, const FrameMeasurement& m, int free_dof,
                          const sdk::ConstraintSet* constraints, const ColorWeightSink& likelihood);
 
@@ -77,20 +88,38 @@ class TrackBookkeeping {
   double base_color_weight() const { return alpha_base_; }
   double noise_gain() const { return noise_gain_; }
   double particle_gain() const { return particle_gain_; }
+  int lost_frames() const { return lost_frames_; }
+  double reference_distance() const { return ref_distance_; }
 
  private:
-  void update_velocity(const sdk::Estimate& e);
+  bool adaptive() const { return opt_.motion == "adaptive"; }
+  double elapsed(double stamp) const;  // since the last estimate, s (a frame when unknown)
+  void drift_over(double dt, double t[3], double q[4]) const;
+  void update_motion(const sdk::Estimate& e);
+  void update_reference(const sdk::Estimate& e, double best_distance);
+  double search_radius(const sdk::Estimate& e) const;
 
   FilterOptions opt_;
   // Recovery adaptation.
   double alpha_base_ = 0.0, alpha_c_ = 0.0;
   double noise_gain_ = 1.0, particle_gain_ = 1.0;
   int good_streak_ = 0;  // tracking frames in a row
-  // Velocity model.
+  // Velocity model (per second, world frame) and the innovation (per frame, smoothed peak).
   bool have_prev_ = false;
   sdk::Pose prev_;
+  double prev_stamp_ = 0.0;
+  double frame_dt_ = 1.0 / 30.0;  // the last frame interval
   double vel_t_[3] = {0, 0, 0};
-  double vel_r_[3] = {0, 0, 0};  // world-frame rotation vector per frame
+  double vel_r_[3] = {0, 0, 0};  // world-frame rotation vector per second
+  double innov_t_ = 0.0, innov_r_ = 0.0;
+  // State reference and the search while lost.
+  bool have_ref_ = false;
+  double ref_distance_ = 0.0;  // running level of the best distance while tracking
+  int lost_frames_ = 0;
+  bool have_good_ = false;
+  sdk::Pose good_;  // the last tracking estimate
+  double good_stamp_ = 0.0;
+  double good_vel_t_[3] = {0, 0, 0};
 };
 
 }  // namespace tpsc::filter
