@@ -10,6 +10,13 @@
 // table. The object frame, at rest, has the world's axes and its origin at the centre of the
 // object's bounding box (half its height above the table); at rest world_from_object is a pure
 // translation (x, y, h/2), and the declared bottom face lies at z = -h/2.
+//
+// Path mode (BuildOptions::frames > 0) replaces the two segments by a long motion for the
+// robustness corpus: straight runs between random waypoints on the table (deterministic from
+// path_seed), each starting and ending at rest with a smooth speed profile, turning about z; with
+// optional holds at stops, a lift-off in the middle, pose jumps, dropped frames and an occluding
+// board. Every built sequence also gets frames.txt ("stamp file" per written frame) and
+// events.yaml (what happens at which recorded frame, and the ground truth's speed).
 #pragma once
 
 #include <cstdint>
@@ -37,7 +44,53 @@ struct BuildOptions {
   // Frame encoding: "binary" (default; read by a direct parse, ~1 ms per 640x480 frame) or
   // "binary_compressed" (LZF, ~3x smaller files, slower to decode).
   std::string format = "binary";
+
+  // Path mode (frames > 0): `frames` recorded frames along waypoints instead of the two segments.
+  struct Jump {
+    int frame = 0;     // recorded frame at which the pose jumps
+    double cm = 0.0;   // horizontal jump [cm], in a direction that keeps the object on the table
+    double deg = 0.0;  // yaw jump [deg]
+  };
+  int frames = 0;
+  double speed_mm = 10.0;  // mean translation per moving frame [mm]
+  double speed_deg = 2.0;  // mean yaw turned per moving frame [deg]
+  std::uint64_t path_seed = 1;
+  int hold = 0;           // frames held still at every second stop
+  double lift_off = 0.0;  // > 0: the run around the middle frame is lifted this high [m]
+  std::vector<Jump> jumps;
+  // Any mode: recorded frames that are not written (a frame drop: the stamps jump), and the
+  // recorded frames [occluder_first, occluder_last] during which a board sweeps in front of the
+  // object (occluder_first < 0: none).
+  std::vector<int> drop;
+  int occluder_first = -1, occluder_last = -1;
 };
+
+// What happens when in a built sequence, written as events.yaml (frame numbers are recorded
+// frames: frame = round(stamp * rate_hz); dropped ones are never written). Speeds are over the
+// recorded ground truth's consecutive frames, jump frames and held frames left out.
+struct SequenceEvents {
+  double rate_hz = 30;
+  int frames = 0;  // recorded (written = frames - drops.size())
+  struct Jump {
+    int frame;
+    double cm, deg;
+  };
+  std::vector<Jump> jumps;
+  std::vector<int> drops;
+  int lift_first = -1, lift_last = -1, occlusion_first = -1, occlusion_last = -1;
+  double mean_mm = 0, max_mm = 0, mean_deg = 0, max_deg = 0;
+  // Additions: frames whose pose equals the previous frame's, and the lift's height [m].
+  struct Hold {
+    int first, last;
+  };
+  std::vector<Hold> holds;
+  double lift_height = 0;
+};
+
+// "FRAME:CM:DEG", "F1,F2,...", "FROM:TO" (the make-sequence options); false with a one-line error.
+bool parse_jump(const std::string& text, BuildOptions::Jump& out, std::string& error);
+bool parse_frame_list(const std::string& text, std::vector<int>& out, std::string& error);
+bool parse_frame_range(const std::string& text, int& first, int& last, std::string& error);
 
 struct BuildResult {
   std::vector<TimedPose> groundtruth;  // world_from_object per frame
@@ -47,6 +100,11 @@ struct BuildResult {
   sdk::Primitive table;             // in the world frame
   double table_rms = 0.0;           // RMS of the table's inliers [m]
   std::vector<sdk::Primitive> model_primitives;  // fitted + the unseen bottom face, object frame
+  // Additions.
+  std::vector<int> recorded;       // recorded frame index of each ground-truth pose / written frame
+  std::vector<int> object_pixels;  // per written frame: pixels that show the object
+  SequenceEvents events;
+  std::string note;  // one line about a fallback taken (e.g. default intrinsics), or empty
 };
 
 // Builds the sequence in memory and writes it to options.out_dir (when not empty), including

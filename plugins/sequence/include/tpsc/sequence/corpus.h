@@ -14,10 +14,10 @@
 namespace tpsc::seq {
 
 struct CorpusEntry {
-  std::string name;     // unique, e.g. "test0_l20_hand_jump"
-  std::string kind;     // "real" (built by build_sequence) or "synthetic" (the built-in scene)
-  std::string split;    // "tune" or "holdout"
-  std::string scene;    // "test0".."test43" or "synthetic"
+  std::string name;   // unique, e.g. "test0_l20_hand_jump"
+  std::string kind;   // "real" (built by build_sequence) or "synthetic" (the built-in scene)
+  std::string split;  // "tune" or "holdout"
+  std::string scene;  // "test0".."test43" or "synthetic"
   std::uint32_t label = 0;
   std::string speed;    // "slow" | "hand" | "fast"
   std::string variant;  // "plain" | "liftoff" | "jump" | "occlusion" (| "drops" ...)
@@ -40,18 +40,7 @@ bool load_corpus_spec(const std::string& path, const std::string& data_dir, Corp
 // events.yaml). e.build.out_dir is ignored: dir is used.
 bool build_corpus_entry(const CorpusEntry& e, const std::string& dir, std::string& error);
 
-struct SequenceEvents {
-  double rate_hz = 30;
-  int frames = 0;
-  struct Jump {
-    int frame;
-    double cm, deg;
-  };
-  std::vector<Jump> jumps;
-  std::vector<int> drops;
-  int lift_first = -1, lift_last = -1, occlusion_first = -1, occlusion_last = -1;
-  double mean_mm = 0, max_mm = 0, mean_deg = 0, max_deg = 0;
-};
+// SequenceEvents (what events.yaml holds) is declared in builder.h.
 
 // Reads <dir>/events.yaml (written by build_sequence for every real sequence).
 bool read_events(const std::string& dir, SequenceEvents& out, std::string& error);
