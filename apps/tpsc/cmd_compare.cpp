@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common.h"
+#include "run_util.h"
 
 namespace {
 namespace fs = std::filesystem;
@@ -23,63 +24,9 @@ struct CompareArgs {
   bool json = false;
 };
 
-struct Outcome {
-  double filter_ms = 0, chain_ms = 0, source_ms = 0, wall_ms = 0, stages_ms = 0;
-  double rms_mm[3] = {0, 0, 0}, rms_deg[3] = {0, 0, 0};
-  double tracked = 0, kmax = 0, kavg = 0;
-  double sym_deg = std::nan("");  // RMS rotation about the model's symmetry axis (not counted)
-  int frames = 0;
-};
-
-double num(const nlohmann::json& j, std::initializer_list<const char*> path) {
-  const nlohmann::json* c = &j;
-  for (const char* k : path) {
-    if (!c->is_object() || !c->contains(k)) return std::nan("");
-    c = &(*c)[k];
-  }
-  return c->is_number() ? c->get<double>() : std::nan("");
-}
-
-std::string find_pipeline(const std::string& name) {
-  for (const fs::path& base : {fs::path("pipelines"), fs::path(TPSC_SOURCE_DIR) / "pipelines"})
-    if (fs::exists(base / name)) return (base / name).string();
-  return (fs::path(TPSC_SOURCE_DIR) / "pipelines" / name).string();
-}
-
-Outcome run_one(const std::string& pipeline, const std::vector<std::string>& sets, int frames,
-                const std::string& out) {
-  tpsc::fw::RunOptions opt;
-  opt.overrides = sets;
-  if (frames >= 0) opt.frames = frames;
-  opt.out_dir = out;
-  opt.quiet = true;
-  opt.progress = false;
-  auto p = tpsc::fw::Pipeline::load(pipeline, tpsc::cli::registry(), opt);
-  const tpsc::fw::RunResult r = p.run();
-  Outcome o;
-  o.frames = r.frames;
-  o.wall_ms = r.frames ? 1e3 * r.wall_s / r.frames : 0;
-  for (const auto& s : r.stages) {
-    if (s.node == "filter") o.filter_ms = s.mean_ms;
-    if (s.node == "source") o.source_ms = s.mean_ms;
-    // The tracking chain: everything between reading the file and scoring.
-    if (s.node != "source" && s.node != "evaluation" && s.node != "model") o.chain_ms += s.mean_ms;
-    if (s.node != "evaluation") o.stages_ms += s.mean_ms;
-  }
-  const auto j = nlohmann::json::parse(r.metrics_json);
-  const auto& ev = j["nodes"]["evaluation"];
-  o.rms_mm[0] = num(ev, {"rms_mm", "x"});
-  o.rms_mm[1] = num(ev, {"rms_mm", "y"});
-  o.rms_mm[2] = num(ev, {"rms_mm", "z"});
-  o.rms_deg[0] = num(ev, {"rms_deg", "roll"});
-  o.rms_deg[1] = num(ev, {"rms_deg", "pitch"});
-  o.rms_deg[2] = num(ev, {"rms_deg", "yaw"});
-  o.tracked = num(ev, {"tracked_fraction"});
-  o.sym_deg = num(ev, {"rms_deg_symmetry"});
-  o.kmax = num(j["nodes"]["filter"], {"particles", "max"});
-  o.kavg = num(j["nodes"]["filter"], {"particles", "avg"});
-  return o;
-}
+using Outcome = tpsc::cli::RunOutcome;
+using tpsc::cli::find_pipeline;
+using tpsc::cli::run_one;
 
 // Per-field median over repeated runs (timings are noisy on a shared machine; TPSC's RMS is the
 // same in every run, the seed being fixed; PCL's is not).

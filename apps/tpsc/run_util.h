@@ -1,0 +1,40 @@
+// Running one pipeline in-process and reading its timings and scores: shared by `tpsc compare`
+// and `tpsc eval --corpus`.
+#pragma once
+
+#include <cstdint>
+#include <initializer_list>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tpsc::cli {
+
+// The number at `path` in `j`, NaN when a key is missing or the value is not a number.
+double json_number(const nlohmann::json& j, std::initializer_list<const char*> path);
+
+// A shipped pipeline by file name: ./pipelines/NAME, else the source tree's pipelines/NAME.
+std::string find_pipeline(const std::string& name);
+
+// Per-frame means of one run's stages and the scores of its `evaluation` node.
+struct RunOutcome {
+  double filter_ms = 0;  // the node `filter`
+  double chain_ms = 0;   // every stage but source, model and evaluation
+  double source_ms = 0;  // the node `source`
+  double wall_ms = 0;    // wall time of the whole run / frames
+  double stages_ms = 0;  // every stage but evaluation
+  double rms_mm[3] = {0, 0, 0}, rms_deg[3] = {0, 0, 0};
+  double tracked = 0, kmax = 0, kavg = 0;
+  double sym_deg = std::numeric_limits<double>::quiet_NaN();  // about the symmetry axis
+  int frames = 0;
+  nlohmann::json metrics;  // the run's metrics.json
+};
+
+// Loads `pipeline` with `sets`, runs it quietly (outputs under `out` when not empty) and reads
+// the outcome. Throws what fw::Pipeline throws (ConfigError, RuntimeError).
+RunOutcome run_one(const std::string& pipeline, const std::vector<std::string>& sets, int frames,
+                   const std::string& out, std::optional<std::uint64_t> seed = std::nullopt);
+
+}  // namespace tpsc::cli
