@@ -34,6 +34,7 @@ struct LikeArgs {
   int variant;  // 0 point, 1 color, 2 fused
   double alpha;
   int nbins;
+  int min_visible;  // lik::min_visible_count of the model
   int group;  // warps per particle: 1, 2, 4, 8 or 16
   const float* t;
   const float* q;
@@ -75,7 +76,8 @@ __device__ __forceinline__ void finish_particle(const LikeArgs& a, int p, bool v
       V += s_vis[w];
       Mt += s_match[w];
     }
-    const double dp = V > 0 ? S / V : 1.0;
+    const int seen = V > a.min_visible ? V : a.min_visible;  // the shortfall counts as unmatched
+    const double dp = seen > 0 ? (S + (seen - V)) / seen : 1.0;
     double dc = 1.0;
     if (kColor) {
       double bc = 0.0;
@@ -85,7 +87,7 @@ __device__ __forceinline__ void finish_particle(const LikeArgs& a, int p, bool v
       }
       bc = warp_sum(bc);
       if (Mt > 0) {
-        bc /= Mt;
+        bc /= Mt > a.min_visible ? Mt : a.min_visible;
         dc = sqrt(fmax(0.0, 1.0 - bc));
       }
     }
@@ -369,6 +371,8 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.variant = !p.color ? 0 : (p.alpha_c >= 1.0 ? 1 : 2);
   a.alpha = p.alpha_c;
   a.nbins = p.color ? nbins : 0;
+  a.min_visible = static_cast<int>(
+      ceil(static_cast<double>(p.min_visible) * static_cast<double>(m.n)));  // lik::min_visible_count
   a.t = d_t;
   a.q = d_q;
   a.n = static_cast<int>(n);

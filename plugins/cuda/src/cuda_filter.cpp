@@ -117,6 +117,7 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
   last_.weight_ms = ev_->elapsed_ms(kPredicted, kWeighted);
   last_.estimate_ms = ev_->elapsed_ms(kWeighted, kReduced);
   last_.step_ms = std::chrono::duration<double, std::milli>(Clock::now() - wall0).count();
+  last_.passes = m.passes;
   return e;
 }
 

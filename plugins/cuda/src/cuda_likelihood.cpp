@@ -37,6 +37,7 @@ void CudaLikelihoodModel::configure(const sdk::Config& config) {
   if (p.has("structure"))
     p_.field = lik::parse_structure(p.get_string("structure")) == lik::Structure::Field;
   if (p.has("field_cell")) p_.field_cell = static_cast<float>(p.get_double("field_cell"));
+  if (p.has("min_visible")) p_.min_visible = static_cast<float>(p.get_double("min_visible"));
   if (v_ == Variant::Point) p_.alpha_c = 0.0;
   if (v_ == Variant::Color) p_.alpha_c = 1.0;
   p_.color = v_ != Variant::Point;
@@ -130,6 +131,7 @@ lik::Settings CudaLikelihoodModel::cpu_settings() const {
   s.structure = p_.field ? lik::Structure::Field : lik::Structure::Dense;
   s.field_cell = p_.field_cell;
   s.field_max_bytes = p_.field_max_bytes;
+  s.min_visible = p_.min_visible;
   return s;
 }
 

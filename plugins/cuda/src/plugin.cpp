@@ -77,14 +77,14 @@ class CudaFilterNode : public sdk::Node {
     if (gpu_) {
       e = gpu_->step(io.index, io.stamp, cloud.get(), cons.get());
       const auto& t = gpu_->last_timings();
-      stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms);
+      stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
       grid_ms_ += t.upload_grid_ms;
       estimate_ms_ += t.estimate_ms;
       step_ms_ += t.step_ms;
     } else {
       e = cpu_->step(io.index, io.stamp, cloud.get(), cons.get());
       const auto& t = cpu_->last_timings();
-      stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms);
+      stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
     }
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;

@@ -246,8 +246,10 @@ std::optional<sdk::Pose> StartPose::at(const sdk::FrameIO& io) {
 }
 
 void FilterStats::add(const sdk::Estimate& e, double predict_ms, double weight_ms,
-                      double resample_ms) {
+                      double resample_ms, int passes) {
   ++frames_;
+  if (passes > 1) ++refined_frames_;
+  search_max_ = std::max(search_max_, e.search_radius);
   kmin_ = std::min(kmin_, e.particles);
   kmax_ = std::max(kmax_, e.particles);
   ksum_ += e.particles;
@@ -271,6 +273,8 @@ void FilterStats::report(sdk::Report& r) const {
   r.set("ms.weight", weight_ms_ / frames_);
   r.set("ms.resample", resample_ms_ / frames_);
   r.set("color_weight_max", color_max_seen_);
+  r.set("refined_frames", refined_frames_);
+  r.set("max_search_radius", search_max_);
 }
 
 }  // namespace tpsc::filter

@@ -353,6 +353,7 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
       m.passes = pass + 1;
     }
   }
+  last_.passes = m.passes;
   last_.weight_ms = ms_since(t0) - refine_ms;
   last_.predict_ms += refine_ms;
 

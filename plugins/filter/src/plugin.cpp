@@ -39,7 +39,7 @@ class ParticleFilterNode : public sdk::Node {
     auto cons = io.input<sdk::ConstraintSet>("constraints");
     sdk::Estimate e = filter_->step(io.index, io.stamp, cloud.get(), cons.get());
     const auto& t = filter_->last_timings();
-    stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms);
+    stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
   }

@@ -49,16 +49,18 @@ int TrackBookkeeping::particle_count(int requested) const {
   return std::max(1, static_cast<int>(std::lround(requested * particle_gain_)));
 }
 
+// "adaptive" widens by the innovation instead of the recovery's noise gain (its search while lost
+// is the wide share's).
 double TrackBookkeeping::noise_t() const {
   if (!adaptive()) return opt_.noise_t * noise_gain_;
   const double w = opt_.noise_t + opt_.innovation_gain * innov_t_;
-  return std::min(std::max(opt_.noise_t, opt_.noise_t_max), w) * noise_gain_;
+  return std::min(std::max(opt_.noise_t, opt_.noise_t_max), w);
 }
 
 double TrackBookkeeping::noise_r() const {
   if (!adaptive()) return opt_.noise_r * noise_gain_;
   const double w = opt_.noise_r + opt_.innovation_gain * innov_r_;
-  return std::min(std::max(opt_.noise_r, opt_.noise_r_max), w) * noise_gain_;
+  return std::min(std::max(opt_.noise_r, opt_.noise_r_max), w);
 }
 
 double TrackBookkeeping::elapsed(double stamp) const {
@@ -84,8 +86,8 @@ sdk::motion::Step TrackBookkeeping::motion(const sdk::Subspace& sub, double stam
   if (drifts && norm3(m.drift_t) > 0.25 * opt_.noise_t) m.stop_share = float(opt_.stop_share);
   if (!sub.unconstrained()) m.free_share = float(opt_.free_share);
   m.wide_share = float(opt_.wide_share);
-  m.wide_t = opt_.wide_gain * m.noise_t;
-  m.wide_r = opt_.wide_gain * m.noise_r;
+  m.wide_t = std::min(opt_.search_t_max, opt_.wide_gain * m.noise_t);
+  m.wide_r = std::min(opt_.search_r_max, opt_.wide_gain * m.noise_r);
   if (lost_frames_ > 0 && have_good_) {
     // The widening search: from the last good pose moved along its velocity (at most half the
     // largest search radius), ever wider while the object is not found.
@@ -169,7 +171,14 @@ void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
     for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
     return;
   }
-  if (have_prev_) {
+  if (have_prev_ && e.state == sdk::TrackState::Degraded && adaptive()) {
+    // A degraded estimate may be sliding off the object: its motion must not drive the next
+    // prediction further (that runs away), so the velocity only decays.
+    for (int k = 0; k < 3; ++k) {
+      vel_t_[k] *= 0.5;
+      vel_r_[k] *= 0.5;
+    }
+  } else if (have_prev_) {
     double w[3], dtr[3], dq[4];
     rotation_between(prev_, e.world_from_object, w);
     drift_over(dt, dtr, dq);

@@ -25,6 +25,8 @@ Likelihood::Likelihood(Variant variant, const Settings& settings)
     throw std::invalid_argument("hue_bins * sat_bins must be in [1, 4096]");
   if (!(s_.alpha_c >= 0.0 && s_.alpha_c <= 1.0))
     throw std::invalid_argument("alpha_c must be in [0, 1]");
+  if (!(s_.min_visible >= 0.0f && s_.min_visible <= 1.0f))
+    throw std::invalid_argument("min_visible must be in [0, 1]");
 }
 
 Likelihood::~Likelihood() = default;
@@ -62,6 +64,7 @@ void Likelihood::set_model(const sdk::ObjectModel& model) {
         colors ? hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], s_.hue_bins, s_.sat_bins)
                : hs_bin(255, 255, 255, s_.hue_bins, s_.sat_bins)));
   }
+  min_visible_ = min_visible_count(s_.min_visible, mx_.size());
 }
 
 void Likelihood::prepare(const sdk::PointCloud& scene) {
@@ -510,13 +513,14 @@ ParticleDetail Likelihood::finish_detail(double sum, int visible, int matched,
   ParticleDetail d;
   d.visible = visible;
   d.matched = matched;
-  d.dp = visible > 0 ? sum / visible : 1.0;
+  const int seen = std::max(visible, min_visible_);  // the shortfall counts as unmatched
+  d.dp = seen > 0 ? (sum + (seen - visible)) / seen : 1.0;
   if (variant_ != Variant::Point) {
     if (matched > 0) {
       double bc = 0.0;
       for (int b = 0; b < nbins; ++b)
         if (hm[b] && hs[b]) bc += std::sqrt(static_cast<double>(hm[b]) * hs[b]);
-      bc /= matched;
+      bc /= std::max(matched, min_visible_);
       d.dc = std::sqrt(std::max(0.0, 1.0 - bc));
     } else {
       d.dc = 1.0;

@@ -30,6 +30,7 @@ class Model final : public tpsc::sdk::LikelihoodModel {
     s.threads = static_cast<int>(p.get_int("threads"));
     s.structure = tpsc::lik::parse_structure(p.get_string("structure"));
     s.field_cell = static_cast<float>(p.get_double("field_cell"));
+    s.min_visible = static_cast<float>(p.get_double("min_visible"));
     log_ = config.log;
     name_ = config.name;
     if (variant_ == Variant::Point) s.alpha_c = 0.0;

@@ -18,6 +18,10 @@ std::vector<sdk::ParamSpec> likelihood_params(Variant v, const SchemaText& text)
   if (v == Variant::Fused)
     p.push_back(
         ParamSpec::real("alpha_c", 0.3, "colour weight: D_f = (1-a) D_p + a D_c").range(0.0, 1.0));
+  p.push_back(ParamSpec::real("min_visible", 0.1,
+                              "fraction of the model's points a pose must show; a shortfall counts "
+                              "as unmatched points (0 = the paper's D)")
+                  .range(0.0, 1.0));
   p.push_back(ParamSpec::integer("threads", 0, text.threads).range(0, 1024));
   p.push_back(
       ParamSpec::string("structure", "field", text.structure).one_of({"field", "dense", "hash"}));

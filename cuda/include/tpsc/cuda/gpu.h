@@ -177,6 +177,7 @@ struct LikelihoodParams {
   bool field = false;
   float field_cell = 0.0f;
   std::size_t field_max_bytes = std::size_t{64} << 20;
+  float min_visible = 0.0f;  // the CPU likelihood's Settings::min_visible
 };
 
 // D and -D^2/sigma for n particles (device arrays t: 3n, q: 4n). Adds the visible model points to

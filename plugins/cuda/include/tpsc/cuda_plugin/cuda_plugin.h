@@ -88,6 +88,7 @@ struct GpuTimings {
   double resample_ms = 0, predict_ms = 0, weight_ms = 0, estimate_ms = 0;  // device (events)
   double upload_grid_ms = 0;  // part of weight_ms: cloud upload + grid build
   double step_ms = 0;         // host wall clock of the whole step
+  int passes = 1;             // weightings: 1 + refinement passes
 };
 
 class CudaParticleFilter {

@@ -27,13 +27,13 @@ struct FilterOptions {
   // (beyond) Constant-velocity drift: each particle is moved by `velocity` times the estimate's
   // smoothed velocity over the time since the last frame (from the stamps) before the projection
   // and the noise. 0 = the paper's pure Brownian motion. Reset to zero while the track is lost.
-  double velocity = 0.0;
+  double velocity = 1.0;
   // (beyond) Motion model, docs/filter.md "Motion". "fixed": the paper's, w_def = noise_t/r and
   // every particle alike. "adaptive": w_def follows the innovation (how far the estimate landed
   // from its prediction), and small shares of the particles keep the other hypotheses alive
   // (stopped, unconstrained, a sudden move), with a refinement pass when the likelihood drops and
   // a widening search around the last good pose while lost.
-  std::string motion = "fixed";
+  std::string motion = "adaptive";
   double noise_t_max = 0.03;     // ceiling of the adaptive spread [m]
   double noise_r_max = 0.25;     // [rad]
   double innovation_gain = 1.0;  // w_def = floor + gain * innovation (per frame)
@@ -59,8 +59,8 @@ struct FilterOptions {
   double lost_ess = 0.0;
   // ... and the best distance D's rise above its running level while tracking (0 = off): a
   // pose that explains the scene clearly worse than the track did so far is not 'tracking'.
-  double degraded_rise = 0.0;
-  double lost_rise = 0.0;
+  double degraded_rise = 0.035;
+  double lost_rise = 0.07;
   double reference_rate = 0.1;  // the running level's update per tracking frame (EMA)
   // Colour-weight adaptation (method.md §5.6, paper Fig. 7).
   bool adapt_color = true;

@@ -58,9 +58,11 @@ class StartPose {
 // Per-run statistics of the estimates and the stage timings, reported in finish().
 class FilterStats {
  public:
-  void add(const sdk::Estimate& e, double predict_ms, double weight_ms, double resample_ms);
+  void add(const sdk::Estimate& e, double predict_ms, double weight_ms, double resample_ms,
+           int passes);
   int frames() const { return frames_; }
-  void report(sdk::Report& r) const;  // frames, particles.*, states.*, ms.*, color_weight_max
+  // frames, particles.*, states.*, ms.*, color_weight_max, refined_frames, max_search_radius
+  void report(sdk::Report& r) const;
 
  private:
   int frames_ = 0;
@@ -69,6 +71,8 @@ class FilterStats {
   int states_[3] = {0, 0, 0};
   double predict_ms_ = 0, weight_ms_ = 0, resample_ms_ = 0;
   double color_max_seen_ = 0;
+  int refined_frames_ = 0;
+  double search_max_ = 0;
 };
 
 }  // namespace tpsc::filter

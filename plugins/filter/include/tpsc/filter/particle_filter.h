@@ -83,6 +83,7 @@ int kld_particles(const FilterOptions& opt, int frame, const sdk::ParticleSet& p
 
 struct FilterTimings {
   double predict_ms = 0, weight_ms = 0, resample_ms = 0;
+  int passes = 1;  // weightings: 1 + refinement passes
 };
 
 class ParticleFilter {

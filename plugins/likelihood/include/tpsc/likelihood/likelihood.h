@@ -2,6 +2,8 @@
 // tpsc_likelihood wraps this; tests and `tpsc bench` may use it directly.
 #pragma once
 
+#include <cmath>
+
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -30,7 +32,18 @@ struct Settings {
   // The field's kernel 8 lanes wide (AVX2) where the CPU has it; false: 4 lanes (SSE2). The
   // same bits either way.
   bool avx2 = true;
+  // A pose that shows fewer than this fraction of the model's points counts the shortfall as
+  // unmatched points, and its colour histogram as that much weaker evidence (docs/likelihood.md
+  // "Minimum visibility"): without it, a pose that turns the model's seen side away wins on the
+  // handful of points it still shows. 0: the paper's D exactly.
+  float min_visible = 0.0f;
 };
+
+// The visible-point count below which `min_visible` applies, for a model of n points: one
+// definition for the CPU and the CUDA likelihood.
+inline int min_visible_count(float min_visible, std::size_t n) {
+  return static_cast<int>(std::ceil(static_cast<double>(min_visible) * static_cast<double>(n)));
+}
 
 // The field structure's scene point: one 32-byte record (one cache line per lookup).
 struct alignas(32) FieldRecord {
@@ -86,6 +99,7 @@ class Likelihood {
   std::vector<float> mx_, my_, mz_, mnx_, mny_, mnz_;
   std::vector<std::uint16_t> mbin_;
   bool model_normals_ = false;
+  int min_visible_ = 0;  // min_visible_count of the model
   // Scene, permuted into the grid's slot order.
   DenseGrid dense_;
   HashGrid hash_;
