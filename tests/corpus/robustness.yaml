@@ -1,0 +1,62 @@
+# The robustness corpus (docs/robustness.md, "The corpus"): every usable labelled object of the
+# five shared mOSD scenes x 3 speeds x 4 variants, built by `tpsc corpus build`, plus the
+# built-in synthetic scene. Defaults are chosen on split `tune` and reported on split `holdout`.
+name: robustness
+data_dir: ../../../shared/data/real   # relative to this file: /work/shared/data/real beside the repo
+frames: 60                            # recorded frames per real sequence
+format: binary_compressed             # ~1.6 MB a frame instead of 4.9 MB (binary)
+path_seed: 1
+
+scenes:
+  - scene: test0            # two boxes on a table
+    split: tune
+    labels: [20, 30]
+  - scene: test24           # a can lying in front of a box
+    split: tune
+    labels: [20, 30]
+    skip:
+      31: "the top of box 30 seen above the lying can: floats above the table (3380 points)"
+  - scene: test31           # cans and tubes
+    split: tune
+    labels: [20, 30]
+    skip:
+      40: "a tube standing on the ring 20, not on the table: its bottom face would be wrong"
+  - scene: test16           # stacked boxes
+    split: holdout
+    labels: [20]
+    skip:
+      30: "a stick standing on box 20, not on the table"
+      40: "a box on top of the stick 30, 20 cm above the table"
+  - scene: test43           # mixed objects, unorganized: rendered with default Kinect intrinsics
+    split: holdout
+    labels: [20, 30, 40, 50]
+    skip:
+      60: "a cup standing on box 50 (2278 points)"
+      70: "cups stacked on cup 60"
+      80: "the outside of the bowl (1549 points); the bowl is split into labels 80 and 81"
+      81: "the inside of the same bowl (3502 points)"
+
+# mm / deg: mean translation / yaw per moving frame; rate: frame rate [Hz].
+speeds:
+  slow: {mm: 2, deg: 0.5, rate: 30}
+  hand: {mm: 10, deg: 2, rate: 30}
+  fast: {mm: 20, deg: 4, rate: 20}
+
+# Options of `tpsc make-sequence` in path mode (frames, rate, mm, deg, hold, lift_off, jumps,
+# drop, occluder, path_seed, format); frame numbers are recorded frames (0..frames-1).
+variants:
+  plain: {hold: 6}                  # stops with 6 held frames at every second one
+  liftoff: {lift_off: 0.06}         # the run around frame 30 is lifted 6 cm and put down
+  jump: {jumps: ["30:5:15"]}        # at frame 30 the pose jumps 5 cm sideways and 15 deg
+  occlusion: {occluder: "20:40"}    # a board sweeps in front of the object, covering it at 30
+
+# One by one: frame drops (stamps jump) with holds, at hand speed, one per split.
+entries:
+  - {name: test0_l20_hand_drops, scene: test0, label: 20, split: tune, speed: hand,
+     variant: drops, mm: 10, deg: 2, rate: 30, hold: 6, drop: "12,13,14,33,47"}
+  - {name: test16_l20_hand_drops, scene: test16, label: 20, split: holdout, speed: hand,
+     variant: drops, mm: 10, deg: 2, rate: 30, hold: 6, drop: "12,13,14,33,47"}
+
+# The built-in scene (tpsc.synthetic): nothing to build; `source.speed` per entry.
+synthetic:
+  - {objects: [box, juice, milk, kinectbox], speeds: [1, 3, 6], split: tune}
