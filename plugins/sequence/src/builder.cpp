@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include "tpsc/sdk/random.h"
@@ -259,12 +261,26 @@ std::vector<Eigen::Isometry3d> two_segment_trajectory(const BuildOptions& o,
 
 // Where the object's origin may go in path mode: the table's extent in the world (the 3rd..97th
 // percentiles of its inliers, robust to stray points), shrunk by the object's radius, and every
-// corner of the object's box seen by the camera with a margin.
+// corner of the object's box seen by the camera with a margin. The other objects' footprints
+// (1 cm cells of their points above the table) are obstacles a run should not pass through.
 struct TableArea {
   double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
   double radius = 0, height = 0;  // the object's horizontal radius and its height
   Eigen::Isometry3d camera_from_world;
   sdk::CameraIntrinsics K;
+  std::vector<Eigen::Vector2d> obstacles;
+
+  // Whether the object's disc, moved from a to b, stays clear of the other objects.
+  bool clear(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+    const double len = (b - a).norm(), r2 = (radius + 0.005) * (radius + 0.005);
+    const int n = 1 + static_cast<int>(len / 0.01);
+    for (int i = 0; i <= n; ++i) {
+      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(i) / n);
+      for (const auto& q : obstacles)
+        if ((q - p).squaredNorm() < r2) return false;
+    }
+    return true;
+  }
 
   bool contains(const Eigen::Vector2d& p, double lift) const {
     if (p.x() < x0 || p.x() > x1 || p.y() < y0 || p.y() > y1) return false;
@@ -282,9 +298,24 @@ struct TableArea {
   }
 };
 
-bool table_area(const ScenePart& s, const sdk::PointCloud& model, double rest_z,
-                const Eigen::Isometry3d& camera_from_world, TableArea& area, std::string& error) {
+bool table_area(const BuildOptions& o, const ScenePart& s, const sdk::PointCloud& model,
+                double rest_z, const Eigen::Isometry3d& camera_from_world, TableArea& area,
+                std::string& error) {
   const Eigen::Isometry3d world_from_camera = camera_from_world.inverse();
+  {
+    std::set<std::pair<long, long>> cells;
+    const auto& xyz = s.scene.cloud.xyz;
+    for (std::size_t b : s.background) {
+      if (s.scene.label[b] <= o.table_label_max) continue;
+      const Eigen::Vector3d w =
+          world_from_camera * Eigen::Vector3d(xyz[3 * b], xyz[3 * b + 1], xyz[3 * b + 2]);
+      if (w.z() < 0.01) continue;
+      cells.insert({std::lround(std::floor(w.x() / 0.01)), std::lround(std::floor(w.y() / 0.01))});
+    }
+    for (const auto& [cx, cy] : cells)
+      area.obstacles.emplace_back(0.01 * (static_cast<double>(cx) + 0.5),
+                                  0.01 * (static_cast<double>(cy) + 0.5));
+  }
   std::vector<double> xs, ys;
   for (std::size_t i = 0; i < s.table.size(); ++i) {
     const Eigen::Vector3d w =
@@ -409,6 +440,8 @@ class PathGenerator {
       }
       const Eigen::Vector2d cand = cur_ + d;
       if (!area_.contains(cand, 0.0)) continue;
+      // Clear of the other objects, unless the table is too crowded for that.
+      if (attempt < 300 && !area_.clear(cur_, cand)) continue;
       target = cand;
       n = std::max(1, static_cast<int>(std::lround(len / step)));
       n = std::min(n, left);
@@ -450,7 +483,8 @@ class PathGenerator {
   }
 
   // At a jump frame: shift the run (start a, end *target) by the jump, in the first of 16
-  // directions (from a random one) that keeps the object on the table, and turn it.
+  // directions (from a random one) that keeps the object on the table (and, where one does, clear
+  // of the other objects), and turn it.
   bool apply_jump(int f, const Eigen::Vector2d& now, Eigen::Vector2d& a, SequenceEvents& ev,
                   std::string& error, Eigen::Vector2d* target = nullptr, double* yaw_a = nullptr) {
     for (const auto& j : o_.jumps) {
@@ -458,18 +492,21 @@ class PathGenerator {
       const double len = 0.01 * j.cm,
                    base = 2 * M_PI * uniform(5000 + static_cast<std::uint32_t>(f));
       bool ok = false;
-      for (int k = 0; k < 16 && !ok; ++k) {
+      for (int k = 0; k < 32 && !ok; ++k) {
         const double th = base + k * (2 * M_PI / 16);
         const Eigen::Vector2d d(len * std::cos(th), len * std::sin(th));
         const Eigen::Vector2d end = target ? *target : now;
         if (!area_.contains(now + d, 0.0) || !area_.contains(end + d, 0.0)) continue;
+        if (k < 16 && !area_.clear(now + d, end + d)) continue;
         a += d;
         if (target) *target += d;
         ok = true;
       }
       if (!ok) {
-        error = "path: jump at frame " + std::to_string(f) + ": no room on the table for " +
-                std::to_string(j.cm) + " cm";
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "path: jump at frame %d: no room on the table for %g cm", f,
+                      j.cm);
+        error = buf;
         return false;
       }
       if (yaw_a)
@@ -963,7 +1000,7 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
   SequenceEvents& ev = out.events;
   std::vector<Eigen::Isometry3d> traj;
   TableArea area;
-  if (!table_area(s, out.model, rest_t.z(), camera_from_world, area, error)) {
+  if (!table_area(o, s, out.model, rest_t.z(), camera_from_world, area, error)) {
     if (o.frames > 0) {
       error = o.scene + ": " + error;
       return false;
