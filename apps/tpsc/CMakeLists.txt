@@ -1,8 +1,9 @@
 # The `tpsc` command line. Every cmd_<name>.cpp registers one subcommand (command.h).
 file(GLOB _tpsc_cmd_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 list(SORT _tpsc_cmd_sources)
-# Helpers of several commands: running a pipeline in-process (compare, eval --corpus).
-add_executable(tpsc main.cpp ${_tpsc_cmd_sources} run_util.cpp)
+# Helpers of several commands: running a pipeline in-process (compare, eval --corpus), the corpus
+# evaluation (eval --corpus) and its metrics.
+add_executable(tpsc main.cpp ${_tpsc_cmd_sources} run_util.cpp corpus_eval.cpp corpus_metrics.cpp)
 target_include_directories(tpsc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tpsc PRIVATE tpsc_framework tpsc_warnings CLI11::CLI11 spdlog::spdlog
   fmt::fmt nlohmann_json::nlohmann_json)

@@ -1,6 +1,9 @@
 // tpsc eval [--pipelines a.yaml,b.yaml] [--objects box,juice] [--seeds 1,2] [--frames N]
 //           [--particles 50,100,200] [--set k=v]... [--out DIR] [--json]
 //           [--convergence [--offset dx,dy,dz,droll,dpitch,dyaw]]
+// tpsc eval --corpus SPEC [--work DIR] [--only REGEX] [--split tune|holdout]
+//           [--trackers tpsc,pcl,cuda] [--frames N] [--seed S] [--set k=v]... [--keep-frames]
+//           [--json FILE] [--out DIR]        (corpus_eval.h)
 // Runs every pipeline on every object and seed through fw::Pipeline and prints the paper's
 // Table III (or, with --particles, Table IV) as Markdown; --convergence starts each tracker from
 // an offset pose and writes the error over time (paper Fig. 7).
@@ -19,6 +22,7 @@
 #include <sstream>
 
 #include "common.h"
+#include "corpus_eval.h"
 #include "tpsc/evaluation/plot.h"
 
 namespace {
@@ -37,6 +41,9 @@ struct EvalArgs {
   bool convergence = false;
   std::string offset = "0.03,-0.02,0.01,0,0,0.35";
   std::string source = "source";
+  std::string json_file;  // --json FILE (corpus)
+  tpsc::cli::CorpusEvalOptions corpus;
+  std::uint64_t corpus_seed = 0;
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -116,14 +123,45 @@ tpsc::cli::CommandRegistrar reg("eval", [](CLI::App& app, int& rc) {
   sub->add_option("--set", a->sets, "Extra override node.param=value (repeatable)")
       ->allow_extra_args(false);
   sub->add_option("--out", a->out, "Write eval.md, eval.json (and per-run outputs) here");
-  sub->add_flag("--json", a->json_out, "Print eval.json instead of Markdown");
+  auto* json_opt = sub->add_option("--json", a->json_file,
+                                   "Print eval.json instead of Markdown; with --corpus: write "
+                                   "every number to FILE")
+                       ->expected(0, 1);
   sub->add_flag("--convergence", a->convergence,
                 "Start from an offset pose (filter*.init_offset); write convergence.csv/png");
   sub->add_option("--offset", a->offset,
                   "Convergence start offset dx,dy,dz[m],droll,dpitch,dyaw[rad]")
       ->capture_default_str();
   sub->add_option("--source", a->source, "Name of the source node")->capture_default_str();
-  sub->callback([a, &rc] {
+  auto* corpus_opt = sub->add_option(
+      "--corpus", a->corpus.spec,
+      "Robustness corpus spec (YAML): build, run and score every entry (docs/robustness.md)");
+  sub->add_option("--data", a->corpus.data,
+                  "Corpus: the real data (scenes; default: the spec's data_dir)");
+  sub->add_option("--work", a->corpus.work,
+                  "Corpus: built sequences (default <tmp>/tpsc-corpus/<spec name>)");
+  sub->add_option("--only", a->corpus.only, "Corpus: entries whose name matches this regex");
+  sub->add_option("--split", a->corpus.split, "Corpus: only the tune or the holdout entries");
+  sub->add_option("--trackers", a->corpus.trackers, "Corpus: of tpsc, pcl, cuda")
+      ->capture_default_str();
+  auto* seed_opt = sub->add_option("--seed", a->corpus_seed, "Corpus: the runs' seed");
+  sub->add_flag("--keep-frames", a->corpus.keep_frames,
+                "Corpus: keep each built sequence's frames (~4.9 MB each)");
+  sub->callback([a, &rc, json_opt, corpus_opt, seed_opt] {
+    if (corpus_opt->count()) {
+      tpsc::cli::guarded(rc, [&]() -> int {
+        if (json_opt->count() && a->json_file.empty())
+          throw std::invalid_argument("eval: --json needs a FILE with --corpus");
+        a->corpus.json = a->json_file;
+        a->corpus.frames = a->frames;
+        a->corpus.sets = a->sets;
+        a->corpus.out = a->out;
+        if (seed_opt->count()) a->corpus.seed = a->corpus_seed;
+        return tpsc::cli::run_corpus_eval(a->corpus);
+      });
+      return;
+    }
+    a->json_out = json_opt->count() > 0;
     tpsc::cli::guarded(rc, [&]() -> int {
       namespace fw = tpsc::fw;
       auto& registry = tpsc::cli::registry();
