@@ -377,7 +377,7 @@ class PathGenerator {
       // A run that may hold the middle frame is long enough to show a lift-off.
       const int first = static_cast<int>(traj.size());
       const bool may_lift = o_.lift_off > 0 && !lift_done_ && first + nmax(left) > n_total / 2;
-      if (!next_waypoint(left, step, may_lift ? std::min(left, 12) : 1, target, n)) {
+      if (!next_waypoint(left, step, may_lift ? lift_frames(left, step) : 1, target, n)) {
         error = "path: no waypoint on the table's extent reachable from (" +
                 std::to_string(cur_.x()) + ", " + std::to_string(cur_.y()) + ")";
         return false;
@@ -424,9 +424,15 @@ class PathGenerator {
   // A random waypoint at least a few steps away, the run at most a third of the sequence (so
   // that there are stops) and no longer than the frames left.
   int nmax(int left) const { return std::min(left, std::max(6, o_.frames / 3)); }
+  // The lift run: long enough that lifting and putting down (each 30 % of it) go at most 1.5x the
+  // path's speed, at least 12 frames, at most half the sequence.
+  int lift_frames(int left, double step) const {
+    const int by_speed = static_cast<int>(std::ceil(o_.lift_off / (0.3 * 1.5 * step)));
+    return std::min(left, std::max(12, std::min(o_.frames / 2, by_speed)));
+  }
   bool next_waypoint(int left, double step, int min_n, Eigen::Vector2d& target, int& n) {
     const double lmin = std::max({0.03, 4.0 * step, min_n * step});
-    const int nmax = this->nmax(left);
+    const int nmax = std::max(this->nmax(left), std::min(left, min_n));
     for (int attempt = 0; attempt < 400; ++attempt) {
       const Eigen::Vector2d w(area_.x0 + (area_.x1 - area_.x0) * uniform(draws_),
                               area_.y0 + (area_.y1 - area_.y0) * uniform(draws_ + 1));
@@ -1000,11 +1006,12 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
   SequenceEvents& ev = out.events;
   std::vector<Eigen::Isometry3d> traj;
   TableArea area;
-  if (!table_area(o, s, out.model, rest_t.z(), camera_from_world, area, error)) {
-    if (o.frames > 0) {
-      error = o.scene + ": " + error;
-      return false;
-    }
+  // The two segments need no table extent (the occluder only the object's radius, set first).
+  std::string area_error;
+  if (!table_area(o, s, out.model, rest_t.z(), camera_from_world, area, area_error) &&
+      o.frames > 0) {
+    error = o.scene + ": " + area_error;
+    return false;
   }
   if (o.frames > 0) {
     PathGenerator gen(o, area, rest_t);
