@@ -13,6 +13,7 @@
 #include <deque>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -48,6 +49,9 @@ const std::vector<std::string> kTopKeys = {"name",  "description", "seed",    "f
                                            "nodes", "connections", "prefetch"};
 constexpr int kDefaultPrefetch = 2;
 constexpr int kMaxPrefetch = 64;
+// A frame's stamp when no source sets one: 30 Hz, the rate of the sensors the method was made
+// for (docs/architecture.md, "Stamps").
+double fallback_stamp(int frame) { return frame / 30.0; }
 const std::vector<std::string> kNodeKeys = {"name", "type", "params"};
 const std::vector<std::string> kConnKeys = {"from", "to", "delay"};
 
@@ -568,15 +572,27 @@ RunResult Pipeline::run() {
     for (const auto& c : m.conns)
       if (c.delay) delayed_ports[c.from].insert(c.from_port);
 
+    // The frame's stamp (docs/architecture.md, "Stamps"): the first Source in execution order
+    // that sets FrameIO::stamp to another value than the one it was handed sets it for every
+    // node after it in that order; before that (and when no source sets one) it is
+    // fallback_stamp(frame). `rank` is a node's position in the execution order.
+    std::vector<int> rank(n, 0);
+    for (std::size_t k = 0; k < m.order.size(); ++k) rank[m.order[k]] = static_cast<int>(k);
+    struct FrameStamp {
+      double value = 0.0;
+      int rank = std::numeric_limits<int>::max();  // of the source that set it; max: none yet
+    };
+
     // One node on one frame: process(), errors named, outputs checked. Returns false when a
     // Source is exhausted. Runs on the main thread or, for prefetched sources, on theirs.
     auto run_node = [&](int i, int frame, std::map<std::string, sdk::FrameIO::Packet>& out,
                         const std::vector<std::map<std::string, sdk::FrameIO::Packet>>* now,
-                        double& ms) -> bool {
+                        double& ms, FrameStamp& stamp) -> bool {
       const NodeDef& d = m.nodes[i];
       sdk::FrameIO io;
       io.index = frame;
-      io.stamp = frame / 30.0;
+      io.stamp = stamp.rank < rank[i] ? stamp.value : fallback_stamp(frame);
+      const double handed = io.stamp;
       if (now)
         for (int ci : inputs_of[i]) {
           const Connection& c = m.conns[ci];
@@ -596,7 +612,10 @@ RunResult Pipeline::run() {
                                        d.name, d.spec.type, frame));
       }
       ms = std::chrono::duration<double, std::milli>(clock::now() - t0).count();
-      if (d.resolved->info->kind == sdk::ComponentKind::Source && !ok) return false;
+      if (d.resolved->info->kind == sdk::ComponentKind::Source) {
+        if (!ok) return false;
+        if (stamp.rank > rank[i] && io.stamp != handed) stamp = FrameStamp{io.stamp, rank[i]};
+      }
       for (const auto& [port, pkt] : io.outputs()) {
         const sdk::PortSpec* ps = nullptr;
         for (const auto& p : d.resolved->info->outputs)
@@ -618,16 +637,19 @@ RunResult Pipeline::run() {
     // them), and every node all of whose inputs come from those over undelayed edges (e.g.
     // tpsc.fuse after the source), run up to `depth` frames ahead in their own thread, in
     // execution order, with the same frame indices and inputs as without it, so their outputs
-    // (and the run) are the same. A node with a delayed input (feedback) stays in the loop.
+    // (and the run) are the same. A node with a delayed input (feedback) stays in the loop, and
+    // so does every node after a Source that stays in it: such a source may set the frame's
+    // stamp, which the nodes after it must see.
     const int depth = opt.prefetch ? *opt.prefetch : m.prefetch.value_or(kDefaultPrefetch);
     std::vector<int> ahead;
     std::vector<char> is_ahead(n, 0);
     if (depth > 0)
       for (int i : m.order) {  // topological: upstream nodes are decided first
-        bool ok =
-            !inputs_of[i].empty() || m.nodes[i].resolved->info->kind == sdk::ComponentKind::Source;
+        const bool source = m.nodes[i].resolved->info->kind == sdk::ComponentKind::Source;
+        bool ok = !inputs_of[i].empty() || source;
         for (int ci : inputs_of[i])
           if (m.conns[ci].delay || !is_ahead[m.conns[ci].from]) ok = false;
+        if (source && !ok) break;
         if (ok) {
           ahead.push_back(i);
           is_ahead[i] = 1;
@@ -639,6 +661,7 @@ RunResult Pipeline::run() {
       std::exception_ptr error;
       std::vector<std::map<std::string, sdk::FrameIO::Packet>> outputs;
       std::vector<double> ms;
+      FrameStamp stamp;  // as the prefetched sources left it
     };
     struct Prefetcher {
       std::mutex mu;
@@ -670,7 +693,8 @@ RunResult Pipeline::run() {
               f.interrupted = true;
             } else {
               for (std::size_t k = 0; k < ahead.size() && !f.exhausted; ++k)
-                f.exhausted = !run_node(ahead[k], frame, f.outputs[ahead[k]], &f.outputs, f.ms[k]);
+                f.exhausted =
+                    !run_node(ahead[k], frame, f.outputs[ahead[k]], &f.outputs, f.ms[k], f.stamp);
             }
           } catch (...) {
             f.error = std::current_exception();
@@ -695,6 +719,7 @@ RunResult Pipeline::run() {
       if (opt.stop && opt.stop->load())
         throw RuntimeError(fmt::format("interrupted on frame {}", frame));
       bool exhausted = false;
+      FrameStamp stamp;
       if (!ahead.empty()) {
         const auto w0 = clock::now();
         Fetched f;
@@ -713,11 +738,12 @@ RunResult Pipeline::run() {
           cur[ahead[k]] = std::move(f.outputs[ahead[k]]);
           times[ahead[k]].push_back(f.ms[k]);
         }
+        stamp = f.stamp;
       }
       for (int i : m.order) {
         if (is_ahead[i]) continue;
         double ms = 0;
-        if (!run_node(i, frame, cur[i], &cur, ms)) {
+        if (!run_node(i, frame, cur[i], &cur, ms, stamp)) {
           exhausted = true;
           break;
         }

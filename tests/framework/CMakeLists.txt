@@ -73,3 +73,17 @@ add_dependencies(tpsc_prefetch_pipeline_tests tpsc_synthetic tpsc_preprocess tps
   tpsc_likelihood tpsc_evaluation)
 gtest_discover_tests(tpsc_prefetch_pipeline_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
+
+# The source's stamps through the real pipelines (pcd_sequence: a 10 Hz recording; only3d: the
+# synthetic source at rate_hz 10), prefetch off and on.
+add_executable(tpsc_stamp_tests test_stamps.cpp)
+target_link_libraries(tpsc_stamp_tests PRIVATE tpsc_framework tpsc_warnings GTest::gtest_main
+  Boost::filesystem)
+target_compile_definitions(tpsc_stamp_tests PRIVATE
+  TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  TPSC_BUILD_PLUGIN_DIR="${TPSC_BUILD_PLUGIN_DIR}"
+  TPSC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(tpsc_stamp_tests tpsc_synthetic tpsc_sequence tpsc_model tpsc_preprocess
+  tpsc_primitives tpsc_constraints tpsc_filter tpsc_likelihood tpsc_evaluation)
+gtest_discover_tests(tpsc_stamp_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
