@@ -644,3 +644,64 @@ TEST(SyntheticNode, EmitsFramesGroundTruthAndOneModelThenIsExhausted) {
   auto comp2 = info->factory();
   EXPECT_THROW(comp2->configure(bad), std::invalid_argument);
 }
+
+// `speed`: the same path in 1/speed of the frames. The node's ground truth at speed 3, frame i,
+// is speed 1's at frame 3i, and the source ends with the path (150 frames: path frames 0..147).
+// Its stamps are index / rate_hz, also on the FrameIO (the stamp every later node sees).
+TEST(SyntheticNode, SpeedThreeShowsSpeedOnesFrameThreeIAndEndsWithThePath) {
+  void* h = nullptr;
+  const sdk::ComponentInfo* info = synthetic_info(h);
+  if (!h) GTEST_SKIP() << "plugin not built: " << dlerror();
+  auto run = [&](double speed, std::vector<sdk::Pose>& poses) {
+    auto comp = info->factory();
+    auto* node = dynamic_cast<sdk::Node*>(comp.get());
+    sdk::Config cfg;
+    cfg.name = "source";
+    cfg.params = defaults(*info);
+    cfg.params.set("cameras", std::int64_t{1});
+    cfg.params.set("stride", std::int64_t{16});
+    cfg.params.set("rate_hz", 10.0);
+    cfg.params.set("speed", speed);
+    node->configure(cfg);
+    for (int f = 0;; ++f) {
+      sdk::FrameIO io;
+      io.index = f;
+      if (!node->process(io)) break;
+      EXPECT_DOUBLE_EQ(io.stamp, f / 10.0) << f;
+      auto gt =
+          std::static_pointer_cast<const sdk::GroundTruth>(io.outputs().at("groundtruth").data);
+      EXPECT_DOUBLE_EQ(gt->stamp, f / 10.0) << f;
+      poses.push_back(gt->world_from_object);
+    }
+  };
+  std::vector<sdk::Pose> slow, fast;
+  run(1.0, slow);
+  run(3.0, fast);
+  ASSERT_EQ(slow.size(), 150u);
+  ASSERT_EQ(fast.size(), 50u);
+  for (std::size_t i = 0; i < fast.size(); ++i) {
+    EXPECT_EQ(fast[i].t, slow[3 * i].t) << i;
+    EXPECT_EQ(fast[i].q, slow[3 * i].q) << i;
+  }
+}
+
+// A fractional speed lies on the same path: frame i is the trajectory at path frame speed * i,
+// and speed 1 is the integer trajectory itself (the frames of before).
+TEST(SyntheticScene, FractionalSpeedSamplesTheSamePath) {
+  const model::Model m = model::load_model("juice");
+  synthetic::SceneOptions o = scene_options(1);
+  o.speed = 2.5;
+  const synthetic::Scene fast(m, o), slow(m, scene_options(1));
+  EXPECT_EQ(fast.frame_count(), 60);  // path frames 0, 2.5, ..., 147.5
+  EXPECT_EQ(slow.frame_count(), 150);
+  for (int i = 0; i < fast.frame_count(); ++i) {
+    const sdk::Pose p = fast.object_pose(i), q = fast.trajectory().pose(2.5 * i);
+    EXPECT_EQ(p.t, q.t) << i;
+    EXPECT_EQ(p.q, q.q) << i;
+  }
+  for (int f : {0, 1, 74, 75, 149}) EXPECT_EQ(slow.object_pose(f).t, slow.trajectory().pose(f).t);
+  // Between two frames of speed 1 the pose lies between them (the path is continuous).
+  const sdk::Pose a = slow.object_pose(2), b = slow.object_pose(3), mid = fast.object_pose(1);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_LE(std::abs(mid.t[k] - 0.5 * (a.t[k] + b.t[k])), 0.5 * std::abs(a.t[k] - b.t[k]) + 1e-4);
+}

@@ -32,8 +32,15 @@ class SyntheticNode : public sdk::Node {
                   "built-in model (box, juice, milk, kinectbox, soda_can, ball, woodbox) or a "
                   "model .yaml path"),
         P::integer("cameras", 3, "number of cameras (1-3)").range(1, 3),
-        P::integer("frames", 150, "sequence length; the source is exhausted after it").at_least(1),
+        P::integer("frames", 150,
+                   "sequence length at speed 1 (the path's length); the source is exhausted "
+                   "with the path")
+            .at_least(1),
         P::real("rate_hz", 30.0, "frame rate [Hz] (stamps = index / rate_hz)").range(0.1, 1000),
+        P::real("speed", 1.0,
+                "trajectory speed: frame i shows the path at speed * i (same path, in 1/speed "
+                "of the frames; the source ends with the path)")
+            .range(0.01, 100),
         P::integer("seed", -1, "noise seed; -1 = the run's --seed").at_least(-1),
         P::real("noise", 1.0, "global noise scale: 0 = noise-free, unquantised depth").range(0, 10),
         P::real("axial_noise", 1.0, "scale of the axial sigma(z) = 1.5 mm + 1.5 mm (z - 0.5)^2")
@@ -99,6 +106,7 @@ class SyntheticNode : public sdk::Node {
     so.cameras = static_cast<int>(p.get_int("cameras"));
     so.frames = static_cast<int>(p.get_int("frames"));
     so.rate_hz = p.get_double("rate_hz");
+    so.speed = p.get_double("speed");
     so.table_height = p.get_double("table_height");
     const auto& ts = p.get_list("table_size");
     so.table_size = {ts.at(0), ts.at(1)};
@@ -148,7 +156,7 @@ class SyntheticNode : public sdk::Node {
 
   bool process(sdk::FrameIO& io) override {
     const int f = io.index;
-    if (f >= scene_->options().frames) return false;
+    if (f >= scene_->frame_count()) return false;
     const auto t0 = std::chrono::steady_clock::now();
     // Reuse a frame buffer nobody downstream holds any more (no allocation, no page faults).
     std::shared_ptr<sdk::RgbdFrame> frame;
@@ -182,6 +190,7 @@ class SyntheticNode : public sdk::Node {
       synthetic::write_frame_pcd(dir_, *frame);
       gt_ << synthetic::tum_line(gt.stamp, gt.world_from_object) << "\n";
     }
+    io.stamp = frame->stamp;
     io.output<sdk::RgbdFrame>("frame", std::shared_ptr<const sdk::RgbdFrame>(frame));
     io.output<sdk::GroundTruth>("groundtruth", std::move(gt));
     io.output<sdk::ObjectModel>("model", model_);

@@ -78,15 +78,15 @@ double Trajectory::lowest(const double R[9]) const {
   return best;
 }
 
-sdk::Pose Trajectory::pose(int frame) const {
-  frame = std::clamp(frame, 0, frames_ - 1);
+sdk::Pose Trajectory::pose(double frame) const {
+  frame = std::clamp(frame, 0.0, static_cast<double>(frames_ - 1));
   const Quaterniond rest(rest_q_[3], rest_q_[0], rest_q_[1], rest_q_[2]);
   const Vector3d start(-0.15, 0.10, 0.0), end(0.0, -0.05, 0.0);
   const double yaw_end = 0.3;
   auto rz = [](double a) { return Quaterniond(Eigen::AngleAxisd(a, Vector3d::UnitZ())); };
   if (frame < split_) {
     // Segment 1: 6-DoF, from 0.30 m above the resting height down onto the table.
-    const double tau = split_ > 1 ? static_cast<double>(frame) / (split_ - 1) : 1.0;
+    const double tau = split_ > 1 ? frame / (split_ - 1) : 1.0;
     const double s = quintic(tau), bump = std::sin(kPi * tau);
     const double roll = 0.45 * (1 - s) + 0.15 * bump;
     const double pitch = -0.35 * (1 - s) + 0.12 * std::sin(2 * kPi * tau);
@@ -102,7 +102,7 @@ sdk::Pose Trajectory::pose(int frame) const {
   }
   // Segment 2: 3-DoF slide (x, y, yaw) resting on the table.
   const int n2 = frames_ - split_;
-  const double tau = n2 > 1 ? static_cast<double>(frame - split_) / (n2 - 1) : 0.0;
+  const double tau = n2 > 1 ? (frame - split_) / (n2 - 1) : 0.0;
   const double phi = quintic(tau);
   const Vector3d p(end.x() + 0.08 * std::sin(2 * kPi * phi),
                    end.y() + 0.05 * (1 - std::cos(2 * kPi * phi)), rest_z_);
@@ -117,6 +117,7 @@ Scene::Scene(model::Model object, SceneOptions options)
   if (opt_.cameras < 1 || opt_.cameras > 3)
     throw std::invalid_argument("cameras must be 1, 2 or 3, got " + std::to_string(opt_.cameras));
   if (!(opt_.rate_hz > 0)) throw std::invalid_argument("rate_hz must be > 0");
+  if (!(opt_.speed > 0)) throw std::invalid_argument("speed must be > 0");
   const double h = opt_.table_height;
   const sdk::Vec3 target{0.0, 0.0, h + 0.1};
   const double az[3] = {-90.0, 30.0, 150.0};
@@ -177,6 +178,14 @@ Scene::Scene(model::Model object, SceneOptions options)
   }
 }
 
+int Scene::frame_count() const {
+  const int n = std::max(1, opt_.frames);
+  if (opt_.speed == 1.0) return n;
+  // The last frame whose path frame speed * i still lies on the path (1e-9: 150 frames at
+  // speed 3 end on path frame 147, not one short through rounding).
+  return static_cast<int>(std::floor((n - 1) / opt_.speed + 1e-9)) + 1;
+}
+
 std::vector<Body> Scene::bodies(int frame) const {
   std::vector<Body> out;
   out.reserve(statics_.size() + 2);
@@ -189,10 +198,11 @@ std::vector<Body> Scene::bodies(int frame) const {
   for (const auto& b : statics_) out.push_back(b);
   if (opt_.occluder) {
     const int n = std::max(1, opt_.frames);
-    const double a = 0.4 * n, b = 0.6 * n;
-    if (frame >= a && frame <= b) {
-      // A vertical pole, half way between camera 0 and the object, sweeping across the view.
-      const double tau = b > a ? (frame - a) / (b - a) : 0.5;
+    const double a = 0.4 * n, b = 0.6 * n, at = path_frame(frame);
+    if (at >= a && at <= b) {
+      // A vertical pole, half way between camera 0 and the object, sweeping across the view
+      // (over the same part of the path at any speed).
+      const double tau = b > a ? (at - a) / (b - a) : 0.5;
       const auto& cp = cameras_[0].world_from_camera.t;
       const auto& op = out[0].world_from_body.t;
       const Vector3d c(cp[0], cp[1], cp[2]), o(op[0], op[1], op[2]);

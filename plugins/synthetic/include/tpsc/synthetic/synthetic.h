@@ -57,9 +57,10 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
 sdk::Pose look_at(const sdk::Vec3& position, const sdk::Vec3& target);
 
 struct SceneOptions {
-  int cameras = 3;  // 1..3
-  int frames = 150;
+  int cameras = 3;   // 1..3
+  int frames = 150;  // the trajectory's length at speed 1
   double rate_hz = 30.0;
+  double speed = 1.0;          // frame i shows the trajectory at speed * i (Scene::frame_count())
   double table_height = 0.75;  // z of the table top [m]
   std::array<double, 2> table_size{1.4, 0.9};
   bool legs = true;
@@ -77,7 +78,9 @@ struct SceneOptions {
 class Trajectory {
  public:
   Trajectory(const model::Model& model, double table_height, int frames);
-  sdk::Pose pose(int frame) const;
+  // The pose at `frame` of the speed-1 path (fractional frames lie on the same path), clamped to
+  // [0, frames - 1].
+  sdk::Pose pose(double frame) const;
   int split() const { return split_; }  // first frame of segment 2
   int segment(int frame) const { return frame < split_ ? 1 : 2; }
   double rest_height() const { return rest_z_; }  // object origin z while on the table
@@ -98,7 +101,10 @@ class Scene {
   const model::Model& object() const { return object_; }
   const std::vector<sdk::Camera>& cameras() const { return cameras_; }
   const Trajectory& trajectory() const { return trajectory_; }
-  sdk::Pose object_pose(int frame) const { return trajectory_.pose(frame); }
+  // Frame i shows the path at speed * i; the sequence ends where the path does.
+  double path_frame(int frame) const { return frame * opt_.speed; }
+  int frame_count() const;
+  sdk::Pose object_pose(int frame) const { return trajectory_.pose(path_frame(frame)); }
   double stamp(int frame) const { return frame / opt_.rate_hz; }
   // Bodies at a frame; body 0 is the tracked object.
   std::vector<Body> bodies(int frame) const;
