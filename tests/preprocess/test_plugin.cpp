@@ -10,6 +10,7 @@
 
 #include "tpsc/framework/host.h"
 #include "tpsc/sdk/component.h"
+#include "tpsc/sdk/region.h"
 
 namespace {
 
@@ -188,3 +189,155 @@ TEST(CropPlugin, ShippedPipelineCropsFrameZeroAroundTheGroundTruth) {
 }
 
 }  // namespace
+
+// ---- regions from the model (the model's bounding sphere, margins, the estimate's motion) ----
+
+namespace {
+
+// A 0.06 x 0.10 x 0.20 m carton whose object origin is at the centre of its bottom face: surface
+// points every 5 mm on its six faces.
+std::shared_ptr<const sdk::ObjectModel> bottom_origin_carton() {
+  auto m = std::make_shared<sdk::ObjectModel>();
+  const double hx = 0.03, hy = 0.05, h = 0.2, step = 0.005;
+  auto add = [&](double x, double y, double z) {
+    for (double v : {x, y, z}) m->surface.xyz.push_back(static_cast<float>(v));
+  };
+  for (double a = -hx; a <= hx + 1e-9; a += step)
+    for (double b = -hy; b <= hy + 1e-9; b += step) add(a, b, 0), add(a, b, h);
+  for (double a = -hx; a <= hx + 1e-9; a += step)
+    for (double z = 0; z <= h + 1e-9; z += step) add(a, -hy, z), add(a, hy, z);
+  for (double b = -hy; b <= hy + 1e-9; b += step)
+    for (double z = 0; z <= h + 1e-9; z += step) add(-hx, b, z), add(hx, b, z);
+  return m;
+}
+
+// The model's points placed at `t` (no rotation), then 200 background points 0.4-0.6 m away.
+std::shared_ptr<const sdk::PointCloud> scene_with(const sdk::ObjectModel& m, const sdk::Vec3& t) {
+  auto c = std::make_shared<sdk::PointCloud>();
+  for (std::size_t i = 0; i < m.surface.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      c->xyz.push_back(static_cast<float>(m.surface.xyz[3 * i + k] + t[k]));
+  for (int i = 0; i < 200; ++i) {
+    const double a = 0.0314 * i, r = 0.4 + 0.001 * i;
+    c->xyz.push_back(static_cast<float>(t[0] + r * std::cos(a)));
+    c->xyz.push_back(static_cast<float>(t[1] + r * std::sin(a)));
+    c->xyz.push_back(static_cast<float>(t[2]));
+  }
+  return c;
+}
+
+std::size_t crop_count(sdk::Node& node, double stamp, std::shared_ptr<const sdk::PointCloud> in,
+                       std::shared_ptr<const sdk::ObjectModel> model,
+                       std::shared_ptr<const sdk::Estimate> est,
+                       std::shared_ptr<const sdk::GroundTruth> gt = nullptr) {
+  sdk::FrameIO io;
+  io.stamp = stamp;
+  io.inputs()["cloud"] = {"PointCloud", in};
+  if (model) io.inputs()["model"] = {"ObjectModel", model};
+  if (est) io.inputs()["estimate"] = {"Estimate", est};
+  if (gt) io.inputs()["groundtruth"] = {"GroundTruth", gt};
+  node.process(io);
+  return std::static_pointer_cast<const sdk::PointCloud>(io.outputs().at("cloud").data)->size();
+}
+
+std::shared_ptr<sdk::Estimate> estimate_pose(const sdk::Vec3& t, double stamp) {
+  auto e = std::make_shared<sdk::Estimate>();
+  e->world_from_object.t = t;
+  e->stamp = stamp;
+  return e;
+}
+
+}  // namespace
+
+TEST(Region, BoundingSphereOfPointsAndPrimitivesHoldsThemAll) {
+  const auto carton = bottom_origin_carton();
+  const sdk::Sphere s = sdk::bounding_sphere(*carton);
+  EXPECT_NEAR(s.centre[2], 0.1, 1e-6);  // the carton's middle, not its origin
+  EXPECT_NEAR(s.radius, std::sqrt(0.03 * 0.03 + 0.05 * 0.05 + 0.1 * 0.1), 1e-6);
+  // Primitives only: a bounded plane and a cylinder segment along x; unbounded ones are ignored.
+  sdk::ObjectModel m;
+  sdk::Primitive plane;
+  plane.point = {0, 0, 0};
+  plane.half_u = 0.1;
+  plane.half_v = 0.05;
+  sdk::Primitive cyl;
+  cyl.kind = sdk::PrimitiveKind::Cylinder;
+  cyl.point = {0.5, 0, 0};
+  cyl.direction = {1, 0, 0};
+  cyl.radius = 0.02;
+  cyl.h_min = 0;
+  cyl.h_max = 0.1;
+  sdk::Primitive infinite;  // an unbounded plane far away: no extent
+  infinite.point = {10, 10, 10};
+  m.primitives = {plane, cyl, infinite};
+  const sdk::Sphere p = sdk::bounding_sphere(m);
+  EXPECT_NEAR(p.centre[0], 0.25, 1e-9);  // box x [-0.1, 0.6]
+  EXPECT_NEAR(p.centre[1], 0.0, 1e-9);
+  EXPECT_NEAR(p.radius, std::sqrt(0.35 * 0.35 + 0.05 * 0.05), 1e-9);  // the plane's far corners
+  // Nothing bounded: the box half extent about the origin.
+  sdk::ObjectModel empty;
+  empty.half_extent = {0.1, 0.2, 0.2};
+  EXPECT_NEAR(sdk::bounding_sphere(empty).radius, 0.3, 1e-12);
+}
+
+TEST(Region, PredictedRegionMovesWithTheEstimatesMotionOverTheStampInterval) {
+  const sdk::Sphere model{{0.0, 0.0, 0.1}, 0.12};
+  sdk::Estimate e;
+  e.world_from_object.t = {1, 2, 3};
+  e.stamp = 5.0;
+  sdk::Sphere r = sdk::predicted_region(model, e, 5.1, 0.01);  // no motion yet: placed
+  EXPECT_NEAR(r.centre[2], 3.1, 1e-12);
+  EXPECT_NEAR(r.radius, 0.13, 1e-12);
+  e.velocity = {0.5, 0, 0};                // 0.05 m over dt = 0.1 s
+  e.angular_velocity = {M_PI * 10, 0, 0};  // half a turn about x over 0.1 s: the offset flips
+  e.search_radius = 0.02;
+  r = sdk::predicted_region(model, e, 5.1, 0.01);
+  EXPECT_NEAR(r.centre[0], 1.05, 1e-12);
+  EXPECT_NEAR(r.centre[2], 2.9, 1e-9);
+  EXPECT_NEAR(r.radius, 0.15, 1e-12);
+  // dt <= 0 (the same or an older stamp) or a non-finite motion: no motion.
+  EXPECT_NEAR(sdk::predicted_region(model, e, 4.0, 0.01).centre[0], 1.0, 1e-12);
+  e.velocity = {NAN, 0, 0};
+  EXPECT_NEAR(sdk::predicted_region(model, e, 5.1, 0.01).centre[0], 1.0, 1e-12);
+}
+
+TEST(CropPlugin, AModelWhoseOriginIsAtItsBottomKeepsAllItsPoints) {
+  auto crop = make_crop("{margin: 0.01}");
+  if (!crop) GTEST_SKIP() << "tpsc_preprocess plugin not built";
+  const auto carton = bottom_origin_carton();
+  const sdk::Vec3 at{1.0, 0.0, 0.5};
+  const auto in = scene_with(*carton, at);
+  const std::size_t object = carton->surface.size();
+  EXPECT_EQ(crop_count(*crop, 0.1, in, carton, estimate_pose(at, 0.0)), object);
+  // The old absolute sphere around the origin (an explicit radius wins) cuts its top off.
+  auto absolute = make_crop("{radius: 0.15}");
+  EXPECT_LT(crop_count(*absolute, 0.1, in, carton, estimate_pose(at, 0.0)), object * 9 / 10);
+  // Frame 0 around the ground truth: the same sphere (+ start margin).
+  auto first = make_crop("{margin: 0.01, start_margin: 0.02}");
+  auto gt = std::make_shared<sdk::GroundTruth>();
+  gt->valid = true;
+  gt->world_from_object.t = at;
+  EXPECT_EQ(crop_count(*first, 0.0, in, carton, nullptr, gt), object);
+}
+
+TEST(CropPlugin, MarginSearchRadiusAndVelocityWidenAndMoveTheRegion) {
+  const auto carton = bottom_origin_carton();
+  const double r = sdk::bounding_sphere(*carton).radius;
+  // One probe point 3 cm outside the model's sphere (along x from its centre at z + 0.1).
+  auto probe = std::make_shared<sdk::PointCloud>();
+  for (float v : {static_cast<float>(r + 0.03), 0.0f, 0.1f}) probe->xyz.push_back(v);
+  auto crop = make_crop("{margin: 0.01}");
+  if (!crop) GTEST_SKIP() << "tpsc_preprocess plugin not built";
+  const sdk::Vec3 origin{0, 0, 0};
+  EXPECT_EQ(crop_count(*crop, 1.0, probe, carton, estimate_pose(origin, 1.0)), 0u);
+  auto wide = make_crop("{margin: 0.04}");
+  EXPECT_EQ(crop_count(*wide, 1.0, probe, carton, estimate_pose(origin, 1.0)), 1u);
+  auto searching = estimate_pose(origin, 1.0);
+  searching->search_radius = 0.025;
+  EXPECT_EQ(crop_count(*crop, 1.0, probe, carton, searching), 1u);
+  // Moving at 0.3 m/s towards the probe, 0.1 s later: the sphere has moved 3 cm onto it.
+  auto moving = estimate_pose(origin, 1.0);
+  moving->velocity = {0.3, 0, 0};
+  EXPECT_EQ(crop_count(*crop, 1.1, probe, carton, moving), 1u);
+  EXPECT_EQ(crop_count(*crop, 1.0, probe, carton, moving), 0u);  // dt = 0: not moved
+}

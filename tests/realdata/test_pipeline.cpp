@@ -10,6 +10,7 @@
 #include "realdata_common.h"
 #include "tpsc/framework/host.h"
 #include "tpsc/model/model.h"
+#include "tpsc/sdk/region.h"
 #include "tpsc/sequence/builder.h"
 #include "tpsc/sequence/sequence.h"
 
@@ -237,6 +238,94 @@ TEST(RealSequencePlugin, ReadAheadDeliversTheSamePointsAsADirectRead) {
   EXPECT_EQ(missed, 4);
   EXPECT_EQ(used, 34);
   EXPECT_GT(read_ms, 0.0);  // the background reads' mean wall time is reported
+}
+
+// With `model` connected (roi_radius 0) the region is the model's bounding sphere placed by the
+// previous estimate and moved on by its velocity to this frame's stamp, radius bounding radius +
+// margin + search radius (frame 0: around the ground truth, + start_margin). Every frame holds
+// exactly the whole frame's points within that sphere, and with read_ahead the same points.
+TEST(RealSequencePlugin, ModelRegionReadsExactlyTheModelSphereAlsoWithReadAhead) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  const fs::path& d = built_sequence();
+  auto model = std::make_shared<const sdk::ObjectModel>(
+      model::load_model_file((d / "model.yaml").string()).object);
+  const sdk::Sphere ms = sdk::bounding_sphere(*model);
+  const std::string common = "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
+                             (d / "groundtruth.txt").string() +
+                             "', margin: 0.01, start_margin: 0.02, roi_initial: groundtruth, ";
+  auto whole =
+      make("tpsc.sequence", "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
+                                (d / "groundtruth.txt").string() + "'}");
+  auto direct = make("tpsc.sequence", common + "read_ahead: 0}");
+  auto ahead = make("tpsc.sequence", common + "read_ahead: 0.01}");
+  std::shared_ptr<const sdk::GroundTruth> gt1, gt2;  // of frames i-1 and i-2
+  double stamp1 = 0, stamp2 = 0;
+  int frames = 0;
+  for (int i = 0;; ++i) {
+    SCOPED_TRACE(testing::Message() << "frame " << i);
+    sdk::FrameIO w, a, b;
+    w.index = a.index = b.index = i;
+    std::shared_ptr<sdk::Estimate> e;
+    if (gt1) {
+      // The estimate of frame i-1: its ground truth, moving as from i-2 to i-1, searching 5 mm
+      // on odd frames, 4 cm off at frame 12.
+      e = std::make_shared<sdk::Estimate>();
+      e->index = i - 1;
+      e->stamp = stamp1;
+      e->world_from_object = gt1->world_from_object;
+      if (gt2)
+        for (int k = 0; k < 3; ++k)
+          e->velocity[k] =
+              (gt1->world_from_object.t[k] - gt2->world_from_object.t[k]) / (stamp1 - stamp2);
+      e->search_radius = i % 2 ? 0.005 : 0.0;
+      if (i == 12) e->world_from_object.t[0] += 0.04;
+      for (sdk::FrameIO* io : {&a, &b})
+        io->inputs()["estimate"] = sdk::FrameIO::Packet{sdk::PortType<sdk::Estimate>::name, e};
+    }
+    for (sdk::FrameIO* io : {&a, &b})
+      io->inputs()["model"] = sdk::FrameIO::Packet{sdk::PortType<sdk::ObjectModel>::name, model};
+    const bool more = whole->process(w);
+    ASSERT_EQ(direct->process(a), more);
+    ASSERT_EQ(ahead->process(b), more);
+    if (!more) break;
+    ++frames;
+    const auto& fw_ = *std::static_pointer_cast<const sdk::RgbdFrame>(w.outputs().at("frame").data);
+    const auto& fa = *std::static_pointer_cast<const sdk::RgbdFrame>(a.outputs().at("frame").data);
+    const auto& fb = *std::static_pointer_cast<const sdk::RgbdFrame>(b.outputs().at("frame").data);
+    auto gt = std::static_pointer_cast<const sdk::GroundTruth>(w.outputs().at("groundtruth").data);
+    const sdk::Sphere region = e ? sdk::predicted_region(ms, *e, fw_.stamp, 0.01)
+                                 : sdk::placed_region(ms, gt->world_from_object, 0.03);
+    // The whole frame's points within the region, tested as the source does (camera frame).
+    sdk::Pose at;
+    at.t = region.centre;
+    const sdk::Pose c = seq::compose(seq::inverse(fw_.cameras[0].world_from_camera), at);
+    const float cx = static_cast<float>(c.t[0]), cy = static_cast<float>(c.t[1]),
+                cz = static_cast<float>(c.t[2]), r = static_cast<float>(region.radius);
+    std::vector<float> kept;
+    const auto& v = fw_.views[0];
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      const float dx = v.xyz[3 * k] - cx, dy = v.xyz[3 * k + 1] - cy, dz = v.xyz[3 * k + 2] - cz;
+      if (dx * dx + dy * dy + dz * dz <= r * r)
+        kept.insert(kept.end(), &v.xyz[3 * k], &v.xyz[3 * k + 3]);
+    }
+    ASSERT_GT(kept.size(), 3000u);
+    EXPECT_LT(kept.size(), v.xyz.size() / 2);
+    EXPECT_EQ(fa.views[0].xyz, kept);
+    EXPECT_EQ(fb.views[0].xyz, kept);
+    EXPECT_EQ(fa.views[0].rgb, fb.views[0].rgb);
+    gt2 = gt1;
+    stamp2 = stamp1;
+    gt1 = gt;
+    stamp1 = fw_.stamp;
+  }
+  EXPECT_EQ(frames, 40);
+  sdk::Report r;
+  ahead->finish(r);
+  double used = -1;
+  for (const auto& [k, val] : r.entries())
+    if (k == "read_ahead_used") used = std::stod(val);
+  EXPECT_GT(used, 30);  // most frames came from the read-ahead
 }
 
 namespace {

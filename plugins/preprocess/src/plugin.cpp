@@ -4,10 +4,12 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "tpsc/preprocess/preprocess.h"
+#include "tpsc/sdk/region.h"
 
 namespace {
 
@@ -94,38 +96,47 @@ class Fuse final : public Counting {
   CloudPool pool_;
 };
 
+// The model's bounding sphere, computed once per model (the sources hand the same pointer on
+// every frame).
+class ModelSphere {
+ public:
+  const tpsc::sdk::Sphere& of(const std::shared_ptr<const tpsc::sdk::ObjectModel>& model) {
+    if (model != model_) {
+      model_ = model;
+      sphere_ = tpsc::sdk::bounding_sphere(*model);
+    }
+    return sphere_;
+  }
+
+ private:
+  std::shared_ptr<const tpsc::sdk::ObjectModel> model_;
+  tpsc::sdk::Sphere sphere_;
+};
+
 class Crop final : public Counting {
  public:
   void configure(const tpsc::sdk::Config& c) override {
-    radius_ = static_cast<float>(c.params.get_double("radius"));
+    if (c.params.has("radius")) radius_ = c.params.get_double("radius");
+    margin_ = c.params.get_double("margin");
+    start_margin_ = c.params.get_double("start_margin");
     if (c.params.has("center")) {
       const auto& v = c.params.get_list("center");
-      for (int k = 0; k < 3; ++k) center_[k] = static_cast<float>(v[static_cast<std::size_t>(k)]);
-      has_center_ = true;
+      center_ = tpsc::sdk::Vec3{v.at(0), v.at(1), v.at(2)};
     }
   }
   bool process(FrameIO& io) override {
     auto in = io.input<PointCloud>("cloud");
     auto est = io.input<tpsc::sdk::Estimate>("estimate");
-    auto gt = io.input<tpsc::sdk::GroundTruth>("groundtruth");
     // The ground truth stands in for the estimate only until the first estimate arrives (frame 0
     // of a delayed feedback edge); after that a lost track never falls back to it.
     if (est) seen_estimate_ = true;
     if (in) {
-      const float* c = nullptr;
-      float p[3];
-      auto position = [&p](const tpsc::sdk::Pose& pose) {
-        for (int k = 0; k < 3; ++k) p[k] = static_cast<float>(pose.t[static_cast<std::size_t>(k)]);
-        return p;
-      };
-      if (est && est->state != tpsc::sdk::TrackState::Lost) {
-        c = position(est->world_from_object);
-      } else if (!seen_estimate_ && gt && gt->valid) {
-        c = position(gt->world_from_object);
-      } else if (has_center_) {
-        c = center_;
-      }
-      const std::size_t m = tpsc::pre::crop_indices(*in, c, radius_, keep_);
+      const auto where = region(io, est);
+      float c[3];
+      if (where)
+        for (int k = 0; k < 3; ++k) c[k] = static_cast<float>(where->centre[k]);
+      const float r = where ? static_cast<float>(where->radius) : 0.0f;
+      const std::size_t m = tpsc::pre::crop_indices(*in, where ? c : nullptr, r, keep_);
       count(in->size(), m);
       if (m == in->size()) {  // nothing to drop (the source read only the sphere): no copy
         io.output<PointCloud>("cloud", in);
@@ -144,35 +155,87 @@ class Crop final : public Counting {
     i.type = "tpsc.crop";
     i.kind = ComponentKind::Preprocessor;
     i.description =
-        "keeps the finite points within `radius` of the predicted object position: the previous "
-        "estimate (unless lost); before the first estimate has arrived (frame 0) the ground "
-        "truth's position if `groundtruth` is connected and valid; else `center`; else "
-        "everything";
-    i.params = {ParamSpec::real("radius", 0.25, "crop sphere radius [m]").range(1e-3, 100.0),
-                ParamSpec::list("center", {},
-                                "crop centre [m] while no usable estimate (none yet, or lost) "
-                                "nor ground truth is available (unset: pass everything through)")
-                    .size(3)
-                    .no_default()};
-    i.inputs = {port<PointCloud>("cloud", "world-frame cloud"),
-                port<tpsc::sdk::Estimate>(
-                    "estimate", "previous frame's estimate (connect with delay: 1)", true),
-                port<tpsc::sdk::GroundTruth>(
-                    "groundtruth",
-                    "ground truth (world_from_object): the crop centre until the first estimate "
-                    "has arrived, for filters started from it (init: groundtruth); never used "
-                    "after that, not even while the track is lost",
-                    true)};
+        "keeps the finite points within a sphere around the predicted object: with `model`, the "
+        "model's bounding sphere placed by the previous estimate (unless lost) and moved on by "
+        "its motion, radius = bounding radius + margin + the filter's search radius; without, "
+        "`radius` around the estimate's origin. Before the first estimate (frame 0) the ground "
+        "truth's pose if `groundtruth` is connected and valid (with a model: + start_margin); "
+        "else `center`; else everything. An explicit `radius` wins over the model";
+    i.params = {
+        ParamSpec::real("radius", kDefaultRadius,
+                        "crop sphere radius [m] around the pose's origin; set, it wins over the "
+                        "model's sphere (the model is then not used); unset and no model: 0.25")
+            .range(1e-3, 100.0)
+            .no_default(),
+        ParamSpec::real("margin", 0.02,
+                        "with `model`: added to the model's bounding radius (and the filter's "
+                        "search radius) [m]")
+            .range(0.0, 10.0),
+        ParamSpec::real("start_margin", 0.02,
+                        "with `model`: added to margin while there is no estimate (ground truth "
+                        "or `center`) [m]")
+            .range(0.0, 10.0),
+        ParamSpec::list("center", {},
+                        "crop centre [m] while no usable estimate (none yet, or lost) "
+                        "nor ground truth is available (unset: pass everything through)")
+            .size(3)
+            .no_default()};
+    i.inputs = {
+        port<PointCloud>("cloud", "world-frame cloud"),
+        port<tpsc::sdk::Estimate>("estimate", "previous frame's estimate (connect with delay: 1)",
+                                  true),
+        port<tpsc::sdk::GroundTruth>(
+            "groundtruth",
+            "ground truth (world_from_object): the crop centre until the first estimate "
+            "has arrived, for filters started from it (init: groundtruth); never used "
+            "after that, not even while the track is lost",
+            true),
+        port<tpsc::sdk::ObjectModel>(
+            "model", "the tracked object: the region is its bounding sphere + margin", true)};
     i.outputs = {port<PointCloud>("cloud", "cropped cloud")};
     i.factory = tpsc::sdk::make_component<Crop>;
     return i;
   }
 
  private:
-  float radius_ = 0.25f;
-  float center_[3] = {0, 0, 0};
-  bool has_center_ = false;
+  static constexpr double kDefaultRadius = 0.25;
+
+  // The sphere to keep this frame, or none (keep every finite point). Order: estimate (not
+  // lost) > ground truth (only before the first estimate) > `center` > none. With a model the
+  // model's sphere, unless `radius` is set: then that radius around the pose's origin.
+  std::optional<tpsc::sdk::Sphere> region(const FrameIO& io,
+                                          const std::shared_ptr<const tpsc::sdk::Estimate>& est) {
+    using tpsc::sdk::Sphere;
+    auto gt = io.input<tpsc::sdk::GroundTruth>("groundtruth");
+    auto model = io.input<tpsc::sdk::ObjectModel>("model");
+    const bool lost = !est || est->state == tpsc::sdk::TrackState::Lost;
+    std::optional<Sphere> s;
+    if (model && !radius_) {
+      const Sphere& ms = model_sphere_.of(model);
+      const double start = margin_ + start_margin_;
+      if (!lost)
+        s = tpsc::sdk::predicted_region(ms, *est, io.stamp, margin_);
+      else if (!seen_estimate_ && gt && gt->valid)
+        s = tpsc::sdk::placed_region(ms, gt->world_from_object, start);
+      else if (center_)
+        s = Sphere{*center_, ms.radius + start};
+    } else {
+      const double r = radius_.value_or(kDefaultRadius);
+      if (!lost)
+        s = Sphere{est->world_from_object.t, r};
+      else if (!seen_estimate_ && gt && gt->valid)
+        s = Sphere{gt->world_from_object.t, r};
+      else if (center_)
+        s = Sphere{*center_, r};
+    }
+    return s;
+  }
+
+  std::optional<double> radius_;
+  double margin_ = 0.02, start_margin_ = 0.02;
+  std::optional<tpsc::sdk::Vec3> center_;
   bool seen_estimate_ = false;  // an estimate input was present on some earlier or this frame
+  ModelSphere model_sphere_;
   CloudPool pool_;
   std::vector<std::uint32_t> keep_;  // crop_sphere's index buffer, reused
 };

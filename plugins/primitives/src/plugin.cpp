@@ -5,10 +5,12 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "tpsc/primitives/detector.h"
+#include "tpsc/sdk/region.h"
 
 namespace {
 
@@ -28,7 +30,9 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.planes = p.get_bool("planes");
     o.cylinders = p.get_bool("cylinders");
     o.method = p.get_string("method");
-    o.region_radius = p.get_double("radius");
+    if (p.has("radius")) radius_ = p.get_double("radius");
+    o.region_radius = radius_.value_or(kDefaultRadius);
+    margin_ = p.get_double("margin");
     o.distance_threshold = p.get_double("distance_threshold");
     o.normal_distance_weight = p.get_double("normal_distance_weight");
     o.max_normal_angle = p.get_double("max_normal_angle_deg") * kDeg;
@@ -79,8 +83,10 @@ class DetectorNode final : public tpsc::sdk::Node {
       std::array<double, 3> c{};
       const std::array<double, 3>* centre = nullptr;
       if (est && est->state != tpsc::sdk::TrackState::Lost) {
-        c = est->world_from_object.t;
+        const tpsc::sdk::Sphere s = region(io, *est);
+        c = s.centre;
         centre = &c;
+        detector_->set_region_radius(s.radius);
       }
       out = detector_->detect(*cloud, centre, io.index);
       if (!keep_indices_)
@@ -124,7 +130,8 @@ class DetectorNode final : public tpsc::sdk::Node {
     i.description =
         "detects planes and cylinders (PCL sample consensus with normals, iterative extraction) "
         "with inliers, RMS fitting error and bounded extent, in a region around the predicted "
-        "position; the support plane (largest near-horizontal plane, \"support\") is cached";
+        "position (with `model`: its bounding sphere + margin); the support plane (largest "
+        "near-horizontal plane, \"support\") is cached";
     i.params = {
         ParamSpec::string("method", "fast",
                           "fast (normal-aided RANSAC, own kernels) | pcl "
@@ -132,8 +139,16 @@ class DetectorNode final : public tpsc::sdk::Node {
             .one_of({"fast", "pcl"}),
         ParamSpec::boolean("planes", true, "detect planes"),
         ParamSpec::boolean("cylinders", true, "detect cylinders (needs normals)"),
-        ParamSpec::real("radius", 0.2, "region around the predicted position [m] (0 = all)")
-            .range(0.0, 100.0),
+        ParamSpec::real("radius", kDefaultRadius,
+                        "region radius around the estimate's origin [m] (0 = all); set, it wins "
+                        "over the model's sphere; unset and no model: 0.2")
+            .range(0.0, 100.0)
+            .no_default(),
+        ParamSpec::real("margin", 0.02,
+                        "with `model`: the region is the model's bounding sphere placed by the "
+                        "estimate and moved on by its motion, radius = bounding radius + margin "
+                        "+ the filter's search radius [m]")
+            .range(0.0, 10.0),
         ParamSpec::real("distance_threshold", 0.005, "inlier distance [m]").range(1e-4, 0.1),
         ParamSpec::real("normal_distance_weight", 0.1,
                         "weight of the normals' angular distance in PCL's models")
@@ -191,8 +206,10 @@ class DetectorNode final : public tpsc::sdk::Node {
     i.inputs = {port<tpsc::sdk::PointCloud>("cloud", "world-frame cloud with normals"),
                 port<tpsc::sdk::Estimate>(
                     "estimate", "previous frame's estimate (delay: 1): the region's centre", true),
-                port<tpsc::sdk::ObjectModel>(
-                    "model", "the tracked object: limits the primitive kinds searched for", true)};
+                port<tpsc::sdk::ObjectModel>("model",
+                                             "the tracked object: its bounding sphere is the "
+                                             "region; limits the primitive kinds searched for",
+                                             true)};
     i.outputs = {
         port<tpsc::sdk::PrimitiveSet>("primitives", "support first, then planes, cylinders")};
     i.factory = tpsc::sdk::make_component<DetectorNode>;
@@ -200,6 +217,30 @@ class DetectorNode final : public tpsc::sdk::Node {
   }
 
  private:
+  static constexpr double kDefaultRadius = 0.2;
+
+  // The region around the previous estimate: with a model its bounding sphere (predicted to this
+  // frame, + margin + search radius); without one, or with an explicit radius, that radius
+  // (default 0.2) around the estimate's origin.
+  tpsc::sdk::Sphere region(const FrameIO& io, const tpsc::sdk::Estimate& est) {
+    auto model = io.input<tpsc::sdk::ObjectModel>("model");
+    tpsc::sdk::Sphere s{est.world_from_object.t, kDefaultRadius};
+    if (model && !radius_) {
+      if (model != sphere_model_) {
+        sphere_model_ = model;
+        model_sphere_ = tpsc::sdk::bounding_sphere(*model);
+      }
+      s = tpsc::sdk::predicted_region(model_sphere_, est, io.stamp, margin_);
+    } else if (radius_) {
+      s.radius = *radius_;
+    }
+    return s;
+  }
+
+  std::optional<double> radius_;
+  double margin_ = 0.02;
+  std::shared_ptr<const tpsc::sdk::ObjectModel> sphere_model_;  // model_sphere_ is its sphere
+  tpsc::sdk::Sphere model_sphere_;
   std::unique_ptr<tpsc::primitives::PrimitiveDetector> detector_;
   bool keep_indices_ = false, warned_normals_ = false, use_model_ = true;
   std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_ = [](tpsc::sdk::LogLevel,

@@ -144,15 +144,26 @@ class SequenceSource : public sdk::Node {
         P::real("roi_radius", 0.0,
                 "> 0 with `estimate` connected: read only the points within this radius [m] of "
                 "the previous estimate (organized binary PCD: only the rows its projection "
-                "covers); the whole frame while there is no estimate or the track is lost")
+                "covers); the whole frame while there is no estimate or the track is lost. With "
+                "`model` connected and roi_radius 0 the region is the model's sphere + margin; "
+                "roi_radius > 0 wins over the model")
             .range(0.0, 100.0),
+        P::real("margin", 0.02,
+                "with `model`: the region is the model's bounding sphere placed by the previous "
+                "estimate and moved on by its motion to this frame's stamp, radius = bounding "
+                "radius + margin + the filter's search radius [m]")
+            .range(0.0, 10.0),
+        P::real("start_margin", 0.02,
+                "with `model` and roi_initial: groundtruth: added to margin on frame 0 [m]")
+            .range(0.0, 10.0),
         P::integer("threads", 1, "threads reading and converting a frame (0: OpenMP's default)")
             .range(0, 256),
         P::real("read_ahead", 0.0,
-                "> 0 with roi_radius: read frame i+1 in a background thread while the pipeline "
-                "works on frame i, around frame i's centre moved by its last step, with radius "
-                "roi_radius + read_ahead [m]; frame i+1 is then delivered with exactly the points "
-                "it would have without (trimmed to roi_radius around its own centre), or read "
+                "> 0 with a region (roi_radius or model): read frame i+1 in a background thread "
+                "while the pipeline "
+                "works on frame i, around frame i's centre moved by its last step, with frame i's "
+                "radius + read_ahead [m]; frame i+1 is then delivered with exactly the points "
+                "it would have without (trimmed to its own sphere), or read "
                 "again when that sphere is not inside what was read (0: off)")
             .range(0.0, 10.0),
         P::string("roi_initial", "whole",
@@ -161,8 +172,13 @@ class SequenceSource : public sdk::Node {
                   "pose (for filters that start from it, init: groundtruth)")
             .one_of({"whole", "groundtruth"}),
     };
-    i.inputs = {sdk::port<sdk::Estimate>(
-        "estimate", "previous frame's estimate, for roi_radius (connect with delay: 1)", true)};
+    i.inputs = {
+        sdk::port<sdk::Estimate>("estimate",
+                                 "previous frame's estimate, the region's centre "
+                                 "(connect with delay: 1)",
+                                 true),
+        sdk::port<sdk::ObjectModel>(
+            "model", "the tracked object: the region is its bounding sphere + margin", true)};
     i.outputs = {
         sdk::port<sdk::RgbdFrame>("frame", "one view per camera, in camera frame"),
         sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object, when the file has it")};
@@ -215,6 +231,8 @@ class SequenceSource : public sdk::Node {
     roi_radius_ = static_cast<float>(p.get_double("roi_radius"));
     roi_from_groundtruth_ = p.get_string("roi_initial") == "groundtruth";
     read_ahead_ = static_cast<float>(p.get_double("read_ahead"));
+    margin_ = p.get_double("margin");
+    start_margin_ = p.get_double("start_margin");
     cameras_ = o.cameras;
     realtime_ = p.get_bool("realtime");
     speed_ = p.get_double("speed");
@@ -225,12 +243,18 @@ class SequenceSource : public sdk::Node {
   }
 
   bool process(sdk::FrameIO& io) override {
-    if (roi_radius_ > 0) {
-      auto est = io.input<sdk::Estimate>("estimate");
-      if (est) had_estimate_ = true;
-      estimate_ = est && est->state != sdk::TrackState::Lost;
-      if (estimate_) estimate_pose_ = est->world_from_object;
+    auto model = io.input<sdk::ObjectModel>("model");
+    if (model && model != sphere_model_) {
+      sphere_model_ = model;
+      model_sphere_ = sdk::bounding_sphere(*model);
     }
+    if (!model) sphere_model_.reset();
+    auto est = io.input<sdk::Estimate>("estimate");
+    if (est) had_estimate_ = true;
+    if (est && est->state != sdk::TrackState::Lost)
+      estimate_ = est;
+    else
+      estimate_.reset();
     while (next_ < seq_.size()) {
       const std::size_t i = next_++;
       seq::SequenceFrame f;
@@ -238,17 +262,16 @@ class SequenceSource : public sdk::Node {
       // Region of interest around the previous estimate; before the first estimate, around
       // this frame's ground truth with roi_initial: groundtruth. Its pixel rectangle needs the
       // intrinsics (fitted to the first frame, read whole: then only the sphere test applies).
-      sdk::Pose centre;
-      const bool have_centre = roi_radius_ > 0 && centre_of(i, centre);
-      if (!(have_centre && take_read_ahead(i, centre, f)) &&
-          !read(i, have_centre ? &centre : nullptr, roi_radius_, f, err)) {
+      const std::optional<sdk::Sphere> region = region_of(i);
+      if (!(region && take_read_ahead(i, *region, f)) &&
+          !read(i, region ? &*region : nullptr, f, err)) {
         errors_.push_back(err);
         if (stop_on_error_) throw std::runtime_error(err);
         log_(sdk::LogLevel::Warn, name_ + ": skipped frame " + std::to_string(i) + ": " + err);
         last_centre_.reset();
         continue;
       }
-      if (roi_radius_ > 0 && !have_intrinsics()) {
+      if (!have_intrinsics()) {
         bool all = true;
         for (const auto& cam : f.frame.cameras) all = all && cam.intrinsics.width > 0;
         if (all && f.frame.cameras.size() == cameras_.size()) {
@@ -256,9 +279,9 @@ class SequenceSource : public sdk::Node {
           residuals_ = f.intrinsics_residual;
         }
       }
-      if (have_centre && read_ahead_ > 0 && have_intrinsics() && next_ < seq_.size())
-        start_read_ahead(next_, centre);
-      last_centre_ = have_centre ? std::optional<sdk::Pose>(centre) : std::nullopt;
+      if (region && read_ahead_ > 0 && have_intrinsics() && next_ < seq_.size())
+        start_read_ahead(next_, *region);
+      last_centre_ = region ? std::optional<sdk::Vec3>(region->centre) : std::nullopt;
       if (realtime_) pace(f.frame.stamp);
       f.frame.index = io.index;
       f.groundtruth.index = io.index;
@@ -289,31 +312,43 @@ class SequenceSource : public sdk::Node {
   }
 
  private:
-  // The ROI centre of frame i (world_from_object), if it has one: the previous estimate unless
-  // lost; before the first estimate, frame i's ground truth with roi_initial: groundtruth.
-  bool centre_of(std::size_t i, sdk::Pose& centre) const {
+  // The region of frame i, if it has one: around the previous estimate unless lost; before the
+  // first estimate, around frame i's ground truth with roi_initial: groundtruth. With a model,
+  // its bounding sphere (moved on to frame i's stamp) + margin (+ start_margin from the ground
+  // truth); roi_radius > 0 wins: that radius around the pose's origin, the model unused.
+  std::optional<sdk::Sphere> region_of(std::size_t i) const {
+    const bool model = sphere_model_ != nullptr && !(roi_radius_ > 0);
+    if (!model && !(roi_radius_ > 0)) return std::nullopt;
+    std::optional<sdk::Sphere> s;
+    sdk::Pose gt;
     if (estimate_ && have_intrinsics()) {
-      centre = estimate_pose_;
-      return true;
+      s = model ? sdk::predicted_region(model_sphere_, *estimate_, seq_.stamp(i), margin_)
+                : sdk::Sphere{estimate_->world_from_object.t, roi_radius_};
+    } else if (!had_estimate_ && roi_from_groundtruth_ && seq_.groundtruth(i, gt)) {
+      s = model ? sdk::placed_region(model_sphere_, gt, margin_ + start_margin_)
+                : sdk::Sphere{gt.t, roi_radius_};
     }
-    return !had_estimate_ && roi_from_groundtruth_ && seq_.groundtruth(i, centre);
+    return s;
   }
 
-  // The sphere (centre, radius) in camera k's frame, as load_cloud tests it.
-  void camera_centre(std::size_t k, const sdk::Pose& centre, float out[3]) const {
-    const sdk::Pose c = seq::compose(seq::inverse(cameras_[k].world_from_camera), centre);
+  // A world point in camera k's frame, as load_cloud tests the sphere.
+  void camera_centre(std::size_t k, const sdk::Vec3& centre, float out[3]) const {
+    sdk::Pose p;
+    p.t = centre;
+    const sdk::Pose c = seq::compose(seq::inverse(cameras_[k].world_from_camera), p);
     for (int a = 0; a < 3; ++a) out[a] = static_cast<float>(c.t[a]);
   }
 
-  // Reads frame i: within `radius` of `centre` when given, else whole.
-  bool read(std::size_t i, const sdk::Pose* centre, float radius, seq::SequenceFrame& f,
+  // Reads frame i: within the sphere when given, else whole.
+  bool read(std::size_t i, const sdk::Sphere* sphere, seq::SequenceFrame& f,
             std::string& err) const {
-    if (!centre) return seq_.read(i, f, err, nullptr);
+    if (!sphere) return seq_.read(i, f, err, nullptr);
+    const float radius = static_cast<float>(sphere->radius);
     seq::Sequence::ReadHints hints;
     if (have_intrinsics()) hints.intrinsics = intrinsics_;
     for (std::size_t k = 0; k < cameras_.size(); ++k) {
       float c[3];
-      camera_centre(k, *centre, c);
+      camera_centre(k, sphere->centre, c);
       sdk::CameraIntrinsics none;
       none.width = none.height = 0;  // whole image, sphere test only
       hints.roi.push_back(have_intrinsics()
@@ -324,19 +359,19 @@ class SequenceSource : public sdk::Node {
   }
 
   // Frame i+1 in the background, around frame i's centre moved by its last step (constant
-  // velocity), with the radius grown by read_ahead.
-  void start_read_ahead(std::size_t i, const sdk::Pose& centre) {
+  // velocity), with frame i's radius grown by read_ahead.
+  void start_read_ahead(std::size_t i, const sdk::Sphere& region) {
     worker_.wait();  // a job for a frame not taken (its frame had no centre) may still run
     ahead_.index = i;
-    ahead_.centre = centre;
+    ahead_.sphere = region;
     if (last_centre_)
-      for (int a = 0; a < 3; ++a) ahead_.centre.t[a] += centre.t[a] - last_centre_->t[a];
-    ahead_.radius = roi_radius_ + read_ahead_;
+      for (int a = 0; a < 3; ++a) ahead_.sphere.centre[a] += region.centre[a] - (*last_centre_)[a];
+    ahead_.sphere.radius = static_cast<float>(region.radius) + read_ahead_;
     ahead_.pending = true;
     worker_.submit([this] {
       const auto t0 = std::chrono::steady_clock::now();
       ahead_.frame = seq::SequenceFrame{};
-      ahead_.ok = read(ahead_.index, &ahead_.centre, ahead_.radius, ahead_.frame, ahead_.error);
+      ahead_.ok = read(ahead_.index, &ahead_.sphere, ahead_.frame, ahead_.error);
       ahead_.ms +=
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       ++ahead_.reads;
@@ -346,15 +381,17 @@ class SequenceSource : public sdk::Node {
   // The frame read ahead for i, if there is one and its sphere holds the sphere of `centre`:
   // trimmed to that sphere (the points, in the order, that the direct read gives). A view left
   // empty is read again directly (which then reads it whole, as without read-ahead).
-  bool take_read_ahead(std::size_t i, const sdk::Pose& centre, seq::SequenceFrame& f) {
+  bool take_read_ahead(std::size_t i, const sdk::Sphere& region, seq::SequenceFrame& f) {
     if (!ahead_.pending) return false;
     worker_.wait();
     ahead_.pending = false;
+    const float radius = static_cast<float>(region.radius);
     double d2 = 0;
     for (int a = 0; a < 3; ++a)
-      d2 += (centre.t[a] - ahead_.centre.t[a]) * (centre.t[a] - ahead_.centre.t[a]);
+      d2 += (region.centre[a] - ahead_.sphere.centre[a]) *
+            (region.centre[a] - ahead_.sphere.centre[a]);
     // 0.1 mm to spare: far above the float rounding of the two sphere tests.
-    const bool inside = std::sqrt(d2) + roi_radius_ + 1e-4 <= ahead_.radius;
+    const bool inside = std::sqrt(d2) + radius + 1e-4 <= ahead_.sphere.radius;
     if (ahead_.index != i || !ahead_.ok || !inside ||
         ahead_.frame.frame.views.size() != cameras_.size()) {
       ++ahead_missed_;
@@ -362,8 +399,8 @@ class SequenceSource : public sdk::Node {
     }
     for (std::size_t k = 0; k < cameras_.size(); ++k) {
       float c[3];
-      camera_centre(k, centre, c);
-      if (seq::keep_in_sphere(ahead_.frame.frame.views[k], c, roi_radius_) == 0) {
+      camera_centre(k, region.centre, c);
+      if (seq::keep_in_sphere(ahead_.frame.frame.views[k], c, radius) == 0) {
         ++ahead_missed_;
         return false;
       }
@@ -392,15 +429,17 @@ class SequenceSource : public sdk::Node {
   std::vector<sdk::CameraIntrinsics> intrinsics_;  // per camera, from the first whole frame
   std::vector<double> residuals_;  // their fits' largest residuals (pixels): the ROI's margin
   float roi_radius_ = 0.0f, read_ahead_ = 0.0f;
+  double margin_ = 0.02, start_margin_ = 0.02;
   bool roi_from_groundtruth_ = false;
-  bool had_estimate_ = false, estimate_ = false;
-  sdk::Pose estimate_pose_;               // the last estimate (when not lost)
-  std::optional<sdk::Pose> last_centre_;  // the ROI centre of the frame delivered last
+  bool had_estimate_ = false;
+  std::shared_ptr<const sdk::Estimate> estimate_;         // the previous estimate (when not lost)
+  std::shared_ptr<const sdk::ObjectModel> sphere_model_;  // model_sphere_ is its sphere
+  sdk::Sphere model_sphere_;
+  std::optional<sdk::Vec3> last_centre_;  // the ROI centre of the frame delivered last
   struct Ahead {
     bool pending = false, ok = false;
     std::size_t index = 0;
-    sdk::Pose centre;
-    float radius = 0.0f;
+    sdk::Sphere sphere;
     seq::SequenceFrame frame;
     std::string error;
     double ms = 0;  // wall time of the reads (the report's read_ahead_ms_mean)

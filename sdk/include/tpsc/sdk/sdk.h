@@ -6,4 +6,5 @@
 #include "tpsc/sdk/params.h"
 #include "tpsc/sdk/plugin.h"
 #include "tpsc/sdk/random.h"
+#include "tpsc/sdk/region.h"
 #include "tpsc/sdk/types.h"

@@ -88,6 +88,9 @@ class PrimitiveDetector {
   void reset_support() { support_.reset(); }
   const DetectorStats& stats() const { return stats_; }
   const DetectorOptions& options() const { return options_; }
+  // The region's radius from the next detect() on (the pipeline node's region follows the
+  // model's sphere and the filter's search radius frame by frame).
+  void set_region_radius(double radius) { options_.region_radius = radius; }
 
  private:
   struct Impl;
