@@ -347,8 +347,9 @@ TEST(RealCorpus, BadSpecKeyGivesOneLineErrorWithFileAndLine) {
   EXPECT_NE(e.find("mm"), std::string::npos) << e;
   e = load(head + "variants:\n  jump: {jumps: [\"30:5\"]}\n");
   EXPECT_NE(e.find("FRAME:CM:DEG"), std::string::npos) << e;
-  e = load("scenes:\n  - {scene: test99, split: tune, labels: [20]}\n"
-           "speeds: {hand: {mm: 10}}\nvariants: {plain: {}}\n");
+  e = load(
+      "scenes:\n  - {scene: test99, split: tune, labels: [20]}\n"
+      "speeds: {hand: {mm: 10}}\nvariants: {plain: {}}\n");
   EXPECT_NE(e.find("spec.yaml:2:"), std::string::npos) << e;
   EXPECT_NE(e.find("test99"), std::string::npos) << e;
   e = load("entries:\n  - {name: a, scene: test0, label: 20, split: train}\n");
@@ -407,4 +408,29 @@ TEST(RealCorpus, BuiltEntryRoundTripsThroughReadEvents) {
   seq::CorpusEntry syn = ci.entries.back();
   EXPECT_EQ(syn.kind, "synthetic");
   EXPECT_FALSE(seq::build_corpus_entry(syn, tmp.path.string(), err));
+}
+
+TEST(RealCorpus, CiSliceBuildsEveryRealEntry) {
+  REQUIRE_SCENE("test43");
+  seq::CorpusSpec ci;
+  std::string err;
+  ASSERT_TRUE(seq::load_corpus_spec(std::string(TPSC_SOURCE_DIR) + "/tests/corpus/ci.yaml",
+                                    realdata::dir(), ci, err))
+      << err;
+  realdata::TempDir tmp("corpus_ci");
+  int real = 0;
+  for (const auto& e : ci.entries) {
+    if (e.kind != "real") continue;
+    ++real;
+    const fs::path dir = tmp.path / e.name;
+    ASSERT_TRUE(seq::build_corpus_entry(e, dir.string(), err)) << err;
+    seq::SequenceEvents ev;
+    ASSERT_TRUE(seq::read_events(dir.string(), ev, err)) << err;
+    EXPECT_EQ(ev.frames, 40) << e.name;
+    EXPECT_NEAR(ev.mean_mm, e.build.speed_mm,
+                0.15 * e.build.speed_mm + (ev.lift_first >= 0 ? 2 : 0))
+        << e.name;
+    fs::remove_all(dir / "frames");  // 40 binary frames are 200 MB
+  }
+  EXPECT_EQ(real, 4);
 }
