@@ -368,6 +368,7 @@ class PathGenerator {
     const int n_total = o_.frames;
     const double step = 1e-3 * o_.speed_mm;
     traj.clear();
+    if (!start_inside(error)) return false;
     traj.push_back(at(cur_, yaw_, 0.0, 0.0, 0.0));
     int stops = 0;
     while (static_cast<int>(traj.size()) < n_total) {
@@ -423,6 +424,28 @@ class PathGenerator {
 
   // A random waypoint at least a few steps away, the run at most a third of the sequence (so
   // that there are stops) and no longer than the frames left.
+  // The path starts where the object stood, or, where that is too close to the table's edge or the
+  // image border for the path's rules, at the nearest place that is not (1 cm grid).
+  bool start_inside(std::string& error) {
+    if (area_.contains(cur_, 0.0)) return true;
+    double best = 1e9;
+    Eigen::Vector2d start = cur_;
+    for (double x = area_.x0; x <= area_.x1; x += 0.01)
+      for (double y = area_.y0; y <= area_.y1; y += 0.01) {
+        const Eigen::Vector2d p(x, y);
+        const double d = (p - cur_).squaredNorm();
+        if (d < best && area_.contains(p, 0.0) && area_.clear(p, p)) {
+          best = d;
+          start = p;
+        }
+      }
+    if (best == 1e9) {
+      error = "path: no place on the table's extent keeps the object in view";
+      return false;
+    }
+    cur_ = start;
+    return true;
+  }
   int nmax(int left) const { return std::min(left, std::max(6, o_.frames / 3)); }
   // The lift run: long enough that lifting and putting down (each 30 % of it) go at most 1.5x the
   // path's speed, at least 12 frames, at most half the sequence.
@@ -630,6 +653,7 @@ struct RenderContext {
   std::vector<int> bg_index;
   double radius = 0;
   std::uint64_t seed = 1;
+  bool fill_holes = false;  // path mode: fill gaps inside the object's surface
 };
 
 void init_background(RenderContext& c) {
@@ -737,11 +761,18 @@ int render_frame(const RenderContext& c, const Eigen::Isometry3d& world_from_obj
       p.r = p.g = p.b = 0;
       // Nearest object depth in the 3x3 neighbourhood: hides background seen through gaps.
       float near = obj_depth[pix];
+      int near_index = -1, neighbours = 0;
       for (int dv = -1; dv <= 1; ++dv)
         for (int du = -1; du <= 1; ++du) {
           const int uu = u + du, vv = v + dv;
           if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-          near = std::min(near, obj_depth[static_cast<std::size_t>(vv) * W + uu]);
+          const std::size_t q = static_cast<std::size_t>(vv) * W + uu;
+          if (obj_index[q] < 0) continue;
+          ++neighbours;
+          if (obj_depth[q] <= near) {
+            near = obj_depth[q];
+            near_index = obj_index[q];
+          }
         }
       if (board && board_depth[pix] < std::min(near, c.bg_depth[pix])) {
         p.x = board_point[pix].x();
@@ -758,6 +789,18 @@ int render_frame(const RenderContext& c, const Eigen::Isometry3d& world_from_obj
         p.r = model.rgb[3 * i];
         p.g = model.rgb[3 * i + 1];
         p.b = model.rgb[3 * i + 2];
+        ++object_pixels;
+      } else if (c.fill_holes && neighbours >= 4 && near <= c.bg_depth[pix]) {
+        // A gap inside the object's surface (its points sparser than pixels, e.g. a face seen
+        // more frontally than in the scan): the nearest neighbour's depth and colour on this
+        // pixel's ray. Four of eight neighbours: pixels just outside a straight edge have three.
+        const double x = (u - K.cx) / K.fx, y = (v - K.cy) / K.fy;
+        p.x = static_cast<float>(x * near);
+        p.y = static_cast<float>(y * near);
+        p.z = near;
+        p.r = model.rgb[3 * near_index];
+        p.g = model.rgb[3 * near_index + 1];
+        p.b = model.rgb[3 * near_index + 2];
         ++object_pixels;
       } else if (c.bg_index[pix] >= 0 && !(c.bg_depth[pix] > near + 0.02f)) {
         const int b = c.bg_index[pix];
@@ -1050,6 +1093,7 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
   rc.camera_from_world = camera_from_world;
   rc.radius = area.radius;
   rc.seed = o.path_seed;
+  rc.fill_holes = o.frames > 0;
   init_background(rc);
   if (!write_frames(o, rc, traj, out, error)) return false;
   if (!write_tum((fs::path(o.out_dir) / "groundtruth.txt").string(), out.groundtruth, error))
