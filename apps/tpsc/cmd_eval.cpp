@@ -147,6 +147,13 @@ tpsc::cli::CommandRegistrar reg("eval", [](CLI::App& app, int& rc) {
   auto* seed_opt = sub->add_option("--seed", a->corpus_seed, "Corpus: the runs' seed");
   sub->add_flag("--keep-frames", a->corpus.keep_frames,
                 "Corpus: keep each built sequence's frames (~4.9 MB each)");
+  // Two modes: the corpus, or the tables over pipelines x objects x seeds.
+  for (const char* o : {"--pipelines", "--objects", "--seeds", "--particles", "--convergence",
+                        "--offset", "--source"})
+    corpus_opt->excludes(sub->get_option(o));
+  for (const char* o :
+       {"--data", "--work", "--only", "--split", "--trackers", "--seed", "--keep-frames"})
+    sub->get_option(o)->needs(corpus_opt);
   sub->callback([a, &rc, json_opt, corpus_opt, seed_opt] {
     if (corpus_opt->count()) {
       tpsc::cli::guarded(rc, [&]() -> int {

@@ -585,13 +585,16 @@ json tracker_json(const TrackerRun& t) {
 json events_json(const EntryRun& r) {
   if (!r.has_events) return nullptr;
   const auto& e = r.events;
-  json jumps = json::array();
+  json jumps = json::array(), holds = json::array();
   for (const auto& j : e.jumps) jumps.push_back({{"frame", j.frame}, {"cm", j.cm}, {"deg", j.deg}});
+  for (const auto& h : e.holds) holds.push_back({h.first, h.last});
   return {{"rate_hz", e.rate_hz},
           {"frames", e.frames},
           {"jumps", jumps},
           {"drops", e.drops},
           {"lift", {e.lift_first, e.lift_last}},
+          {"lift_height", e.lift_height},
+          {"holds", holds},
           {"occlusion", {e.occlusion_first, e.occlusion_last}},
           {"mean_mm", e.mean_mm},
           {"max_mm", e.max_mm},
