@@ -89,6 +89,29 @@ void apply_build_keys(const std::string& file, const YAML::Node& map, const std:
   }
 }
 
+// The options of one real entry, checked where they were given (node: its variant or entry).
+void check_build(const std::string& file, const YAML::Node& node, const std::string& name,
+                 const BuildOptions& b) {
+  auto bad = [&](const std::string& what) { fail(file, node, name + ": " + what); };
+  if (b.frames < 2) bad("frames: " + std::to_string(b.frames) + ": need >= 2 (path mode)");
+  if (!(b.rate_hz > 0)) bad("rate: must be > 0");
+  if (!(b.speed_mm > 0)) bad("mm: must be > 0");
+  if (!(b.speed_deg >= 0)) bad("deg: must be >= 0");
+  if (b.hold < 0) bad("hold: must be >= 0");
+  if (!(b.lift_off >= 0 && b.lift_off <= 0.5)) bad("lift_off: expected 0..0.5 m");
+  if (b.format != "binary" && b.format != "binary_compressed")
+    bad("format '" + b.format + "': expected binary or binary_compressed");
+  for (const auto& j : b.jumps)
+    if (j.frame < 1 || j.frame >= b.frames)
+      bad("jumps: frame " + std::to_string(j.frame) + " outside 1.." +
+          std::to_string(b.frames - 1));
+  for (int d : b.drop)
+    if (d < 1 || d >= b.frames)
+      bad("drop: frame " + std::to_string(d) + " outside 1.." + std::to_string(b.frames - 1));
+  if (b.occluder_first >= 0 && b.occluder_last >= b.frames)
+    bad("occluder: frames outside 0.." + std::to_string(b.frames - 1));
+}
+
 std::string resolve_scene(const std::string& file, const YAML::Node& n, const std::string& scene,
                           const std::string& data_dir) {
   const fs::path p = scene.size() > 4 && scene.substr(scene.size() - 4) == ".pcd"
@@ -206,6 +229,7 @@ void expand_real(const std::string& file, const YAML::Node& root, const std::str
           e.build.label = label;
           if (sp.node.IsMap()) apply_build_keys(file, sp.node, "speeds." + sp.name, e.build);
           if (va.node.IsMap()) apply_build_keys(file, va.node, "variants." + va.name, e.build);
+          check_build(file, va.node.IsMap() ? va.node : sc, e.name, e.build);
           out.entries.push_back(e);
         }
       }
@@ -279,29 +303,15 @@ void explicit_entries(const std::string& file, const YAML::Node& root, const std
     e.build.scene = resolve_scene(file, n["scene"], e.scene, data_dir);
     e.build.label = e.label;
     apply_build_keys(file, n, "entries[" + e.name + "]", e.build);
+    check_build(file, n, e.name, e.build);
     out.entries.push_back(e);
   }
 }
 
-void check_entries(const std::string& file, const YAML::Node& root, const CorpusSpec& spec) {
+void check_unique(const std::string& file, const YAML::Node& root, const CorpusSpec& spec) {
   std::set<std::string> names;
-  for (const auto& e : spec.entries) {
+  for (const auto& e : spec.entries)
     if (!names.insert(e.name).second) fail(file, root, "duplicate entry name '" + e.name + "'");
-    if (e.kind != "real") continue;
-    const auto& b = e.build;
-    if (b.frames <= 0) fail(file, root, e.name + ": frames: needs path mode (frames > 0)");
-    if (b.format != "binary" && b.format != "binary_compressed")
-      fail(file, root,
-           e.name + ": format '" + b.format + "': expected binary or binary_compressed");
-    auto in_range = [&](int f) { return f >= 0 && f < b.frames; };
-    for (const auto& j : b.jumps)
-      if (!in_range(j.frame) || j.frame == 0)
-        fail(file, root,
-             e.name + ": jump frame " + std::to_string(j.frame) + " outside 1.." +
-                 std::to_string(b.frames - 1));
-    if (b.occluder_first >= 0 && !in_range(b.occluder_last))
-      fail(file, root, e.name + ": occluder frames outside 0.." + std::to_string(b.frames - 1));
-  }
 }
 }  // namespace
 
@@ -339,7 +349,7 @@ bool load_corpus_spec(const std::string& path, const std::string& data_dir, Corp
     expand_real(path, root, dd, base, out);
     explicit_entries(path, root, dd, base, out);
     expand_synthetic(path, root, out);
-    check_entries(path, root, out);
+    check_unique(path, root, out);
     if (out.entries.empty()) fail(path, root, "no entries (scenes, entries or synthetic)");
   } catch (const SpecError& e) {
     error = e.message;
