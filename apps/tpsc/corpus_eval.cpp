@@ -12,6 +12,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -89,7 +90,7 @@ std::vector<std::string> sets_for(const EntryRun& r, const std::vector<std::stri
   std::vector<std::string> s{"evaluation.plots=false"};
   if (r.entry.kind == "synthetic") {
     s.push_back("source.object=" + r.entry.object);
-    // Only when it differs from the default, so plain entries run on a source without `speed`.
+    // Only when it differs from the source's default (1: the frames of the plain scene).
     if (r.entry.synthetic_speed != 1.0)
       s.push_back(fmt::format("source.speed={}", r.entry.synthetic_speed));
   } else {
@@ -97,8 +98,8 @@ std::vector<std::string> sets_for(const EntryRun& r, const std::vector<std::stri
     s.push_back("source.cameras=" + (d / "cameras.yaml").string());
     s.push_back("source.groundtruth=" + (d / "groundtruth.txt").string());
     s.push_back("model.file=" + (d / "model.yaml").string());
-    // Frames named by index are stamped index / rate_hz (the source's default: 30 Hz); the ground
-    // truth is matched by stamp, so a 20 Hz recording needs its own rate.
+    // Frames named by index are stamped index / rate_hz (the source's default: 30 Hz); the
+    // recovery count maps stamps back to recorded frames, so the 20 Hz sequences need their rate.
     if (r.has_events) s.push_back(fmt::format("source.rate_hz={}", r.events.rate_hz));
   }
   s.insert(s.end(), user.begin(), user.end());
@@ -260,15 +261,15 @@ std::string cuda_unavailable_reason() {
 // the first sequence is built.
 void validate_pipelines(const std::vector<CorpusEntry>& entries,
                         const std::vector<std::string>& trackers, const CorpusEvalOptions& o) {
-  std::map<std::string, bool> seen;
+  std::set<std::string> seen;  // pipeline + whether the entry sets source.speed
   for (const auto& e : entries)
     for (const auto& t : trackers) {
       EntryRun r;
       r.entry = e;
       r.dir = "/nonexistent";
       const std::string p = pipeline_for(e, t);
-      if (p.empty() || seen[p + e.kind + std::to_string(e.synthetic_speed != 1.0)]) continue;
-      seen[p + e.kind + std::to_string(e.synthetic_speed != 1.0)] = true;
+      if (p.empty() || !seen.insert(p + (e.synthetic_speed != 1.0 ? " speed" : "")).second)
+        continue;
       fw::RunOptions ro;
       ro.overrides = sets_for(r, o.sets);
       fw::Pipeline::load(p, registry(), ro);
@@ -432,7 +433,8 @@ Target tracked_overall(const Summary& s) {
   const double v = s.counts.tracked_share();
   return {"tracked share ≥ 98 % overall",
           s.counts.frames ? verdict(v >= kTargetTrackedShare) : "n/a",
-          fmt::format("{} of {} frames", pct(v, 2), s.counts.frames)};
+          fmt::format("{} of {} frames{}", pct(v, 2), s.counts.frames,
+                      s.failed ? fmt::format(" ({} failed runs not counted)", s.failed) : "")};
 }
 
 Target rms_vs_pcl(const std::vector<const EntryRun*>& both) {
