@@ -17,7 +17,8 @@ nodes:
   # --- branch a: point likelihood
   - name: crop_a
     type: tpsc.crop
-    params: {radius: 0.25}
+    # the model's bounding sphere (juice: 0.11 m) + 14 cm, the 0.25 m of before
+    params: {margin: 0.14, start_margin: 0.02}
   - name: voxel_a
     type: tpsc.voxel_grid
     params: {leaf: 0.005}
@@ -37,7 +38,7 @@ nodes:
   # --- branch b: fused likelihood (the only difference)
   - name: crop_b
     type: tpsc.crop
-    params: {radius: 0.25}
+    params: {margin: 0.14, start_margin: 0.02}
   - name: voxel_b
     type: tpsc.voxel_grid
     params: {leaf: 0.005}
@@ -59,6 +60,7 @@ connections:
   - {from: fuse.cloud, to: crop_a.cloud}
   - {from: filter_a.estimate, to: crop_a.estimate, delay: 1}
   - {from: source.groundtruth, to: crop_a.groundtruth}
+  - {from: source.model, to: crop_a.model}
   - {from: crop_a.cloud, to: voxel_a.cloud}
   - {from: voxel_a.cloud, to: normals_a.cloud}
   - {from: normals_a.cloud, to: filter_a.cloud}
@@ -70,6 +72,7 @@ connections:
   - {from: fuse.cloud, to: crop_b.cloud}
   - {from: filter_b.estimate, to: crop_b.estimate, delay: 1}
   - {from: source.groundtruth, to: crop_b.groundtruth}
+  - {from: source.model, to: crop_b.model}
   - {from: crop_b.cloud, to: voxel_b.cloud}
   - {from: voxel_b.cloud, to: normals_b.cloud}
   - {from: normals_b.cloud, to: filter_b.cloud}

@@ -17,10 +17,11 @@ seed: 1
 nodes:
   - name: source
     type: tpsc.sequence
-    # frame 0 read around the pose the filter starts from (roi_initial); frame i+1 read in the
-    # background while the pipeline works on frame i (read_ahead: the same points as without)
-    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15,
-             roi_initial: groundtruth, read_ahead: 0.005}
+    # the same region as pcd_sequence.yaml: the model's bounding sphere + margin around the
+    # previous estimate; frame 0 around the pose the filter starts from (roi_initial); frame
+    # i+1 read in the background while the pipeline works on frame i (read_ahead)
+    params: {path: "", groundtruth: "", realtime: false, on_error: skip, margin: 0.03,
+             start_margin: 0.02, roi_initial: groundtruth, read_ahead: 0.005}
   - name: model
     type: tpsc.model
     params: {file: ""}
@@ -28,7 +29,7 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.15}
+    params: {margin: 0.03, start_margin: 0.02}
   - name: voxel
     type: tpsc.voxel_grid
     params: {leaf: 0.007}  # as in pcd_sequence.yaml
@@ -46,9 +47,11 @@ nodes:
 connections:
   - {from: source.frame, to: fuse.frame}
   - {from: filter.estimate, to: source.estimate, delay: 1}
+  - {from: model.model, to: source.model}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: source.groundtruth, to: crop.groundtruth}
+  - {from: model.model, to: crop.model}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: filter.cloud}
   - {from: model.model, to: filter.model}

@@ -22,7 +22,9 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.25}
+    # the model's bounding sphere (juice: 0.11 m) + 14 cm, the 0.25 m of before: the table
+    # around the object for the support plane (+ 6 cm only: 20 % more RMS x on tpsc.yaml)
+    params: {margin: 0.14, start_margin: 0.02}
   - name: voxel
     type: tpsc.voxel_grid
     params: {leaf: 0.005}
@@ -31,6 +33,7 @@ nodes:
     params: {radius: 0.015}
   - name: detector
     type: tpsc.primitive_detector
+    params: {margin: 0.09}
   - name: solver
     type: tpsc.constraint_solver
   - name: filter
@@ -49,6 +52,7 @@ connections:
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: source.groundtruth, to: crop.groundtruth}
+  - {from: source.model, to: crop.model}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}

@@ -16,7 +16,7 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.25}
+    params: {margin: 0.195, start_margin: 0.02}  # the ball's sphere (0.055 m) + 0.195: 0.25 m
   - name: voxel
     type: tpsc.voxel_grid
     params: {leaf: 0.005}
@@ -25,7 +25,7 @@ nodes:
     params: {radius: 0.015}
   - name: detector          # core: the support plane only (the ball has no faces or cylinders)
     type: tpsc.primitive_detector
-    params: {radius: 0.2, planes: false, cylinders: false}
+    params: {margin: 0.145, planes: false, cylinders: false}  # 0.2 m around the ball
   - name: sphere            # third party: appends the ball's sphere to the detector's set
     type: example.sphere_detector
     params: {radius: 0.12, radius_min: 0.03, radius_max: 0.09}
@@ -48,10 +48,12 @@ connections:
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: source.groundtruth, to: crop.groundtruth}  # frame 0: around the starting pose
+  - {from: source.model, to: crop.model}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}
   - {from: filter.estimate, to: detector.estimate, delay: 1}
+  - {from: source.model, to: detector.model}
   - {from: normals.cloud, to: sphere.cloud}
   - {from: filter.estimate, to: sphere.estimate, delay: 1}
   - {from: detector.primitives, to: sphere.primitives}

@@ -3,6 +3,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -100,10 +102,21 @@ class Fuse final : public Counting {
 // every frame).
 class ModelSphere {
  public:
-  const tpsc::sdk::Sphere& of(const std::shared_ptr<const tpsc::sdk::ObjectModel>& model) {
+  // `log` hears of each new model's sphere (-v), the size the margins are added to.
+  const tpsc::sdk::Sphere& of(
+      const std::shared_ptr<const tpsc::sdk::ObjectModel>& model,
+      const std::function<void(tpsc::sdk::LogLevel, const std::string&)>& log) {
     if (model != model_) {
       model_ = model;
       sphere_ = tpsc::sdk::bounding_sphere(*model);
+      if (log) {
+        char text[160];
+        std::snprintf(text, sizeof text,
+                      "model '%s': bounding sphere centre [%.4f %.4f %.4f], radius %.4f m",
+                      model->name.c_str(), sphere_.centre[0], sphere_.centre[1], sphere_.centre[2],
+                      sphere_.radius);
+        log(tpsc::sdk::LogLevel::Info, text);
+      }
     }
     return sphere_;
   }
@@ -119,6 +132,7 @@ class Crop final : public Counting {
     if (c.params.has("radius")) radius_ = c.params.get_double("radius");
     margin_ = c.params.get_double("margin");
     start_margin_ = c.params.get_double("start_margin");
+    log_ = c.log;
     if (c.params.has("center")) {
       const auto& v = c.params.get_list("center");
       center_ = tpsc::sdk::Vec3{v.at(0), v.at(1), v.at(2)};
@@ -211,7 +225,7 @@ class Crop final : public Counting {
     const bool lost = !est || est->state == tpsc::sdk::TrackState::Lost;
     std::optional<Sphere> s;
     if (model && !radius_) {
-      const Sphere& ms = model_sphere_.of(model);
+      const Sphere& ms = model_sphere_.of(model, log_);
       const double start = margin_ + start_margin_;
       if (!lost)
         s = tpsc::sdk::predicted_region(ms, *est, io.stamp, margin_);
@@ -236,6 +250,7 @@ class Crop final : public Counting {
   std::optional<tpsc::sdk::Vec3> center_;
   bool seen_estimate_ = false;  // an estimate input was present on some earlier or this frame
   ModelSphere model_sphere_;
+  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_;
   CloudPool pool_;
   std::vector<std::uint32_t> keep_;  // crop_sphere's index buffer, reused
 };

@@ -32,14 +32,16 @@ struct Elements {
   static Vec3 along(const Vec3& o, const Vec3& d, double s) {
     return {o[0] + s * d[0], o[1] + s * d[1], o[2] + s * d[2]};
   }
-  // Calls f(point) for the surface points and plane corners, g(centre, axis, radius) for the
-  // cylinders' end circles and h(centre, radius) for spheres and points (radius 0).
+  // Calls f(point) for the surface points, or without any for the plane corners, g(centre,
+  // axis, radius) for the cylinders' end circles and h(centre, radius) for spheres and points
+  // (radius 0).
   template <class F, class G, class H>
   bool visit(F f, G g, H h) const {
     bool any = false;
     const auto& xyz = m.surface.xyz;
     for (std::size_t i = 0; i + 2 < xyz.size(); i += 3, any = true)
       f(Vec3{xyz[i], xyz[i + 1], xyz[i + 2]});
+    if (any) return true;
     for (const auto& p : m.primitives) {
       if (bounded_plane(p)) {
         for (double su : {-p.half_u, p.half_u})
@@ -66,9 +68,11 @@ inline double norm(const Vec3& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] +
 }  // namespace region_detail
 
 // The model's bounding sphere in the object frame: centred on the bounding box of its surface
-// points and bounded primitives (plane rectangles, cylinder segments, spheres), radius the
-// farthest of them from that centre. Unbounded primitives have no extent and are left out; a
-// model with nothing bounded falls back to the box `half_extent` about the origin.
+// sample, radius the farthest sample point from that centre. The sample is what the likelihood
+// matches, so the region must hold its scene points; fitted primitives can reach well beyond the
+// object (a curved patch fitted as a 14 cm cylinder on a 6 cm can), declared unseen faces lie on
+// the support. Without a sample: the bounded primitives (plane rectangles, cylinder segments,
+// spheres; unbounded ones have no extent); with neither, the box `half_extent` about the origin.
 inline Sphere bounding_sphere(const ObjectModel& model) {
   using region_detail::norm;
   Vec3 lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
