@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include "tpsc/sdk/random.h"
@@ -259,12 +261,26 @@ std::vector<Eigen::Isometry3d> two_segment_trajectory(const BuildOptions& o,
 
 // Where the object's origin may go in path mode: the table's extent in the world (the 3rd..97th
 // percentiles of its inliers, robust to stray points), shrunk by the object's radius, and every
-// corner of the object's box seen by the camera with a margin.
+// corner of the object's box seen by the camera with a margin. The other objects' footprints
+// (1 cm cells of their points above the table) are obstacles a run should not pass through.
 struct TableArea {
   double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
   double radius = 0, height = 0;  // the object's horizontal radius and its height
   Eigen::Isometry3d camera_from_world;
   sdk::CameraIntrinsics K;
+  std::vector<Eigen::Vector2d> obstacles;
+
+  // Whether the object's disc, moved from a to b, stays clear of the other objects.
+  bool clear(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+    const double len = (b - a).norm(), r2 = (radius + 0.005) * (radius + 0.005);
+    const int n = 1 + static_cast<int>(len / 0.01);
+    for (int i = 0; i <= n; ++i) {
+      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(i) / n);
+      for (const auto& q : obstacles)
+        if ((q - p).squaredNorm() < r2) return false;
+    }
+    return true;
+  }
 
   bool contains(const Eigen::Vector2d& p, double lift) const {
     if (p.x() < x0 || p.x() > x1 || p.y() < y0 || p.y() > y1) return false;
@@ -282,9 +298,24 @@ struct TableArea {
   }
 };
 
-bool table_area(const ScenePart& s, const sdk::PointCloud& model, double rest_z,
-                const Eigen::Isometry3d& camera_from_world, TableArea& area, std::string& error) {
+bool table_area(const BuildOptions& o, const ScenePart& s, const sdk::PointCloud& model,
+                double rest_z, const Eigen::Isometry3d& camera_from_world, TableArea& area,
+                std::string& error) {
   const Eigen::Isometry3d world_from_camera = camera_from_world.inverse();
+  {
+    std::set<std::pair<long, long>> cells;
+    const auto& xyz = s.scene.cloud.xyz;
+    for (std::size_t b : s.background) {
+      if (s.scene.label[b] <= o.table_label_max) continue;
+      const Eigen::Vector3d w =
+          world_from_camera * Eigen::Vector3d(xyz[3 * b], xyz[3 * b + 1], xyz[3 * b + 2]);
+      if (w.z() < 0.01) continue;
+      cells.insert({std::lround(std::floor(w.x() / 0.01)), std::lround(std::floor(w.y() / 0.01))});
+    }
+    for (const auto& [cx, cy] : cells)
+      area.obstacles.emplace_back(0.01 * (static_cast<double>(cx) + 0.5),
+                                  0.01 * (static_cast<double>(cy) + 0.5));
+  }
   std::vector<double> xs, ys;
   for (std::size_t i = 0; i < s.table.size(); ++i) {
     const Eigen::Vector3d w =
@@ -337,6 +368,7 @@ class PathGenerator {
     const int n_total = o_.frames;
     const double step = 1e-3 * o_.speed_mm;
     traj.clear();
+    if (!start_inside(error)) return false;
     traj.push_back(at(cur_, yaw_, 0.0, 0.0, 0.0));
     int stops = 0;
     while (static_cast<int>(traj.size()) < n_total) {
@@ -346,7 +378,7 @@ class PathGenerator {
       // A run that may hold the middle frame is long enough to show a lift-off.
       const int first = static_cast<int>(traj.size());
       const bool may_lift = o_.lift_off > 0 && !lift_done_ && first + nmax(left) > n_total / 2;
-      if (!next_waypoint(left, step, may_lift ? std::min(left, 12) : 1, target, n)) {
+      if (!next_waypoint(left, step, may_lift ? lift_frames(left, step) : 1, target, n)) {
         error = "path: no waypoint on the table's extent reachable from (" +
                 std::to_string(cur_.x()) + ", " + std::to_string(cur_.y()) + ")";
         return false;
@@ -392,10 +424,38 @@ class PathGenerator {
 
   // A random waypoint at least a few steps away, the run at most a third of the sequence (so
   // that there are stops) and no longer than the frames left.
+  // The path starts where the object stood, or, where that is too close to the table's edge or the
+  // image border for the path's rules, at the nearest place that is not (1 cm grid).
+  bool start_inside(std::string& error) {
+    if (area_.contains(cur_, 0.0)) return true;
+    double best = 1e9;
+    Eigen::Vector2d start = cur_;
+    for (double x = area_.x0; x <= area_.x1; x += 0.01)
+      for (double y = area_.y0; y <= area_.y1; y += 0.01) {
+        const Eigen::Vector2d p(x, y);
+        const double d = (p - cur_).squaredNorm();
+        if (d < best && area_.contains(p, 0.0) && area_.clear(p, p)) {
+          best = d;
+          start = p;
+        }
+      }
+    if (best == 1e9) {
+      error = "path: no place on the table's extent keeps the object in view";
+      return false;
+    }
+    cur_ = start;
+    return true;
+  }
   int nmax(int left) const { return std::min(left, std::max(6, o_.frames / 3)); }
+  // The lift run: long enough that lifting and putting down (each 30 % of it) go at most 1.5x the
+  // path's speed, at least 12 frames, at most half the sequence.
+  int lift_frames(int left, double step) const {
+    const int by_speed = static_cast<int>(std::ceil(o_.lift_off / (0.3 * 1.5 * step)));
+    return std::min(left, std::max(12, std::min(o_.frames / 2, by_speed)));
+  }
   bool next_waypoint(int left, double step, int min_n, Eigen::Vector2d& target, int& n) {
     const double lmin = std::max({0.03, 4.0 * step, min_n * step});
-    const int nmax = this->nmax(left);
+    const int nmax = std::max(this->nmax(left), std::min(left, min_n));
     for (int attempt = 0; attempt < 400; ++attempt) {
       const Eigen::Vector2d w(area_.x0 + (area_.x1 - area_.x0) * uniform(draws_),
                               area_.y0 + (area_.y1 - area_.y0) * uniform(draws_ + 1));
@@ -409,6 +469,8 @@ class PathGenerator {
       }
       const Eigen::Vector2d cand = cur_ + d;
       if (!area_.contains(cand, 0.0)) continue;
+      // Clear of the other objects, unless the table is too crowded for that.
+      if (attempt < 300 && !area_.clear(cur_, cand)) continue;
       target = cand;
       n = std::max(1, static_cast<int>(std::lround(len / step)));
       n = std::min(n, left);
@@ -450,7 +512,8 @@ class PathGenerator {
   }
 
   // At a jump frame: shift the run (start a, end *target) by the jump, in the first of 16
-  // directions (from a random one) that keeps the object on the table, and turn it.
+  // directions (from a random one) that keeps the object on the table (and, where one does, clear
+  // of the other objects), and turn it.
   bool apply_jump(int f, const Eigen::Vector2d& now, Eigen::Vector2d& a, SequenceEvents& ev,
                   std::string& error, Eigen::Vector2d* target = nullptr, double* yaw_a = nullptr) {
     for (const auto& j : o_.jumps) {
@@ -458,18 +521,21 @@ class PathGenerator {
       const double len = 0.01 * j.cm,
                    base = 2 * M_PI * uniform(5000 + static_cast<std::uint32_t>(f));
       bool ok = false;
-      for (int k = 0; k < 16 && !ok; ++k) {
+      for (int k = 0; k < 32 && !ok; ++k) {
         const double th = base + k * (2 * M_PI / 16);
         const Eigen::Vector2d d(len * std::cos(th), len * std::sin(th));
         const Eigen::Vector2d end = target ? *target : now;
         if (!area_.contains(now + d, 0.0) || !area_.contains(end + d, 0.0)) continue;
+        if (k < 16 && !area_.clear(now + d, end + d)) continue;
         a += d;
         if (target) *target += d;
         ok = true;
       }
       if (!ok) {
-        error = "path: jump at frame " + std::to_string(f) + ": no room on the table for " +
-                std::to_string(j.cm) + " cm";
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "path: jump at frame %d: no room on the table for %g cm", f,
+                      j.cm);
+        error = buf;
         return false;
       }
       if (yaw_a)
@@ -587,6 +653,7 @@ struct RenderContext {
   std::vector<int> bg_index;
   double radius = 0;
   std::uint64_t seed = 1;
+  bool fill_holes = false;  // path mode: fill gaps inside the object's surface
 };
 
 void init_background(RenderContext& c) {
@@ -694,11 +761,18 @@ int render_frame(const RenderContext& c, const Eigen::Isometry3d& world_from_obj
       p.r = p.g = p.b = 0;
       // Nearest object depth in the 3x3 neighbourhood: hides background seen through gaps.
       float near = obj_depth[pix];
+      int near_index = -1, neighbours = 0;
       for (int dv = -1; dv <= 1; ++dv)
         for (int du = -1; du <= 1; ++du) {
           const int uu = u + du, vv = v + dv;
           if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-          near = std::min(near, obj_depth[static_cast<std::size_t>(vv) * W + uu]);
+          const std::size_t q = static_cast<std::size_t>(vv) * W + uu;
+          if (obj_index[q] < 0) continue;
+          ++neighbours;
+          if (obj_depth[q] <= near) {
+            near = obj_depth[q];
+            near_index = obj_index[q];
+          }
         }
       if (board && board_depth[pix] < std::min(near, c.bg_depth[pix])) {
         p.x = board_point[pix].x();
@@ -715,6 +789,18 @@ int render_frame(const RenderContext& c, const Eigen::Isometry3d& world_from_obj
         p.r = model.rgb[3 * i];
         p.g = model.rgb[3 * i + 1];
         p.b = model.rgb[3 * i + 2];
+        ++object_pixels;
+      } else if (c.fill_holes && neighbours >= 4 && near <= c.bg_depth[pix]) {
+        // A gap inside the object's surface (its points sparser than pixels, e.g. a face seen
+        // more frontally than in the scan): the nearest neighbour's depth and colour on this
+        // pixel's ray. Four of eight neighbours: pixels just outside a straight edge have three.
+        const double x = (u - K.cx) / K.fx, y = (v - K.cy) / K.fy;
+        p.x = static_cast<float>(x * near);
+        p.y = static_cast<float>(y * near);
+        p.z = near;
+        p.r = model.rgb[3 * near_index];
+        p.g = model.rgb[3 * near_index + 1];
+        p.b = model.rgb[3 * near_index + 2];
         ++object_pixels;
       } else if (c.bg_index[pix] >= 0 && !(c.bg_depth[pix] > near + 0.02f)) {
         const int b = c.bg_index[pix];
@@ -963,11 +1049,12 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
   SequenceEvents& ev = out.events;
   std::vector<Eigen::Isometry3d> traj;
   TableArea area;
-  if (!table_area(s, out.model, rest_t.z(), camera_from_world, area, error)) {
-    if (o.frames > 0) {
-      error = o.scene + ": " + error;
-      return false;
-    }
+  // The two segments need no table extent (the occluder only the object's radius, set first).
+  std::string area_error;
+  if (!table_area(o, s, out.model, rest_t.z(), camera_from_world, area, area_error) &&
+      o.frames > 0) {
+    error = o.scene + ": " + area_error;
+    return false;
   }
   if (o.frames > 0) {
     PathGenerator gen(o, area, rest_t);
@@ -1006,6 +1093,7 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
   rc.camera_from_world = camera_from_world;
   rc.radius = area.radius;
   rc.seed = o.path_seed;
+  rc.fill_holes = o.frames > 0;
   init_background(rc);
   if (!write_frames(o, rc, traj, out, error)) return false;
   if (!write_tum((fs::path(o.out_dir) / "groundtruth.txt").string(), out.groundtruth, error))
