@@ -13,6 +13,8 @@
 
 #include "tpsc/filter/particle_filter.h"
 #include "tpsc/sdk/geometry.h"
+#include "tpsc/sdk/motion.h"
+#include "tpsc/sdk/random.h"
 
 using namespace tpsc;
 using filter::FilterOptions;
@@ -31,6 +33,9 @@ class AnalyticLikelihood : public sdk::LikelihoodModel {
   double alpha = 0.0;
   bool has_color = false;
   double penalty = 0.0;  // added to -logL, to simulate a collapsing track
+  // Beyond this many sigmas the likelihood is flat, like a real one beyond its search radius
+  // (0: a Gaussian everywhere).
+  double cutoff = 0.0;
 
   void set_model(const sdk::ObjectModel&) override {}
   void prepare(const sdk::PointCloud& scene) override {
@@ -53,7 +58,8 @@ class AnalyticLikelihood : public sdk::LikelihoodModel {
       const Eigen::Vector3d t(p.t[3 * i], p.t[3 * i + 1], p.t[3 * i + 2]);
       const Eigen::Quaterniond q(p.q[4 * i + 3], p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2]);
       const double ang = q.normalized().angularDistance(target);
-      const double e = (t - c_).squaredNorm() / (s_t * s_t) + ang * ang / (s_r * s_r);
+      double e = (t - c_).squaredNorm() / (s_t * s_t) + ang * ang / (s_r * s_r);
+      if (cutoff > 0) e = std::min(e, cutoff * cutoff);
       out.log_likelihood[i] = static_cast<float>(-0.5 * e - penalty);
       out.distance[i] = static_cast<float>(std::min(1.0, std::sqrt(e) / 10));
     }
@@ -262,9 +268,14 @@ TEST(ParticleAdaptation, CountFollowsFreeDegreesOfFreedom) {
 
 // ---- projection -------------------------------------------------------------------------------
 
+// motion "fixed": every particle; "adaptive": all but its free share (predicted without the
+// constraints, which may have stopped holding).
 TEST(Projection, EveryPredictedParticleSatisfiesASubspaceThatFixesZAndTilt) {
+ for (const char* motion : {"fixed", "adaptive"}) {
   auto lik = std::make_shared<AnalyticLikelihood>();
   FilterOptions o;
+  o.motion = motion;
+  const bool fixed = o.motion == "fixed";
   o.particles = 300;
   o.init_spread_t = 0.05;
   o.init_spread_r = 0.5;
@@ -297,15 +308,20 @@ TEST(Projection, EveryPredictedParticleSatisfiesASubspaceThatFixesZAndTilt) {
     EXPECT_EQ(e.free_dof, 3);
     const auto& P = f.particles();
     double xy_spread = 0;
+    std::size_t held = 0;
     for (std::size_t i = 0; i < P.size(); ++i) {
-      ASSERT_NEAR(P.t[3 * i + 2], 0.75, 1e-5) << "particle " << i << " frame " << frame;
       const Eigen::Quaterniond q(P.q[4 * i + 3], P.q[4 * i], P.q[4 * i + 1], P.q[4 * i + 2]);
       const Eigen::Vector3d z = q.normalized() * Eigen::Vector3d::UnitZ();
-      ASSERT_GT(std::fabs(z.z()), 1 - 1e-5) << "particle " << i << " tilted";
+      held += std::fabs(P.t[3 * i + 2] - 0.75) < 1e-5 && std::fabs(z.z()) > 1 - 1e-5;
       xy_spread += std::fabs(P.t[3 * i] - 0.1);
     }
+    if (fixed)
+      EXPECT_EQ(held, P.size()) << "frame " << frame;
+    else
+      EXPECT_NEAR(double(held) / P.size(), 1.0 - o.free_share, 0.05) << "frame " << frame;
     EXPECT_GT(xy_spread / P.size(), 1e-3) << "free directions must still get noise";
   }
+ }
 }
 
 // ---- determinism ------------------------------------------------------------------------------
@@ -475,4 +491,119 @@ TEST(ColorAdaptation, CanBeDisabled) {
   EXPECT_EQ(e.state, sdk::TrackState::Lost);
   EXPECT_DOUBLE_EQ(lik->alpha, 0.2);
   EXPECT_EQ(e.particles, 100);
+}
+
+// ---- the adaptive motion model ------------------------------------------------------------------
+
+namespace {
+// Runs a filter on a point target moving `step` m per 0.1 s frame along x (from rest, reaching
+// that speed over 5 frames, as a hand does), with an optional jump of `jump` m along y at frame
+// `jump_frame`; returns the translation error per frame.
+std::vector<double> follow(const FilterOptions& o, double step, int frames, int jump_frame = -1,
+                           double jump = 0.0) {
+  auto lik = std::make_shared<AnalyticLikelihood>();
+  lik->s_t = 0.004;
+  lik->cutoff = 3.0;  // 12 mm: the scene's points are only found within the radius
+  ParticleFilter f(o, lik);
+  f.initialize(pose_at(0, 0, 0.5));
+  std::vector<double> err;
+  for (int i = 0; i < frames; ++i) {
+    const double x = i < 5 ? step * i * i / 10.0 : step * (i - 2.5);
+    const double y = (jump_frame >= 0 && i >= jump_frame) ? jump : 0.0;
+    const auto c = cloud_at(x, y, 0.5);
+    const sdk::Estimate e = f.step(i, 0.1 * i, &c, nullptr);
+    const auto& t = e.world_from_object.t;
+    err.push_back(std::hypot(t[0] - x, t[1] - y, t[2] - 0.5));
+  }
+  return err;
+}
+double worst_after(const std::vector<double>& e, std::size_t from) {
+  double w = 0;
+  for (std::size_t i = from; i < e.size(); ++i) w = std::max(w, e[i]);
+  return w;
+}
+}  // namespace
+
+TEST(AdaptiveMotion, FollowsHandSpeedThatTheFixedNoiseLoses) {
+  FilterOptions adaptive;  // the defaults: adaptive, velocity 1
+  adaptive.particles = 200;
+  FilterOptions fixed = adaptive;
+  fixed.motion = "fixed";
+  fixed.velocity = 0.0;  // the paper's Brownian motion with w_def = 4 mm
+  const auto a = follow(adaptive, 0.015, 40);
+  const auto b = follow(fixed, 0.015, 40);
+  EXPECT_LT(worst_after(a, 10), 0.006) << "15 mm per frame, followed within 6 mm";
+  EXPECT_GT(worst_after(b, 10), 0.02) << "the fixed noise falls behind";
+}
+
+TEST(AdaptiveMotion, ConstantVelocityDoesNotOvershootAStop) {
+  FilterOptions o;
+  o.particles = 200;
+  auto lik = std::make_shared<AnalyticLikelihood>();
+  lik->s_t = 0.004;
+  ParticleFilter f(o, lik);
+  f.initialize(pose_at(0, 0, 0.5));
+  double worst_stopped = 0;
+  for (int i = 0; i < 40; ++i) {
+    const double x = 0.012 * std::min(i, 20);  // 12 mm a frame, then still from frame 20
+    const auto c = cloud_at(x, 0, 0.5);
+    const sdk::Estimate e = f.step(i, 0.1 * i, &c, nullptr);
+    if (i >= 20) worst_stopped = std::max(worst_stopped, e.world_from_object.t[0] - x);
+  }
+  EXPECT_LT(worst_stopped, 0.004) << "the stop share catches the stop within the noise";
+}
+
+TEST(AdaptiveMotion, RecoversFromAFiveCentimetreJumpWithinTenFrames) {
+  FilterOptions o;
+  o.particles = 200;
+  const auto e = follow(o, 0.0, 40, 15, 0.05);
+  int recovered = -1;
+  for (int i = 15; i < 40 && recovered < 0; ++i)
+    if (e[i] < 0.005 && e[std::min(i + 1, 39)] < 0.005 && e[std::min(i + 2, 39)] < 0.005)
+      recovered = i - 15;
+  EXPECT_GE(recovered, 0) << "never recovered";
+  EXPECT_LE(recovered, 10);
+  FilterOptions fixed = o;
+  fixed.motion = "fixed";
+  fixed.velocity = 0.0;
+  EXPECT_GT(worst_after(follow(fixed, 0.0, 40, 15, 0.05), 30), 0.02)
+      << "the paper's filter does not come back (the test would pass without the search)";
+}
+
+TEST(AdaptiveMotion, SharesAreDeterministicAndOfTheRequestedSize) {
+  sdk::motion::Step m;
+  m.stop_share = 0.2f;
+  m.free_share = 0.1f;
+  m.wide_share = 0.05f;
+  int stop = 0, free = 0, wide = 0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const auto s = sdk::motion::shares_of(m, 7, 3, static_cast<std::uint32_t>(i));
+    const auto again = sdk::motion::shares_of(m, 7, 3, static_cast<std::uint32_t>(i));
+    EXPECT_EQ(s.stop, again.stop);
+    stop += s.stop;
+    free += s.free;
+    wide += s.wide;
+  }
+  EXPECT_NEAR(stop / double(n), 0.2, 0.01);
+  EXPECT_NEAR(free / double(n), 0.1, 0.01);
+  EXPECT_NEAR(wide / double(n), 0.05, 0.01);
+}
+
+TEST(AdaptiveMotion, WithoutSharesThePredictionIsThePapersEquation) {
+  // motion "fixed": drift, projection, w_def noise, the same draws as before the shares existed.
+  sdk::motion::Step m;
+  m.noise_t = 0.004;
+  m.noise_r = 0.03;
+  m.drift_t[0] = 0.01;
+  for (std::uint32_t i = 0; i < 100; ++i) {
+    float T[3] = {0.1f, 0.2f, 0.3f}, Q[4] = {0, 0, 0, 1};
+    sdk::motion::predict_particle(m, 5, 9, i, T, Q);
+    float xi[8];
+    sdk::rng::normal4(5, 9, i, 0, xi);
+    sdk::rng::normal4(5, 9, i, 1, xi + 4);
+    EXPECT_FLOAT_EQ(T[0], static_cast<float>(0.1f + 0.01 + 0.004 * xi[0]));
+    EXPECT_FLOAT_EQ(T[1], static_cast<float>(double(0.2f) + 0.004 * xi[1]));
+    EXPECT_FLOAT_EQ(T[2], static_cast<float>(double(0.3f) + 0.004 * xi[2]));
+  }
 }

@@ -160,8 +160,14 @@ TEST(TrackBookkeeping, ColourAndGainsRiseWhileNotTrackingBoundedByTheirCeilings)
     EXPECT_DOUBLE_EQ(b.particle_gain(), part[i]);
   }
   EXPECT_EQ(b.particle_count(150), 300);
-  EXPECT_DOUBLE_EQ(b.noise_t(), recovery_options().noise_t * 3.0);
-  EXPECT_DOUBLE_EQ(b.noise_r(), recovery_options().noise_r * 3.0);
+  EXPECT_DOUBLE_EQ(b.noise_t(), recovery_options().noise_t)
+      << "motion adaptive: the noise follows the innovation, the search is the wide share's";
+  FilterOptions fixed = recovery_options();
+  fixed.motion = "fixed";
+  TrackBookkeeping f(fixed, 0.1);
+  for (int i = 0; i < 7; ++i) f.adapt(TrackState::Lost, lik.sink());
+  EXPECT_DOUBLE_EQ(f.noise_t(), fixed.noise_t * 3.0) << "motion fixed: the gain widens w_def";
+  EXPECT_DOUBLE_EQ(f.noise_r(), fixed.noise_r * 3.0);
 }
 
 TEST(TrackBookkeeping, DecaysBackOnlyAfterRecoveryFramesTrackingFramesAndNotBelowTheBase) {
@@ -348,4 +354,97 @@ TEST(ParticleCount, KldCountIsClampedBetweenMinAndMaxParticles) {
   ASSERT_GT(expected, 1);
   ASSERT_LT(expected, 400);
   EXPECT_EQ(filter::kld_particles(o, 3, ps, w), expected);
+}
+
+// ---- the adaptive motion model's bookkeeping ----------------------------------------------------
+
+namespace {
+FrameMeasurement at(double x, double distance, bool weighted = true) {
+  FrameMeasurement m = measured(x, weighted);
+  m.best_distance = distance;
+  return m;
+}
+}  // namespace
+
+TEST(TrackBookkeeping, TheBestDistancesRiseAboveItsRunningLevelDegradesThenLoses) {
+  FilterOptions o;  // degraded_rise 0.035, lost_rise 0.07
+  o.adapt_color = false;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(b.conclude(i, 0.1 * i, at(0, 0.30), 6, nullptr, lik.sink()).state,
+              TrackState::Tracking);
+  EXPECT_NEAR(b.reference_distance(), 0.30, 1e-12);
+  EXPECT_EQ(b.classify(at(0, 0.33)), TrackState::Tracking);
+  EXPECT_EQ(b.classify(at(0, 0.34)), TrackState::Degraded);
+  EXPECT_EQ(b.classify(at(0, 0.38)), TrackState::Lost);
+  // Degraded and lost frames leave the level alone: a track sliding off cannot raise its own bar.
+  b.conclude(5, 0.5, at(0, 0.34), 6, nullptr, lik.sink());
+  b.conclude(6, 0.6, at(0, 0.40), 6, nullptr, lik.sink());
+  EXPECT_NEAR(b.reference_distance(), 0.30, 1e-12);
+}
+
+TEST(TrackBookkeeping, InnovationWidensTheNoiseUpToItsCeiling) {
+  FilterOptions o;
+  o.adapt_color = false;
+  o.velocity = 1.0;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  b.conclude(0, 0.0, at(0.0, 0.3), 6, nullptr, lik.sink());
+  b.conclude(1, 0.1, at(0.0, 0.3), 6, nullptr, lik.sink());
+  EXPECT_DOUBLE_EQ(b.noise_t(), o.noise_t) << "no innovation: the floor";
+  b.conclude(2, 0.2, at(0.01, 0.3), 6, nullptr, lik.sink());  // 1 cm off the still prediction
+  EXPECT_NEAR(b.noise_t(), o.noise_t + o.innovation_gain * 0.01, 1e-12);
+  b.conclude(3, 0.3, at(0.5, 0.3), 6, nullptr, lik.sink());  // far off: the ceiling
+  EXPECT_DOUBLE_EQ(b.noise_t(), o.noise_t_max);
+}
+
+TEST(TrackBookkeeping, LostSearchesFromTheLastGoodPoseEverWiderAndReportsIt) {
+  FilterOptions o;
+  o.adapt_color = false;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  for (int i = 0; i < 4; ++i) b.conclude(i, 0.1 * i, at(0.01 * i, 0.3), 6, nullptr, lik.sink());
+  const sdk::motion::Step tracking = b.motion(sdk::Subspace{}, 0.4);
+  EXPECT_EQ(tracking.anchored, 0);
+  EXPECT_FLOAT_EQ(tracking.wide_share, static_cast<float>(o.wide_share));
+  // Lost at x = 0.3 (the particles went there); the estimate is the anchor: the last good pose
+  // (x = 0.03) moved along its velocity, not the particles' mean.
+  const sdk::Estimate lost = b.conclude(4, 0.4, at(0.3, 0.9), 6, nullptr, lik.sink());
+  EXPECT_EQ(lost.state, TrackState::Lost);
+  EXPECT_GT(lost.world_from_object.t[0], 0.03);
+  EXPECT_LT(lost.world_from_object.t[0], 0.06);
+  double prev_wide = 0, prev_radius = 0;
+  for (int i = 5; i < 12; ++i) {
+    const sdk::motion::Step m = b.motion(sdk::Subspace{}, 0.1 * i);
+    EXPECT_EQ(m.anchored, 1);
+    EXPECT_FLOAT_EQ(m.wide_share, static_cast<float>(o.lost_wide_share));
+    EXPECT_GE(m.wide_t, prev_wide);
+    EXPECT_LE(m.wide_t, o.search_t_max);
+    prev_wide = m.wide_t;
+    const sdk::Estimate e = b.conclude(i, 0.1 * i, at(0.3, 0.9), 6, nullptr, lik.sink());
+    EXPECT_GE(e.search_radius, prev_radius) << "the regions widen with the search";
+    prev_radius = e.search_radius;
+  }
+  EXPECT_DOUBLE_EQ(prev_wide, o.search_t_max);
+  // Found again: back to the tracking prediction and tight regions.
+  const sdk::Estimate found = b.conclude(12, 1.2, at(0.05, 0.3), 6, nullptr, lik.sink());
+  EXPECT_EQ(found.state, TrackState::Tracking);
+  EXPECT_EQ(b.motion(sdk::Subspace{}, 1.3).anchored, 0);
+  EXPECT_LT(found.search_radius, prev_radius);
+}
+
+TEST(TrackBookkeeping, ADegradedEstimatesMotionDoesNotDriveThePrediction) {
+  FilterOptions o;
+  o.adapt_color = false;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  for (int i = 0; i < 4; ++i) b.conclude(i, 0.1 * i, at(0.01 * i, 0.3), 6, nullptr, lik.sink());
+  double t[3], q[4];
+  drift(b, 0.3, 0.1, t, q);
+  const double before = t[0];
+  EXPECT_GT(before, 0.005);
+  b.conclude(4, 0.4, at(0.2, 0.34), 6, nullptr, lik.sink());  // degraded, far ahead
+  drift(b, 0.4, 0.1, t, q);
+  EXPECT_NEAR(t[0], 0.5 * before, 1e-12) << "the velocity only decays";
 }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "test_util.h"
+#include "tpsc/sdk/abi.h"
 
 namespace {
 
@@ -32,7 +33,9 @@ TEST(Loader, GoodPluginLoadsBesideBrokenOnes) {
 
 TEST(Loader, WrongAbiVersionIsRefused) {
   const auto why = reason_for("tpsc_fixture_wrong_abi.so");
-  EXPECT_NE(why.find("wrong SDK ABI version 101 (host 1)"), std::string::npos) << why;
+  const std::string expected = "wrong SDK ABI version " + std::to_string(TPSC_SDK_ABI_VERSION + 100) +
+                               " (host " + std::to_string(TPSC_SDK_ABI_VERSION) + ")";
+  EXPECT_NE(why.find(expected), std::string::npos) << why;
   EXPECT_EQ(bad_dir_registry().find("fixture.wrong_abi"), nullptr);
 }
 

@@ -89,23 +89,26 @@ sdk::motion::Step TrackBookkeeping::motion(const sdk::Subspace& sub, double stam
   m.wide_t = std::min(opt_.search_t_max, opt_.wide_gain * m.noise_t);
   m.wide_r = std::min(opt_.search_r_max, opt_.wide_gain * m.noise_r);
   if (lost_frames_ > 0 && have_good_) {
-    // The widening search: from the last good pose moved along its velocity (at most half the
-    // largest search radius), ever wider while the object is not found.
+    // The widening search: from the anchor, ever wider while the object is not found.
     const double grow = std::pow(opt_.search_growth, lost_frames_ - 1);
     m.wide_share = float(std::max(opt_.wide_share, opt_.lost_wide_share));
     m.wide_t = std::max(m.wide_t, std::min(opt_.search_t_max, opt_.search_t * grow));
     m.wide_r = std::max(m.wide_r, std::min(opt_.search_r_max, opt_.search_r * grow));
-    const double dt = std::max(0.0, stamp - good_stamp_);
-    double travel[3], len = 0;
-    for (int k = 0; k < 3; ++k) travel[k] = good_vel_t_[k] * dt;
-    len = norm3(travel);
-    const double cap = 0.5 * opt_.search_t_max;
-    const double s = len > cap ? cap / len : 1.0;
     m.anchored = 1;
-    for (int k = 0; k < 3; ++k) m.anchor_t[k] = good_.t[k] + s * travel[k];
-    for (int k = 0; k < 4; ++k) m.anchor_q[k] = good_.q[k];
+    anchor(stamp, m.anchor_t, m.anchor_q);
   }
   return m;
+}
+
+void TrackBookkeeping::anchor(double stamp, double t[3], double q[4]) const {
+  // The last good pose moved along its velocity, at most half the largest search radius.
+  const double dt = std::max(0.0, stamp - good_stamp_);
+  double travel[3];
+  for (int k = 0; k < 3; ++k) travel[k] = good_vel_t_[k] * dt;
+  const double len = norm3(travel), cap = 0.5 * opt_.search_t_max;
+  const double s = len > cap ? cap / len : 1.0;
+  for (int k = 0; k < 3; ++k) t[k] = good_.t[k] + s * travel[k];
+  for (int k = 0; k < 4; ++k) q[k] = good_.q[k];
 }
 
 sdk::motion::Step TrackBookkeeping::refinement(const sdk::motion::Step& first) const {
@@ -149,6 +152,14 @@ sdk::Estimate TrackBookkeeping::conclude(int frame, double stamp, const FrameMea
   e.free_dof = free_dof;
   if (constraints) e.constraints = constraints->active;
   e.state = classify(m);
+  if (e.state == sdk::TrackState::Lost && adaptive() && have_good_) {
+    // Lost: the particles' mean is where the search is, not where the object is; the best guess
+    // is the last good pose moved along its velocity (a brief occlusion keeps the track).
+    double t[3], q[4];
+    anchor(stamp, t, q);
+    e.world_from_object.t = {t[0], t[1], t[2]};
+    e.world_from_object.q = {q[0], q[1], q[2], q[3]};
+  }
   e.color_weight = alpha_c_;  // the weight this frame was evaluated with
   update_motion(e);
   update_reference(e, m.best_distance);
@@ -220,14 +231,15 @@ void TrackBookkeeping::update_reference(const sdk::Estimate& e, double best_dist
 }
 
 double TrackBookkeeping::search_radius(const sdk::Estimate& e) const {
-  // Three sigma of the widest share of the next prediction, around the estimate moved by its
-  // velocity; while lost, around the anchor, so the distance to it is added.
+  // Three sigma of the next prediction's noise around the estimate moved by its velocity: the
+  // regions stay tight while tracking (the wide share explores inside them). While lost, the
+  // widening search: two sigma of it around the anchor, plus the distance to the anchor.
   const sdk::motion::Step m = motion(sdk::Subspace{}, e.stamp + frame_dt_);
-  double r = 3.0 * std::max(m.noise_t, m.wide_share > 0 ? m.wide_t : 0.0);
+  double r = 3.0 * m.noise_t;
   if (m.anchored) {
     double d[3];
     for (int k = 0; k < 3; ++k) d[k] = m.anchor_t[k] - e.world_from_object.t[k];
-    r += norm3(d);
+    r = std::max(r, norm3(d) + 2.0 * m.wide_t);
   }
   return r;
 }

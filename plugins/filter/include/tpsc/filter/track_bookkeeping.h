@@ -93,6 +93,7 @@ class TrackBookkeeping {
 
  private:
   bool adaptive() const { return opt_.motion == "adaptive"; }
+  void anchor(double stamp, double t[3], double q[4]) const;  // the search's centre while lost
   double elapsed(double stamp) const;  // since the last estimate, s (a frame when unknown)
   void drift_over(double dt, double t[3], double q[4]) const;
   void update_motion(const sdk::Estimate& e);
