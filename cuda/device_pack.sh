@@ -7,8 +7,10 @@ set -eu
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 B=${TPSC_BUILD:-$ROOT/build-cuda}
 JOBS=${JOBS:-1}
-cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON \
-      -DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_CUDA_COMPILER_LAUNCHER=ccache >/dev/null
+launcher=()
+command -v ccache >/dev/null 2>&1 &&
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_CUDA_COMPILER_LAUNCHER=ccache)
+cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON "${launcher[@]}" >/dev/null
 targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
 [ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model"
 cmake --build "$B" -j"$JOBS" --target $targets
