@@ -118,7 +118,8 @@ std::string resolve_scene(const std::string& file, const YAML::Node& n, const st
                          ? fs::path(data_dir) / scene
                          : fs::path(data_dir) / "mosd" / (scene + ".pcd");
   if (!fs::exists(p)) fail(file, n, "scene '" + scene + "': no file " + p.string());
-  return p.string();
+  // Absolute: the same entry reads the same path from any working directory.
+  return fs::absolute(p).lexically_normal().string();
 }
 
 // `labels: all`: every label above the table's with at least min_points finite points.
