@@ -73,7 +73,11 @@ tpsc::cli::CommandRegistrar reg("make-sequence", [](CLI::App& app, int& rc) {
         throw std::invalid_argument("--occluder: " + perr);
       tpsc::seq::BuildResult r;
       std::string err;
-      if (!tpsc::seq::build_sequence(*o, r, err)) throw std::runtime_error(err);
+      if (!tpsc::seq::build_sequence(*o, r, err)) {
+        // The options' own checks ("make-sequence: ...") are usage errors (exit 2).
+        if (err.rfind("make-sequence:", 0) == 0) throw std::invalid_argument(err);
+        throw std::runtime_error(err);
+      }
       if (!r.note.empty()) std::fprintf(stderr, "tpsc: note: %s\n", r.note.c_str());
       std::printf("%s: label %u, %zu model points, table rms %.2f mm\n", o->scene.c_str(), o->label,
                   r.model.size(), 1e3 * r.table_rms);
