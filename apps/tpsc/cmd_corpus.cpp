@@ -27,11 +27,11 @@ std::string fingerprint(const tpsc::seq::CorpusEntry& e) {
   const auto& b = e.build;
   std::ostringstream s;
   s.precision(17);
-  s << "name " << e.name << "\nscene " << b.scene << "\nlabel " << b.label << "\nframes "
-    << b.frames << "\nrate " << b.rate_hz << "\nspeed_mm " << b.speed_mm << "\nspeed_deg "
-    << b.speed_deg << "\npath_seed " << b.path_seed << "\nhold " << b.hold << "\nlift_off "
-    << b.lift_off << "\nformat " << b.format << "\noccluder " << b.occluder_first << ":"
-    << b.occluder_last << "\njumps";
+  s << "builder " << tpsc::seq::kBuilderVersion << "\nname " << e.name << "\nscene " << b.scene
+    << "\nlabel " << b.label << "\nframes " << b.frames << "\nrate " << b.rate_hz << "\nspeed_mm "
+    << b.speed_mm << "\nspeed_deg " << b.speed_deg << "\npath_seed " << b.path_seed << "\nhold "
+    << b.hold << "\nlift_off " << b.lift_off << "\nformat " << b.format << "\noccluder "
+    << b.occluder_first << ":" << b.occluder_last << "\njumps";
   for (const auto& j : b.jumps) s << " " << j.frame << ":" << j.cm << ":" << j.deg;
   s << "\ndrop";
   for (int d : b.drop) s << " " << d;

@@ -383,7 +383,7 @@ class PathGenerator {
                 std::to_string(cur_.x()) + ", " + std::to_string(cur_.y()) + ")";
         return false;
       }
-      const double sign = uniform(1000 + draws_++) < 0.5 ? -1.0 : 1.0;
+      const double sign = uniform(turns_++, 1) < 0.5 ? -1.0 : 1.0;
       const double dyaw = sign * o_.speed_deg * kDeg * n;
       const bool lifted = o_.lift_off > 0 && !lift_done_ && first + n > n_total / 2;
       if (!roll_out(traj, target, dyaw, n, lifted, ev, error)) return false;
@@ -413,7 +413,10 @@ class PathGenerator {
   }
 
  private:
-  float uniform(std::uint32_t i) const { return sdk::rng::uniform(o_.path_seed, 0x70617468u, i); }
+  // Draws of the path seed: stream 0 waypoints, 1 turning directions, 2 jump directions.
+  float uniform(std::uint32_t i, std::uint32_t stream = 0) const {
+    return sdk::rng::uniform(o_.path_seed, 0x70617468u + stream, i);
+  }
   Eigen::Isometry3d at(const Eigen::Vector2d& xy, double yaw, double z, double roll,
                        double pitch) const {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -518,8 +521,7 @@ class PathGenerator {
                   std::string& error, Eigen::Vector2d* target = nullptr, double* yaw_a = nullptr) {
     for (const auto& j : o_.jumps) {
       if (j.frame != f) continue;
-      const double len = 0.01 * j.cm,
-                   base = 2 * M_PI * uniform(5000 + static_cast<std::uint32_t>(f));
+      const double len = 0.01 * j.cm, base = 2 * M_PI * uniform(static_cast<std::uint32_t>(f), 2);
       bool ok = false;
       for (int k = 0; k < 32 && !ok; ++k) {
         const double th = base + k * (2 * M_PI / 16);
@@ -552,7 +554,7 @@ class PathGenerator {
   double rest_z_;
   Eigen::Vector2d cur_;
   double yaw_ = 0.0;
-  std::uint32_t draws_ = 0;
+  std::uint32_t draws_ = 0, turns_ = 0;
   bool lift_done_ = false;
 };
 

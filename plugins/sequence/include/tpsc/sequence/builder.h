@@ -28,6 +28,10 @@
 
 namespace tpsc::seq {
 
+// The sequence builder's output version: bumped whenever the same BuildOptions give other frames
+// or ground truth (corpus builds record it, so that a changed builder rebuilds their entries).
+constexpr int kBuilderVersion = 2;
+
 struct BuildOptions {
   std::string scene;                  // labelled organized PCD (label x y z rgba)
   std::uint32_t label = 20;           // the object to move
