@@ -86,7 +86,7 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
   for (int pass = 0; pass == 0 || book_.wants_refinement(m, pass - 1); ++pass) {
     if (pass > 0) {
       gpu_->resample(static_cast<std::size_t>(K), opt_.seed, fr, static_cast<std::uint32_t>(pass));
-      gpu_->predict(book_.refinement(motion), opt_.seed, filter::pass_stream(frame, pass));
+      gpu_->predict(book_.refinement(motion, m, pass), opt_.seed, filter::pass_stream(frame, pass));
     }
     if (have)
       likelihood_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(),
@@ -98,6 +98,7 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
     m.weighted = have && st.valid;
     m.log_best = m.weighted ? st.max_ll : -std::numeric_limits<double>::infinity();
     m.best_distance = m.weighted ? st.best_distance : 1.0;
+    if (pass == 0) m.first_distance = m.best_distance;
     m.passes = pass + 1;
   }
 

@@ -345,11 +345,12 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
       if (pass > 0) {
         const auto t1 = Clock::now();
         resample_to(frame, static_cast<std::size_t>(K), pass);
-        predict(frame, pass, book_.refinement(motion));
+        predict(frame, pass, book_.refinement(motion, m, pass));
         refine_ms += ms_since(t1);
       }
       m.weighted = weigh(m.log_best, best);
       m.best_distance = m.weighted && best < result_.distance.size() ? result_.distance[best] : 1.0;
+      if (pass == 0) m.first_distance = m.best_distance;
       m.passes = pass + 1;
     }
   }

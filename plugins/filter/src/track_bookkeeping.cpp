@@ -101,28 +101,44 @@ sdk::motion::Step TrackBookkeeping::motion(const sdk::Subspace& sub, double stam
 }
 
 void TrackBookkeeping::anchor(double stamp, double t[3], double q[4]) const {
-  // The last good pose moved along its velocity, at most half the largest search radius.
+  // The last good pose moved along its velocity, slowing down with a time constant of 1 s (a
+  // hidden object keeps moving for a while, then comes to rest), at most search_t_max.
   const double dt = std::max(0.0, stamp - good_stamp_);
+  const double tau = 1.0, travel_s = tau * (1.0 - std::exp(-dt / tau));
   double travel[3];
-  for (int k = 0; k < 3; ++k) travel[k] = good_vel_t_[k] * dt;
-  const double len = norm3(travel), cap = 0.5 * opt_.search_t_max;
+  for (int k = 0; k < 3; ++k) travel[k] = good_vel_t_[k] * travel_s;
+  const double len = norm3(travel), cap = opt_.search_t_max;
   const double s = len > cap ? cap / len : 1.0;
   for (int k = 0; k < 3; ++k) t[k] = good_.t[k] + s * travel[k];
   for (int k = 0; k < 4; ++k) q[k] = good_.q[k];
 }
 
-sdk::motion::Step TrackBookkeeping::refinement(const sdk::motion::Step& first) const {
-  sdk::motion::Step m;
-  m.sub = first.sub;
-  m.noise_t = opt_.refine_scale * first.noise_t;
-  m.noise_r = opt_.refine_scale * first.noise_r;
-  m.free_share = first.free_share;
-  return m;
+bool TrackBookkeeping::found_nothing(double distance) const {
+  return have_ref_ && opt_.lost_rise > 0 && distance > ref_distance_ + opt_.lost_rise;
+}
+
+sdk::motion::Step TrackBookkeeping::refinement(const sdk::motion::Step& first,
+                                               const FrameMeasurement& m, int pass) const {
+  sdk::motion::Step r;
+  r.sub = first.sub;
+  r.free_share = first.free_share;
+  if (pass == 1 && found_nothing(m.first_distance)) {
+    r.noise_t = first.noise_t;
+    r.noise_r = first.noise_r;
+    r.wide_share = static_cast<float>(opt_.lost_wide_share);
+    r.wide_t = 2.0 * opt_.search_t;
+    r.wide_r = opt_.search_r;
+    return r;
+  }
+  r.noise_t = opt_.refine_scale * first.noise_t;
+  r.noise_r = opt_.refine_scale * first.noise_r;
+  return r;
 }
 
 bool TrackBookkeeping::wants_refinement(const FrameMeasurement& m, int passes_done) const {
-  if (!adaptive() || passes_done >= opt_.refine_passes || !m.weighted) return false;
-  if (!have_ref_) return false;
+  if (!adaptive() || !m.weighted || !have_ref_) return false;
+  const int passes = opt_.refine_passes + (found_nothing(m.first_distance) ? 2 : 0);
+  if (passes_done >= passes) return false;
   return m.best_distance > ref_distance_ + 0.5 * std::max(opt_.degraded_rise, 0.02);
 }
 

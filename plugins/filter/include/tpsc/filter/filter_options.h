@@ -48,7 +48,7 @@ struct FilterOptions {
   double lost_wide_share = 0.5;
   double search_t = 0.02, search_t_max = 0.2;
   double search_r = 0.15, search_r_max = 0.6;
-  double search_growth = 1.5;
+  double search_growth = 1.25;
   double init_spread_t = 0.005;
   double init_spread_r = 0.03;
   // Tracking state: best likelihood (exp(-D^2/sigma) of the best particle) and ESS (fraction

@@ -26,6 +26,7 @@ struct FrameMeasurement {
   double log_best = -std::numeric_limits<double>::infinity();  // max log-likelihood
   double best_distance = 1.0;                                  // D of the best particle
   int passes = 1;  // weightings this frame: 1 + refinement passes
+  double first_distance = 1.0;  // D of the best particle of the first weighting
 };
 
 // Hands a colour weight to the filter's likelihood and returns the weight it took (the model
@@ -57,10 +58,15 @@ class TrackBookkeeping {
   // the time since the last estimate; "adaptive" adds the stop/free/wide shares and, while lost,
   // the widening search from the anchor (the last good pose moved along its velocity).
   sdk::motion::Step motion(const sdk::Subspace& sub, double stamp) const;
-  // A refinement pass after `first`: no drift, no wide share, refine_scale x its noise.
-  sdk::motion::Step refinement(const sdk::motion::Step& first) const;
-  // Whether a weighted frame measured `m` gets another refinement pass (motion "adaptive", fewer
-  // than refine_passes done): when its best distance rose above the running level.
+  // Refinement pass `pass` (1, 2, ...) of a frame whose first prediction was `first` and whose
+  // weightings so far measured `m`: no drift, refine_scale x the noise; when the first weighting
+  // found nothing like the object (its best distance rose lost_rise above the running level: a
+  // sudden move), pass 1 is a search first (the lost search's share and spread around the
+  // particles), then the passes refine.
+  sdk::motion::Step refinement(const sdk::motion::Step& first, const FrameMeasurement& m,
+                               int pass) const;
+  // Whether a weighted frame measured `m` gets another refinement pass (motion "adaptive"): up to
+  // refine_passes while its best distance is above the running level, two more after a search.
   bool wants_refinement(const FrameMeasurement& m, int passes_done) const;
 
   // Tracking state of a frame (see docs/filter.md "State"): lost without a weighted cloud, or
@@ -93,6 +99,7 @@ class TrackBookkeeping {
 
  private:
   bool adaptive() const { return opt_.motion == "adaptive"; }
+  bool found_nothing(double distance) const;  // the first weighting's sudden-move test
   void anchor(double stamp, double t[3], double q[4]) const;  // the search's centre while lost
   double elapsed(double stamp) const;  // since the last estimate, s (a frame when unknown)
   void drift_over(double dt, double t[3], double q[4]) const;
