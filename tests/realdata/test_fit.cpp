@@ -157,3 +157,23 @@ TEST(RealFit, ObjMeshIsSampledWithOutwardNormalsAndFitsIntoSixFaces) {
     EXPECT_NEAR(d, 0.05, 0.005) << p.name;
   }
 }
+
+TEST(RealFit, AFlatTinWhoseLidHoldsMostPointsIsSymmetricAboutItsAxis) {
+  // test31 label 20: a tin 20 cm across and 7 cm high; its lid (a plane normal to the axis) has
+  // more inliers than its rim (the cylinder), and turning it about its axis changes nothing.
+  const std::string file = realdata::dir() + "/mosd/test31.pcd";
+  if (!fs::exists(file)) GTEST_SKIP() << "real data not found at " << file;
+  sdk::PointCloud obj;
+  ASSERT_TRUE(cut_label(file, 20, obj));
+  seq::FitOptions o;
+  o.viewpoint = std::array<float, 3>{0, 0, 0};
+  seq::FitResult r;
+  std::string err;
+  ASSERT_TRUE(seq::fit_primitives(obj, o, r, err)) << err;
+  ASSERT_NE(r.primitives[0].kind, sdk::PrimitiveKind::Cylinder) << "the lid is the largest";
+  sdk::Vec3 axis, on_axis;
+  ASSERT_TRUE(seq::fitted_symmetry_axis(r, axis, on_axis));
+  for (const auto& p : r.primitives)
+    if (p.kind == sdk::PrimitiveKind::Plane && p.inliers > 500)
+      EXPECT_GT(std::fabs(dot(axis, p.direction)), 0.98) << "the lid is normal to the axis";
+}

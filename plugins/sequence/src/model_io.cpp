@@ -50,17 +50,28 @@ sdk::PointCloud downsample(const sdk::PointCloud& in, double leaf) {
 
 bool fitted_symmetry_axis(const FitResult& fit, sdk::Vec3& axis, sdk::Vec3& point) {
   long long total = 0;
-  const sdk::Primitive* best = nullptr;
+  const sdk::Primitive* best = nullptr;  // the largest cylinder
   for (const auto& p : fit.primitives) {
     total += p.inliers;
-    if (!best || p.inliers > best->inliers) best = &p;
+    if (p.kind == sdk::PrimitiveKind::Cylinder && (!best || p.inliers > best->inliers)) best = &p;
   }
-  if (!best || best->kind != sdk::PrimitiveKind::Cylinder || 2 * best->inliers < total)
-    return false;
+  if (!best || 5 * best->inliers < total) return false;  // a spurious cylinder on a box is small
   axis = best->direction;
   const double n = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
   if (!(n > 0)) return false;
   for (double& a : axis) a /= n;
+  // What turns with the cylinder: itself, cylinders parallel to it (rims) and planes normal to it
+  // (its caps, e.g. a tin's lid); they must hold at least half of all the inliers.
+  long long symmetric = 0;
+  for (const auto& p : fit.primitives) {
+    const double c = std::fabs(p.direction[0] * axis[0] + p.direction[1] * axis[1] +
+                               p.direction[2] * axis[2]) /
+                     std::max(1e-12, std::sqrt(p.direction[0] * p.direction[0] +
+                                               p.direction[1] * p.direction[1] +
+                                               p.direction[2] * p.direction[2]));
+    if (c > std::cos(10.0 * M_PI / 180.0)) symmetric += p.inliers;
+  }
+  if (2 * symmetric < total) return false;
   // Canonical sign (first non-zero component positive) and the axis point nearest the origin.
   for (int k = 0; k < 3; ++k)
     if (std::fabs(axis[k]) > 1e-9) {

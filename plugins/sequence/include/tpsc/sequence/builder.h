@@ -30,7 +30,7 @@ namespace tpsc::seq {
 
 // The sequence builder's output version: bumped whenever the same BuildOptions give other frames
 // or ground truth (corpus builds record it, so that a changed builder rebuilds their entries).
-constexpr int kBuilderVersion = 2;
+constexpr int kBuilderVersion = 3;
 
 struct BuildOptions {
   std::string scene;                  // labelled organized PCD (label x y z rgba)
