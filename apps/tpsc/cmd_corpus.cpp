@@ -1,4 +1,4 @@
-// tpsc corpus build SPEC --out DIR [--only REGEX] [--list] [--data DIR]
+// tpsc corpus build SPEC --out DIR [--only REGEX] [--list] [--format F] [--data DIR]
 // Builds the real sequences of a robustness corpus spec (tests/corpus/*.yaml, docs/robustness.md)
 // into DIR/<entry name>/, skipping entries already built from the same options.
 #include <chrono>
@@ -18,7 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct CorpusArgs {
-  std::string spec, out, only, data;
+  std::string spec, out, only, data, format;
   bool list = false;
 };
 
@@ -66,6 +66,8 @@ int build_all(const CorpusArgs& a) {
       throw std::invalid_argument("--only '" + a.only + "': " + e.what());
     }
   }
+  if (!a.format.empty())
+    for (auto& e : spec.entries) e.build.format = a.format;
   std::vector<const tpsc::seq::CorpusEntry*> chosen;
   for (const auto& e : spec.entries)
     if (a.only.empty() || std::regex_search(e.name, only)) chosen.push_back(&e);
@@ -151,6 +153,10 @@ tpsc::cli::CommandRegistrar reg("corpus", [](CLI::App& app, int& rc) {
   sub->add_option("--out,-o", a->out, "Output directory (one folder per entry)");
   sub->add_option("--only", a->only, "Only the entries whose name matches this regex");
   sub->add_flag("--list", a->list, "List the entries (split, speed, variant) and build nothing");
+  sub->add_option("--format", a->format,
+                  "Frame encoding of every entry, instead of the spec's (binary_compressed: ~3x "
+                  "smaller, slower to read)")
+      ->check(CLI::IsMember({"binary", "binary_compressed"}));
   sub->add_option("--data", a->data,
                   "Real data directory (default: the spec's data_dir, else ../shared/data/real)");
   sub->callback([a, &rc] { tpsc::cli::guarded(rc, [&] { return build_all(*a); }); });

@@ -4,7 +4,8 @@
 name: robustness
 data_dir: ../../../shared/data/real   # relative to this file: /work/shared/data/real beside the repo
 frames: 60                            # recorded frames per real sequence
-format: binary_compressed             # ~1.6 MB a frame instead of 4.9 MB (binary)
+format: binary                        # the reader's fast path (4.9 MB a frame); the whole corpus
+                                      # at once: `corpus build --format binary_compressed` (1.5 MB)
 path_seed: 1
 
 scenes:

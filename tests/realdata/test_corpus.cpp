@@ -300,7 +300,7 @@ TEST(RealCorpus, SpecLoadsAndExpandsToEntries) {
   EXPECT_EQ(j->build.frames, 60);
   EXPECT_DOUBLE_EQ(j->build.speed_mm, 20.0);
   EXPECT_DOUBLE_EQ(j->build.rate_hz, 20.0);
-  EXPECT_EQ(j->build.format, "binary_compressed");
+  EXPECT_EQ(j->build.format, "binary");
   ASSERT_EQ(j->build.jumps.size(), 1u);
   EXPECT_EQ(j->build.jumps[0].frame, 30);
   EXPECT_DOUBLE_EQ(j->build.jumps[0].cm, 5.0);
