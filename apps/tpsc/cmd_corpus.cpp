@@ -4,10 +4,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <regex>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -21,30 +19,6 @@ struct CorpusArgs {
   std::string spec, out, only, data, format;
   bool list = false;
 };
-
-// Everything the entry's frames depend on: an entry whose directory holds the same is built.
-std::string fingerprint(const tpsc::seq::CorpusEntry& e) {
-  const auto& b = e.build;
-  std::ostringstream s;
-  s.precision(17);
-  s << "builder " << tpsc::seq::kBuilderVersion << "\nname " << e.name << "\nscene " << b.scene
-    << "\nlabel " << b.label << "\nframes " << b.frames << "\nrate " << b.rate_hz << "\nspeed_mm "
-    << b.speed_mm << "\nspeed_deg " << b.speed_deg << "\npath_seed " << b.path_seed << "\nhold "
-    << b.hold << "\nlift_off " << b.lift_off << "\nformat " << b.format << "\noccluder "
-    << b.occluder_first << ":" << b.occluder_last << "\njumps";
-  for (const auto& j : b.jumps) s << " " << j.frame << ":" << j.cm << ":" << j.deg;
-  s << "\ndrop";
-  for (int d : b.drop) s << " " << d;
-  s << "\n";
-  return s.str();
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::uintmax_t dir_bytes(const fs::path& d) {
   std::uintmax_t n = 0;
@@ -105,8 +79,7 @@ int build_all(const CorpusArgs& a) {
       continue;
     }
     const fs::path dir = fs::path(a.out) / e.name;
-    const std::string fp = fingerprint(e);
-    if (fs::exists(dir / "entry.txt") && read_text(dir / "entry.txt") == fp) {
+    if (tpsc::seq::corpus_entry_built(e, dir.string())) {
       ++skipped;
       std::fprintf(stderr, "%s: already built\n", tag.c_str());
       continue;
@@ -120,7 +93,6 @@ int build_all(const CorpusArgs& a) {
       fs::remove_all(partial, ec);
       throw std::runtime_error(err);
     }
-    std::ofstream(partial / "entry.txt") << fp;
     fs::remove_all(dir, ec);
     fs::rename(partial, dir, ec);
     if (ec) throw std::runtime_error(e.name + ": " + dir.string() + ": " + ec.message());

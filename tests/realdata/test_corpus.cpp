@@ -377,6 +377,12 @@ TEST(RealCorpus, BuiltEntryRoundTripsThroughReadEvents) {
   for (const char* f : {"frames.txt", "groundtruth.txt", "cameras.yaml", "model.yaml",
                         "events.yaml", "frames/cloud0000.pcd"})
     EXPECT_TRUE(fs::exists(tmp.path / f)) << f;
+  // entry.txt tells a complete build of exactly these options.
+  EXPECT_TRUE(seq::corpus_entry_built(e, tmp.path.string()));
+  seq::CorpusEntry changed = e;
+  changed.build.speed_mm = 11.0;
+  EXPECT_FALSE(seq::corpus_entry_built(changed, tmp.path.string()));
+  EXPECT_FALSE(seq::corpus_entry_built(e, (tmp.path / "frames").string()));
   seq::SequenceEvents ev;
   ASSERT_TRUE(seq::read_events(tmp.path.string(), ev, err)) << err;
   EXPECT_DOUBLE_EQ(ev.rate_hz, 30.0);

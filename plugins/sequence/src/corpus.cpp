@@ -362,6 +362,30 @@ bool load_corpus_spec(const std::string& path, const std::string& data_dir, Corp
   return true;
 }
 
+std::string corpus_entry_fingerprint(const CorpusEntry& e) {
+  const auto& b = e.build;
+  std::ostringstream s;
+  s.precision(17);
+  s << "builder " << kBuilderVersion << "\nname " << e.name << "\nscene " << b.scene << "\nlabel "
+    << b.label << "\nframes " << b.frames << "\nrate " << b.rate_hz << "\nspeed_mm " << b.speed_mm
+    << "\nspeed_deg " << b.speed_deg << "\npath_seed " << b.path_seed << "\nhold " << b.hold
+    << "\nlift_off " << b.lift_off << "\nformat " << b.format << "\noccluder " << b.occluder_first
+    << ":" << b.occluder_last << "\njumps";
+  for (const auto& j : b.jumps) s << " " << j.frame << ":" << j.cm << ":" << j.deg;
+  s << "\ndrop";
+  for (int d : b.drop) s << " " << d;
+  s << "\n";
+  return s.str();
+}
+
+bool corpus_entry_built(const CorpusEntry& e, const std::string& dir) {
+  std::ifstream in(fs::path(dir) / "entry.txt");
+  if (!in) return false;
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str() == corpus_entry_fingerprint(e);
+}
+
 bool build_corpus_entry(const CorpusEntry& e, const std::string& dir, std::string& error) {
   if (e.kind != "real") {
     error = e.name + ": kind '" + e.kind + "' is not built (synthetic entries run tpsc.synthetic)";
@@ -372,6 +396,13 @@ bool build_corpus_entry(const CorpusEntry& e, const std::string& dir, std::strin
   BuildResult r;
   if (!build_sequence(o, r, error)) {
     error = e.name + ": " + error;
+    return false;
+  }
+  // Written last: a directory with it is complete.
+  const fs::path stamp = fs::path(dir) / "entry.txt";
+  std::ofstream(stamp) << corpus_entry_fingerprint(e);
+  if (!corpus_entry_built(e, dir)) {
+    error = e.name + ": " + stamp.string() + ": cannot write";
     return false;
   }
   return true;

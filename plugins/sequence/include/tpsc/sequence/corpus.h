@@ -37,8 +37,13 @@ bool load_corpus_spec(const std::string& path, const std::string& data_dir, Corp
                       std::string& error);
 
 // Builds one real entry into dir (frames/, groundtruth.txt, cameras.yaml, model.yaml,
-// events.yaml). e.build.out_dir is ignored: dir is used.
+// events.yaml, and last entry.txt: its fingerprint). e.build.out_dir is ignored: dir is used.
 bool build_corpus_entry(const CorpusEntry& e, const std::string& dir, std::string& error);
+
+// Everything an entry's frames depend on (scene path, label, every build option, the builder's
+// version), as text; and whether dir holds a complete build of exactly that (its entry.txt).
+std::string corpus_entry_fingerprint(const CorpusEntry& e);
+bool corpus_entry_built(const CorpusEntry& e, const std::string& dir);
 
 // SequenceEvents (what events.yaml holds) is declared in builder.h.
 
