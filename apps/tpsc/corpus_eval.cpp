@@ -170,20 +170,22 @@ TrackerRun unbuilt_run() {
   return t;
 }
 
-bool is_built(const fs::path& dir) {
-  for (const char* f : {"groundtruth.txt", "cameras.yaml", "model.yaml", "events.yaml"})
-    if (!fs::exists(dir / f)) return false;
+// A complete build of exactly this entry (its entry.txt) whose frames are still there (they are
+// deleted after the runs; the rest is kept).
+bool is_built(const CorpusEntry& e, const fs::path& dir) {
   std::error_code ec;
-  return fs::is_directory(dir / "frames") && !fs::is_empty(dir / "frames", ec);
+  return seq::corpus_entry_built(e, dir.string()) && fs::is_directory(dir / "frames") &&
+         !fs::is_empty(dir / "frames", ec);
 }
 
 // Builds a real entry when needed and reads its events; false with `error` when that fails.
 bool prepare_entry(EntryRun& r, const std::string& work, std::string& error) {
   if (r.entry.kind != "real") return true;
   r.dir = (fs::path(work) / r.entry.name).string();
-  if (!is_built(r.dir)) {
+  if (!is_built(r.entry, r.dir)) {
     const auto t0 = std::chrono::steady_clock::now();
     std::error_code ec;
+    fs::remove_all(r.dir, ec);  // a stale build's extra frames would be read as the sequence's
     fs::create_directories(r.dir, ec);
     if (!seq::build_corpus_entry(r.entry, r.dir, error)) return false;
     r.build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -123,8 +123,8 @@ TEST(CorpusEval, BadUsageExitsTwoWithOneLine) {
   EXPECT_NE(read_text(log).find("unknown tracker 'klt'"), std::string::npos) << read_text(log);
 }
 
-// A sequence whose frames are gone but which looks built: every tracker's run fails, the command
-// goes on, names the entry and the tracker and exits 1.
+// A sequence that looks built (its entry.txt) but whose frames are not frames: every tracker's run
+// fails, the command goes on, names the entry and the tracker and exits 1.
 TEST(CorpusEval, AFailingRunExitsOneNamingEntryAndTracker) {
   if (!have_data()) GTEST_SKIP() << "no shared data at " << TPSC_REALDATA_DIR;
   TempDir tmp("fail");
@@ -140,6 +140,11 @@ TEST(CorpusEval, AFailingRunExitsOneNamingEntryAndTracker) {
   std::ofstream(dir / "model.yaml") << "name: box\nprimitives: []\n";
   std::ofstream(dir / "events.yaml") << "rate_hz: 30\nframes: 20\njumps: []\ndrops: []\n"
                                         "mean_mm: 1\nmax_mm: 1\nmean_deg: 1\nmax_deg: 1\n";
+  tpsc::seq::CorpusSpec loaded;
+  std::string error;
+  ASSERT_TRUE(tpsc::seq::load_corpus_spec(spec.string(), TPSC_REALDATA_DIR, loaded, error))
+      << error;
+  std::ofstream(dir / "entry.txt") << tpsc::seq::corpus_entry_fingerprint(loaded.entries.at(0));
   const int rc =
       run_tpsc("eval --corpus '" + spec.string() + "' --data '" TPSC_REALDATA_DIR "' --work '" +
                    (tmp.path / "work").string() + "' --trackers tpsc,pcl --keep-frames",
