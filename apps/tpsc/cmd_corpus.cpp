@@ -1,13 +1,11 @@
-// tpsc corpus build SPEC --out DIR [--only REGEX] [--list] [--data DIR]
+// tpsc corpus build SPEC --out DIR [--only REGEX] [--list] [--format F] [--data DIR]
 // Builds the real sequences of a robustness corpus spec (tests/corpus/*.yaml, docs/robustness.md)
 // into DIR/<entry name>/, skipping entries already built from the same options.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <regex>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -18,33 +16,9 @@ namespace {
 namespace fs = std::filesystem;
 
 struct CorpusArgs {
-  std::string spec, out, only, data;
+  std::string spec, out, only, data, format;
   bool list = false;
 };
-
-// Everything the entry's frames depend on: an entry whose directory holds the same is built.
-std::string fingerprint(const tpsc::seq::CorpusEntry& e) {
-  const auto& b = e.build;
-  std::ostringstream s;
-  s.precision(17);
-  s << "builder " << tpsc::seq::kBuilderVersion << "\nname " << e.name << "\nscene " << b.scene
-    << "\nlabel " << b.label << "\nframes " << b.frames << "\nrate " << b.rate_hz << "\nspeed_mm "
-    << b.speed_mm << "\nspeed_deg " << b.speed_deg << "\npath_seed " << b.path_seed << "\nhold "
-    << b.hold << "\nlift_off " << b.lift_off << "\nformat " << b.format << "\noccluder "
-    << b.occluder_first << ":" << b.occluder_last << "\njumps";
-  for (const auto& j : b.jumps) s << " " << j.frame << ":" << j.cm << ":" << j.deg;
-  s << "\ndrop";
-  for (int d : b.drop) s << " " << d;
-  s << "\n";
-  return s.str();
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::uintmax_t dir_bytes(const fs::path& d) {
   std::uintmax_t n = 0;
@@ -66,6 +40,8 @@ int build_all(const CorpusArgs& a) {
       throw std::invalid_argument("--only '" + a.only + "': " + e.what());
     }
   }
+  if (!a.format.empty())
+    for (auto& e : spec.entries) e.build.format = a.format;
   std::vector<const tpsc::seq::CorpusEntry*> chosen;
   for (const auto& e : spec.entries)
     if (a.only.empty() || std::regex_search(e.name, only)) chosen.push_back(&e);
@@ -103,8 +79,7 @@ int build_all(const CorpusArgs& a) {
       continue;
     }
     const fs::path dir = fs::path(a.out) / e.name;
-    const std::string fp = fingerprint(e);
-    if (fs::exists(dir / "entry.txt") && read_text(dir / "entry.txt") == fp) {
+    if (tpsc::seq::corpus_entry_built(e, dir.string())) {
       ++skipped;
       std::fprintf(stderr, "%s: already built\n", tag.c_str());
       continue;
@@ -118,7 +93,6 @@ int build_all(const CorpusArgs& a) {
       fs::remove_all(partial, ec);
       throw std::runtime_error(err);
     }
-    std::ofstream(partial / "entry.txt") << fp;
     fs::remove_all(dir, ec);
     fs::rename(partial, dir, ec);
     if (ec) throw std::runtime_error(e.name + ": " + dir.string() + ": " + ec.message());
@@ -151,6 +125,10 @@ tpsc::cli::CommandRegistrar reg("corpus", [](CLI::App& app, int& rc) {
   sub->add_option("--out,-o", a->out, "Output directory (one folder per entry)");
   sub->add_option("--only", a->only, "Only the entries whose name matches this regex");
   sub->add_flag("--list", a->list, "List the entries (split, speed, variant) and build nothing");
+  sub->add_option("--format", a->format,
+                  "Frame encoding of every entry, instead of the spec's (binary_compressed: ~3x "
+                  "smaller, slower to read)")
+      ->check(CLI::IsMember({"binary", "binary_compressed"}));
   sub->add_option("--data", a->data,
                   "Real data directory (default: the spec's data_dir, else ../shared/data/real)");
   sub->callback([a, &rc] { tpsc::cli::guarded(rc, [&] { return build_all(*a); }); });
