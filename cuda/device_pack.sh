@@ -14,7 +14,9 @@ cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON
 targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
 [ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model"
 cmake --build "$B" -j"$JOBS" --target $targets
-grep -q '^/.devcarry/' "$ROOT/.git/info/exclude" 2>/dev/null || echo '/.devcarry/' >> "$ROOT/.git/info/exclude"
+exclude=$(git -C "$ROOT" rev-parse --git-path info/exclude)  # a worktree's .git is a file
+mkdir -p "$(dirname "$exclude")"
+grep -q '^/.devcarry/' "$exclude" 2>/dev/null || echo '/.devcarry/' >> "$exclude"
 D="$ROOT/.devcarry"
 rm -rf "$D"; mkdir -p "$D/bin" "$D/plugins" "$D/lib"
 cp "$B"/tests/cuda/tpsc_cuda_tests "$B"/tests/cuda/tpsc_cuda_plugin_tests "$B"/tests/cuda/tpsc_cuda_bench "$D/bin/"
@@ -26,11 +28,11 @@ if [ "${WITH_PIPELINE:-1}" = 1 ]; then
     [ -f "$B/plugins/$p.so" ] && cp "$B/plugins/$p.so" "$D/plugins/"
   done
 fi
-# Two labelled real scenes, for `tpsc make-sequence` + `tpsc compare` there (../shared does not
-# travel with the working tree).
+# The five labelled real scenes, for `tpsc make-sequence`, `tpsc compare` and the corpus there
+# (../shared does not travel with the working tree); as data/mosd/, the corpus spec's layout.
 REAL="$ROOT/../shared/data/real/mosd"
 if [ "${WITH_PIPELINE:-1}" = 1 ] && [ -f "$REAL/test0.pcd" ]; then
-  mkdir -p "$D/data" && cp "$REAL/test0.pcd" "$REAL/test31.pcd" "$D/data/"
+  mkdir -p "$D/data/mosd" && cp "$REAL"/test*.pcd "$D/data/mosd/"
 fi
 strip --strip-unneeded "$D"/bin/* "$D"/plugins/*.so 2>/dev/null || true
 # Shared libraries: everything ldd resolves except glibc's own and the CUDA driver.
