@@ -29,6 +29,8 @@ nodes:
       particles: 500
       adapt_color: false     # baseline tracker: fixed K, noise and alpha_c (method.md §7); adaptation is TPSC's
       motion: fixed          # baseline tracker: the paper's w_def for every particle (docs/filter.md "Motion")
+      degraded_rise: 0       # baseline tracker: the paper's state, from the best likelihood alone
+      lost_rise: 0
       init: groundtruth
       velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
       likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}

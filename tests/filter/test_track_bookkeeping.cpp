@@ -34,8 +34,10 @@ struct RecordingLikelihood {
   }
 };
 
+// The paper's recovery adaptation (motion "fixed": degraded frames count as well as lost ones).
 FilterOptions recovery_options() {
   FilterOptions o;
+  o.motion = "fixed";
   o.adapt_color = true;
   o.color_max = 0.6;
   o.color_step = 0.1;
@@ -160,14 +162,18 @@ TEST(TrackBookkeeping, ColourAndGainsRiseWhileNotTrackingBoundedByTheirCeilings)
     EXPECT_DOUBLE_EQ(b.particle_gain(), part[i]);
   }
   EXPECT_EQ(b.particle_count(150), 300);
-  EXPECT_DOUBLE_EQ(b.noise_t(), recovery_options().noise_t)
-      << "motion adaptive: the noise follows the innovation, the search is the wide share's";
-  FilterOptions fixed = recovery_options();
-  fixed.motion = "fixed";
-  TrackBookkeeping f(fixed, 0.1);
-  for (int i = 0; i < 7; ++i) f.adapt(TrackState::Lost, lik.sink());
-  EXPECT_DOUBLE_EQ(f.noise_t(), fixed.noise_t * 3.0) << "motion fixed: the gain widens w_def";
-  EXPECT_DOUBLE_EQ(f.noise_r(), fixed.noise_r * 3.0);
+  EXPECT_DOUBLE_EQ(b.noise_t(), recovery_options().noise_t * 3.0) << "the gain widens w_def";
+  EXPECT_DOUBLE_EQ(b.noise_r(), recovery_options().noise_r * 3.0);
+  // motion "adaptive": the noise follows the innovation (the search is the wide share's), and
+  // only lost frames move the adaptation.
+  FilterOptions adaptive = recovery_options();
+  adaptive.motion = "adaptive";
+  TrackBookkeeping a(adaptive, 0.1);
+  a.adapt(TrackState::Degraded, lik.sink());
+  EXPECT_DOUBLE_EQ(a.color_weight(), 0.1) << "a degraded frame keeps alpha_c (the scale of D)";
+  for (int i = 0; i < 7; ++i) a.adapt(TrackState::Lost, lik.sink());
+  EXPECT_DOUBLE_EQ(a.color_weight(), 0.6);
+  EXPECT_DOUBLE_EQ(a.noise_t(), adaptive.noise_t);
 }
 
 TEST(TrackBookkeeping, DecaysBackOnlyAfterRecoveryFramesTrackingFramesAndNotBelowTheBase) {
@@ -367,7 +373,7 @@ FrameMeasurement at(double x, double distance, bool weighted = true) {
 }  // namespace
 
 TEST(TrackBookkeeping, TheBestDistancesRiseAboveItsRunningLevelDegradesThenLoses) {
-  FilterOptions o;  // degraded_rise 0.035, lost_rise 0.07
+  FilterOptions o;  // degraded_rise 0.035, lost_rise 0.12
   o.adapt_color = false;
   TrackBookkeeping b(o, 0.0);
   RecordingLikelihood lik;
@@ -377,11 +383,14 @@ TEST(TrackBookkeeping, TheBestDistancesRiseAboveItsRunningLevelDegradesThenLoses
   EXPECT_NEAR(b.reference_distance(), 0.30, 1e-12);
   EXPECT_EQ(b.classify(at(0, 0.33)), TrackState::Tracking);
   EXPECT_EQ(b.classify(at(0, 0.34)), TrackState::Degraded);
-  EXPECT_EQ(b.classify(at(0, 0.38)), TrackState::Lost);
-  // Degraded and lost frames leave the level alone: a track sliding off cannot raise its own bar.
-  b.conclude(5, 0.5, at(0, 0.34), 6, nullptr, lik.sink());
-  b.conclude(6, 0.6, at(0, 0.40), 6, nullptr, lik.sink());
+  EXPECT_EQ(b.classify(at(0, 0.41)), TrackState::Degraded);
+  EXPECT_EQ(b.classify(at(0, 0.43)), TrackState::Lost);
+  // A lost frame leaves the level alone, a degraded one moves it five times slower than a
+  // tracking one: a track sliding off cannot raise its own bar, a lasting change of the scene can.
+  b.conclude(5, 0.5, at(0, 0.50), 6, nullptr, lik.sink());
   EXPECT_NEAR(b.reference_distance(), 0.30, 1e-12);
+  b.conclude(6, 0.6, at(0, 0.34), 6, nullptr, lik.sink());
+  EXPECT_NEAR(b.reference_distance(), 0.30 + 0.2 * 0.1 * 0.04, 1e-12);
 }
 
 TEST(TrackBookkeeping, InnovationWidensTheNoiseUpToItsCeiling) {

@@ -233,7 +233,12 @@ void TrackBookkeeping::update_reference(const sdk::Estimate& e, double best_dist
     return;
   }
   lost_frames_ = 0;
-  if (e.state != sdk::TrackState::Tracking) return;
+  if (e.state == sdk::TrackState::Degraded) {
+    // A lasting change of the scene (an occluder that stays, a turn that shows less of the
+    // object) moves the level too, five times slower: a sudden rise stays flagged.
+    if (have_ref_) ref_distance_ += 0.2 * opt_.reference_rate * (best_distance - ref_distance_);
+    return;
+  }
   have_good_ = true;
   good_ = e.world_from_object;
   good_stamp_ = e.stamp;
@@ -262,12 +267,15 @@ double TrackBookkeeping::search_radius(const sdk::Estimate& e) const {
 
 void TrackBookkeeping::adapt(sdk::TrackState state, const ColorWeightSink& likelihood) {
   if (!opt_.adapt_color) return;
-  if (state != sdk::TrackState::Tracking) {
+  // "adaptive" reacts to lost frames only: a degraded frame (often a partial occlusion) that
+  // changed alpha_c would change the scale of D, and with it the state's running level.
+  const bool bad = adaptive() ? state == sdk::TrackState::Lost : state != sdk::TrackState::Tracking;
+  if (bad) {
     good_streak_ = 0;
     alpha_c_ = std::min(std::max(opt_.color_max, alpha_base_), alpha_c_ + opt_.color_step);
     noise_gain_ = std::min(opt_.noise_gain_max, noise_gain_ + opt_.noise_gain_step);
     particle_gain_ = std::min(opt_.particle_gain_max, particle_gain_ + 0.25);
-  } else if (++good_streak_ >= opt_.recovery_frames) {
+  } else if (state == sdk::TrackState::Tracking && ++good_streak_ >= opt_.recovery_frames) {
     alpha_c_ = std::max(alpha_base_, alpha_c_ - opt_.color_decay);
     noise_gain_ = std::max(1.0, noise_gain_ - opt_.noise_gain_step);
     particle_gain_ = std::max(1.0, particle_gain_ - 0.25);

@@ -60,7 +60,7 @@ struct FilterOptions {
   // ... and the best distance D's rise above its running level while tracking (0 = off): a
   // pose that explains the scene clearly worse than the track did so far is not 'tracking'.
   double degraded_rise = 0.035;
-  double lost_rise = 0.07;
+  double lost_rise = 0.12;
   double reference_rate = 0.1;  // the running level's update per tracking frame (EMA)
   // Colour-weight adaptation (method.md §5.6, paper Fig. 7).
   bool adapt_color = true;
