@@ -562,6 +562,7 @@ TEST(AdaptiveMotion, RecoversFromAFiveCentimetreJumpWithinTenFrames) {
     if (e[i] < 0.005 && e[std::min(i + 1, 39)] < 0.005 && e[std::min(i + 2, 39)] < 0.005)
       recovered = i - 15;
   EXPECT_GE(recovered, 0) << "never recovered";
+
   EXPECT_LE(recovered, 10);
   FilterOptions fixed = o;
   fixed.motion = "fixed";

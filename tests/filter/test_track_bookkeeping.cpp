@@ -423,8 +423,8 @@ TEST(TrackBookkeeping, LostSearchesFromTheLastGoodPoseEverWiderAndReportsIt) {
   EXPECT_EQ(lost.state, TrackState::Lost);
   EXPECT_GT(lost.world_from_object.t[0], 0.03);
   EXPECT_LT(lost.world_from_object.t[0], 0.06);
-  double prev_wide = 0, prev_radius = 0;
-  for (int i = 5; i < 12; ++i) {
+  double prev_wide = 0, prev_radius = 0, first_radius = 0;
+  for (int i = 5; i < 25; ++i) {
     const sdk::motion::Step m = b.motion(sdk::Subspace{}, 0.1 * i);
     EXPECT_EQ(m.anchored, 1);
     EXPECT_FLOAT_EQ(m.wide_share, static_cast<float>(o.lost_wide_share));
@@ -432,10 +432,13 @@ TEST(TrackBookkeeping, LostSearchesFromTheLastGoodPoseEverWiderAndReportsIt) {
     EXPECT_LE(m.wide_t, o.search_t_max);
     prev_wide = m.wide_t;
     const sdk::Estimate e = b.conclude(i, 0.1 * i, at(0.3, 0.9), 6, nullptr, lik.sink());
-    EXPECT_GE(e.search_radius, prev_radius) << "the regions widen with the search";
+    const sdk::motion::Step next = b.motion(sdk::Subspace{}, 0.1 * (i + 1));
+    EXPECT_GE(e.search_radius, 2 * next.wide_t) << "the regions cover the next frame's search";
+    if (i == 5) first_radius = e.search_radius;
     prev_radius = e.search_radius;
   }
-  EXPECT_DOUBLE_EQ(prev_wide, o.search_t_max);
+  EXPECT_DOUBLE_EQ(prev_wide, o.search_t_max) << "the search stops growing at search_t_max";
+  EXPECT_GT(prev_radius, 3 * first_radius) << "the regions widen with the search";
   // Found again: back to the tracking prediction and tight regions.
   const sdk::Estimate found = b.conclude(12, 1.2, at(0.05, 0.3), 6, nullptr, lik.sink());
   EXPECT_EQ(found.state, TrackState::Tracking);

@@ -35,7 +35,7 @@ double TrackBookkeeping::restart() {
   alpha_c_ = alpha_base_;
   noise_gain_ = particle_gain_ = 1.0;
   good_streak_ = 0;
-  have_prev_ = false;
+  have_prev_ = prev_tracking_ = false;
   for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = good_vel_t_[k] = 0.0;
   innov_t_ = innov_r_ = 0.0;
   have_ref_ = false;
@@ -198,9 +198,11 @@ void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
     for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
     return;
   }
-  if (have_prev_ && e.state == sdk::TrackState::Degraded && adaptive()) {
-    // A degraded estimate may be sliding off the object: its motion must not drive the next
-    // prediction further (that runs away), so the velocity only decays.
+  const bool tracking = e.state == sdk::TrackState::Tracking;
+  if (adaptive() && have_prev_ && !(tracking && prev_tracking_)) {
+    // A degraded estimate may be sliding off the object, and the step from one onto the object
+    // again is a recovery, not a motion: neither may drive the next prediction (that runs away),
+    // so the velocity only decays.
     for (int k = 0; k < 3; ++k) {
       vel_t_[k] *= 0.5;
       vel_r_[k] *= 0.5;
@@ -225,6 +227,7 @@ void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
   prev_ = e.world_from_object;
   prev_stamp_ = e.stamp;
   have_prev_ = true;
+  prev_tracking_ = tracking;
 }
 
 void TrackBookkeeping::update_reference(const sdk::Estimate& e, double best_distance) {

@@ -114,6 +114,7 @@ class TrackBookkeeping {
   int good_streak_ = 0;  // tracking frames in a row
   // Velocity model (per second, world frame) and the innovation (per frame, smoothed peak).
   bool have_prev_ = false;
+  bool prev_tracking_ = false;  // the previous estimate was `tracking`
   sdk::Pose prev_;
   double prev_stamp_ = 0.0;
   double frame_dt_ = 1.0 / 30.0;  // the last frame interval
