@@ -12,10 +12,12 @@ seed: 1
 nodes:
   - name: source
     type: tpsc.sequence
-    # frame 0 read around the pose the filter starts from (roi_initial); frame i+1 read in the
-    # background while the pipeline works on frame i (read_ahead: the same points as without)
-    params: {path: "", groundtruth: "", realtime: false, on_error: skip, roi_radius: 0.15,
-             roi_initial: groundtruth, read_ahead: 0.005}
+    # read only the model's bounding sphere (model connected) + margin around the previous
+    # estimate; frame 0 around the pose the filter starts from (roi_initial, + start_margin);
+    # frame i+1 read in the background while the pipeline works on frame i (read_ahead: the
+    # same points as without)
+    params: {path: "", groundtruth: "", realtime: false, on_error: skip, margin: 0.03,
+             start_margin: 0.02, roi_initial: groundtruth, read_ahead: 0.005}
   - name: model
     type: tpsc.model
     params: {file: ""}
@@ -23,7 +25,7 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.15}
+    params: {margin: 0.03, start_margin: 0.02}  # the model's sphere + 3 cm, as the source reads
   - name: voxel
     type: tpsc.voxel_grid
     params: {leaf: 0.007}  # 7 mm with 18 mm normals: lower RMS than 5 / 12 mm, 1/2 the points
@@ -32,7 +34,7 @@ nodes:
     params: {radius: 0.018}
   - name: detector
     type: tpsc.primitive_detector
-    params: {radius: 0.2, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5,
+    params: {margin: 0.03, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5,
              refine_iterations: 3}  # 3 plane refits: the box of test0 needs them (1: 2.8 mm RMS x)
   - name: solver
     type: tpsc.constraint_solver
@@ -54,9 +56,11 @@ nodes:
 connections:
   - {from: source.frame, to: fuse.frame}
   - {from: filter.estimate, to: source.estimate, delay: 1}
+  - {from: model.model, to: source.model}
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: source.groundtruth, to: crop.groundtruth}
+  - {from: model.model, to: crop.model}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
   - {from: normals.cloud, to: detector.cloud}

@@ -17,7 +17,7 @@ nodes:
     type: tpsc.fuse
   - name: crop
     type: tpsc.crop
-    params: {radius: 0.25}
+    params: {margin: 0.14, start_margin: 0.02}  # as in tpsc.yaml: both trackers get the same points
   - name: voxel
     type: tpsc.voxel_grid
     params: {leaf: 0.005}
@@ -37,6 +37,7 @@ connections:
   - {from: fuse.cloud, to: crop.cloud}
   - {from: filter.estimate, to: crop.estimate, delay: 1}
   - {from: source.groundtruth, to: crop.groundtruth}
+  - {from: source.model, to: crop.model}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: filter.cloud}
   - {from: source.model, to: filter.model}
