@@ -15,4 +15,4 @@ entries:
   - {name: test43_l50_slow_drops, scene: test43, label: 50, split: holdout, speed: slow,
      variant: drops, mm: 2, deg: 0.5, rate: 30, hold: 5, drop: "9,10,25"}
 synthetic:
-  - {objects: [box], speeds: [3], split: tune}
+  - {objects: [box], speeds: [1.75], split: tune}

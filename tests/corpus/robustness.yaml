@@ -58,6 +58,7 @@ entries:
   - {name: test16_l20_hand_drops, scene: test16, label: 20, split: holdout, speed: hand,
      variant: drops, mm: 10, deg: 2, rate: 30, hold: 6, drop: "12,13,14,33,47"}
 
-# The built-in scene (tpsc.synthetic): nothing to build; `source.speed` per entry.
+# The built-in scene (tpsc.synthetic): nothing to build; `source.speed` per entry. Its path moves
+# about 5.7 mm a frame at speed 1 (30 Hz): 0.35, 1.75 and 3.5 are the real entries' 2, 10, 20 mm.
 synthetic:
-  - {objects: [box, juice, milk, kinectbox], speeds: [1, 3, 6], split: tune}
+  - {objects: [box, juice, milk, kinectbox], speeds: [0.35, 1.75, 3.5], split: tune}

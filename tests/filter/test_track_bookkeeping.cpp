@@ -263,6 +263,7 @@ TEST(TrackBookkeeping, RestartReturnsToTheBaseWithUnitGainsAndNoVelocity) {
 
 TEST(TrackBookkeeping, VelocityIsTheSmoothedMotionOfTheEstimateAndForgottenWhenLost) {
   FilterOptions o;
+  o.motion = "fixed";  // every drift applied as it is (adaptive: see the test below)
   o.adapt_color = false;
   o.velocity = 0.5;
   TrackBookkeeping b(o, 0.0);
@@ -403,7 +404,8 @@ TEST(TrackBookkeeping, InnovationWidensTheNoiseUpToItsCeiling) {
   b.conclude(1, 0.1, at(0.0, 0.3), 6, nullptr, lik.sink());
   EXPECT_DOUBLE_EQ(b.noise_t(), o.noise_t) << "no innovation: the floor";
   b.conclude(2, 0.2, at(0.01, 0.3), 6, nullptr, lik.sink());  // 1 cm off the still prediction
-  EXPECT_NEAR(b.noise_t(), o.noise_t + o.innovation_gain * 0.01, 1e-12);
+  EXPECT_NEAR(b.noise_t(), o.noise_t + o.innovation_gain * (0.01 - o.noise_t), 1e-12)
+      << "the innovation beyond the floor's own spread";
   b.conclude(3, 0.3, at(0.5, 0.3), 6, nullptr, lik.sink());  // far off: the ceiling
   EXPECT_DOUBLE_EQ(b.noise_t(), o.noise_t_max);
 }
@@ -459,4 +461,19 @@ TEST(TrackBookkeeping, ADegradedEstimatesMotionDoesNotDriveThePrediction) {
   b.conclude(4, 0.4, at(0.2, 0.34), 6, nullptr, lik.sink());  // degraded, far ahead
   drift(b, 0.4, 0.1, t, q);
   EXPECT_NEAR(t[0], 0.5 * before, 1e-12) << "the velocity only decays";
+}
+
+TEST(TrackBookkeeping, AdaptiveDriftIgnoresMotionWithinTheEstimatesJitter) {
+  FilterOptions o;  // adaptive, noise_t 4 mm: no drift below 2 mm a frame, all of it from 4 mm
+  o.adapt_color = false;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  double t[3], q[4];
+  b.conclude(0, 0.0, at(0.0, 0.3), 6, nullptr, lik.sink());
+  b.conclude(1, 0.1, at(0.002, 0.3), 6, nullptr, lik.sink());  // v = 0.6 * 2 mm per frame
+  drift(b, 0.1, 0.1, t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "1.2 mm a frame: jitter";
+  b.conclude(2, 0.2, at(0.012, 0.3), 6, nullptr, lik.sink());  // 10 mm a frame now
+  drift(b, 0.2, 0.1, t, q);
+  EXPECT_NEAR(t[0], 0.6 * 0.010 + 0.4 * 0.6 * 0.002, 1e-12) << "above 4 mm a frame: all of it";
 }

@@ -306,9 +306,10 @@ TEST(RealCorpus, SpecLoadsAndExpandsToEntries) {
   EXPECT_DOUBLE_EQ(j->build.jumps[0].cm, 5.0);
   EXPECT_TRUE(j->build.drop.empty());
   EXPECT_EQ(find("test16_l40_hand_plain"), nullptr) << "skipped label";
-  const auto* s = find("synthetic_milk_s6");
+  const auto* s = find("synthetic_milk_s3.5");
   ASSERT_NE(s, nullptr);
-  EXPECT_DOUBLE_EQ(s->synthetic_speed, 6.0);
+  EXPECT_DOUBLE_EQ(s->synthetic_speed, 3.5);
+  EXPECT_EQ(s->speed, "fast") << "3.5 x 5.7 mm a frame";
   const auto* d = find("test16_l20_hand_drops");
   ASSERT_NE(d, nullptr);
   EXPECT_EQ(d->build.drop, (std::vector<int>{12, 13, 14, 33, 47}));

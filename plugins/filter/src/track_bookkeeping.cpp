@@ -11,6 +11,8 @@ namespace tpsc::filter {
 
 namespace geom = sdk::geom;
 
+constexpr double kNew = 0.6;  // the velocity's smoothing: weight of the newest motion
+
 namespace {
 // The rotation (world-frame rotation vector) that takes pose a's orientation to b's.
 void rotation_between(const sdk::Pose& a, const sdk::Pose& b, double w[3]) {
@@ -69,7 +71,14 @@ double TrackBookkeeping::elapsed(double stamp) const {
 }
 
 void TrackBookkeeping::drift_over(double dt, double t[3], double q[4]) const {
-  const double g = opt_.velocity * dt;
+  double g = opt_.velocity * dt;
+  if (adaptive()) {
+    // A drift below half the floor noise is the estimate's own jitter (extrapolating it makes a
+    // still object wander); the floor noise covers such slow motion anyway. Full drift from the
+    // floor noise on, linear in between.
+    const double d = norm3(vel_t_) * g, n = opt_.noise_t;
+    g *= std::clamp((d - 0.5 * n) / (0.5 * n), 0.0, 1.0);
+  }
   const double r[3] = {g * vel_r_[0], g * vel_r_[1], g * vel_r_[2]};
   for (int k = 0; k < 3; ++k) t[k] = g * vel_t_[k];
   geom::quat_from_rotvec(r, q);
@@ -216,11 +225,13 @@ void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
     double dr[3];
     const double g = opt_.velocity * dt;
     for (int k = 0; k < 3; ++k) dr[k] = w[k] - g * vel_r_[k];
-    innov_t_ = std::max(norm3(it), 0.7 * innov_t_);
-    innov_r_ = std::max(norm3(dr), 0.7 * innov_r_);
+    // An innovation within the floor's own spread is the estimate's jitter, not a motion the
+    // prediction missed: only the excess widens the noise (else a still object jitters more).
+    innov_t_ = std::max(std::max(0.0, norm3(it) - opt_.noise_t), 0.7 * innov_t_);
+    innov_r_ = std::max(std::max(0.0, norm3(dr) - opt_.noise_r), 0.7 * innov_r_);
     for (int k = 0; k < 3; ++k) {
-      vel_t_[k] = 0.6 * (e.world_from_object.t[k] - prev_.t[k]) / dt + 0.4 * vel_t_[k];
-      vel_r_[k] = 0.6 * w[k] / dt + 0.4 * vel_r_[k];
+      vel_t_[k] = kNew * (e.world_from_object.t[k] - prev_.t[k]) / dt + (1 - kNew) * vel_t_[k];
+      vel_r_[k] = kNew * w[k] / dt + (1 - kNew) * vel_r_[k];
     }
     frame_dt_ = dt;
   }

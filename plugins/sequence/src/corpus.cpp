@@ -267,7 +267,8 @@ void expand_synthetic(const std::string& file, const YAML::Node& root, CorpusSpe
         e.scene = "synthetic";
         e.object = obj;
         e.synthetic_speed = speed;
-        e.speed = speed <= 1.5 ? "slow" : (speed <= 4.5 ? "hand" : "fast");
+        // The built-in path moves about 5.7 mm a frame at speed 1 (docs/synthetic.md).
+        e.speed = speed <= 0.9 ? "slow" : (speed <= 2.6 ? "hand" : "fast");
         e.variant = "plain";
         char buf[64];
         std::snprintf(buf, sizeof buf, "synthetic_%s_s%g", obj.c_str(), speed);
