@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -18,9 +19,14 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// The least tracked share TPSC must reach on every sequence of the CI slice. Provisional: the
-// lead sets the final value once the new filter lands (docs/robustness.md).
-constexpr double kCiMinTrackedShare = 0.9;
+// The least tracked share TPSC must reach on each sequence of the CI slice: a few points under
+// what the shipped defaults measure (97.5, 97.5, 90.0, 100, 100 %; the CPU filter is
+// deterministic for a seed), so that a regression of the robust filter fails here
+// (docs/robustness.md). PCL's tracker measured 90.0, 72.5, 47.5, 100, 100 %.
+const std::map<std::string, double> kCiMinTrackedShare = {
+    {"test0_l20_hand_jump", 0.95},       {"test24_l20_fast_liftoff", 0.95},
+    {"test16_l20_hand_occlusion", 0.85}, {"test43_l50_slow_drops", 0.98},
+    {"synthetic_box_s1.75", 0.98}};
 
 const std::string kSpec = std::string(TPSC_SOURCE_DIR) + "/tests/corpus/ci.yaml";
 
@@ -99,7 +105,9 @@ TEST(CorpusEval, CiSliceRunsEverySequenceWithFiniteNumbersAndTpscTracks) {
     const double tracked = s["trackers"]["tpsc"]["tracked_share"].get<double>();
     std::printf("[ measured ] %s: tpsc %.1f %% tracked, pcl %.1f %%\n", name.c_str(), 100 * tracked,
                 100 * s["trackers"]["pcl"]["tracked_share"].get<double>());
-    EXPECT_GE(tracked, kCiMinTrackedShare) << name;
+    const auto min = kCiMinTrackedShare.find(name);
+    ASSERT_NE(min, kCiMinTrackedShare.end()) << name << ": no threshold for this CI sequence";
+    EXPECT_GE(tracked, min->second) << name;
   }
   ASSERT_TRUE(j["targets"].is_object()) << "no targets block";
   for (const auto& [split, targets] : j["targets"].items()) EXPECT_EQ(targets.size(), 7u) << split;
