@@ -6,9 +6,7 @@
 # physical cores or two hyperthreads of one). Logs under $OUT. TESTS=0: no tests.
 set -u
 . "$(dirname "$0")/device_env.sh"
-log "$(date -u)"; nvidia-smi --query-gpu=name --format=csv,noheader | tee -a "$S"
-lscpu | grep -E "Model name|^CPU\(s\)|Thread|Core|Socket" | tee -a "$S"
-for c in 0 1; do echo "cpu$c siblings: $(cat /sys/devices/system/cpu/cpu$c/topology/thread_siblings_list)"; done | tee -a "$S"
+log_host
 if [ "${TESTS:-1}" = 1 ]; then
   cuda_tests "^\[ *(FAILED|PASSED|SKIPPED) |parity|max"
 fi

@@ -16,3 +16,10 @@ cuda_tests() {
   echo "plugin tests rc=$?" | tee -a "$S"
   grep -E "^\[ *(OK|PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
 }
+# The date, the GPU and the CPU topology (whether cores 0 and 1 are two physical cores or two
+# hyperthreads of one), for the 2-core pinned measurements.
+log_host() {
+  log "$(date -u)"; nvidia-smi --query-gpu=name --format=csv,noheader | tee -a "$S"
+  lscpu | grep -E "Model name|^CPU\(s\)|Thread|Core|Socket" | tee -a "$S"
+  for c in 0 1; do echo "cpu$c siblings: $(cat /sys/devices/system/cpu/cpu$c/topology/thread_siblings_list)"; done | tee -a "$S"
+}

@@ -23,6 +23,7 @@
 
 #include "common.h"
 #include "corpus_eval.h"
+#include "run_util.h"
 #include "tpsc/evaluation/plot.h"
 
 namespace {
@@ -46,14 +47,7 @@ struct EvalArgs {
   std::uint64_t corpus_seed = 0;
 };
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
+using tpsc::cli::split_list;
 
 std::string stem(const std::string& path) {
   std::string s = path.substr(path.find_last_of('/') + 1);
@@ -172,16 +166,16 @@ tpsc::cli::CommandRegistrar reg("eval", [](CLI::App& app, int& rc) {
     tpsc::cli::guarded(rc, [&]() -> int {
       namespace fw = tpsc::fw;
       auto& registry = tpsc::cli::registry();
-      const auto pipelines = split(a->pipelines), objects = split(a->objects);
+      const auto pipelines = split_list(a->pipelines), objects = split_list(a->objects);
       std::vector<std::uint64_t> seeds;
-      for (const auto& s : split(a->seeds)) seeds.push_back(std::stoull(s));
+      for (const auto& s : split_list(a->seeds)) seeds.push_back(std::stoull(s));
       std::vector<int> ks;
-      for (const auto& s : split(a->particles)) ks.push_back(std::stoi(s));
+      for (const auto& s : split_list(a->particles)) ks.push_back(std::stoi(s));
       if (ks.empty()) ks.push_back(0);
       if (pipelines.empty() || objects.empty() || seeds.empty())
         throw std::invalid_argument("eval: --pipelines, --objects and --seeds must not be empty");
       std::vector<double> offset;
-      for (const auto& s : split(a->offset)) offset.push_back(std::stod(s));
+      for (const auto& s : split_list(a->offset)) offset.push_back(std::stod(s));
       if (a->convergence && offset.size() != 6)
         throw std::invalid_argument("eval: --offset needs 6 numbers");
 

@@ -204,15 +204,6 @@ void drop_frames(const EntryRun& r) {
 
 // ---------------------------------------------------------------- options
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 std::vector<std::string> parse_trackers(const std::string& list) {
   std::vector<std::string> out;
   for (const auto& t : split_list(list)) {

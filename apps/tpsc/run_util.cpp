@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 
 #include "common.h"
 
@@ -61,6 +62,15 @@ RunOutcome run_one(const std::string& pipeline, const std::vector<std::string>& 
   o.kmax = json_number(m, {"nodes", "filter", "particles", "max"});
   o.kavg = json_number(m, {"nodes", "filter", "particles", "avg"});
   return o;
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
 }
 
 }  // namespace tpsc::cli

@@ -18,6 +18,9 @@ double json_number(const nlohmann::json& j, std::initializer_list<const char*> p
 // A shipped pipeline by file name: ./pipelines/NAME, else the source tree's pipelines/NAME.
 std::string find_pipeline(const std::string& name);
 
+// The non-empty items of a comma-separated list ("a,,b" -> {"a", "b"}).
+std::vector<std::string> split_list(const std::string& s);
+
 // Per-frame means of one run's stages and the scores of its `evaluation` node.
 struct RunOutcome {
   double filter_ms = 0;  // the node `filter`

@@ -288,8 +288,8 @@ void ParticleFilterGpu::predict(const sdk::motion::Step& motion, std::uint64_t s
                                 std::uint32_t stream) {
   Impl& m = *impl_;
   if (m.n == 0) return;
-  k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(m.t.as<float>(), m.q.as<float>(),
-                                                        static_cast<int>(m.n), motion, seed, stream);
+  k_predict<<<blocks_for(m.n, 128), 128, 0, m.stream>>>(
+      m.t.as<float>(), m.q.as<float>(), static_cast<int>(m.n), motion, seed, stream);
   TPSC_CUDA_CHECK(cudaGetLastError());
 }
 

@@ -35,7 +35,7 @@ struct LikeArgs {
   double alpha;
   int nbins;
   int min_visible;  // lik::min_visible_count of the model
-  int group;  // warps per particle: 1, 2, 4, 8 or 16
+  int group;        // warps per particle: 1, 2, 4, 8 or 16
   const float* t;
   const float* q;
   int n;
@@ -371,8 +371,8 @@ void evaluate_likelihood(const SceneGrid& scene, const DeviceModel& model,
   a.variant = !p.color ? 0 : (p.alpha_c >= 1.0 ? 1 : 2);
   a.alpha = p.alpha_c;
   a.nbins = p.color ? nbins : 0;
-  a.min_visible = static_cast<int>(
-      ceil(static_cast<double>(p.min_visible) * static_cast<double>(m.n)));  // lik::min_visible_count
+  a.min_visible = static_cast<int>(ceil(static_cast<double>(p.min_visible) *
+                                        static_cast<double>(m.n)));  // lik::min_visible_count
   a.t = d_t;
   a.q = d_q;
   a.n = static_cast<int>(n);

@@ -23,10 +23,11 @@ using nlohmann::json;
 // what the shipped defaults measure (97.5, 97.5, 90.0, 100, 100 %; the CPU filter is
 // deterministic for a seed), so that a regression of the robust filter fails here
 // (docs/robustness.md). PCL's tracker measured 90.0, 72.5, 47.5, 100, 100 %.
-const std::map<std::string, double> kCiMinTrackedShare = {
-    {"test0_l20_hand_jump", 0.95},       {"test24_l20_fast_liftoff", 0.95},
-    {"test16_l20_hand_occlusion", 0.85}, {"test43_l50_slow_drops", 0.98},
-    {"synthetic_box_s1.75", 0.98}};
+const std::map<std::string, double> kCiMinTrackedShare = {{"test0_l20_hand_jump", 0.95},
+                                                          {"test24_l20_fast_liftoff", 0.95},
+                                                          {"test16_l20_hand_occlusion", 0.85},
+                                                          {"test43_l50_slow_drops", 0.98},
+                                                          {"synthetic_box_s1.75", 0.98}};
 
 const std::string kSpec = std::string(TPSC_SOURCE_DIR) + "/tests/corpus/ci.yaml";
 

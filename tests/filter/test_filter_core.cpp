@@ -271,57 +271,57 @@ TEST(ParticleAdaptation, CountFollowsFreeDegreesOfFreedom) {
 // motion "fixed": every particle; "adaptive": all but its free share (predicted without the
 // constraints, which may have stopped holding).
 TEST(Projection, EveryPredictedParticleSatisfiesASubspaceThatFixesZAndTilt) {
- for (const char* motion : {"fixed", "adaptive"}) {
-  auto lik = std::make_shared<AnalyticLikelihood>();
-  FilterOptions o;
-  o.motion = motion;
-  const bool fixed = o.motion == "fixed";
-  o.particles = 300;
-  o.init_spread_t = 0.05;
-  o.init_spread_r = 0.5;
-  o.noise_t = 0.02;
-  o.noise_r = 0.2;
-  o.adapt_color = false;
-  ParticleFilter f(o, lik);
-  f.initialize(pose_at(0.1, 0.2, 0.3));
-  sdk::ConstraintSet cs;
-  sdk::Subspace& s = cs.subspace;
-  // z = 0.75 for the object origin: row n = (0,0,1), m = 0, c = 0.75, pinv = [0 0 1]^T.
-  s.num_rows = 1;
-  s.row_n[0][2] = 1.0;
-  s.row_c[0] = 0.75;
-  s.pinv[2][0] = 1.0;
-  // Rotation: model z stays parallel to world z; free only about z.
-  s.num_direction_pairs = 1;
-  // Bases: translation free in x, y (first columns), controlled z; rotation free about z.
-  const double bt[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-  const double br[3][3] = {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}};  // columns: z, x, y
-  std::memcpy(s.basis_t, bt, sizeof bt);
-  std::memcpy(s.basis_r, br, sizeof br);
-  s.free_translation = 2;
-  s.free_rotation = 1;
-  s.sigma_t = 0.0;
-  s.sigma_r = 0.0;
-  const auto c = cloud_at(0.1, 0.2, 0.75);
-  for (int frame = 0; frame < 3; ++frame) {
-    const sdk::Estimate e = f.step(frame, frame * 0.1, &c, &cs);
-    EXPECT_EQ(e.free_dof, 3);
-    const auto& P = f.particles();
-    double xy_spread = 0;
-    std::size_t held = 0;
-    for (std::size_t i = 0; i < P.size(); ++i) {
-      const Eigen::Quaterniond q(P.q[4 * i + 3], P.q[4 * i], P.q[4 * i + 1], P.q[4 * i + 2]);
-      const Eigen::Vector3d z = q.normalized() * Eigen::Vector3d::UnitZ();
-      held += std::fabs(P.t[3 * i + 2] - 0.75) < 1e-5 && std::fabs(z.z()) > 1 - 1e-5;
-      xy_spread += std::fabs(P.t[3 * i] - 0.1);
+  for (const char* motion : {"fixed", "adaptive"}) {
+    auto lik = std::make_shared<AnalyticLikelihood>();
+    FilterOptions o;
+    o.motion = motion;
+    const bool fixed = o.motion == "fixed";
+    o.particles = 300;
+    o.init_spread_t = 0.05;
+    o.init_spread_r = 0.5;
+    o.noise_t = 0.02;
+    o.noise_r = 0.2;
+    o.adapt_color = false;
+    ParticleFilter f(o, lik);
+    f.initialize(pose_at(0.1, 0.2, 0.3));
+    sdk::ConstraintSet cs;
+    sdk::Subspace& s = cs.subspace;
+    // z = 0.75 for the object origin: row n = (0,0,1), m = 0, c = 0.75, pinv = [0 0 1]^T.
+    s.num_rows = 1;
+    s.row_n[0][2] = 1.0;
+    s.row_c[0] = 0.75;
+    s.pinv[2][0] = 1.0;
+    // Rotation: model z stays parallel to world z; free only about z.
+    s.num_direction_pairs = 1;
+    // Bases: translation free in x, y (first columns), controlled z; rotation free about z.
+    const double bt[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    const double br[3][3] = {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}};  // columns: z, x, y
+    std::memcpy(s.basis_t, bt, sizeof bt);
+    std::memcpy(s.basis_r, br, sizeof br);
+    s.free_translation = 2;
+    s.free_rotation = 1;
+    s.sigma_t = 0.0;
+    s.sigma_r = 0.0;
+    const auto c = cloud_at(0.1, 0.2, 0.75);
+    for (int frame = 0; frame < 3; ++frame) {
+      const sdk::Estimate e = f.step(frame, frame * 0.1, &c, &cs);
+      EXPECT_EQ(e.free_dof, 3);
+      const auto& P = f.particles();
+      double xy_spread = 0;
+      std::size_t held = 0;
+      for (std::size_t i = 0; i < P.size(); ++i) {
+        const Eigen::Quaterniond q(P.q[4 * i + 3], P.q[4 * i], P.q[4 * i + 1], P.q[4 * i + 2]);
+        const Eigen::Vector3d z = q.normalized() * Eigen::Vector3d::UnitZ();
+        held += std::fabs(P.t[3 * i + 2] - 0.75) < 1e-5 && std::fabs(z.z()) > 1 - 1e-5;
+        xy_spread += std::fabs(P.t[3 * i] - 0.1);
+      }
+      if (fixed)
+        EXPECT_EQ(held, P.size()) << "frame " << frame;
+      else
+        EXPECT_NEAR(double(held) / P.size(), 1.0 - o.free_share, 0.05) << "frame " << frame;
+      EXPECT_GT(xy_spread / P.size(), 1e-3) << "free directions must still get noise";
     }
-    if (fixed)
-      EXPECT_EQ(held, P.size()) << "frame " << frame;
-    else
-      EXPECT_NEAR(double(held) / P.size(), 1.0 - o.free_share, 0.05) << "frame " << frame;
-    EXPECT_GT(xy_spread / P.size(), 1e-3) << "free directions must still get noise";
   }
- }
 }
 
 // ---- determinism ------------------------------------------------------------------------------

@@ -283,7 +283,8 @@ TEST(TrackBookkeeping, VelocityIsTheSmoothedMotionOfTheEstimateAndForgottenWhenL
   EXPECT_NEAR(t[1], 0.0, 1e-15);
   EXPECT_NEAR(2 * std::atan2(q[2], q[3]), 0.5 * 0.6 * 0.1, 1e-9);
   drift(b, 0.1, 0.2, t, q);
-  EXPECT_NEAR(t[0], 2 * 0.5 * 0.6 * 0.01, 1e-12) << "a dropped frame: twice the time, twice the drift";
+  EXPECT_NEAR(t[0], 2 * 0.5 * 0.6 * 0.01, 1e-12)
+      << "a dropped frame: twice the time, twice the drift";
   m = measured(0.02);
   m.mean.q = {0, 0, std::sin(0.1), std::cos(0.1)};
   b.conclude(2, 0.2, m, 6, nullptr, lik.sink());

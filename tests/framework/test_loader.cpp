@@ -33,8 +33,9 @@ TEST(Loader, GoodPluginLoadsBesideBrokenOnes) {
 
 TEST(Loader, WrongAbiVersionIsRefused) {
   const auto why = reason_for("tpsc_fixture_wrong_abi.so");
-  const std::string expected = "wrong SDK ABI version " + std::to_string(TPSC_SDK_ABI_VERSION + 100) +
-                               " (host " + std::to_string(TPSC_SDK_ABI_VERSION) + ")";
+  const std::string expected = "wrong SDK ABI version " +
+                               std::to_string(TPSC_SDK_ABI_VERSION + 100) + " (host " +
+                               std::to_string(TPSC_SDK_ABI_VERSION) + ")";
   EXPECT_NE(why.find(expected), std::string::npos) << why;
   EXPECT_EQ(bad_dir_registry().find("fixture.wrong_abi"), nullptr);
 }

@@ -89,8 +89,8 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
       gpu_->predict(book_.refinement(motion, m, pass), opt_.seed, filter::pass_stream(frame, pass));
     }
     if (have)
-      likelihood_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(),
-                                   gpu_->d_log_likelihood(), gpu_->d_distance(), gpu_->d_evals());
+      likelihood_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(), gpu_->d_log_likelihood(),
+                                   gpu_->d_distance(), gpu_->d_evals());
     ev_->record(kWeighted, s);
     gpu_->reduce(have);
     ev_->record(kReduced, s);

@@ -65,12 +65,14 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
                       "adaptive: w_def = noise + gain * innovation (estimate minus prediction)")
           .range(0, 10),
       ParamSpec::real("stop_share", d.stop_share,
-                      "adaptive: share of particles predicted without the drift").range(0, 1),
+                      "adaptive: share of particles predicted without the drift")
+          .range(0, 1),
       ParamSpec::real("free_share", d.free_share,
                       "adaptive: share predicted without the constraints (they may stop holding)")
           .range(0, 1),
       ParamSpec::real("wide_share", d.wide_share,
-                      "adaptive: share with wide_gain x w_def (sudden moves)").range(0, 1),
+                      "adaptive: share with wide_gain x w_def (sudden moves)")
+          .range(0, 1),
       ParamSpec::real("wide_gain", d.wide_gain, "adaptive: noise multiplier of the wide share")
           .range(1, 100),
       ParamSpec::integer("refine_passes", d.refine_passes,
@@ -92,7 +94,8 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
       ParamSpec::real("search_r_max", d.search_r_max, "adaptive: largest search spread [rad]")
           .range(0, 3.2),
       ParamSpec::real("search_growth", d.search_growth,
-                      "adaptive: the search spread's growth per lost frame").range(1, 10),
+                      "adaptive: the search spread's growth per lost frame")
+          .range(1, 10),
       ParamSpec::real("init_spread_t", d.init_spread_t, "initial particle spread [m, 1 sigma]")
           .range(0, 1),
       ParamSpec::real("init_spread_r", d.init_spread_r, "initial particle spread [rad, 1 sigma]")

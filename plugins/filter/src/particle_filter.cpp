@@ -250,8 +250,8 @@ void ParticleFilter::initialize(const sdk::Pose& pose) {
 }
 
 void ParticleFilter::resample_to(int frame, std::size_t n, int pass) {
-  const double u = rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame),
-                                static_cast<std::uint32_t>(pass));
+  const double u =
+      rng::uniform(opt_.seed, static_cast<std::uint32_t>(frame), static_cast<std::uint32_t>(pass));
   systematic_resample(weights_, u, n, idx_);
   scratch_.resize(n);
   for (std::size_t j = 0; j < n; ++j) {

@@ -64,11 +64,11 @@ bool fitted_symmetry_axis(const FitResult& fit, sdk::Vec3& axis, sdk::Vec3& poin
   // (its caps, e.g. a tin's lid); they must hold at least half of all the inliers.
   long long symmetric = 0;
   for (const auto& p : fit.primitives) {
-    const double c = std::fabs(p.direction[0] * axis[0] + p.direction[1] * axis[1] +
-                               p.direction[2] * axis[2]) /
-                     std::max(1e-12, std::sqrt(p.direction[0] * p.direction[0] +
-                                               p.direction[1] * p.direction[1] +
-                                               p.direction[2] * p.direction[2]));
+    const double c =
+        std::fabs(p.direction[0] * axis[0] + p.direction[1] * axis[1] + p.direction[2] * axis[2]) /
+        std::max(1e-12,
+                 std::sqrt(p.direction[0] * p.direction[0] + p.direction[1] * p.direction[1] +
+                           p.direction[2] * p.direction[2]));
     if (c > std::cos(10.0 * M_PI / 180.0)) symmetric += p.inliers;
   }
   if (2 * symmetric < total) return false;

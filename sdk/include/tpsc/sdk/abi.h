@@ -61,9 +61,8 @@ struct BuildFingerprint {
   const char* cuda;
 };
 
-inline constexpr BuildFingerprint kBuildFingerprint{TPSC_SDK_COMPILER, TPSC_SDK_STDLIB,
-                                                     TPSC_SDK_SIMD, EIGEN_MAX_ALIGN_BYTES,
-                                                     TPSC_SDK_CUDA};
+inline constexpr BuildFingerprint kBuildFingerprint{
+    TPSC_SDK_COMPILER, TPSC_SDK_STDLIB, TPSC_SDK_SIMD, EIGEN_MAX_ALIGN_BYTES, TPSC_SDK_CUDA};
 
 inline std::string to_string(const BuildFingerprint& f) {
   return std::string(f.compiler) + "/" + f.stdlib + "/simd=" + f.simd +

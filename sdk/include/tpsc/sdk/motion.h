@@ -20,15 +20,15 @@
 namespace tpsc::sdk::motion {
 
 struct Step {
-  Subspace sub;                          // the solver's subspace (identity: unconstrained)
-  double drift_t[3] = {0.0, 0.0, 0.0};   // constant-velocity displacement this frame, world
+  Subspace sub;                              // the solver's subspace (identity: unconstrained)
+  double drift_t[3] = {0.0, 0.0, 0.0};       // constant-velocity displacement this frame, world
   double drift_q[4] = {0.0, 0.0, 0.0, 1.0};  // its rotation, world frame (q <- dq * q)
-  double noise_t = 0.0, noise_r = 0.0;   // w_def this frame, per axis (m, rad)
-  float stop_share = 0.0f;               // particles predicted without the drift
-  float free_share = 0.0f;               // particles predicted without the projection
-  float wide_share = 0.0f;               // particles perturbed with wide_t / wide_r
-  double wide_t = 0.0, wide_r = 0.0;     // their noise, per axis
-  int anchored = 0;                      // wide particles start from the anchor pose
+  double noise_t = 0.0, noise_r = 0.0;       // w_def this frame, per axis (m, rad)
+  float stop_share = 0.0f;                   // particles predicted without the drift
+  float free_share = 0.0f;                   // particles predicted without the projection
+  float wide_share = 0.0f;                   // particles perturbed with wide_t / wide_r
+  double wide_t = 0.0, wide_r = 0.0;         // their noise, per axis
+  int anchored = 0;                          // wide particles start from the anchor pose
   double anchor_t[3] = {0.0, 0.0, 0.0};
   double anchor_q[4] = {0.0, 0.0, 0.0, 1.0};
 };

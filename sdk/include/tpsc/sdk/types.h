@@ -24,8 +24,8 @@ struct Pose {
 struct PointCloud {
   std::string frame_id = "world";
   double stamp = 0.0;
-  std::vector<float> xyz;       // x0 y0 z0 x1 y1 z1 ...
-  std::vector<float> normal;    // unit normals, oriented towards the sensor that saw the point
+  std::vector<float> xyz;            // x0 y0 z0 x1 y1 z1 ...
+  std::vector<float> normal;         // unit normals, oriented towards the sensor that saw the point
   std::vector<std::uint8_t> rgb;     // r g b per point
   std::vector<std::uint8_t> sensor;  // index into `viewpoints` of the sensor that saw the point
   std::vector<std::array<float, 3>> viewpoints;  // sensor centres, in this cloud's frame
@@ -74,11 +74,16 @@ enum class PrimitiveKind : std::uint8_t { Plane, Cylinder, Sphere, Line, Point }
 
 inline const char* to_string(PrimitiveKind k) {
   switch (k) {
-    case PrimitiveKind::Plane: return "plane";
-    case PrimitiveKind::Cylinder: return "cylinder";
-    case PrimitiveKind::Sphere: return "sphere";
-    case PrimitiveKind::Line: return "line";
-    case PrimitiveKind::Point: return "point";
+    case PrimitiveKind::Plane:
+      return "plane";
+    case PrimitiveKind::Cylinder:
+      return "cylinder";
+    case PrimitiveKind::Sphere:
+      return "sphere";
+    case PrimitiveKind::Line:
+      return "line";
+    case PrimitiveKind::Point:
+      return "point";
   }
   return "?";
 }
@@ -110,8 +115,8 @@ struct PrimitiveSet {
 // A declared environment constraint (method.md §4): while the association test holds, the model
 // primitive `model_primitive` is tied to the scene primitive labelled `scene_primitive`.
 struct EnvironmentConstraint {
-  std::string model_primitive;   // e.g. "bottom"
-  std::string scene_primitive;   // e.g. "support" (the largest horizontal plane) or a name
+  std::string model_primitive;      // e.g. "bottom"
+  std::string scene_primitive;      // e.g. "support" (the largest horizontal plane) or a name
   std::string type = "coincident";  // coincident | distance | parallel
   double distance = 0.0;
 };
@@ -123,7 +128,7 @@ struct ObjectModel {
   std::vector<Primitive> primitives;
   PointCloud surface;  // frame_id "object", with normals and colours
   std::vector<EnvironmentConstraint> environment;
-  std::vector<Vec3> symmetry_rotation_axes;     // continuous rotational symmetries (a can: its axis)
+  std::vector<Vec3> symmetry_rotation_axes;  // continuous rotational symmetries (a can: its axis)
   std::vector<Vec3> symmetry_translation_axes;  // continuous translational symmetries (rare)
   Vec3 half_extent{0.1, 0.1, 0.1};              // of the bounding box, for ROI cropping
 };
@@ -182,9 +187,12 @@ enum class TrackState : std::uint8_t { Tracking, Degraded, Lost };
 
 inline const char* to_string(TrackState s) {
   switch (s) {
-    case TrackState::Tracking: return "tracking";
-    case TrackState::Degraded: return "degraded";
-    case TrackState::Lost: return "lost";
+    case TrackState::Tracking:
+      return "tracking";
+    case TrackState::Degraded:
+      return "degraded";
+    case TrackState::Lost:
+      return "lost";
   }
   return "?";
 }
@@ -213,10 +221,10 @@ struct Estimate {
 // Port type names. A third-party data type gets its own specialization with a unique name.
 template <class T>
 struct PortType;
-#define TPSC_PORT_TYPE(T, NAME)                  \
-  template <>                                    \
-  struct PortType<T> {                           \
-    static constexpr const char* name = NAME;    \
+#define TPSC_PORT_TYPE(T, NAME)               \
+  template <>                                 \
+  struct PortType<T> {                        \
+    static constexpr const char* name = NAME; \
   }
 TPSC_PORT_TYPE(RgbdFrame, "RgbdFrame");
 TPSC_PORT_TYPE(PointCloud, "PointCloud");

@@ -25,7 +25,7 @@ struct FrameMeasurement {
   bool weighted = false;
   double log_best = -std::numeric_limits<double>::infinity();  // max log-likelihood
   double best_distance = 1.0;                                  // D of the best particle
-  int passes = 1;  // weightings this frame: 1 + refinement passes
+  int passes = 1;               // weightings this frame: 1 + refinement passes
   double first_distance = 1.0;  // D of the best particle of the first weighting
 };
 

@@ -50,9 +50,10 @@ namespace tpsc::seq {
 
 // The rotational symmetry of a fitted object, when it has one: the axis of its largest cylinder,
 // when that cylinder, the cylinders parallel to it and the planes normal to it (its caps) hold at
-// least half of all primitives' inliers (a can's mantle; a flat tin's lid and rim). The model library's own analysis (docs/models.md) needs every
-// primitive exactly coaxial, which fitted primitives never are (a rim fitted as a second
-// cylinder, a top face as a rectangle). Returns false when the object is not cylinder-dominated.
+// least half of all primitives' inliers (a can's mantle; a flat tin's lid and rim). The model
+// library's own analysis (docs/models.md) needs every primitive exactly coaxial, which fitted
+// primitives never are (a rim fitted as a second cylinder, a top face as a rectangle). Returns
+// false when the object is not cylinder-dominated.
 bool fitted_symmetry_axis(const FitResult& fit, sdk::Vec3& axis, sdk::Vec3& point);
 
 // Writes a model file in the format of docs/models.md: the fitted primitives (`primitives:` list,
