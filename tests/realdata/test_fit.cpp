@@ -173,7 +173,9 @@ TEST(RealFit, AFlatTinWhoseLidHoldsMostPointsIsSymmetricAboutItsAxis) {
   ASSERT_NE(r.primitives[0].kind, sdk::PrimitiveKind::Cylinder) << "the lid is the largest";
   sdk::Vec3 axis, on_axis;
   ASSERT_TRUE(seq::fitted_symmetry_axis(r, axis, on_axis));
-  for (const auto& p : r.primitives)
-    if (p.kind == sdk::PrimitiveKind::Plane && p.inliers > 500)
+  for (const auto& p : r.primitives) {
+    if (p.kind == sdk::PrimitiveKind::Plane && p.inliers > 500) {
       EXPECT_GT(std::fabs(dot(axis, p.direction)), 0.98) << "the lid is normal to the axis";
+    }
+  }
 }
