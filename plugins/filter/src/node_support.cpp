@@ -79,6 +79,10 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
                          "adaptive: extra passes (resample, finer noise, weigh) when the best "
                          "distance rises above its running level")
           .range(0, 8),
+      ParamSpec::real("refine_rise", d.refine_rise,
+                      "adaptive: a frame whose best distance rose this much above its running "
+                      "level gets the refinement passes")
+          .range(0, 1),
       ParamSpec::real("refine_scale", d.refine_scale,
                       "adaptive: the refinement passes' noise, times the frame's w_def")
           .range(0.01, 1),
@@ -175,6 +179,7 @@ FilterOptions options_from_params(const sdk::Params& p, std::uint64_t seed,
   o.wide_share = p.get_double("wide_share");
   o.wide_gain = p.get_double("wide_gain");
   o.refine_passes = static_cast<int>(p.get_int("refine_passes"));
+  o.refine_rise = p.get_double("refine_rise");
   o.refine_scale = p.get_double("refine_scale");
   o.lost_wide_share = p.get_double("lost_wide_share");
   o.search_t = p.get_double("search_t");

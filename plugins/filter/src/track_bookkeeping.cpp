@@ -148,7 +148,7 @@ bool TrackBookkeeping::wants_refinement(const FrameMeasurement& m, int passes_do
   if (!adaptive() || !m.weighted || !have_ref_) return false;
   const int passes = opt_.refine_passes + (found_nothing(m.first_distance) ? 2 : 0);
   if (passes_done >= passes) return false;
-  return m.best_distance > ref_distance_ + 0.5 * std::max(opt_.degraded_rise, 0.02);
+  return m.best_distance > ref_distance_ + opt_.refine_rise;
 }
 
 sdk::TrackState TrackBookkeeping::classify(const FrameMeasurement& m) const {

@@ -41,8 +41,9 @@ struct FilterOptions {
   double free_share = 0.1;       // share predicted without the constraints, while constrained
   double wide_share = 0.05;      // share with wide_gain x w_def while tracking
   double wide_gain = 4.0;
-  int refine_passes = 1;      // extra passes (resample, finer noise, weigh) on a dropped frame
-  double refine_scale = 0.5;  // their noise, times the frame's w_def
+  int refine_passes = 1;        // extra passes (resample, finer noise, weigh) on a dropped frame:
+  double refine_rise = 0.0175;  // one whose best distance rose this much above its level
+  double refine_scale = 0.5;    // their noise, times the frame's w_def
   // The widening search while lost: the wide share grows to lost_wide_share, its spread from
   // search_t / search_r by search_growth per lost frame up to search_t_max / search_r_max.
   double lost_wide_share = 0.5;
