@@ -1,12 +1,15 @@
 // Helpers of the real-data tests: where the shared data lies, temporary folders, small files.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include "tpsc/sdk/types.h"
 
 #ifndef TPSC_REALDATA_DIR
 #define TPSC_REALDATA_DIR "../shared/data/real"
@@ -16,6 +19,14 @@ namespace realdata {
 namespace fs = std::filesystem;
 
 inline std::string dir() { return TPSC_REALDATA_DIR; }
+
+// A pose as a transform.
+inline Eigen::Isometry3d iso(const tpsc::sdk::Pose& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(p.q[3], p.q[0], p.q[1], p.q[2]).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.t[0], p.t[1], p.t[2]);
+  return T;
+}
 
 struct TempDir {
   fs::path path;

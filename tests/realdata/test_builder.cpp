@@ -15,14 +15,7 @@
 namespace fs = std::filesystem;
 using namespace tpsc;
 
-namespace {
-Eigen::Isometry3d iso(const sdk::Pose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(p.q[3], p.q[0], p.q[1], p.q[2]).normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(p.t[0], p.t[1], p.t[2]);
-  return T;
-}
-}  // namespace
+using realdata::iso;
 
 TEST(RealBuilder, MovedMosdBoxMatchesItsGroundTruthInEveryFrame) {
   const std::string scene = realdata::dir() + "/mosd/test0.pcd";

@@ -22,13 +22,9 @@
 namespace fs = std::filesystem;
 using namespace tpsc;
 
+using realdata::iso;
+
 namespace {
-Eigen::Isometry3d iso(const sdk::Pose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(p.q[3], p.q[0], p.q[1], p.q[2]).normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(p.t[0], p.t[1], p.t[2]);
-  return T;
-}
 double step_mm(const seq::BuildResult& r, std::size_t f) {
   return 1e3 *
          (iso(r.groundtruth[f].pose).translation() - iso(r.groundtruth[f - 1].pose).translation())

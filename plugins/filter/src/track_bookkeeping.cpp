@@ -54,15 +54,16 @@ int TrackBookkeeping::particle_count(int requested) const {
 // "adaptive" widens by the innovation instead of the recovery's noise gain (its search while lost
 // is the wide share's).
 double TrackBookkeeping::noise_t() const {
-  if (!adaptive()) return opt_.noise_t * noise_gain_;
-  const double w = opt_.noise_t + opt_.innovation_gain * innov_t_;
-  return std::min(std::max(opt_.noise_t, opt_.noise_t_max), w);
+  return spread(opt_.noise_t, opt_.noise_t_max, innov_t_);
 }
 
 double TrackBookkeeping::noise_r() const {
-  if (!adaptive()) return opt_.noise_r * noise_gain_;
-  const double w = opt_.noise_r + opt_.innovation_gain * innov_r_;
-  return std::min(std::max(opt_.noise_r, opt_.noise_r_max), w);
+  return spread(opt_.noise_r, opt_.noise_r_max, innov_r_);
+}
+
+double TrackBookkeeping::spread(double floor, double ceiling, double innovation) const {
+  if (!adaptive()) return floor * noise_gain_;
+  return std::min(std::max(floor, ceiling), floor + opt_.innovation_gain * innovation);
 }
 
 double TrackBookkeeping::elapsed(double stamp) const {

@@ -101,6 +101,9 @@ class TrackBookkeeping {
   bool adaptive() const { return opt_.motion == "adaptive"; }
   bool found_nothing(double distance) const;  // the first weighting's sudden-move test
   void anchor(double stamp, double t[3], double q[4]) const;  // the search's centre while lost
+  // w_def from its floor: times the noise gain ("fixed"), or widened by the innovation up to the
+  // ceiling ("adaptive").
+  double spread(double floor, double ceiling, double innovation) const;
   double elapsed(double stamp) const;  // since the last estimate, s (a frame when unknown)
   void drift_over(double dt, double t[3], double q[4]) const;
   void update_motion(const sdk::Estimate& e);
