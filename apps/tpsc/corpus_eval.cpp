@@ -674,11 +674,12 @@ void report_failures(const EntryRun& r, int& failures) {
 }  // namespace
 
 int run_corpus_eval(const CorpusEvalOptions& o) {
+  // The options first: a usage error is reported without touching the spec's data.
+  std::vector<std::string> trackers = parse_trackers(o.trackers);
   seq::CorpusSpec spec;
   std::string error;
   if (!seq::load_corpus_spec(o.spec, o.data, spec, error)) throw std::invalid_argument(error);
   const std::vector<CorpusEntry> entries = select_entries(spec, o);
-  std::vector<std::string> trackers = parse_trackers(o.trackers);
   std::map<std::string, std::string> skipped;
   if (std::find(trackers.begin(), trackers.end(), "cuda") != trackers.end()) {
     const std::string why = cuda_unavailable_reason();
