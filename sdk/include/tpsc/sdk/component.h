@@ -19,37 +19,49 @@
 namespace tpsc::sdk {
 
 enum class ComponentKind {
-  Source,            // produces frames until exhausted (process() returns false)
-  Preprocessor,      // cloud in, cloud out
-  PrimitiveDetector, // cloud in, primitives out
-  ConstraintSolver,  // primitives + model + previous estimate in, constraint set out
-  Filter,            // cloud + model (+ constraints) in, estimate out
-  Sink,              // consumes, writes files/metrics; flushed on every exit path
-  Likelihood,        // not a node: a CPU likelihood model held by a filter
-  CudaLikelihood,    // not a node: a GPU likelihood model held by a CUDA filter
+  Source,             // produces frames until exhausted (process() returns false)
+  Preprocessor,       // cloud in, cloud out
+  PrimitiveDetector,  // cloud in, primitives out
+  ConstraintSolver,   // primitives + model + previous estimate in, constraint set out
+  Filter,             // cloud + model (+ constraints) in, estimate out
+  Sink,               // consumes, writes files/metrics; flushed on every exit path
+  Likelihood,         // not a node: a CPU likelihood model held by a filter
+  CudaLikelihood,     // not a node: a GPU likelihood model held by a CUDA filter
+  PoseDetector,       // not a node: a global pose detector held by a filter (pose_detector.h)
 };
 
 inline const char* to_string(ComponentKind k) {
   switch (k) {
-    case ComponentKind::Source: return "source";
-    case ComponentKind::Preprocessor: return "preprocessor";
-    case ComponentKind::PrimitiveDetector: return "primitive_detector";
-    case ComponentKind::ConstraintSolver: return "constraint_solver";
-    case ComponentKind::Filter: return "filter";
-    case ComponentKind::Sink: return "sink";
-    case ComponentKind::Likelihood: return "likelihood";
-    case ComponentKind::CudaLikelihood: return "cuda_likelihood";
+    case ComponentKind::Source:
+      return "source";
+    case ComponentKind::Preprocessor:
+      return "preprocessor";
+    case ComponentKind::PrimitiveDetector:
+      return "primitive_detector";
+    case ComponentKind::ConstraintSolver:
+      return "constraint_solver";
+    case ComponentKind::Filter:
+      return "filter";
+    case ComponentKind::Sink:
+      return "sink";
+    case ComponentKind::Likelihood:
+      return "likelihood";
+    case ComponentKind::CudaLikelihood:
+      return "cuda_likelihood";
+    case ComponentKind::PoseDetector:
+      return "pose_detector";
   }
   return "?";
 }
 
 inline bool is_node_kind(ComponentKind k) {
-  return k != ComponentKind::Likelihood && k != ComponentKind::CudaLikelihood;
+  return k != ComponentKind::Likelihood && k != ComponentKind::CudaLikelihood &&
+         k != ComponentKind::PoseDetector;
 }
 
 struct PortSpec {
   std::string name;
-  std::string type;  // PortType<T>::name
+  std::string type;       // PortType<T>::name
   bool optional = false;  // inputs: may stay unconnected, and may be empty on a frame
   std::string description;
 };
@@ -67,8 +79,8 @@ struct Config {
   std::string name;  // node name in the pipeline (or "<node>.<param>" for a held component)
   Params params;     // validated against the schema, defaults filled in
   std::uint64_t seed = 0;
-  std::string out_dir;       // empty when the run has no --out
-  std::string pipeline_dir;  // directory of the pipeline file, for relative paths
+  std::string out_dir;                 // empty when the run has no --out
+  std::string pipeline_dir;            // directory of the pipeline file, for relative paths
   std::vector<std::string> data_path;  // where models and data are looked up, in order
   std::map<std::string, std::shared_ptr<Component>> components;  // Component params, by key
   std::function<void(LogLevel, const std::string&)> log = [](LogLevel, const std::string&) {};
@@ -124,8 +136,8 @@ class FrameIO {
     std::string type;
     std::shared_ptr<const void> data;
   };
-  int index = 0;      // frame number, from 0
-  double stamp = 0.0; // seconds
+  int index = 0;       // frame number, from 0
+  double stamp = 0.0;  // seconds
 
   template <class T>
   std::shared_ptr<const T> input(const std::string& port) const {
@@ -177,8 +189,8 @@ class Node : public Component {
 class LikelihoodModel : public Component {
  public:
   struct Result {
-    std::vector<float> log_likelihood;  // -D^2 / sigma, per particle
-    std::vector<float> distance;        // D (D_p, D_c or D_f), per particle, in [0, 1]
+    std::vector<float> log_likelihood;    // -D^2 / sigma, per particle
+    std::vector<float> distance;          // D (D_p, D_c or D_f), per particle, in [0, 1]
     std::uint64_t point_evaluations = 0;  // visible model points, summed over particles
   };
   virtual void set_model(const ObjectModel& model) = 0;

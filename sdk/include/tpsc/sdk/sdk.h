@@ -5,6 +5,7 @@
 #include "tpsc/sdk/geometry.h"
 #include "tpsc/sdk/params.h"
 #include "tpsc/sdk/plugin.h"
+#include "tpsc/sdk/pose_detector.h"
 #include "tpsc/sdk/random.h"
 #include "tpsc/sdk/region.h"
 #include "tpsc/sdk/types.h"
