@@ -33,6 +33,7 @@ nodes:
       motion: fixed          # baseline tracker: the paper's w_def for every particle (docs/filter.md "Motion")
       degraded_rise: 0       # baseline tracker: the paper's state, from the best likelihood alone
       lost_rise: 0
+      redetect_after: 0      # baseline tracker: no global re-detection (docs/detection.md)
       init: groundtruth
       velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
       likelihood: {type: tpsc.likelihood.point, params: {radius: 0.01, sigma: 0.01}}
@@ -56,6 +57,7 @@ nodes:
       motion: fixed          # baseline tracker: the paper's w_def for every particle (docs/filter.md "Motion")
       degraded_rise: 0       # baseline tracker: the paper's state, from the best likelihood alone
       lost_rise: 0
+      redetect_after: 0      # baseline tracker: no global re-detection (docs/detection.md)
       init: groundtruth
       velocity: 0.8          # (beyond) constant-velocity drift; 0 = pure Brownian (docs/filter.md)
       likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.1}}

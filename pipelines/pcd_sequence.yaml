@@ -4,9 +4,10 @@
 #       --set source.groundtruth=/tmp/seq/groundtruth.txt --set model.file=/tmp/seq/model.yaml --out /tmp/run
 # A plain directory of frames: --set source.path=DIR (and source.camera_pose=[x,y,z,qx,qy,qz,qw]
 # when the camera is not at the world origin). The filter starts from the ground truth's first
-# pose (init: groundtruth); without ground truth use --set filter.init=pose
-# --set filter.initial_pose=[x,y,z,roll,pitch,yaw]. pipelines/pcl_baseline.yaml is this graph
-# with the filter node swapped for PCL's tracker.
+# pose (init: auto); without source.groundtruth the detector finds the object in the first frame
+# (docs/detection.md), or give a pose: --set filter.init=pose --set
+# filter.initial_pose=[x,y,z,roll,pitch,yaw]. pipelines/pcl_baseline.yaml is this graph with the
+# filter node swapped for PCL's tracker.
 name: pcd_sequence
 description: "TPSC (color+3D+PSC) on a recorded PCD/PLY sequence"
 seed: 1
@@ -46,7 +47,7 @@ nodes:
       adapt_particles: true
       min_particles: 60   # K = 60 + 240 * free DoF / 6: 60 when the constraints fix the pose
       max_particles: 300
-      init: groundtruth
+      init: auto          # the ground truth when the sequence has one, else the detector
       likelihood:
         type: tpsc.likelihood.fused
         # field cells of 7.5 mm (default r/2 = 5 mm): the per-frame field build is 2.4x smaller,
@@ -72,6 +73,7 @@ connections:
   - {from: filter.estimate, to: solver.estimate, delay: 1}
   - {from: normals.cloud, to: filter.cloud}
   - {from: solver.constraints, to: filter.constraints}
+  - {from: detector.primitives, to: filter.primitives}
   - {from: model.model, to: filter.model}
   - {from: source.groundtruth, to: filter.groundtruth}
   - {from: filter.estimate, to: evaluation.estimate}

@@ -45,7 +45,7 @@ nodes:
       adapt_particles: true
       min_particles: 60   # K = 60 + 240 * free DoF / 6: 60 when the constraints fix the pose
       max_particles: 300
-      init: groundtruth
+      init: auto          # the ground truth when the sequence has one, else the detector
       likelihood:
         type: tpsc.cuda.likelihood.fused
         # field cells of 7.5 mm (default r/2 = 5 mm): the per-frame field build is 2.4x smaller,
@@ -71,6 +71,7 @@ connections:
   - {from: filter.estimate, to: solver.estimate, delay: 1}
   - {from: normals.cloud, to: filter.cloud}
   - {from: solver.constraints, to: filter.constraints}
+  - {from: detector.primitives, to: filter.primitives}
   - {from: model.model, to: filter.model}
   - {from: source.groundtruth, to: filter.groundtruth}
   - {from: filter.estimate, to: evaluation.estimate}

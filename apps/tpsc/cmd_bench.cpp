@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "common.h"
+#include "run_util.h"
 #include "tpsc/sdk/cuda_likelihood.h"
 #include "tpsc/sdk/geometry.h"
 #include "tpsc/sdk/random.h"
@@ -148,23 +149,8 @@ Workload sampled_workload(int n, int m, std::uint64_t seed) {
   return w;
 }
 
-// Runs one node on `in` (port name -> packet), returns its outputs.
-std::map<std::string, sdk::FrameIO::Packet> run_node(
-    sdk::Node& node, int index, std::map<std::string, sdk::FrameIO::Packet> in) {
-  sdk::FrameIO io;
-  io.index = index;
-  io.inputs() = std::move(in);
-  node.process(io);
-  return io.outputs();
-}
-
-std::shared_ptr<sdk::Node> make_node(const fw::PluginRegistry& reg, const std::string& type,
-                                     const std::string& params) {
-  auto c = fw::create_component(reg, type, params);
-  auto n = std::dynamic_pointer_cast<sdk::Node>(c);
-  if (!n) throw fw::ConfigError(type + " is not a node");
-  return n;
-}
+using tpsc::cli::make_node;
+using tpsc::cli::run_node;
 
 // The built-in synthetic scene (tpsc.synthetic, 3 cameras) through the default preprocessing
 // chain (fuse, crop around the true pose, voxel grid, normals), timed per stage.

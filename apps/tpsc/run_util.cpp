@@ -7,6 +7,23 @@
 #include "common.h"
 
 namespace tpsc::cli {
+
+std::map<std::string, sdk::FrameIO::Packet> run_node(
+    sdk::Node& node, int index, std::map<std::string, sdk::FrameIO::Packet> in) {
+  sdk::FrameIO io;
+  io.index = index;
+  io.inputs() = std::move(in);
+  node.process(io);
+  return io.outputs();
+}
+
+std::shared_ptr<sdk::Node> make_node(const fw::PluginRegistry& reg, const std::string& type,
+                                     const std::string& params) {
+  auto c = fw::create_component(reg, type, params);
+  auto n = std::dynamic_pointer_cast<sdk::Node>(c);
+  if (!n) throw fw::ConfigError(type + " is not a node");
+  return n;
+}
 namespace fs = std::filesystem;
 
 double json_number(const nlohmann::json& j, std::initializer_list<const char*> path) {

@@ -1,16 +1,30 @@
-// Running one pipeline in-process and reading its timings and scores: shared by `tpsc compare`
-// and `tpsc eval --corpus`.
+// Running one pipeline (or one node) in-process and reading its timings and scores: shared by
+// `tpsc compare`, `tpsc eval --corpus`, `tpsc bench` and `tpsc detect`.
 #pragma once
 
 #include <cstdint>
 #include <initializer_list>
 #include <limits>
+#include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "tpsc/framework/host.h"
+#include "tpsc/sdk/component.h"
+
 namespace tpsc::cli {
+
+// Runs one node on `in` (port name -> packet) as frame `index`, returns its outputs.
+std::map<std::string, sdk::FrameIO::Packet> run_node(
+    sdk::Node& node, int index, std::map<std::string, sdk::FrameIO::Packet> in);
+
+// Creates and configures the node `type` with `params` (YAML flow map); ConfigError when the type
+// is not a node.
+std::shared_ptr<sdk::Node> make_node(const fw::PluginRegistry& reg, const std::string& type,
+                                     const std::string& params);
 
 // The number at `path` in `j`, NaN when a key is missing or the value is not a number.
 double json_number(const nlohmann::json& j, std::initializer_list<const char*> path);

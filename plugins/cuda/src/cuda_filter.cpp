@@ -29,8 +29,12 @@ CudaParticleFilter::CudaParticleFilter(filter::FilterOptions options,
 CudaParticleFilter::~CudaParticleFilter() = default;
 
 void CudaParticleFilter::initialize(const sdk::Pose& pose) {
+  initialize(std::vector<sdk::Pose>{pose});
+}
+
+void CudaParticleFilter::initialize(const std::vector<sdk::Pose>& seeds) {
   sdk::ParticleSet ps;
-  filter::spread_initial_particles(opt_, pose, ps);
+  filter::spread_initial_particles(opt_, seeds, ps);
   if (!gpu_) {
     gpu_ = std::make_unique<cuda::ParticleFilterGpu>();
     ev_ = std::make_unique<cuda::EventTimer>(kEvents);

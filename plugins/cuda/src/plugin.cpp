@@ -24,6 +24,7 @@ class CudaFilterNode : public sdk::Node {
     name_ = config.name;
     log_ = config.log;
     start_ = std::make_unique<filter::StartPose>(p, name_, config.log);
+    detection_ = std::make_unique<filter::TrackDetection>(config);
     const filter::FilterOptions o = filter::options_from_params(p, config.seed, name_);
     auto lik = config.component<sdk::CudaLikelihood>("likelihood");
     std::string why;
@@ -57,20 +58,16 @@ class CudaFilterNode : public sdk::Node {
         gpu_->set_model(*model);
       else
         cpu_->set_model(*model);
+      detection_->set_model(*model);
       model_seen_ = model.get();
     }
     if (!model_seen_)
       throw std::runtime_error(name_ + ": no object model on input 'model' at frame " +
                                std::to_string(io.index));
-    const bool initialized = gpu_ ? gpu_->initialized() : cpu_->initialized();
-    if (!initialized) {
-      const std::optional<sdk::Pose> start = start_->at(io);
-      if (!start) return true;
-      if (gpu_)
-        gpu_->initialize(*start);
-      else
-        cpu_->initialize(*start);
-    }
+    const bool started =
+        gpu_ ? filter::start_or_restart(*gpu_, *start_, *detection_, io, last_pose_)
+             : filter::start_or_restart(*cpu_, *start_, *detection_, io, last_pose_);
+    if (!started) return true;
     auto cloud = io.input<sdk::PointCloud>("cloud");
     auto cons = io.input<sdk::ConstraintSet>("constraints");
     sdk::Estimate e;
@@ -86,6 +83,7 @@ class CudaFilterNode : public sdk::Node {
       const auto& t = cpu_->last_timings();
       stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
     }
+    last_pose_ = e.world_from_object;
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
   }
@@ -93,6 +91,7 @@ class CudaFilterNode : public sdk::Node {
   void finish(sdk::Report& r) override {
     r.set("device", device_);
     stats_.report(r);
+    detection_->report(r);
     const int frames = stats_.frames();
     if (frames == 0 || !gpu_) return;
     r.set("ms.upload_grid", grid_ms_ / frames);
@@ -108,6 +107,8 @@ class CudaFilterNode : public sdk::Node {
   std::string name_;
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   std::unique_ptr<filter::StartPose> start_;
+  std::unique_ptr<filter::TrackDetection> detection_;
+  sdk::Pose last_pose_;
   std::unique_ptr<cuda_plugin::CudaParticleFilter> gpu_;
   std::unique_ptr<filter::ParticleFilter> cpu_;
   std::string device_;

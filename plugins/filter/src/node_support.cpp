@@ -1,6 +1,8 @@
 #include "tpsc/filter/node_support.h"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <stdexcept>
 #include <utility>
 
@@ -8,12 +10,20 @@ namespace tpsc::filter {
 
 using sdk::ParamSpec;
 
-std::vector<ParamSpec> start_pose_params() {
+std::vector<ParamSpec> start_pose_params(bool detection) {
+  ParamSpec init =
+      detection ? ParamSpec::string("init", "auto",
+                                    "initial pose: 'pose' (initial_pose), 'groundtruth' (first "
+                                    "valid GT pose plus init_offset), 'detect' (the detector's "
+                                    "best hypotheses, docs/detection.md) or 'auto' (the ground "
+                                    "truth on frames that have one, else 'detect')")
+                      .one_of({"pose", "groundtruth", "detect", "auto"})
+                : ParamSpec::string("init", "groundtruth",
+                                    "initial pose: 'pose' (initial_pose) or 'groundtruth' (first "
+                                    "valid GT pose plus init_offset)")
+                      .one_of({"pose", "groundtruth"});
   return {
-      ParamSpec::string("init", "groundtruth",
-                        "initial pose: 'pose' (initial_pose) or 'groundtruth' (first valid GT "
-                        "pose plus init_offset)")
-          .one_of({"pose", "groundtruth"}),
+      std::move(init),
       ParamSpec::list("initial_pose", {0, 0, 0, 0, 0, 0}, "x y z [m] roll pitch yaw [rad]").size(6),
       ParamSpec::list("init_offset", {0, 0, 0, 0, 0, 0},
                       "added to the ground-truth start: dx dy dz [m, world] droll dpitch dyaw "
@@ -133,9 +143,25 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
                          "tracking frames in a row before the adaptation decays")
           .range(1, 1000),
   };
-  const std::vector<ParamSpec> start = start_pose_params();
+  const std::vector<ParamSpec> start = start_pose_params(true);
   p.insert(p.end(), start.begin(), start.end());
+  const std::vector<ParamSpec> detect = detection_params();
+  p.insert(p.end(), detect.begin(), detect.end());
   return p;
+}
+
+std::vector<ParamSpec> detection_params() {
+  return {
+      ParamSpec::component("detector", "pose_detector", "tpsc.pose_detector.primitives",
+                           "global pose detector for init: detect / auto and the restart after "
+                           "redetect_after lost frames (a type name or {type, params})"),
+      ParamSpec::integer("detect_top", 5, "hypotheses of the detector that seed the particles")
+          .range(1, 100),
+      ParamSpec::integer("redetect_after", 3,
+                         "lost frames in a row after which the detector looks for the object in "
+                         "the whole frame and the track restarts from what it finds (0 = never)")
+          .range(0, 1000000),
+  };
 }
 
 std::vector<sdk::PortSpec> filter_inputs() {
@@ -146,7 +172,9 @@ std::vector<sdk::PortSpec> filter_inputs() {
                                     "projection and noise bases (unconstrained "
                                     "when absent)",
                                     true),
-      sdk::port<sdk::GroundTruth>("groundtruth", "only for init: groundtruth", true),
+      sdk::port<sdk::PrimitiveSet>("primitives",
+                                   "scene primitives (the support plane), for the detector", true),
+      sdk::port<sdk::GroundTruth>("groundtruth", "only for init: groundtruth / auto", true),
   };
 }
 
@@ -226,9 +254,17 @@ StartPose::StartPose(const sdk::Params& p, std::string node,
   }
 }
 
+bool StartPose::detects(const sdk::FrameIO& io) const {
+  if (mode_ == "detect") return true;
+  if (mode_ != "auto") return false;
+  auto gt = io.input<sdk::GroundTruth>("groundtruth");
+  return !gt || !gt->valid;
+}
+
 std::optional<sdk::Pose> StartPose::at(const sdk::FrameIO& io) {
   sdk::Pose start;
-  if (mode_ == "groundtruth") {
+  if (detects(io)) return std::nullopt;
+  if (mode_ == "groundtruth" || mode_ == "auto") {
     auto gt = io.input<sdk::GroundTruth>("groundtruth");
     if (!gt || !gt->valid) {
       if (!warned_)
@@ -251,6 +287,62 @@ std::optional<sdk::Pose> StartPose::at(const sdk::FrameIO& io) {
     start.q = {q.x(), q.y(), q.z(), q.w()};
   }
   return start;
+}
+
+TrackDetection::TrackDetection(const sdk::Config& config) : node_(config.name), log_(config.log) {
+  const sdk::Params& p = config.params;
+  top_ = static_cast<int>(p.get_int("detect_top"));
+  redetect_after_ = static_cast<int>(p.get_int("redetect_after"));
+  if (config.components.count("detector"))
+    detector_ = config.component<sdk::PoseDetector>("detector");
+}
+
+void TrackDetection::set_model(const sdk::ObjectModel& model) {
+  if (detector_) detector_->set_model(model);
+}
+
+std::vector<sdk::Pose> TrackDetection::detect(const sdk::FrameIO& io, const char* why) {
+  std::vector<sdk::Pose> poses;
+  auto cloud = io.input<sdk::PointCloud>("cloud");
+  if (!detector_) {
+    if (!warned_)
+      log_(sdk::LogLevel::Warn, node_ + ": no detector configured; cannot " + why + " the track");
+    warned_ = true;
+    return poses;
+  }
+  if (!cloud || cloud->empty()) return poses;
+  auto primitives = io.input<sdk::PrimitiveSet>("primitives");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<sdk::PoseHypothesis> hyps = detector_->detect(*cloud, primitives.get(), top_);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ++calls_;
+  ms_sum_ += ms;
+  ms_max_ = std::max(ms_max_, ms);
+  char text[200];
+  if (hyps.empty()) {
+    std::snprintf(text, sizeof text, "%s: frame %d: %s: no hypothesis (%.1f ms)", node_.c_str(),
+                  io.index, why, ms);
+  } else {
+    ++found_;
+    std::snprintf(text, sizeof text,
+                  "%s: frame %d: %s: %zu hypotheses, best score %.3f (%s, %.1f ms)", node_.c_str(),
+                  io.index, why, hyps.size(), hyps.front().score, hyps.front().cue.c_str(), ms);
+  }
+  log_(sdk::LogLevel::Info, text);
+  for (const auto& h : hyps) poses.push_back(h.world_from_object);
+  return poses;
+}
+
+void TrackDetection::report(sdk::Report& r) const {
+  if (!detector_) return;
+  r.set("detection.calls", calls_);
+  r.set("detection.found", found_);
+  r.set("detection.restarts", restarts_);
+  if (calls_ > 0) {
+    r.set("detection.ms_mean", ms_sum_ / calls_);
+    r.set("detection.ms_max", ms_max_);
+  }
 }
 
 void FilterStats::add(const sdk::Estimate& e, double predict_ms, double weight_ms,

@@ -142,10 +142,17 @@ Eigen::Quaterniond quat_from_rpy(double roll, double pitch, double yaw) {
 
 void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
                               sdk::ParticleSet& out) {
+  spread_initial_particles(opt, std::vector<sdk::Pose>{pose}, out);
+}
+
+void spread_initial_particles(const FilterOptions& opt, const std::vector<sdk::Pose>& seeds,
+                              sdk::ParticleSet& out) {
+  if (seeds.empty()) throw std::invalid_argument("spread_initial_particles: no seed pose");
   const int n = (opt.adapt_particles || opt.kld) ? opt.max_particles : opt.particles;
   out.resize(static_cast<std::size_t>(n));
-  const double q0[4] = {pose.q[0], pose.q[1], pose.q[2], pose.q[3]};
   for (int i = 0; i < n; ++i) {
+    const sdk::Pose& pose = seeds[static_cast<std::size_t>(i) % seeds.size()];
+    const double q0[4] = {pose.q[0], pose.q[1], pose.q[2], pose.q[3]};
     float xi[8];
     rng::normal4(opt.seed, kInitStream, static_cast<std::uint32_t>(i), 0, xi);
     rng::normal4(opt.seed, kInitStream, static_cast<std::uint32_t>(i), 1, xi + 4);
@@ -241,8 +248,10 @@ ParticleFilter::ParticleFilter(FilterOptions options,
 
 void ParticleFilter::set_model(const sdk::ObjectModel& model) { likelihood_->set_model(model); }
 
-void ParticleFilter::initialize(const sdk::Pose& pose) {
-  spread_initial_particles(opt_, pose, particles_);
+void ParticleFilter::initialize(const sdk::Pose& pose) { initialize(std::vector<sdk::Pose>{pose}); }
+
+void ParticleFilter::initialize(const std::vector<sdk::Pose>& seeds) {
+  spread_initial_particles(opt_, seeds, particles_);
   const int n = static_cast<int>(particles_.size());
   weights_.assign(static_cast<std::size_t>(n), 1.0 / n);
   likelihood_->set_color_weight(book_.restart());

@@ -16,6 +16,7 @@ class ParticleFilterNode : public sdk::Node {
   void configure(const sdk::Config& config) override {
     name_ = config.name;
     start_ = std::make_unique<filter::StartPose>(config.params, name_, config.log);
+    detection_ = std::make_unique<filter::TrackDetection>(config);
     filter_ = std::make_unique<filter::ParticleFilter>(
         filter::options_from_params(config.params, config.seed, name_),
         config.component<sdk::LikelihoodModel>("likelihood"));
@@ -25,31 +26,34 @@ class ParticleFilterNode : public sdk::Node {
     auto model = io.input<sdk::ObjectModel>("model");
     if (model && model.get() != model_seen_) {
       filter_->set_model(*model);
+      detection_->set_model(*model);
       model_seen_ = model.get();
     }
     if (!model_seen_)
       throw std::runtime_error(name_ + ": no object model on input 'model' at frame " +
                                std::to_string(io.index));
-    if (!filter_->initialized()) {
-      const std::optional<sdk::Pose> start = start_->at(io);
-      if (!start) return true;
-      filter_->initialize(*start);
-    }
+    if (!filter::start_or_restart(*filter_, *start_, *detection_, io, last_pose_)) return true;
     auto cloud = io.input<sdk::PointCloud>("cloud");
     auto cons = io.input<sdk::ConstraintSet>("constraints");
     sdk::Estimate e = filter_->step(io.index, io.stamp, cloud.get(), cons.get());
     const auto& t = filter_->last_timings();
     stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
+    last_pose_ = e.world_from_object;
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
   }
 
-  void finish(sdk::Report& r) override { stats_.report(r); }
+  void finish(sdk::Report& r) override {
+    stats_.report(r);
+    detection_->report(r);
+  }
 
  private:
   std::string name_;
   std::unique_ptr<filter::StartPose> start_;
+  std::unique_ptr<filter::TrackDetection> detection_;
   std::unique_ptr<filter::ParticleFilter> filter_;
+  sdk::Pose last_pose_;
   const sdk::ObjectModel* model_seen_ = nullptr;
   filter::FilterStats stats_;
 };

@@ -100,7 +100,10 @@ class CudaParticleFilter {
   void set_model(const sdk::ObjectModel& model) { likelihood_->set_model(model); }
   // Same spread and draws as filter::ParticleFilter::initialize; one upload.
   void initialize(const sdk::Pose& pose);
+  // Around several seed poses (filter::spread_initial_particles): a new track.
+  void initialize(const std::vector<sdk::Pose>& seeds);
   bool initialized() const { return initialized_; }
+  int lost_frames() const { return book_.lost_frames(); }
   sdk::Estimate step(int frame, double stamp, const sdk::PointCloud* cloud,
                      const sdk::ConstraintSet* constraints);
 

@@ -5,12 +5,14 @@
 
 #include <functional>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "tpsc/filter/particle_filter.h"
 #include "tpsc/sdk/component.h"
+#include "tpsc/sdk/pose_detector.h"
 
 namespace tpsc::filter {
 
@@ -24,7 +26,7 @@ struct FilterSchemaOptions {
 
 // The parameters of tpsc.particle_filter (defaults from FilterOptions).
 std::vector<sdk::ParamSpec> filter_params(const FilterSchemaOptions& schema = {});
-// Its ports: cloud, model, optional constraints, optional groundtruth in; estimate out.
+// Its ports: cloud, model, optional constraints, primitives and groundtruth in; estimate out.
 std::vector<sdk::PortSpec> filter_inputs();
 std::vector<sdk::PortSpec> filter_outputs();
 
@@ -34,8 +36,12 @@ FilterOptions options_from_params(const sdk::Params& params, std::uint64_t seed,
                                   const std::string& node);
 
 // The start-pose parameters (init, initial_pose, init_offset), part of filter_params(); for
-// other trackers with the same ports (plugins/pcl_tracker).
-std::vector<sdk::ParamSpec> start_pose_params();
+// other trackers with the same ports (plugins/pcl_tracker) without `detection`: init is then
+// 'pose' or 'groundtruth' only. With it, also 'detect' and 'auto' (TrackDetection).
+std::vector<sdk::ParamSpec> start_pose_params(bool detection = false);
+
+// The detector parameters of filter_params(): detector, detect_top, redetect_after.
+std::vector<sdk::ParamSpec> detection_params();
 
 // The start pose (params init, initial_pose, init_offset).
 class StartPose {
@@ -43,8 +49,11 @@ class StartPose {
   StartPose(const sdk::Params& params, std::string node,
             std::function<void(sdk::LogLevel, const std::string&)> log);
   // The pose to initialize from on this frame; nullopt while init=groundtruth has no valid
-  // ground truth yet (warned once).
+  // ground truth yet (warned once), and whenever the start is the detector's (detects()).
   std::optional<sdk::Pose> at(const sdk::FrameIO& io);
+  // True when this frame's start comes from the global detector: init 'detect', or 'auto'
+  // without a valid ground truth on the frame.
+  bool detects(const sdk::FrameIO& io) const;
 
  private:
   std::string node_;
@@ -54,6 +63,66 @@ class StartPose {
   double init_offset_[6] = {};
   bool warned_ = false;
 };
+
+// The filter's global pose detector (docs/detection.md): the start of init 'detect' (and 'auto'
+// without ground truth), and the restart of a track lost for `redetect_after` frames in a row.
+class TrackDetection {
+ public:
+  // Reads detector (absent: no detection), detect_top and redetect_after from `config`.
+  explicit TrackDetection(const sdk::Config& config);
+  void set_model(const sdk::ObjectModel& model);
+  bool available() const { return detector_ != nullptr; }
+  // A restart is due after `lost_frames` lost estimates in a row.
+  bool restart_due(int lost_frames) const {
+    return detector_ && redetect_after_ > 0 && lost_frames >= redetect_after_;
+  }
+  // The poses of the best detect_top hypotheses in this frame's `cloud`, best first (none
+  // without a detector or a cloud); `why` names the occasion in the log ("start", "restart").
+  std::vector<sdk::Pose> detect(const sdk::FrameIO& io, const char* why);
+  // detection.calls, .found, .restarts, .ms_mean, .ms_max
+  void report(sdk::Report& r) const;
+  void count_restart() { ++restarts_; }
+
+ private:
+  std::string node_;
+  std::function<void(sdk::LogLevel, const std::string&)> log_;
+  std::shared_ptr<sdk::PoseDetector> detector_;
+  int top_ = 5, redetect_after_ = 0;
+  int calls_ = 0, found_ = 0, restarts_ = 0;
+  double ms_sum_ = 0, ms_max_ = 0;
+  bool warned_ = false;
+};
+
+// This frame's start or restart of `filter` (a ParticleFilter or the CUDA filter: initialized(),
+// initialize(seeds), lost_frames()). Not yet started: from the start pose, or from the detector's
+// hypotheses (StartPose::detects); false while there is none (nothing to step this frame).
+// Started and lost for redetect_after frames: restarted from the detector's hypotheses and the
+// last estimate, when the detector finds any.
+template <class Filter>
+bool start_or_restart(Filter& filter, StartPose& start, TrackDetection& detection,
+                      const sdk::FrameIO& io, const sdk::Pose& last_estimate) {
+  if (!filter.initialized()) {
+    if (start.detects(io)) {
+      const std::vector<sdk::Pose> seeds = detection.detect(io, "start");
+      if (seeds.empty()) return false;
+      filter.initialize(seeds);
+      return true;
+    }
+    const std::optional<sdk::Pose> pose = start.at(io);
+    if (!pose) return false;
+    filter.initialize(*pose);
+    return true;
+  }
+  if (detection.restart_due(filter.lost_frames())) {
+    std::vector<sdk::Pose> seeds = detection.detect(io, "restart");
+    if (!seeds.empty()) {
+      seeds.push_back(last_estimate);
+      filter.initialize(seeds);
+      detection.count_restart();
+    }
+  }
+  return true;
+}
 
 // Per-run statistics of the estimates and the stage timings, reported in finish().
 class FilterStats {

@@ -67,6 +67,10 @@ std::uint32_t pass_stream(int frame, int pass);
 // max_particles when K adapts, else `particles`: one definition for the CPU and CUDA filters.
 void spread_initial_particles(const FilterOptions& opt, const sdk::Pose& pose,
                               sdk::ParticleSet& out);
+// The same around several seeds (a detector's hypotheses): particle i around seeds[i % n]; one
+// seed gives the set above. Throws std::invalid_argument without a seed.
+void spread_initial_particles(const FilterOptions& opt, const std::vector<sdk::Pose>& seeds,
+                              sdk::ParticleSet& out);
 
 // The particle count the particle adaptation asks for at `free_dof` free degrees of freedom:
 // `particles` when neither adapt_particles nor kld is on, else
@@ -93,7 +97,11 @@ class ParticleFilter {
   void set_model(const sdk::ObjectModel& model);
   // Spreads the particles around `pose` (init_spread); the next step() starts from them.
   void initialize(const sdk::Pose& pose);
+  // Spreads them around several seed poses (spread_initial_particles): a new track.
+  void initialize(const std::vector<sdk::Pose>& seeds);
   bool initialized() const { return initialized_; }
+  // Lost estimates in a row up to the last step().
+  int lost_frames() const { return book_.lost_frames(); }
 
   // One frame of Algorithm 1. `cloud` may be null or empty and `constraints` null
   // (unconstrained); then the filter predicts only and reports `lost`.
