@@ -136,6 +136,9 @@ tpsc::cli::CommandRegistrar reg("eval", [](CLI::App& app, int& rc) {
                   "Corpus: built sequences (default <tmp>/tpsc-corpus/<spec name>)");
   sub->add_option("--only", a->corpus.only, "Corpus: entries whose name matches this regex");
   sub->add_option("--split", a->corpus.split, "Corpus: only the tune or the holdout entries");
+  sub->add_option("--start", a->corpus.start,
+                  "Corpus: groundtruth (default) or detect (TPSC starts from its detector, no "
+                  "stage sees the ground truth; PCL's tracker is skipped)");
   sub->add_option("--trackers", a->corpus.trackers, "Corpus: of tpsc, pcl, cuda")
       ->capture_default_str();
   auto* seed_opt = sub->add_option("--seed", a->corpus_seed, "Corpus: the runs' seed");
@@ -145,8 +148,8 @@ tpsc::cli::CommandRegistrar reg("eval", [](CLI::App& app, int& rc) {
   for (const char* o : {"--pipelines", "--objects", "--seeds", "--particles", "--convergence",
                         "--offset", "--source"})
     corpus_opt->excludes(sub->get_option(o));
-  for (const char* o :
-       {"--data", "--work", "--only", "--split", "--trackers", "--seed", "--keep-frames"})
+  for (const char* o : {"--data", "--work", "--only", "--split", "--start", "--trackers", "--seed",
+                        "--keep-frames"})
     sub->get_option(o)->needs(corpus_opt);
   sub->callback([a, &rc, json_opt, corpus_opt, seed_opt] {
     if (corpus_opt->count()) {

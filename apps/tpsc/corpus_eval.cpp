@@ -1,6 +1,7 @@
 #include "corpus_eval.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <chrono>
@@ -40,6 +41,7 @@ constexpr int kTargetRecoveryFrames = 10;
 constexpr double kTargetWrongTracking = 0.01;
 constexpr double kTargetFalseAlarms = 0.05;
 constexpr double kTargetSpeedup = 30.0;
+constexpr double kTargetStartShare = 0.95;
 
 // ---------------------------------------------------------------- one tracker on one entry
 
@@ -55,7 +57,8 @@ struct TrackerRun {
   RunOutcome outcome;
   corpus::StateCounts counts;
   std::vector<Recovery> recoveries;
-  double ms = kNaN;  // end to end per frame (see end_to_end_ms)
+  double ms = kNaN;      // end to end per frame (see end_to_end_ms)
+  bool started = false;  // corpus::started_within (the start's figure with --start detect)
   double rms[6] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
 };
 
@@ -85,9 +88,15 @@ std::string pipeline_for(const CorpusEntry& e, const std::string& tracker) {
   return find_pipeline("pcd_sequence_cuda.yaml");
 }
 
-// The data of the entry, then the user's overrides (which win).
-std::vector<std::string> sets_for(const EntryRun& r, const std::vector<std::string>& user) {
+// The data of the entry, the start (--start detect: TPSC from its detector, the ground truth for
+// the scoring only), then the user's overrides (which win).
+std::vector<std::string> sets_for(const EntryRun& r, const CorpusEvalOptions& o) {
   std::vector<std::string> s{"evaluation.plots=false"};
+  if (o.start == "detect") {
+    s.push_back("filter.init=detect");
+    s.push_back("crop.roi_initial=whole");
+    if (r.entry.kind != "synthetic") s.push_back("source.roi_initial=whole");
+  }
   if (r.entry.kind == "synthetic") {
     s.push_back("source.object=" + r.entry.object);
     // Only when it differs from the source's default (1: the frames of the plain scene).
@@ -102,7 +111,7 @@ std::vector<std::string> sets_for(const EntryRun& r, const std::vector<std::stri
     // recovery count maps stamps back to recorded frames, so the 20 Hz sequences need their rate.
     if (r.has_events) s.push_back(fmt::format("source.rate_hz={}", r.events.rate_hz));
   }
-  s.insert(s.end(), user.begin(), user.end());
+  s.insert(s.end(), o.sets.begin(), o.sets.end());
   return s;
 }
 
@@ -126,6 +135,7 @@ bool score_run(const EntryRun& r, TrackerRun& t, std::string& error) {
   }
   t.counts = corpus::count_states(frames);
   t.recoveries = recoveries_of(r, frames);
+  t.started = corpus::started_within(frames);
   t.ms = end_to_end_ms(r.entry, t.outcome);
   for (int k = 0; k < 3; ++k) {
     t.rms[k] = t.outcome.rms_mm[k];
@@ -142,12 +152,16 @@ TrackerRun run_tracker(const EntryRun& r, const std::string& tracker, const Corp
     t.note = "no " + tracker + " pipeline for " + r.entry.kind + " entries";
     return t;
   }
+  if (o.start == "detect" && tracker == "pcl") {
+    t.note = "PCL's tracker has no detector (--start detect)";
+    return t;
+  }
   t.out_dir = (fs::path(runs_dir) / r.entry.name / tracker).string();
   std::error_code ec;
   fs::create_directories(t.out_dir, ec);
   std::string error;
   try {
-    t.outcome = run_one(t.pipeline, sets_for(r, o.sets), o.frames, t.out_dir, o.seed);
+    t.outcome = run_one(t.pipeline, sets_for(r, o), o.frames, t.out_dir, o.seed);
     if (score_run(r, t, error)) t.status = "ok";
   } catch (const std::exception& e) {
     // A configuration error here is the entry's (its files): validate_pipelines caught the
@@ -264,7 +278,7 @@ void validate_pipelines(const std::vector<CorpusEntry>& entries,
       if (p.empty() || !seen.insert(p + (e.synthetic_speed != 1.0 ? " speed" : "")).second)
         continue;
       fw::RunOptions ro;
-      ro.overrides = sets_for(r, o.sets);
+      ro.overrides = sets_for(r, o);
       fw::Pipeline::load(p, registry(), ro);
     }
 }
@@ -502,11 +516,43 @@ Target speed_vs_pcl(const std::vector<const EntryRun*>& both) {
   return t;
 }
 
-std::vector<Target> targets_of(const std::vector<EntryRun>& runs, const std::string& split) {
+Target start_target(const std::vector<EntryRun>& runs, const std::string& split) {
+  Target t{fmt::format("start without ground truth: within {} mm / {}° by frame {} on ≥ 95 % of "
+                       "the sequences",
+                       corpus::kStartMm, corpus::kStartDeg, corpus::kStartFrame),
+           "n/a", "no sequence"};
+  int n = 0, ok = 0;
+  std::vector<std::string> off;
+  for (const auto& r : runs) {
+    if (r.entry.split != split || !r.runs.count("tpsc")) continue;
+    const TrackerRun& tr = r.runs.at("tpsc");
+    if (tr.status == "skipped") continue;
+    ++n;
+    if (tr.status == "ok" && tr.started)
+      ++ok;
+    else
+      off.push_back(r.entry.name);
+  }
+  if (n == 0) return t;
+  t.verdict = verdict(ok >= kTargetStartShare * n);
+  t.detail = fmt::format("{} of {} ({})", ok, n, pct(static_cast<double>(ok) / n));
+  if (!off.empty()) {
+    const std::size_t shown = std::min<std::size_t>(off.size(), 8);
+    t.detail += "; off: " + fmt::format("{}", fmt::join(off.begin(), off.begin() + shown, ", "));
+    if (off.size() > shown) t.detail += fmt::format(" and {} more", off.size() - shown);
+  }
+  return t;
+}
+
+std::vector<Target> targets_of(const std::vector<EntryRun>& runs, const std::string& split,
+                               const CorpusEvalOptions& o) {
   const auto both = paired(runs, split);
   const Summary s = summarize(runs, split, "tpsc");
-  return {tracked_vs_pcl(both), tracked_overall(s), rms_vs_pcl(both),  recovery_target(runs, split),
-          wrong_tracking(s),    false_alarms(s),    speed_vs_pcl(both)};
+  std::vector<Target> t = {
+      tracked_vs_pcl(both), tracked_overall(s), rms_vs_pcl(both),  recovery_target(runs, split),
+      wrong_tracking(s),    false_alarms(s),    speed_vs_pcl(both)};
+  if (o.start == "detect") t.push_back(start_target(runs, split));
+  return t;
 }
 
 bool has_split(const std::vector<EntryRun>& runs, const std::string& split) {
@@ -515,12 +561,12 @@ bool has_split(const std::vector<EntryRun>& runs, const std::string& split) {
   });
 }
 
-std::string targets_block(const std::vector<EntryRun>& runs) {
+std::string targets_block(const std::vector<EntryRun>& runs, const CorpusEvalOptions& o) {
   std::string md = "## Targets: tpsc against PCL's tracker\n";
   for (const char* split : kSplits) {
     if (!has_split(runs, split)) continue;
     md += fmt::format("\n### {}\n\n| target | verdict | numbers |\n|---|---|---|\n", split);
-    for (const auto& t : targets_of(runs, split))
+    for (const auto& t : targets_of(runs, split, o))
       md += "| " + t.name + " | **" + t.verdict + "** | " + t.detail + " |\n";
   }
   return md;
@@ -565,6 +611,7 @@ json tracker_json(const TrackerRun& t) {
   j["tracked_share"] = finite_or_null(t.counts.tracked_share());
   j["rms"] = rms_json(t.rms);
   j["rms_deg_symmetry"] = finite_or_null(t.outcome.sym_deg);
+  j["started_within"] = t.started;
   j["recoveries"] = json::array();
   for (const auto& r : t.recoveries) j["recoveries"].push_back(recovery_json(r));
   j["ms_per_frame"] = {{"end_to_end", finite_or_null(t.ms)},
@@ -631,6 +678,7 @@ json report_json(const CorpusEvalOptions& o, const seq::CorpusSpec& spec,
   j["frames_arg"] = o.frames;
   j["seed"] = o.seed ? json(*o.seed) : json(nullptr);
   j["sets"] = o.sets;
+  j["start"] = o.start;
   j["sequences"] = json::array();
   for (const auto& r : runs) j["sequences"].push_back(entry_json(r));
   for (const char* split : kSplits) {
@@ -639,7 +687,7 @@ json report_json(const CorpusEvalOptions& o, const seq::CorpusSpec& spec,
       if (s.sequences) j["summary"][split][t] = summary_json(s);
     }
     if (!has_split(runs, split)) continue;
-    for (const auto& t : targets_of(runs, split))
+    for (const auto& t : targets_of(runs, split, o))
       j["targets"][split].push_back(
           {{"target", t.name}, {"verdict", t.verdict}, {"detail", t.detail}});
   }
@@ -676,6 +724,9 @@ void report_failures(const EntryRun& r, int& failures) {
 int run_corpus_eval(const CorpusEvalOptions& o) {
   // The options first: a usage error is reported without touching the spec's data.
   std::vector<std::string> trackers = parse_trackers(o.trackers);
+  if (o.start != "groundtruth" && o.start != "detect")
+    throw std::invalid_argument("eval: --start must be groundtruth or detect, got '" + o.start +
+                                "'");
   seq::CorpusSpec spec;
   std::string error;
   if (!seq::load_corpus_spec(o.spec, o.data, spec, error)) throw std::invalid_argument(error);
@@ -717,7 +768,7 @@ int run_corpus_eval(const CorpusEvalOptions& o) {
 
   std::string md = "# Corpus " + spec.name + " (" + o.spec + ")\n\n";
   for (const auto& t : trackers) md += tracker_tables(runs, t) + "\n";
-  md += targets_block(runs);
+  md += targets_block(runs, o);
   std::fputs(md.c_str(), stdout);
   const json report = report_json(o, spec, runs, trackers, skipped);
   if (!o.json.empty()) write_file(o.json, report.dump(2) + "\n");

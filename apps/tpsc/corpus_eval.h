@@ -20,9 +20,12 @@ struct CorpusEvalOptions {
   int frames = -1;                    // per run; -1: the whole sequence / the pipeline's
   std::optional<std::uint64_t> seed;  // default: the pipelines'
   std::vector<std::string> sets;      // node.param=value for every run
-  bool keep_frames = false;           // keep a real entry's frames/ after its runs
-  std::string json;                   // write every number here
-  std::string out;                    // run outputs, corpus.md, corpus.json
+  // "groundtruth": the trackers start from the ground truth (the shipped init: auto); "detect":
+  // TPSC starts from its detector and no stage sees the ground truth (PCL's tracker is skipped)
+  std::string start = "groundtruth";
+  bool keep_frames = false;  // keep a real entry's frames/ after its runs
+  std::string json;          // write every number here
+  std::string out;           // run outputs, corpus.md, corpus.json
 };
 
 // Runs the corpus and prints the tables on stdout, progress on stderr. Returns 0 when every run

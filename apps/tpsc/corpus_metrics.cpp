@@ -129,4 +129,10 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+bool started_within(const std::vector<ScoredFrame>& frames, int frame) {
+  for (const auto& f : frames)
+    if (f.frame == frame) return f.et_mm <= kStartMm && f.er_deg <= kStartDeg;
+  return false;
+}
+
 }  // namespace tpsc::cli::corpus

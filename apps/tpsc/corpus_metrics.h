@@ -54,6 +54,13 @@ struct StateCounts {
 };
 StateCounts count_states(const std::vector<ScoredFrame>& frames);
 
+// The start without ground truth (tpsc eval --corpus --start detect): the scored frame
+// `frame` (the pipeline's index) within kStartMm and kStartDeg. False when that frame has no
+// estimate.
+inline constexpr int kStartFrame = 5;
+inline constexpr double kStartMm = 5.0, kStartDeg = 3.0;
+bool started_within(const std::vector<ScoredFrame>& frames, int frame = kStartFrame);
+
 // Median of the finite values (NaN when there is none).
 double median(std::vector<double> v);
 

@@ -132,6 +132,7 @@ class Crop final : public Counting {
     if (c.params.has("radius")) radius_ = c.params.get_double("radius");
     margin_ = c.params.get_double("margin");
     start_margin_ = c.params.get_double("start_margin");
+    use_groundtruth_ = c.params.get_string("roi_initial") == "groundtruth";
     log_ = c.log;
     if (c.params.has("center")) {
       const auto& v = c.params.get_list("center");
@@ -193,7 +194,12 @@ class Crop final : public Counting {
                         "crop centre [m] while no usable estimate (none yet, or lost) "
                         "nor ground truth is available (unset: pass everything through)")
             .size(3)
-            .no_default()};
+            .no_default(),
+        ParamSpec::string("roi_initial", "groundtruth",
+                          "before the first estimate: 'groundtruth' = around the ground truth "
+                          "when connected and valid, 'whole' = never look at it (a filter that "
+                          "starts from its detector, init: detect)")
+            .one_of({"groundtruth", "whole"})};
     i.inputs = {
         port<PointCloud>("cloud", "world-frame cloud"),
         port<tpsc::sdk::Estimate>("estimate", "previous frame's estimate (connect with delay: 1)",
@@ -220,7 +226,7 @@ class Crop final : public Counting {
   std::optional<tpsc::sdk::Sphere> region(const FrameIO& io,
                                           const std::shared_ptr<const tpsc::sdk::Estimate>& est) {
     using tpsc::sdk::Sphere;
-    auto gt = io.input<tpsc::sdk::GroundTruth>("groundtruth");
+    auto gt = use_groundtruth_ ? io.input<tpsc::sdk::GroundTruth>("groundtruth") : nullptr;
     auto model = io.input<tpsc::sdk::ObjectModel>("model");
     const bool lost = !est || est->state == tpsc::sdk::TrackState::Lost;
     std::optional<Sphere> s;
@@ -248,7 +254,8 @@ class Crop final : public Counting {
   std::optional<double> radius_;
   double margin_ = 0.02, start_margin_ = 0.02;
   std::optional<tpsc::sdk::Vec3> center_;
-  bool seen_estimate_ = false;  // an estimate input was present on some earlier or this frame
+  bool seen_estimate_ = false;   // an estimate input was present on some earlier or this frame
+  bool use_groundtruth_ = true;  // roi_initial: groundtruth
   ModelSphere model_sphere_;
   std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_;
   CloudPool pool_;
