@@ -1,6 +1,8 @@
 // Hypothesis verification (docs/detection.md, "Verification").
 #include "tpsc/detection/verify.h"
 
+#include <omp.h>
+
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -156,11 +158,12 @@ struct Verifier::Impl {
     Eigen::Vector3f p, n, ray;
     std::uint32_t m;
   };
-  void visible(const Eigen::Isometry3d& T, std::vector<Visible>& out) const {
+  void visible(const Eigen::Isometry3d& T, std::vector<Visible>& out, int stride = 1) const {
     out.clear();
     const Eigen::Matrix3f R = T.linear().cast<float>();
     const Eigen::Vector3f t = T.translation().cast<float>();
-    for (std::size_t i = 0; i < mp.size(); ++i) {
+    const std::size_t step = static_cast<std::size_t>(std::max(1, stride));
+    for (std::size_t i = 0; i < mp.size(); i += step) {
       const Eigen::Vector3f p = R * mp[i] + t;
       const Eigen::Vector3f n =
           model_normals ? Eigen::Vector3f(R * mn[i]) : Eigen::Vector3f::Zero();
@@ -236,12 +239,12 @@ void Verifier::set_scene(const sdk::PointCloud& scene) {
   m.has_scene = true;
 }
 
-Verifier::Evaluation Verifier::evaluate(const sdk::Pose& world_from_object) const {
+Verifier::Evaluation Verifier::evaluate(const sdk::Pose& world_from_object, int stride) const {
   const Impl& m = *impl_;
   Evaluation e;
   if (!m.has_model || !m.has_scene || m.grid.p.empty()) return e;
   thread_local std::vector<Impl::Visible> vis;
-  m.visible(iso(world_from_object), vis);
+  m.visible(iso(world_from_object), vis, stride);
   const float r = static_cast<float>(options_.inlier_radius);
   const float cmin = static_cast<float>(std::cos(options_.max_normal_angle_deg * kPi / 180.0));
   const bool use_n = m.model_normals && m.grid.normals;
@@ -281,7 +284,9 @@ Verifier::Evaluation Verifier::evaluate(const sdk::Pose& world_from_object) cons
   e.visible = static_cast<int>(vis.size());
   if (e.visible == 0) return e;
   e.inlier_share = static_cast<double>(e.matched) / e.visible;
-  const double denom = std::max<double>(e.visible, options_.min_visible_share * m.mp.size());
+  const double total = static_cast<double>((m.mp.size() + std::max(1, stride) - 1) /
+                                           static_cast<std::size_t>(std::max(1, stride)));
+  const double denom = std::max<double>(e.visible, options_.min_visible_share * total);
   const double geo = std::max(0.0, (e.matched - options_.free_space_weight * e.violations) / denom);
   double s = geo;
   if (use_c) {
@@ -370,8 +375,14 @@ std::vector<sdk::PoseHypothesis> Verifier::rank(std::vector<sdk::PoseHypothesis>
                                                 int top_k) const {
   std::vector<sdk::PoseHypothesis> out;
   if (top_k <= 0 || candidates.empty() || !impl_->has_model || !impl_->has_scene) return out;
-  for (auto& c : candidates) {
-    const Evaluation e = evaluate(c.world_from_object);
+  const int n_model = static_cast<int>(impl_->mp.size());
+  const int stride = std::max(1, n_model / std::max(10, options_.coarse_model_points));
+  const int nc = static_cast<int>(candidates.size());
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
+  for (int i = 0; i < nc; ++i) {
+    auto& c = candidates[static_cast<std::size_t>(i)];
+    const Evaluation e = evaluate(c.world_from_object, stride);
     c.score = e.score;
     c.inlier_share = e.inlier_share;
   }
@@ -397,7 +408,10 @@ std::vector<sdk::PoseHypothesis> Verifier::rank(std::vector<sdk::PoseHypothesis>
     if (c.score <= 0.0 || duplicate(c.world_from_object, seeds)) continue;
     seeds.push_back(c);
   }
-  for (auto& s : seeds) {
+  const int ns = static_cast<int>(seeds.size());
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (int i = 0; i < ns; ++i) {
+    auto& s = seeds[static_cast<std::size_t>(i)];
     s.world_from_object = refine(s.world_from_object);
     const Evaluation e = evaluate(s.world_from_object);
     s.score = e.score;

@@ -27,6 +27,8 @@ struct VerifyOptions {
   double duplicate_distance = 0.01;  // rank(): closer than this [m] ...
   double duplicate_angle_deg = 10;   // ... and this: a duplicate
   double refine_start_radius_factor = 2;  // ICP correspondences from this x inlier_radius down
+  int coarse_model_points = 150;          // rank(): candidates are first scored on this many points
+  int threads = 0;                        // rank(): OpenMP threads over the candidates (0: default)
 };
 
 // Symmetry-aware pose difference: translation [m] and rotation [rad]. With one symmetry axis a
@@ -59,7 +61,8 @@ class Verifier {
     int matched = 0;
     int violations = 0;
   };
-  Evaluation evaluate(const sdk::Pose& world_from_object) const;
+  // `stride` > 1: every stride-th model point only (a coarse score).
+  Evaluation evaluate(const sdk::Pose& world_from_object, int stride = 1) const;
   // Point-to-plane ICP of the visible model points onto the scene (correspondences within a
   // radius shrinking from refine_start_radius_factor x inlier_radius to inlier_radius).
   sdk::Pose refine(const sdk::Pose& world_from_object) const;
