@@ -5,3 +5,4 @@ target_include_directories(tpsc_detection_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(tpsc_detection_core PUBLIC tpsc_sdk PRIVATE tpsc_primitives_core Eigen3::Eigen OpenMP::OpenMP_CXX tpsc_warnings)
 target_compile_options(tpsc_detection_core PRIVATE -O3 -fno-math-errno)
 set_target_properties(tpsc_detection_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+tpsc_add_plugin(tpsc_detection SOURCES src/plugin.cpp LIBRARIES tpsc_detection_core)

@@ -60,6 +60,7 @@ struct PrimitiveMatcher::Impl {
   double radius_xy = 0.05;              // the model's largest horizontal reach (any rest)
   Verifier verifier;
   std::unique_ptr<primitives::PrimitiveDetector> support_detector, cluster_detector;
+  int support_frame = 0;
 };
 
 PrimitiveMatcher::PrimitiveMatcher(MatcherOptions o)
@@ -210,8 +211,10 @@ std::vector<sdk::PoseHypothesis> PrimitiveMatcher::detect(const sdk::PointCloud&
     for (const auto& p : prims->items)
       if (p.name == "support" && p.kind == sdk::PrimitiveKind::Plane) support = p;
   if (!support) {
+    // A fresh search on every call (frame numbers far apart: no cache, no retry delay).
     im.support_detector->reset_support();
-    im.support_detector->detect(scene, nullptr, 0);
+    im.support_frame += 1000;
+    im.support_detector->detect(scene, nullptr, im.support_frame);
     support = im.support_detector->support();
   }
   stats_.ms_support = ms_since(ts);

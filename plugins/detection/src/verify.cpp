@@ -232,7 +232,9 @@ void Verifier::set_model(const sdk::ObjectModel& model) {
 
 void Verifier::set_scene(const sdk::PointCloud& scene) {
   Impl& m = *impl_;
-  m.grid.build(scene, static_cast<float>(options_.inlier_radius));
+  // Cells of the ICP start radius: every query scans at most 2-3 cells per axis.
+  m.grid.build(scene, static_cast<float>(options_.inlier_radius *
+                                         std::max(1.0, options_.refine_start_radius_factor)));
   m.viewpoints.clear();
   for (const auto& v : scene.viewpoints) m.viewpoints.emplace_back(v[0], v[1], v[2]);
   if (m.viewpoints.empty()) m.viewpoints.emplace_back(0.0f, 0.0f, 0.0f);
