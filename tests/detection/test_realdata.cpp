@@ -56,8 +56,7 @@ struct Case {
 
 class RealScenes : public ::testing::TestWithParam<Case> {};
 
-TEST_P(RealScenes, LabelledObjectIsFoundInTheWholeFrameWithin5mmAnd5Degrees) {
-  const Case c = GetParam();
+void check(const Case& c, int frame_index, double mm, double deg) {
   if (!fs::exists(scene_path(c.scene)))
     GTEST_SKIP() << "real data not found at " << realdata::dir();
   realdata::TempDir tmp(std::string("det_") + c.scene + "_" + std::to_string(c.label));
@@ -65,17 +64,19 @@ TEST_P(RealScenes, LabelledObjectIsFoundInTheWholeFrameWithin5mmAnd5Degrees) {
   o.scene = scene_path(c.scene);
   o.label = c.label;
   o.frames = 2;
-  o.speed_mm = 1.0;
-  o.speed_deg = 0.1;
+  o.speed_mm = mm;
+  o.speed_deg = deg;
   o.out_dir = tmp.path.string();
   tpsc::seq::BuildResult r;
   std::string err;
   ASSERT_TRUE(tpsc::seq::build_sequence(o, r, err)) << err;
   const auto model = tpsc::model::load_model_file((tmp.path / "model.yaml").string()).object;
   tpsc::seq::LoadedCloud frame;
-  ASSERT_TRUE(tpsc::seq::load_cloud(r.frames[0], frame, err)) << err;
+  ASSERT_GT(r.frames.size(), static_cast<std::size_t>(frame_index));
+  ASSERT_TRUE(tpsc::seq::load_cloud(r.frames[static_cast<std::size_t>(frame_index)], frame, err))
+      << err;
   const auto scene = world_cloud(frame.cloud, r.world_from_camera);
-  const auto& gt = r.groundtruth[0].pose;
+  const auto& gt = r.groundtruth[static_cast<std::size_t>(frame_index)].pose;
 
   PrimitiveMatcher m;
   m.set_model(model);
@@ -106,17 +107,34 @@ TEST_P(RealScenes, LabelledObjectIsFoundInTheWholeFrameWithin5mmAnd5Degrees) {
       bt = t, br = a, bi = static_cast<int>(i);
     }
   }
+  double moved_t = 0, moved_r = 0;
+  pose_error(gt, r.groundtruth[0].pose, {}, &moved_t, &moved_r);
+  std::printf("%s label %u frame %d: %.1f mm, %.1f deg from where it was scanned\n", c.scene,
+              c.label, frame_index, moved_t * 1e3, moved_r / kDeg);
   const auto& s = m.stats();
   std::printf(
-      "%s label %u: %zu points, sym %zu: top-1 %.2f mm %.2f deg score %.3f (%s); ok at rank %d "
+      "%s label %u frame %d: %zu points, sym %zu: top-1 %.2f mm %.2f deg score %.3f (%s); ok at "
+      "rank %d "
       "(%.2f mm %.2f deg); %.1f ms wall, %.1f ms CPU (support %.1f, clusters %.1f [%d], seeds %.1f "
       "[%d], rank "
       "%.1f)\n",
-      c.scene, c.label, scene.size(), model.symmetry_rotation_axes.size(), dt * 1e3, dr / kDeg,
-      hyp[0].score, hyp[0].cue.c_str(), bi + 1, bt * 1e3, br / kDeg, ms_best, cpu_best,
+      c.scene, c.label, frame_index, scene.size(), model.symmetry_rotation_axes.size(), dt * 1e3,
+      dr / kDeg, hyp[0].score, hyp[0].cue.c_str(), bi + 1, bt * 1e3, br / kDeg, ms_best, cpu_best,
       s.ms_support, s.ms_clusters, s.clusters, s.ms_seeds, s.candidates, s.ms_rank);
   EXPECT_LT(dt, 0.005) << c.scene << " label " << c.label;
   EXPECT_LT(dr, 5 * kDeg) << c.scene << " label " << c.label;
+}
+
+// At rest where it was recorded (frame 0 of the path).
+TEST_P(RealScenes, LabelledObjectIsFoundInTheWholeFrameWithin5mmAnd5Degrees) {
+  check(GetParam(), 0, 1.0, 0.1);
+}
+
+// Moved on the table and turned (frame 1 of a fast path, 30 mm / 15 deg per frame on average;
+// the test prints how far), re-rendered: the camera sees the object from another angle than the
+// model was scanned from.
+TEST_P(RealScenes, MovedLabelledObjectIsFoundInTheWholeFrameWithin5mmAnd5Degrees) {
+  check(GetParam(), 1, 30.0, 15.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Mosd, RealScenes,
