@@ -55,7 +55,7 @@ std::vector<ParamSpec> detector_params() {
       ParamSpec::integer("ppf_scene_step", d.ppf_scene_step,
                          "ppf: every n-th cluster point is a reference point")
           .at_least(1),
-      ParamSpec::real("min_score", 0.3, "hypotheses with a lower verifier score are dropped")
+      ParamSpec::real("min_score", 0.6, "hypotheses with a lower verifier score are dropped")
           .range(0, 1),
       ParamSpec::real("inlier_radius", 0.01,
                       "verifier: a model point matches a scene point this close [m]")
@@ -103,7 +103,7 @@ void FeatureDetector::configure(const sdk::Config& config) {
   o.threads = integer(p, "threads", o.threads);
   o.seed = config.seed;
   validate(o);
-  const double min_score = real(p, "min_score", 0.3);
+  const double min_score = real(p, "min_score", 0.6);
   if (!(min_score >= 0.0 && min_score <= 1.0))
     throw std::invalid_argument("tpsc.pose_detector.features: min_score must lie in [0, 1]");
   detection::VerifyOptions v;

@@ -35,7 +35,7 @@ class FeatureDetector final : public sdk::PoseDetector {
  private:
   void ensure();
   Options options_;
-  double min_score_ = 0.3;
+  double min_score_ = 0.6;
   detection::VerifyOptions verify_options_;
   std::unique_ptr<Matcher> matcher_;
   std::unique_ptr<detection::Verifier> verifier_;
