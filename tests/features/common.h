@@ -43,8 +43,7 @@ inline SyntheticCase synthetic_case(const std::string& name, int frame, int came
   tpsc::sdk::RgbdFrame fr;
   fr.index = frame;
   fr.cameras = scene.cameras();
-  tpsc::synthetic::RenderOptions ro;
-  if (std::getenv("F_NOISE")) ro.noise.scale = std::atof(std::getenv("F_NOISE"));
+  const tpsc::synthetic::RenderOptions ro;
   tpsc::synthetic::render(bodies, fr.cameras, ro, seed, static_cast<std::uint32_t>(frame),
                           fr.views);
   SyntheticCase c;

@@ -9,17 +9,13 @@
 
 using namespace tpsc;
 
-TEST(FeatureMatcher, SomeCandidateOfTheSyntheticJuiceLiesNearTheTruth) {
+// Prints the candidates' best error and the stage times before verification.
+TEST(FeatureMatcher, EverySyntheticObjectLeavesOneClusterAboveTheTableWithCandidates) {
   for (const char* name : {"juice", "soda_can", "milk", "kinectbox"}) {
     for (int frame : {20, 110}) {
       const auto c = feat_test::synthetic_case(name, frame);
       features::Options o;
       o.leaf = 0.007;
-      if (const char* e = std::getenv("F_INLIER")) o.inlier_fraction = std::atof(e);
-      if (const char* e = std::getenv("F_ITER")) o.max_iterations = std::atoi(e);
-      if (const char* e = std::getenv("F_DS")) o.distinct_share = std::atof(e);
-      if (const char* e = std::getenv("F_K")) o.correspondences = std::atoi(e);
-      if (const char* e = std::getenv("F_FR")) o.feature_radius = std::atof(e);
       features::Matcher m(o);
       m.set_model(c.model);
       const auto cands = m.candidates(c.scene, nullptr);
@@ -42,7 +38,7 @@ TEST(FeatureMatcher, SomeCandidateOfTheSyntheticJuiceLiesNearTheTruth) {
   }
 }
 
-TEST(FeatureMatcher, SanityModelMovedIntoEmptySpace) {
+TEST(FeatureMatcher, ModelSurfaceMovedIntoEmptySpaceIsAlignedExactly) {
   for (const char* name : {"juice", "soda_can"}) {
     const auto c = feat_test::synthetic_case(name, 110);
     sdk::PointCloud scene = c.model.surface;
@@ -60,17 +56,16 @@ TEST(FeatureMatcher, SanityModelMovedIntoEmptySpace) {
     scene.frame_id = "world";
     features::Options o;
     o.leaf = 0.007;
-    if (const char* e = std::getenv("F_DS")) o.distinct_share = std::atof(e);
-    if (const char* e = std::getenv("F_INLIER")) o.inlier_fraction = std::atof(e);
     o.remove_support = false;
     features::Matcher m(o);
     m.set_model(c.model);
     const auto cands = m.candidates(scene, nullptr);
     for (const auto& k : cands) {
       const auto e = feat_test::pose_error(k.world_from_object, c.truth, c.model);
-      std::printf("%s sanity: %.1f mm %.1f deg inl %.2f\n", name, e.mm, e.deg, k.inlier_fraction);
+      EXPECT_LT(e.mm, 2.0) << name;
+      EXPECT_LT(e.deg, 2.0) << name;
     }
-    std::printf("%s sanity: %zu cands scene %d fg %d\n", name, cands.size(),
+    std::printf("%s moved surface: %zu candidates, %d voxels, %d kept\n", name, cands.size(),
                 m.last_timing().scene_points, m.last_timing().foreground_points);
   }
 }
