@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -42,6 +43,7 @@ constexpr double kTargetWrongTracking = 0.01;
 constexpr double kTargetFalseAlarms = 0.05;
 constexpr double kTargetSpeedup = 30.0;
 constexpr double kTargetStartShare = 0.95;
+constexpr double kKidnapCm = 10.0;
 
 // ---------------------------------------------------------------- one tracker on one entry
 
@@ -467,15 +469,17 @@ Target rms_vs_pcl(const std::vector<const EntryRun*>& both) {
   return t;
 }
 
-Target recovery_target(const std::vector<EntryRun>& runs, const std::string& split) {
-  Target t{"≤ 10 frames to recover from a jump of ≤ 5 cm / 15°", "n/a", "no such jump"};
+// The worst recovery of TPSC over the jumps that `counts` picks.
+Target recovery_over(const std::vector<EntryRun>& runs, const std::string& split, std::string name,
+                     const std::function<bool(const seq::SequenceEvents::Jump&)>& counts) {
+  Target t{std::move(name), "n/a", "no such jump"};
   int jumps = 0, worst = 0;
   std::string where;
   for (const auto& r : runs) {
     if (r.entry.split != split || !r.runs.count("tpsc") || r.runs.at("tpsc").status != "ok")
       continue;
     for (const auto& rec : r.runs.at("tpsc").recoveries) {
-      if (rec.jump.cm > kTargetJumpCm + 1e-9 || rec.jump.deg > kTargetJumpDeg + 1e-9) continue;
+      if (!counts(rec.jump)) continue;
       ++jumps;
       const int w = worse_recovery(worst, rec.frames);
       if (w != worst || where.empty())
@@ -488,6 +492,20 @@ Target recovery_target(const std::vector<EntryRun>& runs, const std::string& spl
   t.verdict = verdict(pass);
   t.detail = fmt::format("worst {} ({}) over {} jumps", recovery_text(worst), where, jumps);
   return t;
+}
+
+Target recovery_target(const std::vector<EntryRun>& runs, const std::string& split) {
+  return recovery_over(runs, split, "≤ 10 frames to recover from a jump of ≤ 5 cm / 15°",
+                       [](const seq::SequenceEvents::Jump& j) {
+                         return j.cm <= kTargetJumpCm + 1e-9 && j.deg <= kTargetJumpDeg + 1e-9;
+                       });
+}
+
+// Issue "start without ground truth": a kidnap (a jump of 10-20 cm, after a gap or not) is found
+// again within 10 frames.
+Target kidnap_target(const std::vector<EntryRun>& runs, const std::string& split) {
+  return recovery_over(runs, split, "kidnap: ≤ 10 frames to find the object after a 10–20 cm jump",
+                       [](const seq::SequenceEvents::Jump& j) { return j.cm >= kKidnapCm - 1e-9; });
 }
 
 Target wrong_tracking(const Summary& s) {

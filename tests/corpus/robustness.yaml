@@ -58,7 +58,37 @@ entries:
   - {name: test16_l20_hand_drops, scene: test16, label: 20, split: holdout, speed: hand,
      variant: drops, mm: 10, deg: 2, rate: 30, hold: 6, drop: "12,13,14,33,47"}
 
+# Kidnap (docs/detection.md): a 15 cm / 30 deg jump between two frames at hand speed, and a
+# 1 s gap (frames 20-49 not written) after which the object is 12 cm / 20 deg away; the restart
+# from the global detector must find it within 10 frames.
+  - {name: test0_l20_hand_kidnap, scene: test0, label: 20, split: tune, speed: hand,
+     variant: kidnap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["30:15:30"]}
+  - {name: test0_l20_hand_gap, scene: test0, label: 20, split: tune, speed: hand,
+     variant: gap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["50:12:20"],
+     drop: "20,21,22,23,24,25,26,27,28,29,30,31,32,33,34,35,36,37,38,39,40,41,42,43,44,45,46,47,48,49"}
+  - {name: test24_l20_hand_kidnap, scene: test24, label: 20, split: tune, speed: hand,
+     variant: kidnap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["30:15:30"]}
+  - {name: test24_l20_hand_gap, scene: test24, label: 20, split: tune, speed: hand,
+     variant: gap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["50:12:20"],
+     drop: "20,21,22,23,24,25,26,27,28,29,30,31,32,33,34,35,36,37,38,39,40,41,42,43,44,45,46,47,48,49"}
+  - {name: test31_l20_hand_kidnap, scene: test31, label: 20, split: tune, speed: hand,
+     variant: kidnap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["30:15:30"]}
+  - {name: test31_l20_hand_gap, scene: test31, label: 20, split: tune, speed: hand,
+     variant: gap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["50:12:20"],
+     drop: "20,21,22,23,24,25,26,27,28,29,30,31,32,33,34,35,36,37,38,39,40,41,42,43,44,45,46,47,48,49"}
+  - {name: test16_l20_hand_kidnap, scene: test16, label: 20, split: holdout, speed: hand,
+     variant: kidnap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["30:15:30"]}
+  - {name: test16_l20_hand_gap, scene: test16, label: 20, split: holdout, speed: hand,
+     variant: gap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["50:12:20"],
+     drop: "20,21,22,23,24,25,26,27,28,29,30,31,32,33,34,35,36,37,38,39,40,41,42,43,44,45,46,47,48,49"}
+  - {name: test43_l20_hand_kidnap, scene: test43, label: 20, split: holdout, speed: hand,
+     variant: kidnap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["30:15:30"]}
+  - {name: test43_l20_hand_gap, scene: test43, label: 20, split: holdout, speed: hand,
+     variant: gap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["50:12:20"],
+     drop: "20,21,22,23,24,25,26,27,28,29,30,31,32,33,34,35,36,37,38,39,40,41,42,43,44,45,46,47,48,49"}
+
 # The built-in scene (tpsc.synthetic): nothing to build; `source.speed` per entry. Its path moves
 # about 5.7 mm a frame at speed 1 (30 Hz): 0.35, 1.75 and 3.5 are the real entries' 2, 10, 20 mm.
 synthetic:
   - {objects: [box, juice, milk, kinectbox], speeds: [0.35, 1.75, 3.5], split: tune}
+

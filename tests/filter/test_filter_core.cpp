@@ -608,3 +608,32 @@ TEST(AdaptiveMotion, WithoutSharesThePredictionIsThePapersEquation) {
     EXPECT_FLOAT_EQ(T[2], static_cast<float>(double(0.3f) + 0.004 * xi[2]));
   }
 }
+
+// The start from a detector's hypotheses: particle i around seed i % n, with the draws of the
+// one-seed start (so one seed is exactly the start from a pose).
+TEST(InitialParticles, SeveralSeedsShareTheParticlesRoundRobinAndOneSeedIsThePoseStart) {
+  filter::FilterOptions o;
+  o.adapt_particles = false;
+  o.particles = 40;
+  sdk::Pose a, b;
+  a.t = {0.1, 0.2, 0.3};
+  b.t = {-0.4, 0.0, 0.5};
+  b.q = {0.0, 0.0, std::sin(0.5), std::cos(0.5)};
+  sdk::ParticleSet one, seeded, both;
+  filter::spread_initial_particles(o, a, one);
+  filter::spread_initial_particles(o, std::vector<sdk::Pose>{a}, seeded);
+  EXPECT_EQ(one.t, seeded.t);
+  EXPECT_EQ(one.q, seeded.q);
+  filter::spread_initial_particles(o, std::vector<sdk::Pose>{a, b}, both);
+  ASSERT_EQ(both.size(), 40u);
+  for (std::size_t i = 0; i < both.size(); ++i) {
+    const sdk::Pose& s = i % 2 ? b : a;
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(both.t[3 * i + k], s.t[k], 6 * o.init_spread_t) << "particle " << i;
+    const double dot = std::abs(both.q[4 * i] * s.q[0] + both.q[4 * i + 1] * s.q[1] +
+                                both.q[4 * i + 2] * s.q[2] + both.q[4 * i + 3] * s.q[3]);
+    EXPECT_GT(dot, std::cos(3 * o.init_spread_r)) << "particle " << i;
+  }
+  EXPECT_THROW(filter::spread_initial_particles(o, std::vector<sdk::Pose>{}, both),
+               std::invalid_argument);
+}

@@ -5,7 +5,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "realdata_common.h"
 #include "tpsc/framework/host.h"
@@ -329,13 +331,16 @@ TEST(RealSequencePlugin, ModelRegionReadsExactlyTheModelSphereAlsoWithReadAhead)
 }
 
 namespace {
+// `file` on the sequence `d` (default: built_sequence()), with its ground truth unless
+// `groundtruth` is false.
 nlohmann::json run_pipeline(const std::string& file, const std::vector<std::string>& extra,
-                            const fs::path& out) {
-  const fs::path& d = built_sequence();
+                            const fs::path& out, const fs::path& d = built_sequence(),
+                            bool groundtruth = true) {
   fw::RunOptions opt;
   opt.overrides = {"source.cameras=" + (d / "cameras.yaml").string(),
-                   "source.groundtruth=" + (d / "groundtruth.txt").string(),
                    "model.file=" + (d / "model.yaml").string()};
+  if (groundtruth)
+    opt.overrides.push_back("source.groundtruth=" + (d / "groundtruth.txt").string());
   opt.overrides.insert(opt.overrides.end(), extra.begin(), extra.end());
   opt.out_dir = out.string();
   opt.quiet = true;
@@ -382,4 +387,89 @@ TEST(RealTracking, PclBaselineRunsOnTheSameSequence) {
   EXPECT_LT(at(ev, {"rms_mm", "x"}),
             100.0);  // it runs and follows roughly; accuracy is compared by tpsc compare
   EXPECT_TRUE(fs::exists(out.path / "evaluation" / "trajectory.txt"));
+}
+
+namespace {
+bool have_tpsc_pipeline() {
+  return have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
+               "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
+               "tpsc.particle_filter", "tpsc.pose_detector.primitives", "tpsc.evaluation"});
+}
+// Frame index -> (error mm, error deg) of a run's errors.csv.
+std::map<int, std::pair<double, double>> frame_errors(const fs::path& out) {
+  std::ifstream f(out / "evaluation" / "errors.csv");
+  std::string line;
+  std::getline(f, line);  // header: frame,stamp,ex,ey,ez,er,ep,ey,sym,et,er_angle,...
+  std::map<int, std::pair<double, double>> e;
+  while (std::getline(f, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    for (std::string v; std::getline(ss, v, ',');) c.push_back(v);
+    if (c.size() > 10) e[std::stoi(c[0])] = {std::stod(c[9]), std::stod(c[10])};
+  }
+  return e;
+}
+}  // namespace
+
+// init: detect with the ground truth for the scoring only (no stage sees it): the detector's
+// start is within the tracker's own accuracy from frame 5 on.
+TEST(RealTracking, TpscStartsFromItsDetectorWithinMillimetresWithoutSeeingTheGroundTruth) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!have_tpsc_pipeline()) GTEST_SKIP() << "pipeline plugins not built";
+  realdata::TempDir out("tpsc_detect_start");
+  const auto j = run_pipeline(
+      "pcd_sequence.yaml",
+      {"filter.init=detect", "crop.roi_initial=whole", "source.roi_initial=whole"}, out.path);
+  const auto& f = j.at("nodes").at("filter");
+  EXPECT_GE(at(f, {"detection", "found"}), 1);
+  const auto e = frame_errors(out.path);
+  ASSERT_EQ(e.size(), 40u);  // every frame has an estimate: the first detection succeeded
+  for (const auto& [frame, err] : e) {
+    if (frame < 5) continue;
+    EXPECT_LT(err.first, 5.0) << "frame " << frame;
+    EXPECT_LT(err.second, 3.0) << "frame " << frame;
+  }
+}
+
+// No source.groundtruth at all (init: auto, as shipped): the run works and writes the trajectory.
+TEST(RealTracking, RunWithoutGroundTruthStartsFromTheDetectorAndWritesTheTrajectory) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!have_tpsc_pipeline()) GTEST_SKIP() << "pipeline plugins not built";
+  realdata::TempDir out("tpsc_no_gt");
+  const auto j = run_pipeline("pcd_sequence.yaml", {}, out.path, built_sequence(), false);
+  EXPECT_EQ(at(j.at("nodes").at("evaluation"), {"estimates"}), 40);
+  std::ifstream traj(out.path / "evaluation" / "trajectory.txt");
+  int poses = 0;
+  for (std::string l; std::getline(traj, l);)
+    if (!l.empty() && l[0] != '#') ++poses;
+  EXPECT_EQ(poses, 40);
+}
+
+// A 15 cm / 30 deg jump between two frames: the track is lost, and the widening search or, after
+// redetect_after lost frames, the detector finds the object again: within 10 frames of the jump
+// it is tracked again.
+TEST(RealTracking, LostTrackIsFoundAgainWithinTenFramesOfAKidnap) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!have_tpsc_pipeline()) GTEST_SKIP() << "pipeline plugins not built";
+  realdata::TempDir seqdir("kidnap_seq");
+  seq::BuildOptions o;
+  o.scene = realdata::dir() + "/mosd/test0.pcd";
+  o.label = 20;
+  o.out_dir = seqdir.path.string();
+  o.frames = 40;
+  o.speed_mm = 10;
+  o.speed_deg = 2;
+  o.jumps = {{20, 15.0, 30.0}};
+  seq::BuildResult r;
+  std::string err;
+  ASSERT_TRUE(seq::build_sequence(o, r, err)) << err;
+  realdata::TempDir out("kidnap_run");
+  run_pipeline("pcd_sequence.yaml", {}, out.path, seqdir.path);
+  const auto e = frame_errors(out.path);
+  ASSERT_EQ(e.size(), 40u);
+  for (const auto& [frame, err] : e) {
+    if (frame < 30) continue;
+    EXPECT_LT(err.first, 20.0) << "frame " << frame;
+    EXPECT_LT(err.second, 10.0) << "frame " << frame;
+  }
 }
