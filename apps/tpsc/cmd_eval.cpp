@@ -420,8 +420,9 @@ tpsc::cli::CommandRegistrar reg("eval", [](CLI::App& app, int& rc) {
       else
         std::fputs(md.c_str(), stdout);
       if (!a->out.empty()) {
-        std::ofstream(a->out + "/eval.md") << md;
-        std::ofstream(a->out + "/eval.json") << doc.dump(2) << "\n";
+        // Whole or not at all (temp file + rename): a killed eval leaves no half report.
+        tpsc::fw::write_file_atomic(a->out + "/eval.md", md);
+        tpsc::fw::write_file_atomic(a->out + "/eval.json", doc.dump(2) + "\n");
       }
       return failures ? static_cast<int>(tpsc::cli::kRuntimeError)
                       : static_cast<int>(tpsc::cli::kOk);

@@ -646,9 +646,14 @@ json report_json(const CorpusEvalOptions& o, const seq::CorpusSpec& spec,
   return j;
 }
 
+// Whole or not at all (temp file + rename, fw::write_file_atomic): a reader, or a run killed
+// by a timeout, never finds half a report.
 void write_file(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  if (!(f << text)) throw std::runtime_error("eval: cannot write " + path);
+  try {
+    fw::write_file_atomic(path, text);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("eval: ") + e.what());
+  }
 }
 
 // ---------------------------------------------------------------- the loop
@@ -713,13 +718,27 @@ int run_corpus_eval(const CorpusEvalOptions& o) {
     }
     report_failures(r, failures);
     runs.push_back(std::move(r));
+    // The report so far after every entry, marked incomplete: a corpus run killed midway (a CI
+    // timeout) keeps the numbers of every sequence it finished.
+    if (i + 1 < entries.size() && (!o.json.empty() || !o.out.empty())) {
+      json partial = report_json(o, spec, runs, trackers, skipped);
+      partial["complete"] = false;
+      partial["sequences_done"] = runs.size();
+      partial["sequences_total"] = entries.size();
+      if (!o.json.empty()) write_file(o.json, partial.dump(2) + "\n");
+      if (!o.out.empty())
+        write_file((fs::path(o.out) / "corpus.json").string(), partial.dump(2) + "\n");
+    }
   }
 
   std::string md = "# Corpus " + spec.name + " (" + o.spec + ")\n\n";
   for (const auto& t : trackers) md += tracker_tables(runs, t) + "\n";
   md += targets_block(runs);
   std::fputs(md.c_str(), stdout);
-  const json report = report_json(o, spec, runs, trackers, skipped);
+  json report = report_json(o, spec, runs, trackers, skipped);
+  report["complete"] = true;
+  report["sequences_done"] = runs.size();
+  report["sequences_total"] = entries.size();
   if (!o.json.empty()) write_file(o.json, report.dump(2) + "\n");
   if (!o.out.empty()) {
     write_file((fs::path(o.out) / "corpus.md").string(), md);

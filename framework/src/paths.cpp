@@ -1,10 +1,14 @@
 // Search paths, messages and other small helpers.
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/filesystem.hpp>
+#include <cerrno>
+#include <cstring>
 
 #include "internal.h"
 
@@ -35,6 +39,37 @@ std::vector<std::string> default_data_path(const std::string& pipeline_dir) {
   for (const auto& d : out)
     if (std::find(unique.begin(), unique.end(), d) == unique.end()) unique.push_back(d);
   return unique;
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  namespace bfs = boost::filesystem;
+  const bfs::path target(path);
+  const bfs::path tmp = target.parent_path() /
+                        ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
+  auto fail_with = [&](const std::string& why) {
+    ::unlink(tmp.c_str());
+    throw RuntimeError("cannot write " + path + ": " + why);
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw RuntimeError("cannot write " + path + ": " + std::strerror(errno));
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t w = ::write(fd, text.data() + done, text.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      const std::string why = std::strerror(errno);
+      ::close(fd);
+      fail_with(why);
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(fd);
+    fail_with(why);
+  }
+  if (::close(fd) != 0) fail_with(std::strerror(errno));
+  if (::rename(tmp.c_str(), target.c_str()) != 0) fail_with(std::strerror(errno));
 }
 
 namespace detail {

@@ -8,6 +8,7 @@
 #include <boost/filesystem.hpp>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <deque>
@@ -32,8 +33,10 @@ namespace {
 
 struct NodeDef {
   std::string name;
-  Where where;       // the node's map
-  Where name_where;  // its name
+  std::optional<double> deadline_ms;       // the node's own `deadline_ms:`
+  std::optional<std::string> on_deadline;  // the node's own `on_deadline:`
+  Where where;                             // the node's map
+  Where name_where;                        // its name
   detail::RawSpec spec;
   std::shared_ptr<detail::Resolved> resolved;
 };
@@ -45,14 +48,36 @@ struct Connection {
   Where where, from_where, to_where;
 };
 
-const std::vector<std::string> kTopKeys = {"name",  "description", "seed",    "frames",
-                                           "nodes", "connections", "prefetch"};
+const std::vector<std::string> kTopKeys = {"name",     "description", "seed",
+                                           "frames",   "nodes",       "connections",
+                                           "prefetch", "deadline_ms", "on_deadline"};
 constexpr int kDefaultPrefetch = 2;
 constexpr int kMaxPrefetch = 64;
 // A frame's stamp when no source sets one: 30 Hz, the rate of the sensors the method was made
 // for (docs/architecture.md, "Stamps").
 double fallback_stamp(int frame) { return frame / 30.0; }
-const std::vector<std::string> kNodeKeys = {"name", "type", "params"};
+const std::vector<std::string> kNodeKeys = {"name", "type", "params", "deadline_ms", "on_deadline"};
+const std::vector<std::string> kDeadlinePolicies = {"skip", "fail"};
+
+// `deadline_ms:` (top level or a node's): a positive number of milliseconds.
+double parse_deadline(const YAML::Node& v, const Where& w) {
+  double d = -1;
+  try {
+    d = v.as<double>();
+  } catch (const YAML::Exception&) {
+  }
+  if (!(d > 0) || !std::isfinite(d))
+    fail(w, "'deadline_ms' must be a positive number of milliseconds");
+  return d;
+}
+// `on_deadline:`: what a missed deadline does (docs/reliability.md, "Fault injection").
+std::string parse_policy(const YAML::Node& v, const Where& w) {
+  const std::string p = v.IsScalar() ? v.Scalar() : std::string();
+  if (std::find(kDeadlinePolicies.begin(), kDeadlinePolicies.end(), p) == kDeadlinePolicies.end())
+    fail(w, "'on_deadline' must be skip or fail, got '" + p + "'" +
+                detail::did_you_mean(p, kDeadlinePolicies));
+  return p;
+}
 const std::vector<std::string> kConnKeys = {"from", "to", "delay"};
 
 std::string join(const std::vector<std::string>& v) {
@@ -122,7 +147,9 @@ struct Pipeline::Impl {
   std::string path, dir, name;
   std::uint64_t seed = 1;
   std::optional<int> frames;
-  std::optional<int> prefetch;  // the pipeline's `prefetch:` (or --set prefetch=N)
+  std::optional<int> prefetch;        // the pipeline's `prefetch:` (or --set prefetch=N)
+  std::optional<double> deadline_ms;  // every node's, unless its own is set
+  std::string on_deadline = "skip";
   RunOptions options;
   std::vector<NodeDef> nodes;
   std::vector<Connection> conns;
@@ -158,6 +185,18 @@ void Pipeline::Impl::apply_override(const std::string& text, const PluginRegistr
     if (v < 0 || v > kMaxPrefetch)
       fail(w, fmt::format("prefetch must be an integer in [0, {}] (0 = off)", kMaxPrefetch));
     prefetch = v;
+    return;
+  }
+  if (lhs == "deadline_ms" || lhs == "on_deadline") {  // scheduler keys too
+    YAML::Node v;
+    try {
+      v = YAML::Load(rhs);
+    } catch (const YAML::ParserException&) {
+    }
+    if (lhs == "deadline_ms")
+      deadline_ms = parse_deadline(v, w);
+    else
+      on_deadline = parse_policy(v, w);
     return;
   }
   std::vector<std::string> parts;
@@ -454,6 +493,10 @@ Pipeline Pipeline::load(const std::string& path, const PluginRegistry& registry,
            fmt::format("'prefetch' must be an integer in [0, {}] (0 = off)", kMaxPrefetch));
     m.prefetch = f;
   }
+  if (root["deadline_ms"])
+    m.deadline_ms = parse_deadline(root["deadline_ms"], Where::of(path, root["deadline_ms"]));
+  if (root["on_deadline"])
+    m.on_deadline = parse_policy(root["on_deadline"], Where::of(path, root["on_deadline"]));
   if (options.seed) m.seed = *options.seed;
   if (options.frames) {
     if (*options.frames < 0) throw ConfigError("--frames must be >= 0");
@@ -488,6 +531,10 @@ Pipeline Pipeline::load(const std::string& path, const PluginRegistry& registry,
     def.spec.type_where = Where::of(path, n["type"]);
     def.spec.where = def.where;
     if (n["params"]) detail::parse_params_map(n["params"], path, def.spec);
+    if (n["deadline_ms"])
+      def.deadline_ms = parse_deadline(n["deadline_ms"], Where::of(path, n["deadline_ms"]));
+    if (n["on_deadline"])
+      def.on_deadline = parse_policy(n["on_deadline"], Where::of(path, n["on_deadline"]));
     m.nodes.push_back(std::move(def));
   }
   // Unknown types are reported before overrides that would need their schema.
@@ -551,6 +598,19 @@ RunResult Pipeline::run() {
   std::vector<std::string> ahead_names;  // the prefetched nodes
   int depth_used = 0;
 
+  // Faults the scheduler caught (docs/reliability.md, "Fault injection"); counted under
+  // metrics.json "faults". Touched by the frame loop and the prefetch thread: under fault_mu.
+  std::mutex fault_mu;
+  std::vector<int> deadline_missed(n, 0), nonfinite(n, 0);
+  int frames_skipped = 0, frames_degraded = 0, stamp_not_increasing = 0;
+  std::vector<int> calls(n, 0);  // process() calls per node (each node runs on one thread)
+  std::vector<double> deadline(n, 0.0);
+  std::vector<char> deadline_fails(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    deadline[i] = m.nodes[i].deadline_ms.value_or(m.deadline_ms.value_or(0.0));
+    deadline_fails[i] = m.nodes[i].on_deadline.value_or(m.on_deadline) == "fail";
+  }
+
   // Inputs of each node: (connection index).
   std::vector<std::vector<int>> inputs_of(n);
   for (std::size_t c = 0; c < m.conns.size(); ++c)
@@ -581,13 +641,24 @@ RunResult Pipeline::run() {
     struct FrameStamp {
       double value = 0.0;
       int rank = std::numeric_limits<int>::max();  // of the source that set it; max: none yet
+      bool degraded = false;  // a non-finite estimate was dropped on this frame
+    };
+    // What one process() call left: go on, the source is exhausted, or skip the frame.
+    enum class Step { Ok, Exhausted, Skip };
+    const std::string estimate_type = sdk::PortType<sdk::Estimate>::name;
+    auto finite_pose = [](const sdk::Pose& p) {
+      for (double v : p.t)
+        if (!std::isfinite(v)) return false;
+      for (double v : p.q)
+        if (!std::isfinite(v)) return false;
+      return true;
     };
 
-    // One node on one frame: process(), errors named, outputs checked. Returns false when a
-    // Source is exhausted. Runs on the main thread or, for prefetched sources, on theirs.
+    // One node on one frame: process(), errors named, outputs checked, the deadline held.
+    // Runs on the main thread or, for prefetched sources, on theirs.
     auto run_node = [&](int i, int frame, std::map<std::string, sdk::FrameIO::Packet>& out,
                         const std::vector<std::map<std::string, sdk::FrameIO::Packet>>* now,
-                        double& ms, FrameStamp& stamp) -> bool {
+                        double& ms, FrameStamp& stamp) -> Step {
       const NodeDef& d = m.nodes[i];
       sdk::FrameIO io;
       io.index = frame;
@@ -612,9 +683,13 @@ RunResult Pipeline::run() {
                                        d.name, d.spec.type, frame));
       }
       ms = std::chrono::duration<double, std::milli>(clock::now() - t0).count();
+      ++calls[i];
       if (d.resolved->info->kind == sdk::ComponentKind::Source) {
-        if (!ok) return false;
-        if (stamp.rank > rank[i] && io.stamp != handed) stamp = FrameStamp{io.stamp, rank[i]};
+        if (!ok) return Step::Exhausted;
+        if (stamp.rank > rank[i] && io.stamp != handed) {
+          stamp.value = io.stamp;
+          stamp.rank = rank[i];
+        }
       }
       for (const auto& [port, pkt] : io.outputs()) {
         const sdk::PortSpec* ps = nullptr;
@@ -629,8 +704,49 @@ RunResult Pipeline::run() {
               fmt::format("node '{}' (type {}) wrote {} to output '{}' declared as {} on frame {}",
                           d.name, d.spec.type, pkt.type, port, ps->type, frame));
       }
+      // A pose with NaN/inf reaches no node: the estimate is dropped, the frame is degraded.
+      for (auto it = io.outputs().begin(); it != io.outputs().end();) {
+        const auto& pkt = it->second;
+        if (!pkt.data || pkt.type != estimate_type ||
+            finite_pose(static_cast<const sdk::Estimate*>(pkt.data.get())->world_from_object)) {
+          ++it;
+          continue;
+        }
+        int seen = 0;
+        {
+          std::lock_guard<std::mutex> lock(fault_mu);
+          seen = nonfinite[i]++;
+        }
+        if (seen == 0)
+          spdlog::warn(
+              "node '{}' (type {}) output a non-finite pose on '{}' on frame {}: the "
+              "estimate is dropped, the frame counted as degraded (metrics.json faults)",
+              d.name, d.spec.type, it->first, frame);
+        stamp.degraded = true;
+        it = io.outputs().erase(it);
+      }
       out = std::move(io.outputs());
-      return true;
+      // The deadline is checked when process() returns (a node is never preempted); a node's
+      // first call (allocation, warm-up, no estimate yet) is not held to it.
+      if (deadline[i] > 0 && calls[i] > 1 && ms > deadline[i]) {
+        if (deadline_fails[i])
+          throw RuntimeError(fmt::format(
+              "node '{}' (type {}) missed its deadline on frame {}: {:.1f} ms > deadline_ms {:g} "
+              "(on_deadline: fail)",
+              d.name, d.spec.type, frame, ms, deadline[i]));
+        int seen = 0;
+        {
+          std::lock_guard<std::mutex> lock(fault_mu);
+          seen = deadline_missed[i]++;
+        }
+        if (seen == 0)
+          spdlog::warn(
+              "node '{}' (type {}) missed its deadline on frame {}: {:.1f} ms > "
+              "deadline_ms {:g}; the frame is skipped (on_deadline: skip)",
+              d.name, d.spec.type, frame, ms, deadline[i]);
+        return Step::Skip;
+      }
+      return Step::Ok;
     };
 
     // Prefetch: Sources with no input at all (nothing of the frame loop, no feedback, reaches
@@ -657,7 +773,8 @@ RunResult Pipeline::run() {
       }
     struct Fetched {
       int frame = 0;
-      bool exhausted = false, interrupted = false;
+      bool exhausted = false, interrupted = false, skipped = false;
+      std::size_t ran = 0;  // prefetched nodes that ran (all of them unless skipped)
       std::exception_ptr error;
       std::vector<std::map<std::string, sdk::FrameIO::Packet>> outputs;
       std::vector<double> ms;
@@ -692,9 +809,13 @@ RunResult Pipeline::run() {
             if (opt.stop && opt.stop->load()) {
               f.interrupted = true;
             } else {
-              for (std::size_t k = 0; k < ahead.size() && !f.exhausted; ++k)
-                f.exhausted =
-                    !run_node(ahead[k], frame, f.outputs[ahead[k]], &f.outputs, f.ms[k], f.stamp);
+              for (std::size_t k = 0; k < ahead.size() && !f.exhausted && !f.skipped; ++k) {
+                const Step st =
+                    run_node(ahead[k], frame, f.outputs[ahead[k]], &f.outputs, f.ms[k], f.stamp);
+                f.exhausted = st == Step::Exhausted;
+                f.skipped = st == Step::Skip;
+                if (!f.exhausted) f.ran = k + 1;
+              }
             }
           } catch (...) {
             f.error = std::current_exception();
@@ -711,6 +832,24 @@ RunResult Pipeline::run() {
       });
     }
 
+    // Stamps must increase: a frame whose source-set stamp is not after the last one accepted
+    // (a duplicate, a step back, NaN) is skipped before any node after that source sees it.
+    std::optional<double> last_stamp;
+    auto stamp_ok = [&](const FrameStamp& st, int frame, bool& checked) {
+      if (checked || st.rank == std::numeric_limits<int>::max()) return true;
+      checked = true;
+      if (std::isfinite(st.value) && (!last_stamp || st.value > *last_stamp)) {
+        last_stamp = st.value;
+        return true;
+      }
+      if (stamp_not_increasing++ == 0)
+        spdlog::warn(
+            "frame {}: stamp {} is not after the previous frame's {}; the frame is "
+            "skipped (metrics.json faults.stamp_not_increasing)",
+            frame, st.value, last_stamp ? fmt::format("{}", *last_stamp) : "(none)");
+      return false;
+    };
+
     const auto t_loop = clock::now();
     auto last_progress = t_loop;
     bool printed_progress = false;
@@ -718,7 +857,7 @@ RunResult Pipeline::run() {
       if (m.frames && frame >= *m.frames) break;
       if (opt.stop && opt.stop->load())
         throw RuntimeError(fmt::format("interrupted on frame {}", frame));
-      bool exhausted = false;
+      bool exhausted = false, skip = false, stamp_checked = false;
       FrameStamp stamp;
       if (!ahead.empty()) {
         const auto w0 = clock::now();
@@ -734,22 +873,35 @@ RunResult Pipeline::run() {
         if (f.error) std::rethrow_exception(f.error);
         if (f.interrupted) throw RuntimeError(fmt::format("interrupted on frame {}", frame));
         if (f.exhausted) break;
-        for (std::size_t k = 0; k < ahead.size(); ++k) {
+        for (std::size_t k = 0; k < f.ran; ++k) {
           cur[ahead[k]] = std::move(f.outputs[ahead[k]]);
           times[ahead[k]].push_back(f.ms[k]);
         }
         stamp = f.stamp;
+        skip = f.skipped || !stamp_ok(stamp, frame, stamp_checked);
       }
       for (int i : m.order) {
+        if (skip) break;
         if (is_ahead[i]) continue;
         double ms = 0;
-        if (!run_node(i, frame, cur[i], &cur, ms, stamp)) {
+        const Step st = run_node(i, frame, cur[i], &cur, ms, stamp);
+        if (st == Step::Exhausted) {
           exhausted = true;
           break;
         }
         times[i].push_back(ms);
+        skip = st == Step::Skip || !stamp_ok(stamp, frame, stamp_checked);
       }
       if (exhausted) break;
+      if (skip) {  // nothing of the frame is kept; the delayed edges still hold the last frame's
+        ++frames_skipped;
+        for (auto& c : cur) c.clear();
+        continue;
+      }
+      // A frame no source stamped has the fallback stamp, which the next frame must pass too.
+      if (!stamp_checked && (!last_stamp || fallback_stamp(frame) > *last_stamp))
+        last_stamp = fallback_stamp(frame);
+      if (stamp.degraded) ++frames_degraded;
       ++frames_done;
       if (frames_done == 1) first_s = std::chrono::duration<double>(clock::now() - t_loop).count();
       std::swap(prev, cur);
@@ -840,6 +992,35 @@ RunResult Pipeline::run() {
                                      static_cast<double>(waits.size())}};
   }
   if (failure) j["error"] = error_text;
+  {
+    std::lock_guard<std::mutex> lock(fault_mu);  // the prefetch thread is joined; for form
+    nlohmann::json f;
+    f["frames_skipped"] = frames_skipped;
+    f["frames_degraded"] = frames_degraded;
+    f["stamp_not_increasing"] = stamp_not_increasing;
+    f["deadline_missed"] = nlohmann::json::object();
+    f["nonfinite_estimates"] = nlohmann::json::object();
+    std::string summary;
+    for (int i : m.order) {
+      if (deadline_missed[i]) {
+        f["deadline_missed"][m.nodes[i].name] = deadline_missed[i];
+        summary += fmt::format("{}{} missed its deadline {}x", summary.empty() ? "" : ", ",
+                               m.nodes[i].name, deadline_missed[i]);
+      }
+      if (nonfinite[i]) {
+        f["nonfinite_estimates"][m.nodes[i].name] = nonfinite[i];
+        summary += fmt::format("{}{} output {} non-finite pose(s)", summary.empty() ? "" : ", ",
+                               m.nodes[i].name, nonfinite[i]);
+      }
+    }
+    if (stamp_not_increasing)
+      summary += fmt::format("{}{} stamp(s) not increasing", summary.empty() ? "" : ", ",
+                             stamp_not_increasing);
+    j["faults"] = f;
+    if (!summary.empty())
+      spdlog::warn("{} frame(s) skipped, {} degraded: {}", frames_skipped, frames_degraded,
+                   summary);
+  }
   j["stages"] = nlohmann::json::object();
   j["nodes"] = nlohmann::json::object();
   for (int i : m.order) {
@@ -857,6 +1038,10 @@ RunResult Pipeline::run() {
     j["stages"][st.node] = {{"type", st.type},       {"total_ms", st.total_ms},
                             {"mean_ms", st.mean_ms}, {"median_ms", st.median_ms},
                             {"max_ms", st.max_ms},   {"calls", v.size()}};
+    if (deadline[i] > 0) {
+      j["stages"][st.node]["deadline_ms"] = deadline[i];
+      j["stages"][st.node]["deadline_missed"] = deadline_missed[i];
+    }
     j["nodes"][st.node] = nlohmann::json::object();
   }
   for (const auto& c : created) {
@@ -872,11 +1057,13 @@ RunResult Pipeline::run() {
   }
   result.metrics_json = j.dump(2);
   if (!opt.out_dir.empty()) {
+    // Atomically (temp file + rename): a run killed while writing leaves no half JSON.
     const std::string file = (bfs::path(opt.out_dir) / "metrics.json").string();
-    std::ofstream out(file);
-    out << result.metrics_json << "\n";
-    out.close();
-    if (!out && !failure) failure = std::make_exception_ptr(RuntimeError("cannot write " + file));
+    try {
+      write_file_atomic(file, result.metrics_json + "\n");
+    } catch (const std::exception&) {
+      if (!failure) failure = std::current_exception();
+    }
   }
   if (!opt.quiet) {
     std::string t = fmt::format("{:<20} {:<28} {:>10} {:>9} {:>9} {:>9}\n", "stage", "type",

@@ -51,6 +51,14 @@ Eigen::Vector3d rpy(const sdk::Pose& p) {
                          std::atan2(R(1, 0), R(0, 0)));
 }
 
+bool finite(const sdk::Pose& p) {
+  for (double v : p.t)
+    if (!std::isfinite(v)) return false;
+  for (double v : p.q)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
 double unwrap(double prev, double v) {
   while (v - prev > M_PI) v -= 2 * M_PI;
   while (v - prev < -M_PI) v += 2 * M_PI;
@@ -92,6 +100,12 @@ class EvaluationNode : public sdk::Node {
       sym_.translation_axes = model->symmetry_translation_axes;
     }
     auto est = io.input<sdk::Estimate>("estimate");
+    // A pose with NaN/inf is no pose: never written to trajectory.txt nor scored (the host drops
+    // such estimates already; this keeps the sink safe in any other host). Counted.
+    if (est && !finite(est->world_from_object)) {
+      ++nonfinite_;
+      est.reset();
+    }
     auto gt = io.input<sdk::GroundTruth>("groundtruth");
     const bool gt_ok = gt && gt->valid;
     if (est) {
@@ -201,6 +215,7 @@ class EvaluationNode : public sdk::Node {
     }
     r.set_json("constraints", cj + "}}");
     if (no_gt_ > 0) r.set("frames_without_groundtruth", no_gt_);
+    if (nonfinite_ > 0) r.set("nonfinite_estimates", nonfinite_);
     if (!dir_.empty() && plots_ && !rows_.empty()) plot();
     if (s.frames > 0) {
       char line[200];
@@ -276,7 +291,7 @@ class EvaluationNode : public sdk::Node {
   std::vector<double> frame_ms_;
   Clock::time_point last_;
   bool have_last_ = false;
-  int estimates_ = 0, no_gt_ = 0;
+  int estimates_ = 0, no_gt_ = 0, nonfinite_ = 0;
   int kmin_ = std::numeric_limits<int>::max(), kmax_ = 0;
   double ksum_ = 0;
   int fmin_ = 6, fmax_ = 0;

@@ -41,6 +41,11 @@ struct PluginLoadError {
   std::string reason;  // one line: what is wrong and what to do
 };
 
+// (additive) Why `path` (a plugin file or directory) must not be loaded, or "" when it may be:
+// owned by someone else than the user running tpsc or root, group/world-writable, or under a
+// directory writable by others without the sticky bit (docs/security.md).
+std::string plugin_trust_problem(const std::string& path);
+
 class PluginRegistry {
  public:
   PluginRegistry();
@@ -54,7 +59,8 @@ class PluginRegistry {
       const std::vector<std::string>& explicit_dirs);
 
   // Loads every tpsc_*.so in each directory (not recursive). Failures are recorded in errors()
-  // and do not stop the other plugins. Libraries are never unloaded.
+  // and do not stop the other plugins. Libraries are never unloaded. A directory or file that
+  // others could change is refused (plugin_trust_problem, docs/security.md).
   void load_directories(const std::vector<std::string>& dirs);
   bool load_file(const std::string& path);
 
@@ -89,6 +95,12 @@ std::string describe_component(const sdk::ComponentInfo& info, bool markdown);
 std::string yaml_reference_markdown(const PluginRegistry& registry);
 // (additive) "unknown component type 'x' (did you mean 'y'?); run `tpsc plugins` ..." (one line).
 std::string unknown_type_message(const PluginRegistry& registry, const std::string& type);
+
+// (additive) Writes `text` to `path` so that no reader ever sees it half written: into a temp
+// file in the same directory, fsync'ed, then rename()d over `path` (atomic on POSIX). A process
+// killed before the rename leaves the previous file (or none) and, at worst, a stray
+// ".<name>.tmp.<pid>". Throws RuntimeError("cannot write <path>: <reason>").
+void write_file_atomic(const std::string& path, const std::string& text);
 
 struct RunOptions {
   std::vector<std::string> overrides;  // "node.param=value"
