@@ -1,11 +1,15 @@
 // Plugin loading with Boost.DLL. Libraries are kept loaded for the life of the process (a
 // component, a std::function or a CUDA kernel registered by a plugin may outlive any registry).
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
 #include <boost/filesystem.hpp>
+#include <cerrno>
 #include <cstring>
 #include <mutex>
 #include <set>
@@ -47,6 +51,47 @@ std::string fingerprint_mismatch(const sdk::BuildFingerprint& plugin,
 }
 
 }  // namespace
+
+// Trust (docs/security.md): code is loaded only from what no one but its owner (the user running
+// tpsc, or root) can change: the file itself neither group- nor world-writable, and no directory
+// on the way to it writable by others unless it has the sticky bit (/tmp: others cannot replace
+// what is not theirs). The lexical path and the one with symlinks resolved are both checked.
+std::string plugin_trust_problem(const std::string& path) {
+  namespace bfs = boost::filesystem;
+  boost::system::error_code ec;
+  const bfs::path lexical = bfs::absolute(path).lexically_normal();
+  const bfs::path canon = bfs::canonical(path, ec);
+  const uid_t me = ::geteuid();
+  struct ::stat st {};
+  if (::stat(path.c_str(), &st) != 0) return std::string("cannot stat: ") + std::strerror(errno);
+  const char* what = S_ISDIR(st.st_mode) ? "directory" : "file";
+  if (st.st_uid != me && st.st_uid != 0)
+    return fmt::format("untrusted {}: owned by uid {}, not by you (uid {}) or root", what,
+                       st.st_uid, me);
+  if (st.st_mode & (S_IWGRP | S_IWOTH))
+    return fmt::format("untrusted {}: {}-writable (mode {:04o}); run chmod go-w on it", what,
+                       (st.st_mode & S_IWOTH) ? "world" : "group", st.st_mode & 07777);
+  for (const bfs::path& full : {lexical, canon}) {
+    if (full.empty()) continue;
+    for (bfs::path dir = full.parent_path(); !dir.empty(); dir = dir.parent_path()) {
+      struct ::stat ds {};
+      if (::stat(dir.c_str(), &ds) == 0 && S_ISDIR(ds.st_mode)) {
+        if ((ds.st_mode & (S_IWGRP | S_IWOTH)) && !(ds.st_mode & S_ISVTX))
+          return fmt::format(
+              "untrusted: directory {} on its path is {}-writable without the sticky bit "
+              "(mode {:04o}); others could replace it",
+              dir.string(), (ds.st_mode & S_IWOTH) ? "world" : "group", ds.st_mode & 07777);
+        if (ds.st_uid != me && ds.st_uid != 0)
+          return fmt::format(
+              "untrusted: directory {} on its path is owned by uid {}, not by you "
+              "(uid {}) or root",
+              dir.string(), ds.st_uid, me);
+      }
+      if (dir == dir.root_path()) break;
+    }
+  }
+  return {};
+}
 
 struct PluginRegistry::Impl {
   std::vector<PluginRecord> plugins;
@@ -110,6 +155,11 @@ void PluginRegistry::load_directories(const std::vector<std::string>& dirs) {
       spdlog::debug("plugin dir {} does not exist", dir);
       continue;
     }
+    const std::string problem = plugin_trust_problem(dir);
+    if (!problem.empty()) {  // nothing in it is loaded
+      impl_->refuse(dir, problem);
+      continue;
+    }
     std::vector<bfs::path> files;
     for (bfs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
       const std::string fname = it->path().filename().string();
@@ -136,6 +186,8 @@ bool PluginRegistry::load_file(const std::string& path) {
   const std::string canon = bfs::weakly_canonical(path, ec).string();
   if (impl_->loaded_paths.count(canon)) return true;
   if (!bfs::exists(path, ec)) return impl_->refuse(path, "no such file");
+  const std::string problem = plugin_trust_problem(path);
+  if (!problem.empty()) return impl_->refuse(path, problem);
 
   boost::dll::shared_library lib;
   try {

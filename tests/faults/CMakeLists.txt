@@ -4,7 +4,7 @@
 set(TPSC_FAULT_PLUGIN_DIR ${CMAKE_CURRENT_BINARY_DIR}/plugins)
 tpsc_add_plugin(tpsc_faults SOURCES faults.cpp NO_INSTALL OUTPUT_DIR ${TPSC_FAULT_PLUGIN_DIR})
 
-add_executable(tpsc_fault_tests test_faults.cpp test_crash_safe.cpp)
+add_executable(tpsc_fault_tests test_faults.cpp test_crash_safe.cpp test_trust.cpp)
 target_include_directories(tpsc_fault_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/framework)
 target_link_libraries(tpsc_fault_tests PRIVATE tpsc_framework tpsc_warnings GTest::gtest_main
   nlohmann_json::nlohmann_json Boost::filesystem)
