@@ -137,6 +137,9 @@ class SequenceSource : public sdk::Node {
         P::integer("start", 0, "first frame (index in the sorted list)").at_least(0),
         P::integer("max_frames", -1, "at most this many frames (-1: all)").at_least(-1),
         P::integer("stride", 1, "use every n-th frame").at_least(1),
+        P::boolean("loop", false,
+                   "play the frames forth and back without end (soak runs; end it with "
+                   "--frames): no jump at the turns, stamps keep rising by the recording's steps"),
         P::boolean("keep_memory", true,
                    "keep freed multi-MB frame buffers in the heap (glibc mallopt: mmap threshold "
                    "32 MB, trim threshold 256 MB) instead of returning them to the OS each frame; "
@@ -231,6 +234,7 @@ class SequenceSource : public sdk::Node {
     roi_radius_ = static_cast<float>(p.get_double("roi_radius"));
     roi_from_groundtruth_ = p.get_string("roi_initial") == "groundtruth";
     read_ahead_ = static_cast<float>(p.get_double("read_ahead"));
+    loop_ = p.get_bool("loop");
     margin_ = p.get_double("margin");
     start_margin_ = p.get_double("start_margin");
     cameras_ = o.cameras;
@@ -255,8 +259,10 @@ class SequenceSource : public sdk::Node {
       estimate_ = est;
     else
       estimate_.reset();
-    while (next_ < seq_.size()) {
-      const std::size_t i = next_++;
+    std::size_t failed = 0;  // in a row: with loop, a sequence none of whose frames reads ends
+    while (next_ < seq_.size() && failed <= 2 * seq_.size()) {
+      const std::size_t i = next_;
+      step();
       seq::SequenceFrame f;
       std::string err;
       // Region of interest around the previous estimate; before the first estimate, around
@@ -269,6 +275,7 @@ class SequenceSource : public sdk::Node {
         if (stop_on_error_) throw std::runtime_error(err);
         log_(sdk::LogLevel::Warn, name_ + ": skipped frame " + std::to_string(i) + ": " + err);
         last_centre_.reset();
+        ++failed;
         continue;
       }
       if (!have_intrinsics()) {
@@ -285,6 +292,12 @@ class SequenceSource : public sdk::Node {
       if (realtime_) pace(f.frame.stamp);
       f.frame.index = io.index;
       f.groundtruth.index = io.index;
+      if (loop_) {  // the recording's steps, forth and back, added up
+        const double src = f.frame.stamp;
+        loop_stamp_ = delivered_ ? loop_stamp_ + std::abs(src - loop_src_) : src;
+        loop_src_ = src;
+        f.frame.stamp = f.groundtruth.stamp = loop_stamp_;
+      }
       io.stamp = f.frame.stamp;
       const bool gt = f.groundtruth.valid;
       if (gt) ++with_gt_;
@@ -410,6 +423,19 @@ class SequenceSource : public sdk::Node {
     return true;
   }
 
+  // The next frame to read: the following one; with loop, forth and back (0 1 .. n-1 n-2 .. 0 1).
+  void step() {
+    const std::size_t n = seq_.size();
+    if (!loop_) {
+      ++next_;
+    } else if (n < 2) {
+      next_ = 0;
+    } else {
+      if ((dir_ > 0 && next_ + 1 >= n) || (dir_ < 0 && next_ == 0)) dir_ = -dir_;
+      next_ = dir_ > 0 ? next_ + 1 : next_ - 1;
+    }
+  }
+
   void pace(double stamp) {
     using clock = std::chrono::steady_clock;
     if (!started_) {
@@ -452,6 +478,9 @@ class SequenceSource : public sdk::Node {
   double speed_ = 1.0, s0_ = 0.0;
   std::chrono::steady_clock::time_point t0_;
   std::size_t next_ = 0, delivered_ = 0, with_gt_ = 0;
+  bool loop_ = false;
+  int dir_ = 1;
+  double loop_stamp_ = 0, loop_src_ = 0;
   std::vector<std::string> errors_;
   Worker worker_;  // last: destroyed (its job finished) before the rest
 };
