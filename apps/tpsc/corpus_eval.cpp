@@ -566,9 +566,14 @@ std::vector<Target> targets_of(const std::vector<EntryRun>& runs, const std::str
                                const CorpusEvalOptions& o) {
   const auto both = paired(runs, split);
   const Summary s = summarize(runs, split, "tpsc");
-  std::vector<Target> t = {
-      tracked_vs_pcl(both), tracked_overall(s), rms_vs_pcl(both),  recovery_target(runs, split),
-      wrong_tracking(s),    false_alarms(s),    speed_vs_pcl(both)};
+  std::vector<Target> t = {tracked_vs_pcl(both),
+                           tracked_overall(s),
+                           rms_vs_pcl(both),
+                           recovery_target(runs, split),
+                           kidnap_target(runs, split),
+                           wrong_tracking(s),
+                           false_alarms(s),
+                           speed_vs_pcl(both)};
   if (o.start == "detect") t.push_back(start_target(runs, split));
   return t;
 }

@@ -263,8 +263,9 @@ TEST(RealCorpus, SpecLoadsAndExpandsToEntries) {
   const std::string path = std::string(TPSC_SOURCE_DIR) + "/tests/corpus/robustness.yaml";
   ASSERT_TRUE(seq::load_corpus_spec(path, realdata::dir(), spec, err)) << err;
   EXPECT_EQ(spec.name, "robustness");
-  // 11 objects x 3 speeds x 4 variants, 2 drop entries, 4 synthetic objects x 3 speeds.
-  ASSERT_EQ(spec.entries.size(), 11u * 12u + 2u + 12u);
+  // 11 objects x 3 speeds x 4 variants, 2 drop entries, 5 kidnap and 5 gap entries, 4 synthetic
+  // objects x 3 speeds.
+  ASSERT_EQ(spec.entries.size(), 11u * 12u + 2u + 10u + 12u);
   std::set<std::string> names;
   int real = 0, holdout = 0;
   for (const auto& e : spec.entries) {
@@ -282,13 +283,19 @@ TEST(RealCorpus, SpecLoadsAndExpandsToEntries) {
                   e.object == "kinectbox");
     }
   }
-  EXPECT_EQ(real, 134);
-  EXPECT_EQ(holdout, 5 * 12 + 1);
+  EXPECT_EQ(real, 144);
+  EXPECT_EQ(holdout, 5 * 12 + 1 + 4);
   auto find = [&](const std::string& n) {
     auto it = std::find_if(spec.entries.begin(), spec.entries.end(),
                            [&](const seq::CorpusEntry& e) { return e.name == n; });
     return it == spec.entries.end() ? nullptr : &*it;
   };
+  const auto* gap = find("test16_l20_hand_gap");
+  ASSERT_NE(gap, nullptr);
+  EXPECT_EQ(gap->build.drop.size(), 30u);
+  ASSERT_EQ(gap->build.jumps.size(), 1u);
+  EXPECT_EQ(gap->build.jumps[0].frame, 50);
+  EXPECT_DOUBLE_EQ(gap->build.jumps[0].cm, 12.0);
   const auto* j = find("test0_l20_fast_jump");
   ASSERT_NE(j, nullptr);
   EXPECT_EQ(j->speed, "fast");
