@@ -84,6 +84,7 @@ class CudaFilterNode : public sdk::Node {
       stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
     }
     last_pose_ = e.world_from_object;
+    detection_->observe(e);
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
   }

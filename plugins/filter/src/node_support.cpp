@@ -157,10 +157,14 @@ std::vector<ParamSpec> detection_params() {
                            "redetect_after lost frames (a type name or {type, params})"),
       ParamSpec::integer("detect_top", 5, "hypotheses of the detector that seed the particles")
           .range(1, 100),
-      ParamSpec::integer("redetect_after", 3,
+      ParamSpec::integer("redetect_after", 15,
                          "lost frames in a row after which the detector looks for the object in "
                          "the whole frame and the track restarts from what it finds (0 = never)")
           .range(0, 1000000),
+      ParamSpec::real("redetect_after_s", 0.5,
+                      "or: lost, this long [s] after the last estimate that was not lost (a gap "
+                      "in the frames counts)")
+          .range(0, 1e6),
   };
 }
 
@@ -293,6 +297,7 @@ TrackDetection::TrackDetection(const sdk::Config& config) : node_(config.name), 
   const sdk::Params& p = config.params;
   top_ = static_cast<int>(p.get_int("detect_top"));
   redetect_after_ = static_cast<int>(p.get_int("redetect_after"));
+  redetect_after_s_ = p.get_double("redetect_after_s");
   if (config.components.count("detector"))
     detector_ = config.component<sdk::PoseDetector>("detector");
 }

@@ -39,6 +39,7 @@ class ParticleFilterNode : public sdk::Node {
     const auto& t = filter_->last_timings();
     stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
     last_pose_ = e.world_from_object;
+    detection_->observe(e);
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
   }

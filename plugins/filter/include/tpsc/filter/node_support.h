@@ -72,9 +72,19 @@ class TrackDetection {
   explicit TrackDetection(const sdk::Config& config);
   void set_model(const sdk::ObjectModel& model);
   bool available() const { return detector_ != nullptr; }
-  // A restart is due after `lost_frames` lost estimates in a row.
-  bool restart_due(int lost_frames) const {
-    return detector_ && redetect_after_ > 0 && lost_frames >= redetect_after_;
+  // A restart is due on a frame stamped `stamp` after `lost_frames` lost estimates in a row:
+  // redetect_after of them, or redetect_after_s seconds since the last estimate that was not
+  // lost (frames that never came, a gap in the stamps, count as lost time).
+  bool restart_due(int lost_frames, double stamp) const {
+    if (!detector_ || redetect_after_ <= 0 || lost_frames <= 0) return false;
+    return lost_frames >= redetect_after_ ||
+           (have_good_ && stamp - last_good_stamp_ >= redetect_after_s_);
+  }
+  // Every estimate the filter outputs, for the time since the last one that was not lost.
+  void observe(const sdk::Estimate& e) {
+    if (e.state == sdk::TrackState::Lost) return;
+    have_good_ = true;
+    last_good_stamp_ = e.stamp;
   }
   // The poses of the best detect_top hypotheses in this frame's `cloud`, best first (none
   // without a detector or a cloud); `why` names the occasion in the log ("start", "restart").
@@ -88,6 +98,9 @@ class TrackDetection {
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   std::shared_ptr<sdk::PoseDetector> detector_;
   int top_ = 5, redetect_after_ = 0;
+  double redetect_after_s_ = 0.5;
+  bool have_good_ = false;
+  double last_good_stamp_ = 0.0;
   int calls_ = 0, found_ = 0, restarts_ = 0;
   double ms_sum_ = 0, ms_max_ = 0;
   bool warned_ = false;
@@ -96,8 +109,8 @@ class TrackDetection {
 // This frame's start or restart of `filter` (a ParticleFilter or the CUDA filter: initialized(),
 // initialize(seeds), lost_frames()). Not yet started: from the start pose, or from the detector's
 // hypotheses (StartPose::detects); false while there is none (nothing to step this frame).
-// Started and lost for redetect_after frames: restarted from the detector's hypotheses and the
-// last estimate, when the detector finds any.
+// Started and lost for redetect_after frames or redetect_after_s seconds: restarted from the
+// detector's hypotheses and the last estimate, when the detector finds any.
 template <class Filter>
 bool start_or_restart(Filter& filter, StartPose& start, TrackDetection& detection,
                       const sdk::FrameIO& io, const sdk::Pose& last_estimate) {
@@ -113,7 +126,7 @@ bool start_or_restart(Filter& filter, StartPose& start, TrackDetection& detectio
     filter.initialize(*pose);
     return true;
   }
-  if (detection.restart_due(filter.lost_frames())) {
+  if (detection.restart_due(filter.lost_frames(), io.stamp)) {
     std::vector<sdk::Pose> seeds = detection.detect(io, "restart");
     if (!seeds.empty()) {
       seeds.push_back(last_estimate);
