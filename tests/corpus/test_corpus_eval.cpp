@@ -111,7 +111,9 @@ TEST(CorpusEval, CiSliceRunsEverySequenceWithFiniteNumbersAndTpscTracks) {
     EXPECT_GE(tracked, min->second) << name;
   }
   ASSERT_TRUE(j["targets"].is_object()) << "no targets block";
-  for (const auto& [split, targets] : j["targets"].items()) EXPECT_EQ(targets.size(), 7u) << split;
+  // tracked vs PCL, tracked overall, RMS vs PCL, jump recovery, kidnap, wrong tracking, false
+  // alarms, speed (the start target only with --start detect).
+  for (const auto& [split, targets] : j["targets"].items()) EXPECT_EQ(targets.size(), 8u) << split;
   // Real entries' frames are deleted after their runs (--keep-frames not given).
   for (const auto& e : spec.entries)
     if (e.kind == "real") {
