@@ -1,0 +1,100 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets (clang-14, -DTPSC_FUZZ=ON) and runs each for SECONDS (default 60),
+# one after the other; prints per target the executions, execs/s and libFuzzer's final coverage
+# (cov: edges, ft: features, corpus size), then a summary table. docs/reliability.md, "Fuzzing".
+#   tests/fuzz/run.sh [SECONDS]
+# Environment: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_TARGETS (default: all four), JOBS
+# (default 2), FUZZ_NO_BUILD=1 (use the build as is). The corpus grows in
+# $FUZZ_BUILD_DIR/fuzz-corpus/<target> across runs; crashes land in fuzz-artifacts/<target>/
+# (to be copied into tests/fuzz/regressions/<target>/ with the fix). Exit 1 if any target failed.
+set -euo pipefail
+secs=${1:-60}
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+cd "$root"
+build=${FUZZ_BUILD_DIR:-build-fuzz}
+targets=(${FUZZ_TARGETS:-pipeline model cloud groundtruth})
+jobs=${JOBS:-2}
+
+if [ "${FUZZ_NO_BUILD:-0}" != 1 ]; then
+  command -v clang++-14 >/dev/null || {
+    echo "run.sh: clang++-14 missing: apt-get install -y clang-14 libfuzzer-14-dev" >&2
+    exit 2
+  }
+  launcher=()
+  command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  if [ ! -f "$build/CMakeCache.txt" ]; then
+    cmake -S . -B "$build" -G Ninja -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+      -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+      -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DTPSC_FUZZ=ON -DTPSC_WITH_CUDA=OFF \
+      "${launcher[@]}" >/dev/null
+  fi
+  cmake --build "$build" -j "$jobs" --target $(printf 'tpsc_fuzz_%s ' "${targets[@]}")
+fi
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:suppressions=$root/scripts/sanitizers/asan.supp}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/scripts/sanitizers/lsan.supp:print_suppressions=0}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+
+# The seed corpus of a target, written into $1 (a fresh directory).
+seed() {
+  local t=$1 dir=$2
+  mkdir -p "$dir"
+  cp -f "$here"/regressions/"$t"/* "$dir"/ 2>/dev/null || true
+  case $t in
+    pipeline)
+      # Each shipped (and each known-bad) pipeline, alone and with one --set override after a NUL.
+      local f n
+      for f in pipelines/*.yaml examples/third_party_plugin/*.yaml tests/framework/bad/*.yaml; do
+        n=$(basename "$(dirname "$f")")_$(basename "$f" .yaml)
+        cp "$f" "$dir/$n.yaml"
+        { cat "$f"; printf '\0source.object=box'; } >"$dir/$n.set1"
+        { cat "$f"; printf '\0prefetch=1\0filter.likelihood.alpha_c=0.5'; } >"$dir/$n.set2"
+      done ;;
+    model) cp models/*.yaml "$dir"/ ;;
+    *) cp "$here"/seeds/"$t"/* "$dir"/ ;;
+  esac
+}
+
+declare -A max_len=([pipeline]=8192 [model]=4096 [cloud]=16384 [groundtruth]=4096)
+rows=()
+status=0
+total=0
+for t in "${targets[@]}"; do
+  corpus=$build/fuzz-corpus/$t
+  seeds=$build/fuzz-seeds/$t
+  art=$build/fuzz-artifacts/$t
+  rm -rf "$seeds"
+  seed "$t" "$seeds"
+  mkdir -p "$corpus" "$art"
+  log=$build/fuzz-$t.log
+  dict=()
+  [ -f "$here/$t.dict" ] && dict=(-dict="$here/$t.dict")
+  echo "== fuzz $t: ${secs}s (log $log)"
+  rc=0
+  "$build/tests/fuzz/tpsc_fuzz_$t" "$corpus" "$seeds" "${dict[@]}" -max_total_time="$secs" \
+    -max_len="${max_len[$t]}" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 \
+    -print_final_stats=1 -artifact_prefix="$art/" >"$log" 2>&1 || rc=$?
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  eps=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
+  last=$(grep -E '^#[0-9]+' "$log" | tail -1)
+  cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
+  ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
+  corp=$(sed -n 's/.* corp: \([0-9]*\/[0-9]*[a-zA-Z]*\).*/\1/p' <<<"$last")
+  result=ok
+  if [ "$rc" != 0 ]; then
+    result="FAILED (rc $rc): $(grep -m1 -E 'ERROR: |runtime error|==ERROR|deadly signal|Test unit written' "$log" || true)"
+    status=1
+  fi
+  echo "   $last"
+  echo "   execs ${execs:-?}, ${eps:-?} exec/s, cov ${cov:-?}, ft ${ft:-?}: $result"
+  total=$((total + ${execs:-0}))
+  rows+=("$(printf '| %-11s | %10s | %7s | %6s | %6s | %-12s | %s |' "$t" "${execs:-?}" "${eps:-?}" \
+    "${cov:-?}" "${ft:-?}" "${corp:-?}" "$result")")
+done
+echo
+echo "| target      |      execs | exec/s  |   cov  |   ft   | corpus       | result |"
+echo "|-------------|-----------:|--------:|-------:|-------:|--------------|--------|"
+printf '%s\n' "${rows[@]}"
+echo "total executions: $total (${secs}s per target)"
+exit $status
