@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -137,7 +138,7 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
       for (const auto& t : v) {
         char* end = nullptr;
         const long x = std::strtol(t.c_str(), &end, 10);
-        if (*end || x <= 0) return false;
+        if (*end || x <= 0 || x > INT_MAX) return false;
         out.push_back(static_cast<int>(x));
       }
       return true;
@@ -146,7 +147,7 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
       char* end = nullptr;
       if (v.size() != 1) return false;
       out = std::strtoll(v[0].c_str(), &end, 10);
-      return !*end && out >= 0;
+      return !*end && out >= 0 && out <= UINT32_MAX;  // PCL's width and height are 32-bit
     };
     if (key == "VERSION" || key == "VIEWPOINT") continue;
     if (key == "FIELDS" || key == "COLUMNS") {
@@ -186,16 +187,17 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
   if (width < 0) width = points;
   if (height < 0) height = 1;
   if (width < 0) return bad("no WIDTH or POINTS");
-  if (points >= 0 && points != width * height)
+  if (points >= 0 && static_cast<std::uint64_t>(points) !=
+                         static_cast<std::uint64_t>(width) * static_cast<std::uint64_t>(height))
     return bad("POINTS " + std::to_string(points) + " is not WIDTH x HEIGHT");
   h = pcl::PCLPointCloud2{};
   h.width = static_cast<std::uint32_t>(width);
   h.height = static_cast<std::uint32_t>(height);
-  std::uint32_t off = 0;
+  std::uint64_t off = 0;
   for (std::size_t i = 0; i < names.size(); ++i) {
     pcl::PCLPointField fl;
     fl.name = names[i];
-    fl.offset = off;
+    fl.offset = static_cast<std::uint32_t>(off);
     fl.count = static_cast<std::uint32_t>(counts[i]);
     const char t = types[i].size() == 1 ? types[i][0] : '?';
     const int z = sizes[i];
@@ -210,11 +212,13 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
                   : t == 'U' && z == 4 ? F::UINT32
                                        : 0;
     if (fl.datatype == 0) return bad("bad TYPE/SIZE of '" + fl.name + "'");
-    off += static_cast<std::uint32_t>(z) * fl.count;
+    off += static_cast<std::uint64_t>(z) * fl.count;
+    // A wrapped 32-bit point step would put fields' offsets beyond it: reads past each point.
+    if (off > (std::uint64_t{1} << 24)) return bad("a point of over 16 MB (SIZE x COUNT)");
     h.fields.push_back(fl);
   }
-  h.point_step = off;
-  h.row_step = off * h.width;
+  h.point_step = static_cast<std::uint32_t>(off);
+  h.row_step = static_cast<std::uint32_t>(off * h.width);
   data_idx = static_cast<unsigned int>(pos);
   return true;
 }
@@ -230,8 +234,14 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
     return false;
   }
   const std::uint64_t points = static_cast<std::uint64_t>(header.width) * header.height;
+  std::uint64_t body_bytes = 0;
+  if (__builtin_mul_overflow(points, std::uint64_t{header.point_step}, &body_bytes) ||
+      body_bytes > (std::uint64_t{1} << 48)) {
+    why = "malformed: WIDTH x HEIGHT x point size is too large";
+    return false;
+  }
   if (data_type == 1) {  // binary
-    const std::uint64_t need = data_idx + points * header.point_step;
+    const std::uint64_t need = data_idx + body_bytes;
     if (file_size < need) {
       why = "truncated: " + std::to_string(file_size) + " bytes, the header needs " +
             std::to_string(need);
@@ -255,9 +265,16 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
             std::to_string(data_idx + 8ull + sizes[0]);
       return false;
     }
-    if (sizes[1] != points * header.point_step) {
+    if (sizes[1] != body_bytes) {
       why = "malformed: compressed block holds " + std::to_string(sizes[1]) +
-            " bytes, the header declares " + std::to_string(points * header.point_step);
+            " bytes, the header declares " + std::to_string(body_bytes);
+      return false;
+    }
+    // LZF expands at most 264 bytes per 3-byte back reference: a larger claim is not LZF, and
+    // would only make the reader allocate it (gigabytes from a file of a few bytes).
+    if (body_bytes > 88ull * sizes[0] + 64) {
+      why = "malformed: a compressed block of " + std::to_string(sizes[0]) + " bytes cannot hold " +
+            std::to_string(body_bytes);
       return false;
     }
   } else {  // ascii: count the data lines
@@ -425,6 +442,14 @@ inline float read_f32(const Column& c, std::size_t i) {
   return v;
 }
 inline double read_any(const Column& c, std::size_t i) { return read_number(at(c, i), c.type); }
+// A `label` value as stored: integers modulo 2^32 (an int32 -1 is 0xffffffff, as a cast of the
+// integer gives), floats truncated likewise; NaN is 0 and floats beyond +-2^63 saturate (a plain
+// cast of those to an integer is undefined behaviour).
+inline std::uint32_t label_value(double x) {
+  if (!(x == x)) return 0;
+  constexpr double lim = 9.2e18;
+  return static_cast<std::uint32_t>(static_cast<std::int64_t>(std::clamp(x, -lim, lim)));
+}
 
 // Least squares of u = fx x/z + cx and v = fy y/z + cy (two independent 1-D regressions) over
 // the samples added, pixel (u, v) seeing camera-frame point (x, y, z). The samples are kept too:
@@ -701,7 +726,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         nrm[3 * k + 2] = nz;
       }
       if (pixel) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
-      if (flabel) label[k] = static_cast<std::uint32_t>(read_any(clabel, i));
+      if (flabel) label[k] = label_value(read_any(clabel, i));
       ++k;
     };
     // The interleaved float x y z of a binary PCD (x, y, z at 0, 4, 8 bytes of a point of at
@@ -759,7 +784,9 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
           if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
         } else {
           const double dx = read_any(cx, i), dy = read_any(cy, i), dz = read_any(cz, i);
-          if (!std::isfinite(dx) || !std::isfinite(dy) || !std::isfinite(dz)) continue;
+          // Finite and within the float range (a finite double beyond it is no finite float).
+          constexpr double fmax = std::numeric_limits<float>::max();
+          if (!(std::fabs(dx) <= fmax && std::fabs(dy) <= fmax && std::fabs(dz) <= fmax)) continue;
           x = static_cast<float>(dx);
           y = static_cast<float>(dy);
           z = static_cast<float>(dz);
