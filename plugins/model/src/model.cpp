@@ -26,11 +26,32 @@ struct Ctx {
   std::string base_dir;
 };
 
+// Messages quote the file's keys and values, which YAML lets hold any character: control
+// characters (a newline, a NUL that would cut what()) are written escaped, so that an error
+// stays one line.
+std::string one_line(const std::string& msg) {
+  std::string out;
+  for (const char ch : msg) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u >= 0x20 && u != 0x7f) {
+      out += ch;
+    } else if (ch == '\n') {
+      out += "\\n";
+    } else {
+      static const char hex[] = "0123456789abcdef";
+      out += "\\x";
+      out += hex[u >> 4];
+      out += hex[u & 15];
+    }
+  }
+  return out;
+}
+
 [[noreturn]] void fail(const Ctx& c, const YAML::Node& n, const std::string& msg) {
   const YAML::Mark m = n.Mark();
-  if (m.line < 0) throw ModelError(c.file + ": " + msg);
+  if (m.line < 0) throw ModelError(c.file + ": " + one_line(msg));
   throw ModelError(c.file + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1) +
-                   ": " + msg);
+                   ": " + one_line(msg));
 }
 
 // Checks that a map has only the given keys.
@@ -416,7 +437,7 @@ Model parse_model(const std::string& yaml_text, const std::string& source_name,
     root = YAML::Load(yaml_text);
   } catch (const YAML::ParserException& e) {
     throw ModelError(source_name + ":" + std::to_string(e.mark.line + 1) + ":" +
-                     std::to_string(e.mark.column + 1) + ": " + e.msg);
+                     std::to_string(e.mark.column + 1) + ": " + one_line(e.msg));
   }
   try {
     return parse(c, root);
@@ -424,7 +445,7 @@ Model parse_model(const std::string& yaml_text, const std::string& source_name,
     throw;
   } catch (const YAML::Exception& e) {
     throw ModelError(source_name + ":" + std::to_string(e.mark.line + 1) + ":" +
-                     std::to_string(e.mark.column + 1) + ": " + e.msg);
+                     std::to_string(e.mark.column + 1) + ": " + one_line(e.msg));
   }
 }
 
