@@ -358,7 +358,9 @@ struct PrimitiveDetector::Impl {
     for (int j = 0; j < m; ++j) {
       const float e = nx * X[j] + ny * Y[j] + nz * Z[j] + d;
       const float cn = nx * NX[j] + ny * NY[j] + nz * NZ[j];
-      count += static_cast<int>((std::fabs(e) < t) & (std::fabs(cn) > ca));
+      const bool near = std::fabs(e) < t;
+      const bool facing = std::fabs(cn) > ca;
+      count += static_cast<int>(near & facing);  // branchless (clang: no '&' over calls)
     }
     return count;
   }
