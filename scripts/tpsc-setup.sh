@@ -4,6 +4,10 @@
 #   bash scripts/tpsc-setup.sh run  [extra `tpsc run` args]
 #   bash scripts/tpsc-setup.sh test [extra ctest args]
 # Environment: BUILD_DIR (default build), JOBS (default: nproc), SKIP_APT=1 to skip installing.
+# `test` then also builds the suite with ASan + UBSan (+ LeakSanitizer) and libFuzzer coverage
+# (clang-14, -DTPSC_FUZZ=ON, -O1, no CUDA) in SAN_BUILD_DIR (default build-san), runs it, and runs
+# every fuzz target FUZZ_SECONDS (default 10; 0: none) over its seeds (docs/reliability.md).
+# SANITIZE=0 skips both.
 set -euo pipefail
 mode=${1:-}
 shift || true
@@ -17,6 +21,10 @@ packages=(build-essential cmake ninja-build pkg-config
   libpcl-dev libeigen3-dev libboost-dev libboost-filesystem-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev gnuplot-nox)
+SANITIZE=${SANITIZE:-1}
+[ "$mode" = test ] || SANITIZE=0
+# The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
+if [ "$SANITIZE" = 1 ]; then packages+=(clang-14 libfuzzer-14-dev libomp-14-dev); fi
 
 if [ "${SKIP_APT:-0}" != 1 ]; then
   missing=()
@@ -38,6 +46,10 @@ cmake --build "$BUILD_DIR" -j "$JOBS"
 
 if [ "$mode" = run ]; then
   exec "$BUILD_DIR/apps/tpsc/tpsc" run pipelines/tpsc.yaml --out "$BUILD_DIR/run-tpsc" "$@"
-else
-  exec ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" "$@"
 fi
+status=0
+ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" "$@" || status=1
+if [ "$SANITIZE" = 1 ]; then
+  bash scripts/sanitize.sh || status=1
+fi
+exit $status

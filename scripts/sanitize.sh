@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# The sanitizer stage of `scripts/tpsc-setup.sh test` (docs/reliability.md): builds the whole test
+# suite with ASan + UBSan (+ LeakSanitizer) and libFuzzer coverage, clang-14, -O1, no CUDA, in
+# SAN_BUILD_DIR (default build-san); runs it with the checked-in suppressions; then runs each fuzz
+# target FUZZ_SECONDS (default 10; 0: none) from its seeds. Exit 1 on any finding.
+#   bash scripts/sanitize.sh [extra ctest args]
+# Environment: SAN_BUILD_DIR, JOBS (default: nproc), FUZZ_SECONDS, SAN_EXCLUDE (ctest -E regex of
+# the tests left out of this build; default below).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SAN_BUILD_DIR=${SAN_BUILD_DIR:-build-san}
+JOBS=${JOBS:-$(nproc)}
+FUZZ_SECONDS=${FUZZ_SECONDS:-10}
+supp=$PWD/scripts/sanitizers
+
+launcher=()
+command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+cmake -S . -B "$SAN_BUILD_DIR" -G Ninja -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DTPSC_FUZZ=ON -DTPSC_WITH_CUDA=OFF \
+  "${launcher[@]}"
+cmake --build "$SAN_BUILD_DIR" -j "$JOBS"
+
+export ASAN_OPTIONS=detect_leaks=1:check_initialization_order=1:strict_init_order=1:suppressions=$supp/asan.supp
+# use_tls=0: see scripts/sanitizers/lsan.supp.
+export LSAN_OPTIONS=use_tls=0:suppressions=$supp/lsan.supp:print_suppressions=0
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp
+# Tests that go through PCL code which creates PCL point clouds with Eigen's class operator new
+# (malloc: Debian's PCL is built without C++17 aligned new) and releases them through the C++17
+# global operator delete: pcl::io::loadPolygonFileOBJ (vtk2mesh) and pcl::tracking (PCL's
+# tracker). PCL's mismatch, the same glibc allocator underneath, outside our code; ASan cannot
+# suppress it by stack, so only these tests run with alloc_dealloc_mismatch=0.
+PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|CorpusEval\.CiSlice'}
+# Left out of this build, for time only (each over 60 s under the sanitizers; the same code runs
+# in the other tests at fewer frames): the full 150-frame tracking runs on the synthetic scene.
+SAN_EXCLUDE=${SAN_EXCLUDE:-'PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
+[ -n "$SAN_EXCLUDE" ] || SAN_EXCLUDE='^$'  # an empty alternative would match every test
+status=0
+ctest --test-dir "$SAN_BUILD_DIR" --output-on-failure -j "$JOBS" -E "$PCL_MISMATCH_TESTS|$SAN_EXCLUDE" \
+  "$@" || status=1
+ASAN_OPTIONS=$ASAN_OPTIONS:alloc_dealloc_mismatch=0 \
+  ctest --test-dir "$SAN_BUILD_DIR" --output-on-failure -j "$JOBS" -R "$PCL_MISMATCH_TESTS" \
+  -E "$SAN_EXCLUDE" "$@" || status=1
+
+if [ "$FUZZ_SECONDS" -gt 0 ]; then
+  FUZZ_BUILD_DIR=$SAN_BUILD_DIR FUZZ_NO_BUILD=1 bash tests/fuzz/run.sh "$FUZZ_SECONDS" || status=1
+fi
+exit $status
