@@ -490,6 +490,12 @@ void finalize(Model& model, double spacing, int target_points) {
   auto& obj = model.object;
   model.appearance.resize(obj.primitives.size());
   if (!(spacing > 0)) spacing = auto_spacing(obj.primitives, target_points);
+  // At most about kMaxSurfaceSamples points, whatever the object's size or the spacing asked
+  // (auto_spacing stops at 5 cm: a cylinder of 86 km radius, or `spacing: 1e-9`, asked for
+  // 10^13 and more points, and the load never ended).
+  constexpr double kMaxSurfaceSamples = 1e6;
+  const double area = surface_area(obj.primitives);
+  if (area > 0) spacing = std::max(spacing, std::sqrt(area / kMaxSurfaceSamples));
   if (obj.surface.empty()) obj.surface = sample_surface(obj.primitives, model.appearance, spacing);
   obj.surface.frame_id = "object";
   obj.half_extent = half_extent(obj.primitives);

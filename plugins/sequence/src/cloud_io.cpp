@@ -338,9 +338,11 @@ struct Decoded {
 void columns_of_blob(Decoded& d) {
   d.width = d.blob.width;
   d.height = d.blob.height;
+  // No data (a header of 0 points): no base pointer (offsetting the null data() is UB).
+  const bool empty = d.blob.data.empty();
   for (const auto& f : d.blob.fields)
-    d.columns.push_back({f.name, d.blob.data.data() + f.offset, d.blob.point_step, f.datatype,
-                         type_size(f.datatype), f.offset});
+    d.columns.push_back({f.name, empty ? nullptr : d.blob.data.data() + f.offset, d.blob.point_step,
+                         f.datatype, type_size(f.datatype), f.offset});
 }
 
 // Per-thread scratch buffers of the direct PCD reader, kept between frames: a fresh multi-MB
