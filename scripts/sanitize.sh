@@ -24,6 +24,9 @@ cmake --build "$SAN_BUILD_DIR" -j "$JOBS"
 export ASAN_OPTIONS=detect_leaks=1:check_initialization_order=1:strict_init_order=1:suppressions=$supp/asan.supp
 # use_tls=0: see scripts/sanitizers/lsan.supp.
 export LSAN_OPTIONS=use_tls=0:suppressions=$supp/lsan.supp:print_suppressions=0
+# Symbolized reports (llvm-14 has the symbolizer).
+[ -x /usr/lib/llvm-14/bin/llvm-symbolizer ] &&
+  export ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-14/bin/llvm-symbolizer
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan.supp
 # Tests that go through PCL code which creates PCL point clouds with Eigen's class operator new
 # (malloc: Debian's PCL is built without C++17 aligned new) and releases them through the C++17

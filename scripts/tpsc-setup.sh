@@ -24,7 +24,7 @@ packages=(build-essential cmake ninja-build pkg-config
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
 # The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
-if [ "$SANITIZE" = 1 ]; then packages+=(clang-14 libfuzzer-14-dev libomp-14-dev); fi
+if [ "$SANITIZE" = 1 ]; then packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev llvm-14); fi
 
 if [ "${SKIP_APT:-0}" != 1 ]; then
   missing=()
