@@ -223,6 +223,35 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
   return true;
 }
 
+// PCL's PLY reader stores a vertex's uchar colour when it reads `blue` (or `alpha`) at the
+// place the `rgb` field got when it read `red`; without a `red` before them that place is
+// outside the point, and PCL (Debian's, built with assertions) aborts the process in
+// vertexColorCallback. So: green, blue and alpha (uchar, or their diffuse_ names) need a uchar
+// red before them in the vertex element.
+bool ply_colours_ok(const std::string& path, std::string& why) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  bool vertex = false, red = false;
+  for (int n = 0; n < 4096 && std::getline(in, line); ++n) {
+    std::istringstream ss(line);
+    std::string key, a, b;
+    ss >> key >> a >> b;
+    if (key == "end_header") break;
+    if (key == "element") {
+      vertex = a == "vertex";
+      red = false;
+    } else if (key == "property" && vertex && (a == "uchar" || a == "uint8")) {
+      if (b.rfind("diffuse_", 0) == 0) b = b.substr(8);
+      if (b == "red") red = true;
+      if ((b == "green" || b == "blue" || b == "alpha") && !red) {
+        why = "malformed PLY: vertex property '" + b + "' without a uchar 'red' before it";
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
 // PCL checks little of a PCD body against its header; do it here so that a truncated file is an
 // error rather than zeros or a read past the end.
 bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
@@ -553,6 +582,8 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         columns_of_blob(d);
       }
     } else if (ext == ".ply") {
+      std::string why;
+      if (!ply_colours_ok(path, why)) return fail(why);
       pcl::PLYReader reader;
       quiet = std::make_unique<QuietPcl>();
       if (reader.read(path, d.blob) < 0) return fail("malformed or truncated PLY");
