@@ -128,9 +128,13 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
     if (!nl) return bad("no DATA line in the first 4096 bytes");
     std::string line(buf + pos, static_cast<std::size_t>(nl - (buf + pos)));
     pos = static_cast<std::size_t>(nl - buf) + 1;
+    const bool blank = !line.empty() && line.find_first_not_of(" \t\r\v\f") == std::string::npos;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ss(line);
     std::string key;
+    // PCL's reader (ascii bodies go through it) dereferences null on a line of only whitespace
+    // before FIELDS when the header has no COUNT.
+    if (blank && names.empty()) return bad("a line of only whitespace before FIELDS");
     if (!(ss >> key) || key[0] == '#') continue;
     std::vector<std::string> v;
     for (std::string t; ss >> t;) v.push_back(t);
