@@ -64,9 +64,8 @@ class CudaFilterNode : public sdk::Node {
     if (!model_seen_)
       throw std::runtime_error(name_ + ": no object model on input 'model' at frame " +
                                std::to_string(io.index));
-    const bool started =
-        gpu_ ? filter::start_or_restart(*gpu_, *start_, *detection_, io, last_pose_)
-             : filter::start_or_restart(*cpu_, *start_, *detection_, io, last_pose_);
+    const bool started = gpu_ ? filter::start_or_restart(*gpu_, *start_, *detection_, io)
+                              : filter::start_or_restart(*cpu_, *start_, *detection_, io);
     if (!started) return true;
     auto cloud = io.input<sdk::PointCloud>("cloud");
     auto cons = io.input<sdk::ConstraintSet>("constraints");
@@ -83,7 +82,6 @@ class CudaFilterNode : public sdk::Node {
       const auto& t = cpu_->last_timings();
       stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
     }
-    last_pose_ = e.world_from_object;
     detection_->observe(e);
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
@@ -109,7 +107,6 @@ class CudaFilterNode : public sdk::Node {
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   std::unique_ptr<filter::StartPose> start_;
   std::unique_ptr<filter::TrackDetection> detection_;
-  sdk::Pose last_pose_;
   std::unique_ptr<cuda_plugin::CudaParticleFilter> gpu_;
   std::unique_ptr<filter::ParticleFilter> cpu_;
   std::string device_;

@@ -32,13 +32,12 @@ class ParticleFilterNode : public sdk::Node {
     if (!model_seen_)
       throw std::runtime_error(name_ + ": no object model on input 'model' at frame " +
                                std::to_string(io.index));
-    if (!filter::start_or_restart(*filter_, *start_, *detection_, io, last_pose_)) return true;
+    if (!filter::start_or_restart(*filter_, *start_, *detection_, io)) return true;
     auto cloud = io.input<sdk::PointCloud>("cloud");
     auto cons = io.input<sdk::ConstraintSet>("constraints");
     sdk::Estimate e = filter_->step(io.index, io.stamp, cloud.get(), cons.get());
     const auto& t = filter_->last_timings();
     stats_.add(e, t.predict_ms, t.weight_ms, t.resample_ms, t.passes);
-    last_pose_ = e.world_from_object;
     detection_->observe(e);
     io.output<sdk::Estimate>("estimate", std::move(e));
     return true;
@@ -54,7 +53,6 @@ class ParticleFilterNode : public sdk::Node {
   std::unique_ptr<filter::StartPose> start_;
   std::unique_ptr<filter::TrackDetection> detection_;
   std::unique_ptr<filter::ParticleFilter> filter_;
-  sdk::Pose last_pose_;
   const sdk::ObjectModel* model_seen_ = nullptr;
   filter::FilterStats stats_;
 };

@@ -40,7 +40,7 @@ FilterOptions options_from_params(const sdk::Params& params, std::uint64_t seed,
 // 'pose' or 'groundtruth' only. With it, also 'detect' and 'auto' (TrackDetection).
 std::vector<sdk::ParamSpec> start_pose_params(bool detection = false);
 
-// The detector parameters of filter_params(): detector, detect_top, redetect_after.
+// The detector parameters of filter_params(): detector, detect_top, redetect_after(_s).
 std::vector<sdk::ParamSpec> detection_params();
 
 // The start pose (params init, initial_pose, init_offset).
@@ -65,13 +65,13 @@ class StartPose {
 };
 
 // The filter's global pose detector (docs/detection.md): the start of init 'detect' (and 'auto'
-// without ground truth), and the restart of a track lost for `redetect_after` frames in a row.
+// without ground truth), and the restart of a track lost for `redetect_after` frames in a row or
+// `redetect_after_s` seconds.
 class TrackDetection {
  public:
-  // Reads detector (absent: no detection), detect_top and redetect_after from `config`.
+  // Reads detector (absent: no detection), detect_top and redetect_after(_s) from `config`.
   explicit TrackDetection(const sdk::Config& config);
   void set_model(const sdk::ObjectModel& model);
-  bool available() const { return detector_ != nullptr; }
   // A restart is due on a frame stamped `stamp` after `lost_frames` lost estimates in a row:
   // redetect_after of them, or redetect_after_s seconds since the last estimate that was not
   // lost (frames that never came, a gap in the stamps, count as lost time).
@@ -80,8 +80,10 @@ class TrackDetection {
     return lost_frames >= redetect_after_ ||
            (have_good_ && stamp - last_good_stamp_ >= redetect_after_s_);
   }
-  // Every estimate the filter outputs, for the time since the last one that was not lost.
+  // Every estimate the filter outputs: the last pose (a restart's extra seed) and the time since
+  // the last one that was not lost.
   void observe(const sdk::Estimate& e) {
+    last_pose_ = e.world_from_object;
     if (e.state == sdk::TrackState::Lost) return;
     have_good_ = true;
     last_good_stamp_ = e.stamp;
@@ -92,6 +94,7 @@ class TrackDetection {
   // detection.calls, .found, .restarts, .ms_mean, .ms_max
   void report(sdk::Report& r) const;
   void count_restart() { ++restarts_; }
+  const sdk::Pose& last_pose() const { return last_pose_; }
 
  private:
   std::string node_;
@@ -101,6 +104,7 @@ class TrackDetection {
   double redetect_after_s_ = 0.5;
   bool have_good_ = false;
   double last_good_stamp_ = 0.0;
+  sdk::Pose last_pose_;
   int calls_ = 0, found_ = 0, restarts_ = 0;
   double ms_sum_ = 0, ms_max_ = 0;
   bool warned_ = false;
@@ -110,10 +114,11 @@ class TrackDetection {
 // initialize(seeds), lost_frames()). Not yet started: from the start pose, or from the detector's
 // hypotheses (StartPose::detects); false while there is none (nothing to step this frame).
 // Started and lost for redetect_after frames or redetect_after_s seconds: restarted from the
-// detector's hypotheses and the last estimate, when the detector finds any.
+// detector's hypotheses and the last estimate (TrackDetection::observe), when the detector finds
+// any.
 template <class Filter>
 bool start_or_restart(Filter& filter, StartPose& start, TrackDetection& detection,
-                      const sdk::FrameIO& io, const sdk::Pose& last_estimate) {
+                      const sdk::FrameIO& io) {
   if (!filter.initialized()) {
     if (start.detects(io)) {
       const std::vector<sdk::Pose> seeds = detection.detect(io, "start");
@@ -129,7 +134,7 @@ bool start_or_restart(Filter& filter, StartPose& start, TrackDetection& detectio
   if (detection.restart_due(filter.lost_frames(), io.stamp)) {
     std::vector<sdk::Pose> seeds = detection.detect(io, "restart");
     if (!seeds.empty()) {
-      seeds.push_back(last_estimate);
+      seeds.push_back(detection.last_pose());
       filter.initialize(seeds);
       detection.count_restart();
     }
