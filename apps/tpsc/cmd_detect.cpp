@@ -1,7 +1,7 @@
 // `tpsc detect FRAME --model MODEL.yaml [--top K]`: the global pose detector of a filter
 // (docs/detection.md) on one frame, through the real plugins: the frame is read as the sequence
-// source reads it, placed in the world by the camera pose, voxelized and given normals as
-// pipelines/pcd_sequence.yaml does, then the detector's hypotheses are printed with their scores
+// source reads it, placed in the world by the camera pose (tpsc.fuse), voxelized and given normals
+// as pipelines/pcd_sequence.yaml does, then the detector's hypotheses are printed with their scores
 // and the time taken (and, with --groundtruth, each one's error against the truth).
 #include <fmt/format.h>
 
@@ -19,7 +19,6 @@
 #include "common.h"
 #include "run_util.h"
 #include "tpsc/evaluation/score.h"
-#include "tpsc/sdk/geometry.h"
 #include "tpsc/sdk/pose_detector.h"
 #include "tpsc/sequence/cloud_io.h"
 #include "tpsc/sequence/sequence.h"
@@ -59,35 +58,24 @@ sdk::Pose camera_pose(const DetectArgs& a) {
   return cams.front().world_from_camera;
 }
 
-// The frame's points in the world frame, seen from the camera's centre.
-sdk::PointCloud world_cloud(const DetectArgs& a, const sdk::Pose& world_from_camera) {
+// The frame as one camera's view (its own frame), for tpsc.fuse to place in the world.
+sdk::RgbdFrame camera_frame(const DetectArgs& a, const sdk::Pose& world_from_camera) {
   seq::LoadedCloud loaded;
   std::string error;
   seq::LoadOptions lo;
   lo.keep_pixels = false;
   lo.keep_labels = false;
   if (!seq::load_cloud(a.frame, loaded, error, lo)) throw std::runtime_error(error);
-  sdk::PointCloud c = std::move(loaded.cloud);
-  double R[9];
-  sdk::geom::quat_to_matrix(world_from_camera.q.data(), R);
-  const std::size_t n = c.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    double p[3] = {c.xyz[3 * i], c.xyz[3 * i + 1], c.xyz[3 * i + 2]}, w[3];
-    sdk::geom::rotate(R, p, w);
-    for (int k = 0; k < 3; ++k)
-      c.xyz[3 * i + k] = static_cast<float>(w[k] + world_from_camera.t[k]);
-    if (c.has_normals()) {
-      double m[3] = {c.normal[3 * i], c.normal[3 * i + 1], c.normal[3 * i + 2]}, mw[3];
-      sdk::geom::rotate(R, m, mw);
-      for (int k = 0; k < 3; ++k) c.normal[3 * i + k] = static_cast<float>(mw[k]);
-    }
-  }
-  c.frame_id = "world";
-  c.sensor.assign(n, 0);
-  c.viewpoints = {{static_cast<float>(world_from_camera.t[0]),
-                   static_cast<float>(world_from_camera.t[1]),
-                   static_cast<float>(world_from_camera.t[2])}};
-  return c;
+  sdk::RgbdFrame f;
+  sdk::Camera cam;
+  cam.name = "camera";
+  cam.world_from_camera = world_from_camera;
+  f.cameras.push_back(cam);
+  sdk::PointCloud view = std::move(loaded.cloud);
+  view.frame_id = cam.name;
+  view.viewpoints = {{0.0f, 0.0f, 0.0f}};
+  f.views.push_back(std::move(view));
+  return f;
 }
 
 // The ground truth for the frame: the pose of --groundtruth (TUM) nearest the frame's stamp
@@ -126,16 +114,17 @@ int run_detect(const DetectArgs& a) {
   auto model = std::static_pointer_cast<const sdk::ObjectModel>(model_out.at("model").data);
 
   auto c0 = Clock::now();
-  auto raw = std::make_shared<const sdk::PointCloud>(world_cloud(a, wfc));
+  auto frame = std::make_shared<const sdk::RgbdFrame>(camera_frame(a, wfc));
   const double read_ms = ms_since(c0);
+  auto fuse = tpsc::cli::make_node(reg, "tpsc.fuse", "{}");
   auto voxel = tpsc::cli::make_node(reg, "tpsc.voxel_grid", fmt::format("{{leaf: {}}}", a.leaf));
   auto normals =
       tpsc::cli::make_node(reg, "tpsc.normals", fmt::format("{{radius: {}}}", a.normal_radius));
   c0 = Clock::now();
-  auto packet = [](std::shared_ptr<const sdk::PointCloud> c) {
-    return sdk::FrameIO::Packet{sdk::PortType<sdk::PointCloud>::name, std::move(c)};
-  };
-  auto v = tpsc::cli::run_node(*voxel, 0, {{"cloud", packet(raw)}});
+  auto fused =
+      tpsc::cli::run_node(*fuse, 0, {{"frame", {sdk::PortType<sdk::RgbdFrame>::name, frame}}});
+  auto raw = std::static_pointer_cast<const sdk::PointCloud>(fused.at("cloud").data);
+  auto v = tpsc::cli::run_node(*voxel, 0, {{"cloud", fused.at("cloud")}});
   auto n = tpsc::cli::run_node(*normals, 0, {{"cloud", v.at("cloud")}});
   auto scene = std::static_pointer_cast<const sdk::PointCloud>(n.at("cloud").data);
   const double prep_ms = ms_since(c0);
