@@ -9,10 +9,11 @@ if(TARGET tpsc_framework AND TARGET tpsc_model_core)
 endif()
 add_executable(tpsc_realdata_tests ${_realdata_sources})
 target_compile_definitions(tpsc_realdata_tests PRIVATE TPSC_REALDATA_DIR="${_realdata_dir}"
-  TPSC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  TPSC_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TPSC_EXE="$<TARGET_FILE:tpsc>")
+add_dependencies(tpsc_realdata_tests tpsc)
 target_link_libraries(tpsc_realdata_tests PRIVATE ${_realdata_libs})
 foreach(_p tpsc_sequence tpsc_pcl_tracker tpsc_model tpsc_preprocess tpsc_primitives
-        tpsc_constraints tpsc_filter tpsc_likelihood tpsc_evaluation)
+        tpsc_constraints tpsc_filter tpsc_likelihood tpsc_evaluation tpsc_detection)
   if(TARGET ${_p})
     add_dependencies(tpsc_realdata_tests ${_p})
   endif()

@@ -3,6 +3,8 @@
 // real-object sequence (pipelines/pcd_sequence.yaml and pipelines/pcl_baseline.yaml).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -472,4 +474,44 @@ TEST(RealTracking, LostTrackIsFoundAgainWithinTenFramesOfAKidnap) {
     EXPECT_LT(err.first, 20.0) << "frame " << frame;
     EXPECT_LT(err.second, 10.0) << "frame " << frame;
   }
+}
+
+// `tpsc detect` on the first frame of the built sequence: the object at rank 1 within 5 mm / 3°
+// of the ground truth, the time reported; a missing --model is a usage error (exit 2), a missing
+// frame a runtime error (exit 1) on one line.
+TEST(DetectCommand, PrintsTheObjectAtRankOneWithinMillimetresAndExitCodesOnBadInput) {
+  if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
+  if (!have_tpsc_pipeline()) GTEST_SKIP() << "pipeline plugins not built";
+  const fs::path& d = built_sequence();
+  std::vector<fs::path> frames;
+  for (const auto& e : fs::directory_iterator(d / "frames")) frames.push_back(e.path());
+  std::sort(frames.begin(), frames.end());
+  ASSERT_FALSE(frames.empty());
+  realdata::TempDir tmp("detect_cli");
+  auto run = [&](const std::string& args) {
+    const std::string out = (tmp.path / "out.txt").string();
+    const int status = std::system(
+        ("'" + std::string(TPSC_EXE) + "' detect " + args + " >'" + out + "' 2>&1").c_str());
+    std::ifstream f(out);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return std::make_pair(WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str());
+  };
+  const auto [rc, text] =
+      run("'" + frames.front().string() + "' --model '" + (d / "model.yaml").string() +
+          "' --cameras '" + (d / "cameras.yaml").string() + "' --groundtruth '" +
+          (d / "groundtruth.txt").string() + "' --top 3 --json");
+  ASSERT_EQ(rc, 0) << text;
+  const auto j = nlohmann::json::parse(text);
+  ASSERT_EQ(j.at("state"), "found");
+  ASSERT_FALSE(j.at("hypotheses").empty());
+  EXPECT_LE(j.at("hypotheses").size(), 3u);
+  EXPECT_LT(j["hypotheses"][0]["error_mm"].get<double>(), 5.0);
+  EXPECT_LT(j["hypotheses"][0]["error_deg"].get<double>(), 3.0);
+  EXPECT_GT(j["ms"]["detect_mean"].get<double>(), 0.0);
+  EXPECT_EQ(run("'" + frames.front().string() + "'").first, 2);
+  const auto [missing_rc, missing] =
+      run("/nonexistent.pcd --model '" + (d / "model.yaml").string() + "'");
+  EXPECT_EQ(missing_rc, 1);
+  EXPECT_NE(missing.find("/nonexistent.pcd"), std::string::npos) << missing;
 }
