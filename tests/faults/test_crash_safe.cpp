@@ -55,7 +55,7 @@ TEST(CrashSafe, RunKilledWithSigkillLeavesCompleteTrajectoryAndNoHalfMetrics) {
     EXPECT_GE(tum_rows(out + "/evaluation/groundtruth.txt").size(), 5u);
     const std::string metrics_file = out + "/metrics.json";
     if (bfs::exists(metrics_file)) {
-      EXPECT_NO_THROW(nlohmann::json::parse(read_file(metrics_file))) << "half-written JSON";
+      EXPECT_TRUE(nlohmann::json::accept(read_file(metrics_file))) << "half-written JSON";
     }
   }
 }
