@@ -2,7 +2,9 @@
 # The sanitizer stage of `scripts/tpsc-setup.sh test` (docs/reliability.md): builds the whole test
 # suite with ASan + UBSan (+ LeakSanitizer) and libFuzzer coverage, clang-14, -O1, no CUDA, in
 # SAN_BUILD_DIR (default build-san); runs it with the checked-in suppressions; then runs each fuzz
-# target FUZZ_SECONDS (default 10; 0: none) from its seeds. Exit 1 on any finding.
+# target FUZZ_SECONDS (default 10; 0: none) from its seeds; under CI=true instead a fixed number of
+# runs from a fixed seed (FUZZ_RUNS=gate, tests/fuzz/run.sh), so the gate is reproducible. Exit 1
+# on any finding.
 #   bash scripts/sanitize.sh [extra ctest args]
 # Environment: SAN_BUILD_DIR, JOBS (default: nproc), FUZZ_SECONDS, SAN_EXCLUDE (ctest -E regex of
 # the tests left out of this build; default below).
@@ -51,6 +53,7 @@ ASAN_OPTIONS=$ASAN_OPTIONS:alloc_dealloc_mismatch=0 \
   -E "$SAN_EXCLUDE" "$@" || status=1
 
 if [ "$FUZZ_SECONDS" -gt 0 ]; then
+  [ "${CI:-}" = true ] && export FUZZ_RUNS=${FUZZ_RUNS:-gate}
   FUZZ_BUILD_DIR=$SAN_BUILD_DIR FUZZ_NO_BUILD=1 bash tests/fuzz/run.sh "$FUZZ_SECONDS" || status=1
 fi
 exit $status

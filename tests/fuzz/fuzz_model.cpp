@@ -20,10 +20,11 @@ namespace {
 
 const std::string& base_dir() {
   static const std::string dir = [] {
-    std::ofstream(tpsc::fuzz::temp_dir() + "/s.pcd")
+    tpsc::fuzz::enter_temp_dir();
+    std::ofstream("s.pcd")
         << "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4\nHEIGHT 1\n"
            "POINTS 4\nDATA ascii\n0 0 0\n0.1 0 0\n0 0.1 0\n0 0 0.1\n";
-    return tpsc::fuzz::temp_dir();
+    return std::string(".");
   }();
   return dir;
 }

@@ -33,26 +33,27 @@
 
 namespace tpsc::fuzz {
 
-// A private directory for this process (under $TMPDIR or /tmp), created on first use and removed
-// at exit.
-inline const std::string& temp_dir() {
-  static const std::string dir = [] {
+// A private directory for this process (under $TMPDIR or /tmp), created on first use; the
+// process then works in it, so that the paths the readers see (and quote in their errors) are the
+// same in every run: with a fixed libFuzzer seed the run is reproducible (FUZZ_RUNS, run.sh).
+inline void enter_temp_dir() {
+  static const bool entered = [] {
     const char* base = std::getenv("TMPDIR");
     std::string tmpl = std::string(base && *base ? base : "/tmp") + "/tpsc-fuzz-XXXXXX";
-    if (!::mkdtemp(tmpl.data())) std::abort();
-    return tmpl;
+    if (!::mkdtemp(tmpl.data()) || ::chdir(tmpl.c_str()) != 0) std::abort();
+    return true;
   }();
-  return dir;
+  (void)entered;
 }
 
-// Writes `data` to <temp_dir>/<name> (replacing it) and returns the path.
+// Writes `data` to ./<name> in the private directory (replacing it) and returns that relative path.
 inline std::string write_temp(const std::string& name, const std::uint8_t* data, std::size_t size) {
-  const std::string path = temp_dir() + "/" + name;
-  std::FILE* f = std::fopen(path.c_str(), "wb");
+  enter_temp_dir();
+  std::FILE* f = std::fopen(name.c_str(), "wb");
   if (!f) std::abort();
   if (size && std::fwrite(data, 1, size, f) != size) std::abort();
   std::fclose(f);
-  return path;
+  return name;
 }
 
 inline std::string_view as_text(const std::uint8_t* data, std::size_t size) {

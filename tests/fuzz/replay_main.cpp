@@ -24,11 +24,11 @@ int main(int argc, char** argv) {
       std::vector<std::string> in_dir;
       for (const auto& e : fs::directory_iterator(argv[i]))
         if (e.is_regular_file() && e.path().filename().string()[0] != '.')
-          in_dir.push_back(e.path().string());
+          in_dir.push_back(fs::absolute(e.path()).string());
       std::sort(in_dir.begin(), in_dir.end());
       files.insert(files.end(), in_dir.begin(), in_dir.end());
     } else if (fs::is_regular_file(argv[i], ec)) {
-      files.emplace_back(argv[i]);
+      files.push_back(fs::absolute(argv[i]).string());  // targets may change directory
     } else {
       std::fprintf(stderr, "replay: no such file or directory: %s\n", argv[i]);
       return 2;

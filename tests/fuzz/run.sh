@@ -3,6 +3,9 @@
 # one after the other; prints per target the executions, execs/s and libFuzzer's final coverage
 # (cov: edges, ft: features, corpus size), then a summary table. docs/reliability.md, "Fuzzing".
 #   tests/fuzz/run.sh [SECONDS]
+# FUZZ_RUNS=N instead runs each target for N executions from libFuzzer seed 1 over a fresh corpus
+# (FUZZ_RUNS=gate: per target about 10 s worth): the same inputs on every machine, so a gate (CI)
+# fails only on a change of the code, never on a lucky mutation (exploring is what timed runs do).
 # Environment: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_TARGETS (default: all four), JOBS
 # (default 2), FUZZ_NO_BUILD=1 (use the build as is). The corpus grows in
 # $FUZZ_BUILD_DIR/fuzz-corpus/<target> across runs; crashes land in fuzz-artifacts/<target>/
@@ -12,7 +15,7 @@ secs=${1:-60}
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 cd "$root"
-build=${FUZZ_BUILD_DIR:-build-fuzz}
+build=$(realpath -m "${FUZZ_BUILD_DIR:-build-fuzz}")  # absolute: the targets change directory
 targets=(${FUZZ_TARGETS:-pipeline model cloud groundtruth})
 jobs=${JOBS:-2}
 
@@ -56,6 +59,7 @@ seed() {
   esac
 }
 
+declare -A gate_runs=([pipeline]=20000 [model]=1000 [cloud]=40000 [groundtruth]=60000)
 declare -A max_len=([pipeline]=8192 [model]=4096 [cloud]=16384 [groundtruth]=4096)
 rows=()
 status=0
@@ -66,13 +70,29 @@ for t in "${targets[@]}"; do
   art=$build/fuzz-artifacts/$t
   rm -rf "$seeds"
   seed "$t" "$seeds"
+  budget=(-max_total_time="$secs")
+  what="${secs}s"
+  if [ -n "${FUZZ_RUNS:-}" ]; then
+    runs=$FUZZ_RUNS
+    [ "$runs" = gate ] && runs=${gate_runs[$t]}
+    rm -rf "$corpus"
+    budget=(-runs="$runs" -seed=1 -reload=0)
+    what="$runs runs from seed 1"
+  fi
+  # Reproducible runs also need one thread and fixed addresses (the comparison tables that guide
+  # the mutations hold pointer values).
+  fixed=()
+  if [ -n "${FUZZ_RUNS:-}" ]; then
+    export OMP_NUM_THREADS=1
+    setarch "$(uname -m)" -R true 2>/dev/null && fixed=(setarch "$(uname -m)" -R)
+  fi
   mkdir -p "$corpus" "$art"
   log=$build/fuzz-$t.log
   dict=()
   [ -f "$here/$t.dict" ] && dict=(-dict="$here/$t.dict")
-  echo "== fuzz $t: ${secs}s (log $log)"
+  echo "== fuzz $t: $what (log $log)"
   rc=0
-  "$build/tests/fuzz/tpsc_fuzz_$t" "$corpus" "$seeds" "${dict[@]}" -max_total_time="$secs" \
+  "${fixed[@]}" "$build/tests/fuzz/tpsc_fuzz_$t" "$corpus" "$seeds" "${dict[@]}" "${budget[@]}" \
     -max_len="${max_len[$t]}" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 \
     -print_final_stats=1 -artifact_prefix="$art/" >"$log" 2>&1 || rc=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
@@ -96,5 +116,5 @@ echo
 echo "| target      |      execs | exec/s  |   cov  |   ft   | corpus       | result |"
 echo "|-------------|-----------:|--------:|-------:|-------:|--------------|--------|"
 printf '%s\n' "${rows[@]}"
-echo "total executions: $total (${secs}s per target)"
+echo "total executions: $total (${FUZZ_RUNS:+FUZZ_RUNS=$FUZZ_RUNS}${FUZZ_RUNS:-${secs}s per target})"
 exit $status

@@ -202,6 +202,34 @@ TEST(RealSequenceErrors, TruncatedBinaryAndAsciiPcdAreReported) {
   EXPECT_NE(err.find("short.pcd: truncated"), std::string::npos) << err;
 }
 
+// An ascii body is parsed here, value by value against the header: a word, a value out of its
+// type's range, or a line with too few or too many values names the data line.
+TEST(RealSequenceErrors, MalformedAsciiValuesNameTheirDataLine) {
+  realdata::TempDir tmp("seq_ascii");
+  const std::string head =
+      "VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 1\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 2\n"
+      "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n";
+  const std::pair<const char*, const char*> cases[] = {
+      {"0 0 1 3\nCOUNT 0 1 2\n", "data line 2: 'COUNT' is not a value of field 'x'"},
+      {"0 0 1 3\n0 0 1 256\n", "data line 2: '256' is not a value of field 'label'"},
+      {"0 0 1 3\n\n0 0 1\n", "data line 3 has 3 values, the header declares 4"},
+      {"0 0 1 3 4\n0 0 1 3\n", "data line 1 has more than the 4 values"},
+  };
+  seq::LoadedCloud c;
+  std::string err;
+  for (const auto& [body, why] : cases) {
+    std::ofstream(tmp.path / "bad.pcd") << head << body;
+    EXPECT_FALSE(seq::load_cloud((tmp.path / "bad.pcd").string(), c, err)) << body;
+    EXPECT_NE(err.find(std::string("bad.pcd: malformed: ") + why), std::string::npos) << err;
+  }
+  std::ofstream(tmp.path / "good.pcd") << head << "  0.5 -0.25\t1e0 255\n\n0 nan 1 0\n";
+  ASSERT_TRUE(seq::load_cloud((tmp.path / "good.pcd").string(), c, err)) << err;
+  ASSERT_EQ(c.cloud.size(), 1u);  // the NaN point is dropped
+  EXPECT_FLOAT_EQ(c.cloud.xyz[0], 0.5f);
+  EXPECT_FLOAT_EQ(c.cloud.xyz[1], -0.25f);
+  EXPECT_FLOAT_EQ(c.cloud.xyz[2], 1.0f);
+}
+
 TEST(RealSequenceErrors, WrongFieldsAreReportedWithTheFieldsFound) {
   realdata::TempDir tmp("seq_fields");
   realdata::write_ascii_pcd(tmp.path / "uvw.pcd", "u v w", {{0, 0, 1}});

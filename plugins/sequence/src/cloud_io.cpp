@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -257,7 +258,7 @@ bool ply_colours_ok(const std::string& path, std::string& why) {
 }
 
 // PCL checks little of a PCD body against its header; do it here so that a truncated file is an
-// error rather than zeros or a read past the end.
+// error rather than zeros or a read past the end. (An ascii body is checked as it is parsed.)
 bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
                     unsigned int data_idx, std::string& why) {
   std::error_code ec;
@@ -310,19 +311,6 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
             std::to_string(body_bytes);
       return false;
     }
-  } else {  // ascii: count the data lines
-    std::ifstream in(path);
-    in.seekg(data_idx);
-    std::string line;
-    std::uint64_t n = 0;
-    while (std::getline(in, line)) {
-      if (line.find_first_not_of(" \t\r") != std::string::npos) ++n;
-    }
-    if (n < points) {
-      why = "truncated: " + std::to_string(n) + " data lines, the header declares " +
-            std::to_string(points) + " points";
-      return false;
-    }
   }
   return true;
 }
@@ -332,7 +320,7 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
 namespace {
 
 // One field of a decoded cloud: where its first value lies and the bytes between two points'
-// values. Interleaved data (binary PCD, ascii and PLY through PCL): base = data + offset, stride
+// values. Interleaved data (binary and ascii PCD, PLY through PCL): base = data + offset, stride
 // = point step; binary_compressed PCD is field-major after decompression: base = the field's block,
 // stride = its size * count.
 struct Column {
@@ -376,6 +364,128 @@ void columns_of_blob(Decoded& d) {
   for (const auto& f : d.blob.fields)
     d.columns.push_back({f.name, empty ? nullptr : d.blob.data.data() + f.offset, d.blob.point_step,
                          f.datatype, type_size(f.datatype), f.offset});
+}
+
+// One ascii PCD value into `to`, as the field's type; false if it is not a number of that type.
+bool parse_ascii_value(std::string_view token, std::uint8_t type, std::uint8_t* to) {
+  const char* b = token.data();
+  const char* e = b + token.size();
+  auto put = [to](auto v) { std::memcpy(to, &v, sizeof v); };
+  if (type == pcl::PCLPointField::FLOAT32 || type == pcl::PCLPointField::FLOAT64) {
+    double v = 0;
+    const auto r = std::from_chars(b, e, v);
+    if (r.ptr != e) return false;
+    if (r.ec == std::errc::result_out_of_range)
+      v = std::strtod(std::string(token).c_str(), nullptr);
+    if (type == pcl::PCLPointField::FLOAT32) {
+      const bool fits = !std::isfinite(v) || std::fabs(v) <= std::numeric_limits<float>::max();
+      put(static_cast<float>(fits ? v : std::copysign(HUGE_VAL, v)));  // no UB cast
+    } else {
+      put(v);
+    }
+    return true;
+  }
+  std::int64_t v = 0;
+  const auto r = std::from_chars(b, e, v);
+  if (r.ptr != e || r.ec != std::errc()) return false;
+  auto in = [v](auto lo, auto hi) {
+    return v >= static_cast<std::int64_t>(lo) && v <= static_cast<std::int64_t>(hi);
+  };
+  switch (type) {
+    case pcl::PCLPointField::INT8:
+      if (!in(INT8_MIN, INT8_MAX)) return false;
+      put(static_cast<std::int8_t>(v));
+      return true;
+    case pcl::PCLPointField::UINT8:
+      if (!in(0, UINT8_MAX)) return false;
+      put(static_cast<std::uint8_t>(v));
+      return true;
+    case pcl::PCLPointField::INT16:
+      if (!in(INT16_MIN, INT16_MAX)) return false;
+      put(static_cast<std::int16_t>(v));
+      return true;
+    case pcl::PCLPointField::UINT16:
+      if (!in(0, UINT16_MAX)) return false;
+      put(static_cast<std::uint16_t>(v));
+      return true;
+    case pcl::PCLPointField::INT32:
+      if (!in(INT32_MIN, INT32_MAX)) return false;
+      put(static_cast<std::int32_t>(v));
+      return true;
+    case pcl::PCLPointField::UINT32:
+      if (!in(0, UINT32_MAX)) return false;
+      put(static_cast<std::uint32_t>(v));
+      return true;
+    default:
+      return false;
+  }
+}
+
+// Reads an ascii PCD body into d.blob: one line per point, the header's values in field order,
+// separated by blanks; blank lines are skipped. (Not PCL's reader: it corrupts the heap on some
+// malformed bodies, a finding of the cloud fuzz target.)
+bool read_pcd_ascii(const std::string& path, const pcl::PCLPointCloud2& header,
+                    unsigned int data_idx, Decoded& d, std::string& why) {
+  const std::uint64_t points = static_cast<std::uint64_t>(header.width) * header.height;
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(data_idx);
+  if (!in) {
+    why = "cannot read the data";
+    return false;
+  }
+  std::size_t values = 0;
+  for (const auto& f : header.fields) values += f.count;
+  d.blob.fields = header.fields;
+  d.blob.width = header.width;
+  d.blob.height = header.height;
+  d.blob.point_step = header.point_step;
+  d.blob.row_step = header.width * header.point_step;
+  d.blob.data.assign(points * header.point_step, 0);
+  std::string line;
+  std::uint64_t n = 0, line_no = 0;
+  while (n < points && std::getline(in, line)) {
+    ++line_no;
+    std::uint8_t* point = d.blob.data.data() + n * header.point_step;
+    std::size_t at = 0, got = 0;
+    auto next = [&]() -> std::string_view {
+      at = line.find_first_not_of(" \t\r", at);
+      if (at == std::string::npos) return {};
+      const std::size_t end = std::min(line.find_first_of(" \t\r", at), line.size());
+      const std::string_view t(line.data() + at, end - at);
+      at = end;
+      return t;
+    };
+    std::string_view token = next();
+    if (token.empty()) continue;  // a blank line
+    for (const auto& f : header.fields) {
+      const int size = type_size(f.datatype);
+      for (std::uint32_t k = 0; k < f.count; ++k, ++got, token = next()) {
+        if (token.empty()) {
+          why = "malformed: data line " + std::to_string(line_no) + " has " + std::to_string(got) +
+                " values, the header declares " + std::to_string(values);
+          return false;
+        }
+        if (!parse_ascii_value(token, f.datatype, point + f.offset + std::size_t{k} * size)) {
+          why = "malformed: data line " + std::to_string(line_no) + ": '" +
+                std::string(token.substr(0, 32)) + "' is not a value of field '" + f.name + "'";
+          return false;
+        }
+      }
+    }
+    if (!token.empty()) {
+      why = "malformed: data line " + std::to_string(line_no) + " has more than the " +
+            std::to_string(values) + " values the header declares";
+      return false;
+    }
+    ++n;
+  }
+  if (n < points) {
+    why = "truncated: " + std::to_string(n) + " data lines, the header declares " +
+          std::to_string(points) + " points";
+    return false;
+  }
+  columns_of_blob(d);
+  return true;
 }
 
 // Per-thread scratch buffers of the direct PCD reader, kept between frames: a fresh multi-MB
@@ -575,9 +685,11 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
         padding = padding || f.name == "_";
       }
       if (!check_pcd_body(path, header, data_type, data_idx, why)) return fail(why);
-      if (data_type == 1 || (data_type == 2 && !padding)) {
+      if (data_type == 0) {
+        if (!read_pcd_ascii(path, header, data_idx, d, why)) return fail(why);
+      } else if (data_type == 1 || !padding) {
         if (!read_pcd_body(path, header, data_type, data_idx, d, why)) return fail(why);
-      } else {
+      } else {  // binary_compressed with padding fields
         quiet = std::make_unique<QuietPcl>();
         if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
         if (d.blob.data.size() <
