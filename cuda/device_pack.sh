@@ -30,7 +30,7 @@ if [ "${WITH_PIPELINE:-1}" = 1 ]; then
 fi
 # The five labelled real scenes, for `tpsc make-sequence`, `tpsc compare` and the corpus there
 # (../shared does not travel with the working tree); as data/mosd/, the corpus spec's layout.
-REAL="$ROOT/../shared/data/real/mosd"
+REAL="$ROOT/tests/data/real/mosd"
 if [ "${WITH_PIPELINE:-1}" = 1 ] && [ -f "$REAL/test0.pcd" ]; then
   mkdir -p "$D/data/mosd" && cp "$REAL"/test*.pcd "$D/data/mosd/"
 fi

@@ -1,5 +1,5 @@
 # TPSC (color+3D+PSC) on a recorded PCD/PLY sequence (docs/real-data.md):
-#   tpsc make-sequence ../shared/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
+#   tpsc make-sequence tests/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
 #   tpsc run pipelines/pcd_sequence.yaml --set source.cameras=/tmp/seq/cameras.yaml \
 #       --set source.groundtruth=/tmp/seq/groundtruth.txt --set model.file=/tmp/seq/model.yaml --out /tmp/run
 # A plain directory of frames: --set source.path=DIR (and source.camera_pose=[x,y,z,qx,qy,qz,qw]

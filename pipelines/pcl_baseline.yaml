@@ -4,7 +4,7 @@
 # truth -> voxel grid); it gets no normals, primitive detector or constraint solver, because it
 # uses none of them (use_normal: false, as in the tutorial). Same --set keys as pcd_sequence.yaml
 # (docs/real-data.md):
-#   tpsc make-sequence ../shared/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
+#   tpsc make-sequence tests/data/real/mosd/test0.pcd --label 20 --out /tmp/seq   # or your own
 #   tpsc run pipelines/pcl_baseline.yaml --set source.cameras=/tmp/seq/cameras.yaml \
 #       --set source.groundtruth=/tmp/seq/groundtruth.txt --set model.file=/tmp/seq/model.yaml --out /tmp/run
 # A plain directory of frames: --set source.path=DIR (and source.camera_pose=[x,y,z,qx,qy,qz,qw]

@@ -130,7 +130,7 @@ tpsc::cli::CommandRegistrar reg("corpus", [](CLI::App& app, int& rc) {
                   "smaller, slower to read)")
       ->check(CLI::IsMember({"binary", "binary_compressed"}));
   sub->add_option("--data", a->data,
-                  "Real data directory (default: the spec's data_dir, else ../shared/data/real)");
+                  "Real data directory (default: the spec's data_dir, else tests/data/real)");
   sub->callback([a, &rc] { tpsc::cli::guarded(rc, [&] { return build_all(*a); }); });
 });
 

@@ -1,6 +1,6 @@
 # `tpsc eval --corpus` (apps/tpsc/corpus_eval.cpp): its metrics on hand-made runs, and the real
 # command on the CI slice tests/corpus/ci.yaml with TPSC and PCL's tracker (skips without the
-# shared data at ../shared/data/real beside the checkout).
+# real data in tests/data/real).
 if(NOT TARGET tpsc OR NOT TARGET tpsc_sequence_core)
   return()
 endif()
@@ -8,7 +8,7 @@ add_executable(tpsc_corpus_tests test_corpus_metrics.cpp test_corpus_eval.cpp
   test_corpus_pipelines.cpp ${PROJECT_SOURCE_DIR}/apps/tpsc/corpus_metrics.cpp)
 target_include_directories(tpsc_corpus_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/tpsc)
 target_compile_definitions(tpsc_corpus_tests PRIVATE
-  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real"
+  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/tests/data/real"
   TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TPSC_BINARY="$<TARGET_FILE:tpsc>")
 target_link_libraries(tpsc_corpus_tests PRIVATE tpsc_sequence_core nlohmann_json::nlohmann_json
   yaml-cpp GTest::gtest_main tpsc_warnings)

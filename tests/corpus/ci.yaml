@@ -1,7 +1,7 @@
 # A small slice of the robustness corpus for CI: 4 short real sequences (both splits, an
 # unorganized scene, every event kind), binary frames; builds in a few seconds.
 name: ci
-data_dir: ../../../shared/data/real
+data_dir: ../data/real
 frames: 40
 format: binary
 path_seed: 1

@@ -2,7 +2,7 @@
 # five shared mOSD scenes x 3 speeds x 4 variants, built by `tpsc corpus build`, plus the
 # built-in synthetic scene. Defaults are chosen on split `tune` and reported on split `holdout`.
 name: robustness
-data_dir: ../../../shared/data/real   # relative to this file: /work/shared/data/real beside the repo
+data_dir: ../data/real   # relative to this file: tests/data/real
 frames: 60                            # recorded frames per real sequence
 format: binary                        # the reader's fast path (4.9 MB a frame); the whole corpus
                                       # at once: `corpus build --format binary_compressed` (1.5 MB)

@@ -1,6 +1,6 @@
 // `tpsc eval --corpus` as CI runs it: the real command on the CI slice of the robustness corpus
 // (tests/corpus/ci.yaml) with TPSC and PCL's tracker, checked through its --json report; and its
-// exit codes. The slice needs the shared mOSD scenes (skips without ../shared/data/real).
+// exit codes. The slice needs the shared mOSD scenes (skips without tests/data/real).
 #include <gtest/gtest.h>
 #include <unistd.h>
 

@@ -4,10 +4,10 @@ target_link_libraries(tpsc_detection_tests PRIVATE tpsc_detection_core tpsc_prep
   tpsc_model_core Eigen3::Eigen tpsc_warnings GTest::gtest_main)
 gtest_discover_tests(tpsc_detection_tests TEST_PREFIX "detection." DISCOVERY_TIMEOUT 60)
 
-# The labelled mOSD scenes (../shared/data/real beside the checkout; skipped when absent).
+# The labelled mOSD scenes (tests/data/real; skipped when absent).
 add_executable(tpsc_detection_realdata_tests test_realdata.cpp)
 target_compile_definitions(tpsc_detection_realdata_tests PRIVATE
-  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real")
+  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/tests/data/real")
 target_link_libraries(tpsc_detection_realdata_tests PRIVATE tpsc_detection_core
   tpsc_preprocess_core tpsc_sequence_core tpsc_model_core Eigen3::Eigen tpsc_warnings
   GTest::gtest_main)

@@ -1,4 +1,4 @@
-// The primitive-matching detector on the labelled mOSD scenes (../shared/data/real beside the
+// The primitive-matching detector on the labelled mOSD scenes (tests/data/real beside the
 // checkout; skipped when absent): each usable labelled object of tests/corpus/robustness.yaml,
 // modelled by the sequence builder (the model `tpsc make-sequence` writes: fitted primitives, the
 // unseen bottom face, "bottom coincident support", the symmetry axis of a can), found in the

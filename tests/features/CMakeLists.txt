@@ -5,13 +5,13 @@ target_link_libraries(tpsc_features_tests PRIVATE tpsc_features_detector tpsc_sy
 gtest_discover_tests(tpsc_features_tests TEST_PREFIX "features." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600)
 
-# Real mOSD scenes (skipped when ../shared/data/real is absent); prints what it measures.
+# Real mOSD scenes (skipped when tests/data/real is absent); prints what it measures.
 add_executable(tpsc_features_real_tests test_realdata.cpp)
 target_link_libraries(tpsc_features_real_tests PRIVATE tpsc_features_detector tpsc_sequence_core
   tpsc_synthetic_core tpsc_model_core tpsc_preprocess_core
   tpsc_warnings GTest::gtest_main)
 target_compile_definitions(tpsc_features_real_tests PRIVATE
-  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real")
+  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/tests/data/real")
 gtest_discover_tests(tpsc_features_real_tests TEST_PREFIX "features." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
 

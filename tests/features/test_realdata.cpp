@@ -1,4 +1,4 @@
-// Real mOSD scenes (../shared/data/real/mosd beside the checkout; skipped when absent): each
+// Real mOSD scenes (tests/data/real/mosd; skipped when absent): each
 // labelled object, moved to a known pose in its own real scene by the sequence builder
 // (tpsc/sequence/builder.h, exact ground truth), is looked for in the whole frame with its cut-out
 // points as the model. Prints which objects are found within 5 mm / 5 degrees, and the time of a
@@ -18,7 +18,7 @@
 #include "tpsc/sequence/cloud_io.h"
 
 #ifndef TPSC_REALDATA_DIR
-#define TPSC_REALDATA_DIR "../shared/data/real"
+#define TPSC_REALDATA_DIR "tests/data/real"
 #endif
 
 namespace fs = std::filesystem;

@@ -1,8 +1,8 @@
-# Primitive detection: synthetic checks and real Kinect scenes (../shared/data/real beside the
+# Primitive detection: synthetic checks and real Kinect scenes (tests/data/real beside the
 # checkout; the real-data tests skip when it is absent).
 add_executable(tpsc_primitives_tests test_detector.cpp)
 target_compile_definitions(tpsc_primitives_tests PRIVATE
-  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real")
+  TPSC_REALDATA_DIR="${CMAKE_SOURCE_DIR}/tests/data/real")
 target_link_libraries(tpsc_primitives_tests PRIVATE tpsc_primitives_core tpsc_pcl
                       GTest::gtest_main tpsc_warnings)
 gtest_discover_tests(tpsc_primitives_tests DISCOVERY_TIMEOUT 60

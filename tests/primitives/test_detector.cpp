@@ -1,4 +1,4 @@
-// Primitive detection on real Kinect data (mOSD, ../shared/data/real): the table plane against a
+// Primitive detection on real Kinect data (mOSD, tests/data/real): the table plane against a
 // plane fitted to the table-labelled points, box faces on the box labels (test0), cylinders on
 // the cylindrical objects (test31); plus synthetic checks of the fit quality and the timing.
 #include <gtest/gtest.h>

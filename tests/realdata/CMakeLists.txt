@@ -1,5 +1,5 @@
-# Tests on real recordings (../shared/data/real beside the checkout); they skip when it is absent.
-set(_realdata_dir ${CMAKE_SOURCE_DIR}/../shared/data/real)
+# Tests on real recordings (tests/data/real); they skip when it is absent.
+set(_realdata_dir ${CMAKE_SOURCE_DIR}/tests/data/real)
 set(_realdata_sources test_sequence.cpp test_fit.cpp test_builder.cpp test_corpus.cpp)
 set(_realdata_libs tpsc_sequence_core tpsc_pcl GTest::gtest_main tpsc_warnings)
 # Through the host: the plugins, the model library and the shipped pipelines.

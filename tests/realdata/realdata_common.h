@@ -12,7 +12,7 @@
 #include "tpsc/sdk/types.h"
 
 #ifndef TPSC_REALDATA_DIR
-#define TPSC_REALDATA_DIR "../shared/data/real"
+#define TPSC_REALDATA_DIR "tests/data/real"
 #endif
 
 namespace realdata {

@@ -341,7 +341,7 @@ bool load_corpus_spec(const std::string& path, const std::string& data_dir, Corp
       const fs::path p = get<std::string>(path, root, "data_dir", "spec");
       dd = (p.is_relative() ? fs::path(path).parent_path() / p : p).lexically_normal().string();
     }
-    if (dd.empty()) dd = "../shared/data/real";
+    if (dd.empty()) dd = "tests/data/real";
     BuildOptions base;
     base.frames = 60;
     base.format = "binary_compressed";
