@@ -41,9 +41,7 @@ PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|Fe
 # Left out of this build, for time only (each over 60 s under the sanitizers; the same code runs
 # in the other tests at fewer frames): the full 150-frame tracking runs on the synthetic scene,
 # and the corpus slice evaluation (both trackers over every CI entry: over 300 s).
-# Also left out, NOT for time: FeatureDetector.PpfMethod, an open finding (heap-buffer-overflow
-# inside pcl::PPFRegistration::computeTransformation; docs/reliability.md "Open findings").
-SAN_EXCLUDE=${SAN_EXCLUDE:-'FeatureDetector\.PpfMethod|CorpusEval\.CiSlice|PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
+SAN_EXCLUDE=${SAN_EXCLUDE:-'CorpusEval\.CiSlice|PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
 [ -n "$SAN_EXCLUDE" ] || SAN_EXCLUDE='^$'  # an empty alternative would match every test
 status=0
 ctest --test-dir "$SAN_BUILD_DIR" --output-on-failure -j "$JOBS" -E "$PCL_MISMATCH_TESTS|$SAN_EXCLUDE" \

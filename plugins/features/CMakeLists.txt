@@ -1,6 +1,7 @@
 # Local-feature global pose detection (docs/detection.md, "Local features"): core library +
 # plugin tpsc_features (component tpsc.pose_detector.features). Ranking: tpsc_detection_core.
-# PCL's registration module (PPF) is not among the components the top level asks for.
+# PCL's registration module (SampleConsensusPrerejective) is not among the components the top
+# level asks for.
 find_library(TPSC_PCL_REGISTRATION_LIBRARY pcl_registration HINTS ${PCL_LIBRARY_DIRS} REQUIRED)
 add_library(tpsc_features_core STATIC src/features.cpp)
 target_include_directories(tpsc_features_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

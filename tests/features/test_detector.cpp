@@ -107,23 +107,8 @@ TEST(FeatureDetector, SameSeedGivesTheSameHypotheses) {
     EXPECT_EQ(again[i].world_from_object.t, twice[i].world_from_object.t);
 }
 
-TEST(FeatureDetector, PpfMethodGivesRankedHypothesesOfTheSyntheticCan) {
-  const auto c = feat_test::synthetic_case("soda_can", 110);
-  features::FeatureDetector d;
-  d.configure(config(1, {{"method", std::string("ppf")}}));
-  d.set_model(c.model);
-  const auto hyps = d.detect(c.scene, nullptr, 3);
-  ASSERT_FALSE(hyps.empty());
-  const auto e = feat_test::pose_error(hyps[0].world_from_object, c.truth, c.model);
-  std::printf("ppf soda_can: %.1f mm %.1f deg score %.2f, candidates %zu\n", e.mm, e.deg,
-              hyps[0].score, d.last_candidates());
-  EXPECT_EQ(hyps[0].cue, "ppf");
-  for (std::size_t i = 1; i < hyps.size(); ++i) EXPECT_LE(hyps[i].score, hyps[i - 1].score);
-}
-
 TEST(FeatureDetector, BadParametersAreRejectedWithInvalidArgument) {
   const std::vector<std::pair<std::string, sdk::ParamValue>> bad[] = {
-      {{"method", std::string("sift")}},
       {{"leaf", -0.01}},
       {{"leaf", 0.0}},
       {{"similarity", 1.5}},
@@ -132,7 +117,6 @@ TEST(FeatureDetector, BadParametersAreRejectedWithInvalidArgument) {
       {{"restarts", std::int64_t{0}}},
       {{"min_score", 2.0}},
       {{"feature_radius", 0.005}},  // not above the 7 mm leaf
-      {{"ppf_scene_step", std::int64_t{0}}},
   };
   for (const auto& set : bad) {
     features::FeatureDetector d;

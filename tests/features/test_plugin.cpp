@@ -42,9 +42,12 @@ TEST(FeaturesPlugin, DetectorFromThePluginFindsTheSyntheticCan) {
   EXPECT_LE(e.deg, 5.0);
 }
 
-TEST(FeaturesPlugin, UnknownMethodIsAConfigurationError) {
-  EXPECT_THROW(fw::create_component(registry(), "tpsc.pose_detector.features", "{method: sift}"),
-               fw::ConfigError);
+// PCL's PPF voting was dropped (docs/detection.md): its keys are unknown keys like any other.
+TEST(FeaturesPlugin, UnknownKeysSuchAsTheDroppedPpfMethodAreConfigurationErrors) {
+  for (const char* yaml : {"{method: ppf}", "{ppf_scene_step: 5}", "{sift: true}"})
+    EXPECT_THROW(fw::create_component(registry(), "tpsc.pose_detector.features", yaml),
+                 fw::ConfigError)
+        << yaml;
 }
 
 }  // namespace

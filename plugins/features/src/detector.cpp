@@ -12,9 +12,6 @@ using sdk::ParamSpec;
 std::vector<ParamSpec> detector_params() {
   const Options d;
   return {
-      ParamSpec::string("method", "fpfh",
-                        "fpfh: FPFH + SampleConsensusPrerejective per cluster | ppf: PPF voting")
-          .one_of({"fpfh", "ppf"}),
       ParamSpec::real("leaf", d.leaf, "voxel size of scene and model [m]").range(1e-4, 0.2),
       ParamSpec::real("normal_radius", 0.0,
                       "PCA radius where the scene has no normals [m] (0: 2 leaf)")
@@ -50,11 +47,6 @@ std::vector<ParamSpec> detector_params() {
           .at_least(1),
       ParamSpec::integer("max_clusters", d.max_clusters, "the largest clusters searched")
           .at_least(1),
-      ParamSpec::real("ppf_angle_deg", d.ppf_angle_deg, "ppf: angle step [deg]").range(1, 90),
-      ParamSpec::real("ppf_distance", 0.0, "ppf: distance step [m] (0: 1.5 leaf)").range(0, 0.5),
-      ParamSpec::integer("ppf_scene_step", d.ppf_scene_step,
-                         "ppf: every n-th cluster point is a reference point")
-          .at_least(1),
       ParamSpec::real("min_score", 0.6, "hypotheses with a lower verifier score are dropped")
           .range(0, 1),
       ParamSpec::real("inlier_radius", 0.01,
@@ -82,7 +74,6 @@ int integer(const sdk::Params& p, const char* k, int def) {
 void FeatureDetector::configure(const sdk::Config& config) {
   const auto& p = config.params;
   Options o;
-  if (p.has("method")) o.method = parse_method(p.get_string("method"));
   o.leaf = real(p, "leaf", o.leaf);
   o.normal_radius = real(p, "normal_radius", o.normal_radius);
   o.feature_radius = real(p, "feature_radius", o.feature_radius);
@@ -97,9 +88,6 @@ void FeatureDetector::configure(const sdk::Config& config) {
   o.cluster_tolerance = real(p, "cluster_tolerance", o.cluster_tolerance);
   o.max_cluster_extent = real(p, "max_cluster_extent", o.max_cluster_extent);
   o.max_clusters = integer(p, "max_clusters", o.max_clusters);
-  o.ppf_angle_deg = real(p, "ppf_angle_deg", o.ppf_angle_deg);
-  o.ppf_distance = real(p, "ppf_distance", o.ppf_distance);
-  o.ppf_scene_step = integer(p, "ppf_scene_step", o.ppf_scene_step);
   o.threads = integer(p, "threads", o.threads);
   o.seed = config.seed;
   validate(o);
@@ -177,7 +165,6 @@ std::vector<sdk::PoseHypothesis> FeatureDetector::detect(const sdk::PointCloud& 
 }
 
 void FeatureDetector::finish(sdk::Report& report) {
-  report.set("method", std::string(to_string(options_.method)));
   report.set("calls", static_cast<double>(calls_));
   report.set("found", static_cast<double>(found_));
   report.set("mean_ms", calls_ ? total_ms_ / calls_ : 0.0);

@@ -1,14 +1,12 @@
 // Local-feature candidates (features.h): voxel grid, normals, support removal, clusters, then
-// FPFH + SampleConsensusPrerejective or PPF voting per cluster.
+// FPFH + SampleConsensusPrerejective per cluster.
 #include "tpsc/features/features.h"
 
 #include <pcl/common/transforms.h>
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh_omp.h>
-#include <pcl/features/ppf.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include <pcl/registration/ppf_registration.h>
 #include <pcl/registration/sample_consensus_prerejective.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/extract_clusters.h>
@@ -122,15 +120,6 @@ unsigned mix_seed(std::uint64_t seed, int cluster, int run) {
 
 }  // namespace
 
-Method parse_method(const std::string& name) {
-  if (name == "fpfh") return Method::Fpfh;
-  if (name == "ppf") return Method::Ppf;
-  throw std::invalid_argument("tpsc.pose_detector.features: method '" + name +
-                              "' unknown (fpfh | ppf)");
-}
-
-const char* to_string(Method m) { return m == Method::Fpfh ? "fpfh" : "ppf"; }
-
 void validate(const Options& o) {
   need(std::isfinite(o.leaf) && o.leaf >= 1e-4 && o.leaf <= 0.2,
        "leaf must lie in [0.0001, 0.2] m");
@@ -151,17 +140,12 @@ void validate(const Options& o) {
        "cluster_tolerance must lie in [0, 0.5] m");
   need(o.max_cluster_extent >= 1.0, "max_cluster_extent must be >= 1 (model diameters)");
   need(o.max_clusters >= 1, "max_clusters must be >= 1");
-  need(o.ppf_angle_deg >= 1.0 && o.ppf_angle_deg <= 90.0, "ppf_angle_deg must lie in [1, 90]");
-  need(o.ppf_distance >= 0 && o.ppf_distance <= 0.5,
-       "ppf_distance must be 0 (auto) or in (0, 0.5] m");
-  need(o.ppf_scene_step >= 1, "ppf_scene_step must be >= 1");
   need(o.threads >= 0, "threads must be >= 0");
 }
 
 struct Matcher::Impl {
   CloudN::Ptr model;
   FpfhCloud::Ptr model_fpfh;
-  pcl::PPFHashMapSearch::Ptr ppf_map;
   double diameter = 0.0;
   pre::VoxelWorkspace ws;
   sdk::PointCloud down;
@@ -236,29 +220,16 @@ void Matcher::set_model(const sdk::ObjectModel& model) {
   }
   impl_->diameter = static_cast<double>((hi - lo).norm());
   impl_->model_fpfh.reset();
-  impl_->ppf_map.reset();
-  if (opt_.method == Method::Fpfh) {
-    impl_->model_fpfh = fpfh(impl_->model, opt_);
-    // Only distinctive model points can be matched: the others' features are moved far away.
-    std::vector<char> valid(impl_->model_fpfh->size());
-    for (std::size_t i = 0; i < valid.size(); ++i)
-      valid[i] = finite_feature((*impl_->model_fpfh)[i]);
-    const std::vector<float> d = distinctiveness(*impl_->model_fpfh, valid);
-    const float thr = keep_threshold(d, opt_.distinct_share);
-    for (std::size_t i = 0; i < valid.size(); ++i)
-      if (!valid[i] || d[i] < thr)
-        for (float& v : (*impl_->model_fpfh)[i].histogram) v = 1e6f;
-  } else {
-    pcl::PointCloud<pcl::PPFSignature>::Ptr ppfs(new pcl::PointCloud<pcl::PPFSignature>);
-    pcl::PPFEstimation<PointN, PointN, pcl::PPFSignature> est;
-    est.setInputCloud(impl_->model);
-    est.setInputNormals(impl_->model);
-    est.compute(*ppfs);
-    const double step = opt_.ppf_distance > 0 ? opt_.ppf_distance : 1.5 * opt_.leaf;
-    impl_->ppf_map.reset(new pcl::PPFHashMapSearch(
-        static_cast<float>(opt_.ppf_angle_deg * M_PI / 180.0), static_cast<float>(step)));
-    impl_->ppf_map->setInputFeatureCloud(ppfs);
-  }
+  impl_->model_fpfh = fpfh(impl_->model, opt_);
+  // Only distinctive model points can be matched: the others' features are moved far away.
+  std::vector<char> valid(impl_->model_fpfh->size());
+  for (std::size_t i = 0; i < valid.size(); ++i)
+    valid[i] = finite_feature((*impl_->model_fpfh)[i]);
+  const std::vector<float> d = distinctiveness(*impl_->model_fpfh, valid);
+  const float thr = keep_threshold(d, opt_.distinct_share);
+  for (std::size_t i = 0; i < valid.size(); ++i)
+    if (!valid[i] || d[i] < thr)
+      for (float& v : (*impl_->model_fpfh)[i].histogram) v = 1e6f;
 }
 
 std::vector<Candidate> Matcher::candidates(const sdk::PointCloud& scene,
@@ -426,104 +397,74 @@ std::vector<Candidate> Matcher::candidates(const sdk::PointCloud& scene,
   timing_.segment_ms += ms_since(t0);
   if (clusters.empty()) return out;
 
-  if (opt_.method == Method::Fpfh) {
-    // 5. FPFH of the clusters' points (the whole foreground as the search surface).
-    t0 = std::chrono::steady_clock::now();
-    pcl::IndicesPtr sel(new pcl::Indices);
-    for (const auto& c : clusters) sel->insert(sel->end(), c.indices.begin(), c.indices.end());
-    FpfhCloud feats;
-    {
-      pcl::FPFHEstimationOMP<PointN, PointN, Fpfh> est;
-      est.setNumberOfThreads(static_cast<unsigned>(opt_.threads));
-      est.setInputCloud(fgc);
-      est.setIndices(sel);
-      est.setInputNormals(fgc);
-      est.setSearchMethod(pcl::search::KdTree<PointN>::Ptr(new pcl::search::KdTree<PointN>));
-      est.setRadiusSearch(feature_radius(opt_));
-      est.compute(feats);
-    }
-    timing_.features_ms = ms_since(t0);
+  // 5. FPFH of the clusters' points (the whole foreground as the search surface).
+  t0 = std::chrono::steady_clock::now();
+  pcl::IndicesPtr sel(new pcl::Indices);
+  for (const auto& c : clusters) sel->insert(sel->end(), c.indices.begin(), c.indices.end());
+  FpfhCloud feats;
+  {
+    pcl::FPFHEstimationOMP<PointN, PointN, Fpfh> est;
+    est.setNumberOfThreads(static_cast<unsigned>(opt_.threads));
+    est.setInputCloud(fgc);
+    est.setIndices(sel);
+    est.setInputNormals(fgc);
+    est.setSearchMethod(pcl::search::KdTree<PointN>::Ptr(new pcl::search::KdTree<PointN>));
+    est.setRadiusSearch(feature_radius(opt_));
+    est.compute(feats);
+  }
+  timing_.features_ms = ms_since(t0);
 
-    // 6. Prerejective RANSAC per cluster: cluster points -> model.
-    t0 = std::chrono::steady_clock::now();
-    pcl::SampleConsensusPrerejective<PointN, PointN, Fpfh> align;
-    align.setInputTarget(impl_->model);
-    align.setTargetFeatures(impl_->model_fpfh);
-    align.setMaximumIterations(opt_.max_iterations);
-    align.setNumberOfSamples(3);
-    align.setCorrespondenceRandomness(opt_.correspondences);
-    align.setSimilarityThreshold(static_cast<float>(opt_.similarity));
-    align.setMaxCorrespondenceDistance(opt_.max_correspondence > 0 ? opt_.max_correspondence
-                                                                   : 1.5 * opt_.leaf);
-    align.setInlierFraction(static_cast<float>(opt_.inlier_fraction));
-    std::size_t offset = 0;
-    for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
-      const auto& idx = clusters[ci].indices;
-      CloudN::Ptr src(new CloudN);
-      FpfhCloud::Ptr src_f(new FpfhCloud);
-      FpfhCloud part;
-      std::vector<char> valid(idx.size());
-      for (std::size_t k = 0; k < idx.size(); ++k) {
-        part.push_back(feats[offset + k]);
-        valid[k] = finite_feature(feats[offset + k]);
-      }
-      const std::vector<float> d = distinctiveness(part, valid);
-      const float thr = keep_threshold(d, opt_.distinct_share);
-      for (std::size_t k = 0; k < idx.size(); ++k) {
-        if (!valid[k] || d[k] < thr) continue;
-        src->push_back((*fgc)[idx[k]]);
-        src_f->push_back(part[k]);
-      }
-      offset += idx.size();
-      if (src->size() < 10) continue;
-      align.setInputSource(src);
-      align.setSourceFeatures(src_f);
-      for (int run = 0; run < opt_.restarts; ++run) {
-        std::srand(mix_seed(opt_.seed, static_cast<int>(ci), run));
-        CloudN aligned;
-        align.align(aligned);
-        if (!align.hasConverged()) continue;
-        const Eigen::Matrix4f model_from_scene = align.getFinalTransformation();
-        Candidate c;
-        c.world_from_object = to_pose(model_from_scene.inverse());
-        c.inlier_fraction =
-            static_cast<double>(align.getInliers().size()) / static_cast<double>(src->size());
-        c.mse = align.getFitnessScore(static_cast<double>(align.getMaxCorrespondenceDistance()));
-        c.cluster = static_cast<int>(ci);
-        c.cue = "fpfh";
-        out.push_back(c);
-      }
+  // 6. Prerejective RANSAC per cluster: cluster points -> model.
+  t0 = std::chrono::steady_clock::now();
+  pcl::SampleConsensusPrerejective<PointN, PointN, Fpfh> align;
+  align.setInputTarget(impl_->model);
+  align.setTargetFeatures(impl_->model_fpfh);
+  align.setMaximumIterations(opt_.max_iterations);
+  align.setNumberOfSamples(3);
+  align.setCorrespondenceRandomness(opt_.correspondences);
+  align.setSimilarityThreshold(static_cast<float>(opt_.similarity));
+  align.setMaxCorrespondenceDistance(opt_.max_correspondence > 0 ? opt_.max_correspondence
+                                                                 : 1.5 * opt_.leaf);
+  align.setInlierFraction(static_cast<float>(opt_.inlier_fraction));
+  std::size_t offset = 0;
+  for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
+    const auto& idx = clusters[ci].indices;
+    CloudN::Ptr src(new CloudN);
+    FpfhCloud::Ptr src_f(new FpfhCloud);
+    FpfhCloud part;
+    std::vector<char> valid(idx.size());
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      part.push_back(feats[offset + k]);
+      valid[k] = finite_feature(feats[offset + k]);
     }
-    timing_.match_ms = ms_since(t0);
-  } else {
-    t0 = std::chrono::steady_clock::now();
-    pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
-    pcl::console::setVerbosityLevel(pcl::console::L_ERROR);  // PPFRegistration's INFO lines
-    const double step = opt_.ppf_distance > 0 ? opt_.ppf_distance : 1.5 * opt_.leaf;
-    for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
-      CloudN::Ptr tgt(new CloudN);
-      for (int i : clusters[ci].indices) tgt->push_back((*fgc)[i]);
-      if (tgt->size() < 10) continue;
-      pcl::PPFRegistration<PointN, PointN> reg;
-      reg.setSceneReferencePointSamplingRate(static_cast<unsigned>(opt_.ppf_scene_step));
-      reg.setPositionClusteringThreshold(static_cast<float>(2.0 * step));
-      reg.setRotationClusteringThreshold(
-          static_cast<float>(2.0 * opt_.ppf_angle_deg * M_PI / 180.0));
-      reg.setSearchMethod(impl_->ppf_map);
-      reg.setInputSource(impl_->model);
-      reg.setInputTarget(tgt);
+    const std::vector<float> d = distinctiveness(part, valid);
+    const float thr = keep_threshold(d, opt_.distinct_share);
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      if (!valid[k] || d[k] < thr) continue;
+      src->push_back((*fgc)[idx[k]]);
+      src_f->push_back(part[k]);
+    }
+    offset += idx.size();
+    if (src->size() < 10) continue;
+    align.setInputSource(src);
+    align.setSourceFeatures(src_f);
+    for (int run = 0; run < opt_.restarts; ++run) {
+      std::srand(mix_seed(opt_.seed, static_cast<int>(ci), run));
       CloudN aligned;
-      reg.align(aligned);
-      if (!reg.hasConverged()) continue;
+      align.align(aligned);
+      if (!align.hasConverged()) continue;
+      const Eigen::Matrix4f model_from_scene = align.getFinalTransformation();
       Candidate c;
-      c.world_from_object = to_pose(reg.getFinalTransformation());
+      c.world_from_object = to_pose(model_from_scene.inverse());
+      c.inlier_fraction =
+          static_cast<double>(align.getInliers().size()) / static_cast<double>(src->size());
+      c.mse = align.getFitnessScore(static_cast<double>(align.getMaxCorrespondenceDistance()));
       c.cluster = static_cast<int>(ci);
-      c.cue = "ppf";
+      c.cue = "fpfh";
       out.push_back(c);
     }
-    pcl::console::setVerbosityLevel(level);
-    timing_.match_ms = ms_since(t0);
   }
+  timing_.match_ms = ms_since(t0);
   return out;
 }
 

@@ -8,7 +8,7 @@ TPSC_PLUGIN("tpsc_features", "1.0.0", registry) {
   i.type = "tpsc.pose_detector.features";
   i.kind = tpsc::sdk::ComponentKind::PoseDetector;
   i.description =
-      "global pose from local features (FPFH + prerejective RANSAC, or PPF voting) per cluster "
+      "global pose from local features (FPFH + prerejective RANSAC) per cluster "
       "above the support, ranked by the shared verifier; for objects without large primitives";
   i.params = tpsc::features::detector_params();
   i.factory = tpsc::sdk::make_component<tpsc::features::FeatureDetector>;

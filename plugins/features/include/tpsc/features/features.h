@@ -6,12 +6,11 @@
 // Pipeline of one call: voxel grid (leaf) of the scene; normals (the scene's own when present,
 // else PCA over normal_radius, oriented to the sensors); the support plane (the "support"
 // primitive when given, else the dominant RANSAC plane) and what lies behind it removed;
-// Euclidean clusters of the rest, those of a size the model could have kept; per cluster either
-//   fpfh: FPFH (pcl::FPFHEstimationOMP) matched to the model's by pcl::SampleConsensusPrerejective
-//         (cluster points sampled, model features as the target), `restarts` runs with seeds
-//         derived from `seed`, or
-//   ppf:  pcl::PPFRegistration against the model's pcl::PPFHashMapSearch (every
-//         ppf_scene_step-th cluster point a reference point).
+// Euclidean clusters of the rest, those of a size the model could have kept; per cluster FPFH
+// (pcl::FPFHEstimationOMP) matched to the model's by pcl::SampleConsensusPrerejective (cluster
+// points sampled, model features as the target), `restarts` runs with seeds derived from `seed`.
+// (PCL's PPF voting is not offered: pcl::PPFRegistration writes one past its accumulator row for
+// pair angles near pi, and took ~20 s a call; docs/detection.md.)
 #pragma once
 
 #include <cstdint>
@@ -23,13 +22,7 @@
 
 namespace tpsc::features {
 
-enum class Method { Fpfh, Ppf };
-
-Method parse_method(const std::string& name);  // "fpfh" | "ppf"; std::invalid_argument else
-const char* to_string(Method m);
-
 struct Options {
-  Method method = Method::Fpfh;
   double leaf = 0.01;               // voxel size of scene and model [m]
   double normal_radius = 0.0;       // PCA radius for missing normals [m]; 0: 2 leaf
   double feature_radius = 0.0;      // FPFH radius [m]; 0: 5 leaf
@@ -45,9 +38,6 @@ struct Options {
   double cluster_tolerance = 0.0;   // Euclidean cluster gap [m]; 0: 2 leaf
   double max_cluster_extent = 2.5;  // clusters wider than this x model diameter are skipped
   int max_clusters = 12;            // the largest ones
-  double ppf_angle_deg = 12.0;      // PPF angle step
-  double ppf_distance = 0.0;        // PPF distance step [m]; 0: 1.5 leaf
-  int ppf_scene_step = 5;           // every n-th cluster point is a reference point
   int threads = 0;                  // OpenMP threads for normals and FPFH (0: all)
   std::uint64_t seed = 1;
 };
@@ -58,8 +48,8 @@ void validate(const Options& o);
 // A candidate before verification: the pose and what the matcher thought of it.
 struct Candidate {
   sdk::Pose world_from_object;
-  double inlier_fraction = 0.0;  // of the cluster's points (fpfh) / PPF votes share (ppf)
-  double mse = 0.0;              // of the inliers [m^2] (fpfh)
+  double inlier_fraction = 0.0;  // of the cluster's points
+  double mse = 0.0;              // of the inliers [m^2]
   int cluster = -1;
   std::string cue;
 };
