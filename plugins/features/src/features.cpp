@@ -223,8 +223,7 @@ void Matcher::set_model(const sdk::ObjectModel& model) {
   impl_->model_fpfh = fpfh(impl_->model, opt_);
   // Only distinctive model points can be matched: the others' features are moved far away.
   std::vector<char> valid(impl_->model_fpfh->size());
-  for (std::size_t i = 0; i < valid.size(); ++i)
-    valid[i] = finite_feature((*impl_->model_fpfh)[i]);
+  for (std::size_t i = 0; i < valid.size(); ++i) valid[i] = finite_feature((*impl_->model_fpfh)[i]);
   const std::vector<float> d = distinctiveness(*impl_->model_fpfh, valid);
   const float thr = keep_threshold(d, opt_.distinct_share);
   for (std::size_t i = 0; i < valid.size(); ++i)
