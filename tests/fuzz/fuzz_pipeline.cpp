@@ -18,7 +18,10 @@ namespace {
 const tpsc::fw::PluginRegistry& registry() {
   static const tpsc::fw::PluginRegistry* reg = [] {
     auto* r = new tpsc::fw::PluginRegistry();  // never freed: plugins are never unloaded
-    r->load_directories({TPSC_FUZZ_PLUGIN_DIR});
+    // The build tree's plugins; TPSC_FUZZ_PLUGIN_DIR overrides it where the build was moved
+    // (tests/fuzz/device_run.sh).
+    const char* dir = std::getenv("TPSC_FUZZ_PLUGIN_DIR");
+    r->load_directories({dir && *dir ? dir : TPSC_FUZZ_PLUGIN_DIR});
     if (r->plugins().empty()) std::abort();  // a harness without plugins fuzzes nothing
     return r;
   }();

@@ -6,6 +6,7 @@
 # FUZZ_RUNS=N instead runs each target for N executions from libFuzzer seed 1 over a fresh corpus
 # (FUZZ_RUNS=gate: per target about 10 s worth): the same inputs on every machine, so a gate (CI)
 # fails only on a change of the code, never on a lucky mutation (exploring is what timed runs do).
+# FUZZ_WORKERS=N runs each timed target as N libFuzzer processes at once (summed in the table).
 # Environment: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_TARGETS (default: all four), JOBS
 # (default 2), FUZZ_NO_BUILD=1 (use the build as is). The corpus grows in
 # $FUZZ_BUILD_DIR/fuzz-corpus/<target> across runs; crashes land in fuzz-artifacts/<target>/
@@ -79,6 +80,15 @@ for t in "${targets[@]}"; do
     budget=(-runs="$runs" -seed=1 -reload=0)
     what="$runs runs from seed 1"
   fi
+  # FUZZ_WORKERS=N: N independent libFuzzer processes sharing the corpus directory (timed runs
+  # only; -fork restarts a process per job and ran 10x slower), each logging to its own file.
+  jobs_dir=$build/fuzz-$t.jobs
+  rm -rf "$jobs_dir"
+  mkdir -p "$jobs_dir"
+  if [ "${FUZZ_WORKERS:-1}" -gt 1 ] && [ -z "${FUZZ_RUNS:-}" ]; then
+    budget+=(-jobs="$FUZZ_WORKERS" -workers="$FUZZ_WORKERS")
+    what="$what, $FUZZ_WORKERS processes"
+  fi
   # Reproducible runs also need one thread and fixed addresses (the comparison tables that guide
   # the mutations hold pointer values).
   fixed=()
@@ -92,18 +102,26 @@ for t in "${targets[@]}"; do
   [ -f "$here/$t.dict" ] && dict=(-dict="$here/$t.dict")
   echo "== fuzz $t: $what (log $log)"
   rc=0
-  "${fixed[@]}" "$build/tests/fuzz/tpsc_fuzz_$t" "$corpus" "$seeds" "${dict[@]}" "${budget[@]}" \
-    -max_len="${max_len[$t]}" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 \
-    -print_final_stats=1 -artifact_prefix="$art/" >"$log" 2>&1 || rc=$?
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
-  eps=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
-  last=$(grep -E '^#[0-9]+' "$log" | tail -1)
+  (cd "$jobs_dir" && "${fixed[@]}" "$build/tests/fuzz/tpsc_fuzz_$t" "$corpus" "$seeds" \
+    "${dict[@]}" "${budget[@]}" -max_len="${max_len[$t]}" -timeout=10 -rss_limit_mb=2048 \
+    -malloc_limit_mb=1024 -print_final_stats=1 -artifact_prefix="$art/") >"$log" 2>&1 || rc=$?
+  logs=("$log")
+  if compgen -G "$jobs_dir/fuzz-*.log" >/dev/null; then
+    logs=("$jobs_dir"/fuzz-*.log)
+    if [ "$rc" = 0 ] && grep -qE 'ERROR: |runtime error|deadly signal|Test unit written' "${logs[@]}"; then
+      rc=1
+    fi
+  fi
+  sum() { sed -n "s/^$1: *//p" "${logs[@]}" | awk '{s += $1} END {if (NR) print s}'; }
+  execs=$(sum stat::number_of_executed_units)
+  eps=$(sum stat::average_exec_per_sec)
+  last=$(grep -hE '^#[0-9]+' "${logs[@]}" | tail -1)
   cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
   ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
   corp=$(sed -n 's/.* corp: \([0-9]*\/[0-9]*[a-zA-Z]*\).*/\1/p' <<<"$last")
   result=ok
   if [ "$rc" != 0 ]; then
-    result="FAILED (rc $rc): $(grep -m1 -E 'ERROR: |runtime error|==ERROR|deadly signal|Test unit written' "$log" || true)"
+    result="FAILED (rc $rc): $(grep -h -m1 -E 'ERROR: |runtime error|==ERROR|deadly signal|Test unit written' "${logs[@]}" | head -1 || true)"
     status=1
   fi
   echo "   $last"
@@ -116,5 +134,9 @@ echo
 echo "| target      |      execs | exec/s  |   cov  |   ft   | corpus       | result |"
 echo "|-------------|-----------:|--------:|-------:|-------:|--------------|--------|"
 printf '%s\n' "${rows[@]}"
-echo "total executions: $total (${FUZZ_RUNS:+FUZZ_RUNS=$FUZZ_RUNS}${FUZZ_RUNS:-${secs}s per target})"
+if [ -n "${FUZZ_RUNS:-}" ]; then
+  echo "total executions: $total (FUZZ_RUNS=$FUZZ_RUNS)"
+else
+  echo "total executions: $total (${secs}s per target${FUZZ_WORKERS:+, $FUZZ_WORKERS processes})"
+fi
 exit $status
