@@ -2,11 +2,13 @@
 file(GLOB _tpsc_cmd_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 list(SORT _tpsc_cmd_sources)
 # Helpers of several commands: running a pipeline in-process (compare, eval --corpus), the corpus
-# evaluation (eval --corpus) and its metrics.
-add_executable(tpsc main.cpp ${_tpsc_cmd_sources} run_util.cpp corpus_eval.cpp corpus_metrics.cpp)
+# evaluation (eval --corpus) and its metrics, the report page (report, run --report).
+add_executable(tpsc main.cpp ${_tpsc_cmd_sources} run_util.cpp corpus_eval.cpp corpus_metrics.cpp
+  report_page.cpp)
 target_include_directories(tpsc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tpsc PRIVATE tpsc_framework tpsc_warnings CLI11::CLI11 spdlog::spdlog
-  fmt::fmt nlohmann_json::nlohmann_json)
+  fmt::fmt nlohmann_json::nlohmann_json yaml-cpp)
+include(report/report.cmake)
 target_compile_definitions(tpsc PRIVATE TPSC_VERSION="${PROJECT_VERSION}"
   TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Commands of other areas (score, eval, bench, model) use these libraries when they exist.
