@@ -1,9 +1,11 @@
 // tpsc run PIPELINE [--set k=v]... [--frames N] [--seed S] [--out DIR] [--prefetch N] [--quiet]
+//          [--record-scene] [--report]
 #include <atomic>
 #include <csignal>
 #include <memory>
 
 #include "common.h"
+#include "report_page.h"
 
 namespace {
 
@@ -19,6 +21,7 @@ struct RunArgs {
   std::string out;
   bool quiet = false;
   int prefetch = -1;
+  bool record_scene = false, report = false;
 };
 
 tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
@@ -37,6 +40,11 @@ tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
                   "default: the pipeline's prefetch:, else 2)")
       ->check(CLI::Range(0, 64));
   sub->add_flag("-q,--quiet", a->quiet, "No timing table, no progress line");
+  sub->add_flag("--record-scene", a->record_scene,
+                "Also record a small decimated scene cloud per frame, the model and the poses "
+                "under <out>/scene/ (the 3-D view of `tpsc report`)");
+  sub->add_flag("--report", a->report,
+                "Write <out>/report.html at the end (`tpsc report`; implies --record-scene)");
   sub->callback([a, seed, &rc] {
     tpsc::cli::guarded(rc, [&] {
       auto& registry = tpsc::cli::registry();
@@ -49,10 +57,21 @@ tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
       if (a->prefetch >= 0) opt.prefetch = a->prefetch;
       opt.progress = !a->quiet;
       opt.stop = &g_stop;
-      auto pipeline = tpsc::fw::Pipeline::load(a->pipeline, registry, opt);
+      if ((a->record_scene || a->report) && a->out.empty())
+        throw tpsc::fw::ConfigError(std::string(a->report ? "--report" : "--record-scene") +
+                                    " needs --out DIR");
+      auto pipeline = a->record_scene || a->report
+                          ? tpsc::cli::load_with_scene_recorder(a->pipeline, opt, registry)
+                          : tpsc::fw::Pipeline::load(a->pipeline, registry, opt);
       std::signal(SIGINT, on_sigint);
       pipeline.run();
       std::signal(SIGINT, SIG_DFL);
+      if (a->record_scene || a->report) tpsc::cli::name_recorded_pipeline(a->out, a->pipeline);
+      if (a->report) {
+        const auto r = tpsc::cli::write_report(a->out);
+        for (const auto& n : r.notes) tpsc::cli::print_warning("report: " + n);
+        if (!a->quiet) std::fprintf(stderr, "report: %s\n", r.path.c_str());
+      }
       return tpsc::cli::kOk;
     });
   });
