@@ -20,10 +20,13 @@ JOBS=${JOBS:-$(nproc)}
 packages=(build-essential cmake ninja-build pkg-config
   libpcl-dev libeigen3-dev libboost-dev libboost-filesystem-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev gnuplot-nox)
+  libgtest-dev libbenchmark-dev gnuplot-nox
+  zlib1g-dev npm)  # npm: three.js for `tpsc report`'s 3-D view (docs/report.md)
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
 # The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
+# The report page's test loads it in headless Chromium (tests/report/).
+if [ "$mode" = test ]; then packages+=(chromium); fi
 if [ "$SANITIZE" = 1 ]; then packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev llvm-14); fi
 
 if [ "${SKIP_APT:-0}" != 1 ]; then
