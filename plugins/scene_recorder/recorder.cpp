@@ -98,17 +98,19 @@ std::vector<std::uint8_t> decimate(const sdk::PointCloud& cloud, const Decimatio
   std::unordered_set<std::uint64_t> seen;
   seen.reserve(4 * d.max_points);
   const double r2 = d.object_radius * d.object_radius, range2 = d.range * d.range;
-  // Every step-th point only: a fused frame holds ~400k points, and ~30 per kept point are plenty
-  // to fill the voxels (the whole cloud cost the synthetic run 20 ms a frame, this 3).
+  // Away from the object every step-th point only: a fused frame holds ~400k points, and ~30 per
+  // kept point fill the coarse voxels (all of them cost the synthetic run 20 ms a frame). Near the
+  // object, a small share of the cloud, every point counts.
   const std::size_t step =
       std::max<std::size_t>(1, n / (30 * std::max<std::size_t>(1, d.max_points)));
-  for (std::size_t i = 0; i < n; i += step) {
+  for (std::size_t i = 0; i < n; ++i) {
     const float* p = &cloud.xyz[3 * i];
-    if (!in_range(p[0]) || !in_range(p[1]) || !in_range(p[2])) continue;
     const double dx = p[0] - d.center[0], dy = p[1] - d.center[1], dz = p[2] - d.center[2];
     const double dist2 = dx * dx + dy * dy + dz * dz;
-    if (range2 > 0 && dist2 > range2) continue;
     const bool fine = dist2 <= r2;
+    if (!fine && i % step != 0) continue;
+    if (range2 > 0 && dist2 > range2) continue;
+    if (!in_range(p[0]) || !in_range(p[1]) || !in_range(p[2])) continue;
     if (!seen.insert(voxel_key(p, fine ? d.object_leaf : d.leaf, fine)).second) continue;
     (fine ? near : far).push_back(i);
   }
