@@ -117,16 +117,19 @@
   }
 
   // ---- SVG line plots
+  // Round tick values, and the decimals that write them exactly.
   function nice(lo, hi, n) {
     const span = hi - lo || 1;
     const raw = span / n, mag = Math.pow(10, Math.floor(Math.log10(raw)));
     const step = [1, 2, 5, 10].map((f) => f * mag).find((s) => s >= raw) || raw;
     const ticks = [];
     for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9 * span; v += step) ticks.push(+v.toPrecision(12));
+    ticks.decimals = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
     return ticks;
   }
+  const tickText = (t, ticks) => (Math.abs(t) < 1e-12 ? '0' : t.toFixed(ticks.decimals));
   function plot(o) {
-    const W = o.width || 380, H = o.height || 230, m = { l: 56, r: 12, t: 24, b: 36 };
+    const W = o.width || 372, H = o.height || 230, m = { l: 56, r: 12, t: 24, b: 36 };
     let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
     for (const s of o.series)
       for (let i = 0; i < s.x.length; ++i) {
@@ -148,13 +151,14 @@
     const X = (x) => m.l + (x - x0) / (x1 - x0) * pw, Y = (y) => m.t + ph - (y - y0) / (y1 - y0) * ph;
     const root = svg('svg', { class: 'plot', width: W, height: H, viewBox: `0 0 ${W} ${H}` });
     if (o.id) root.setAttribute('id', o.id);
-    for (const t of nice(y0, y1, 5)) {
+    const yt = nice(y0, y1, 5), xt = nice(x0, x1, 5);
+    for (const t of yt) {
       root.append(svg('line', { class: 'gridline', x1: m.l, x2: m.l + pw, y1: Y(t), y2: Y(t) }));
-      const tx = svg('text', { x: m.l - 4, y: Y(t) + 4, 'text-anchor': 'end' }); tx.textContent = fmt(t); root.append(tx);
+      const tx = svg('text', { x: m.l - 4, y: Y(t) + 4, 'text-anchor': 'end' }); tx.textContent = tickText(t, yt); root.append(tx);
     }
-    for (const t of nice(x0, x1, 5)) {
+    for (const t of xt) {
       root.append(svg('line', { class: 'gridline', x1: X(t), x2: X(t), y1: m.t, y2: m.t + ph }));
-      const tx = svg('text', { x: X(t), y: m.t + ph + 14, 'text-anchor': 'middle' }); tx.textContent = fmt(t); root.append(tx);
+      const tx = svg('text', { x: X(t), y: m.t + ph + 14, 'text-anchor': 'middle' }); tx.textContent = tickText(t, xt); root.append(tx);
     }
     root.append(svg('rect', { class: 'axis', x: m.l, y: m.t, width: pw, height: ph, fill: 'none' }));
     const title = svg('text', { class: 'title', x: m.l, y: 15 }); title.textContent = o.title; root.append(title);
