@@ -303,14 +303,30 @@ ReportResult write_report(const std::string& run_dir, const std::string& out,
 
 fw::Pipeline load_with_scene_recorder(const std::string& pipeline, const fw::RunOptions& opt,
                                       const fw::PluginRegistry& registry) {
-  // The pipeline as given first: its errors name its own lines.
-  const fw::Pipeline original = fw::Pipeline::load(pipeline, registry, opt);
-  YAML::Node root = YAML::LoadFile(pipeline);
+  // The recorder's name first: --set may address it (scene.max_points=...).
   std::vector<std::string> names;
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(pipeline);
+    for (const auto& n : root["nodes"])
+      if (n.IsMap() && n["name"] && n["name"].IsScalar()) names.push_back(n["name"].Scalar());
+  } catch (const YAML::Exception&) {
+    fw::Pipeline::load(pipeline, registry, opt);  // throws what is wrong, naming the file's line
+    throw;
+  }
+  std::string rec = "scene";
+  for (int k = 2; std::find(names.begin(), names.end(), rec) != names.end(); ++k)
+    rec = "scene_" + std::to_string(k);
+  // Then the pipeline as given, without what is meant for the recorder: its errors name its own
+  // lines.
+  fw::RunOptions own = opt;
+  own.overrides.clear();
+  for (const auto& o : opt.overrides)
+    if (o.rfind(rec + ".", 0) != 0) own.overrides.push_back(o);
+  const fw::Pipeline original = fw::Pipeline::load(pipeline, registry, own);
   std::string cloud, fused, model, estimate, groundtruth;
   for (const auto& n : root["nodes"]) {
     const std::string name = n["name"].as<std::string>(), type = n["type"].as<std::string>();
-    names.push_back(name);
     const sdk::ComponentInfo* info = registry.find(type);
     if (!info) continue;
     for (const auto& p : info->outputs) {
@@ -333,9 +349,6 @@ fw::Pipeline load_with_scene_recorder(const std::string& pipeline, const fw::Run
       if (!eval_node.empty() && to == eval_node + ".estimate") estimate = from;
       if (!eval_node.empty() && to == eval_node + ".groundtruth") groundtruth = from;
     }
-  std::string rec = "scene";
-  for (int k = 2; std::find(names.begin(), names.end(), rec) != names.end(); ++k)
-    rec = "scene_" + std::to_string(k);
   YAML::Node node;
   node["name"] = rec;
   node["type"] = "tpsc.scene_recorder";

@@ -41,17 +41,20 @@ run)
   rm -rf "$work/run"
   before=$(ls -a "$src/pipelines" | wc -l)
   "$tpsc" run "$src/pipelines/tpsc.yaml" --frames 40 --out "$work/run" --report -q \
+    --set scene.max_points=1200 \
     2>"$work/run-err.txt" || fail "tpsc run --report failed: $(cat "$work/run-err.txt")"
   page="$work/run/report.html"
   [ -s "$page" ] || fail "no $page"
   for f in scene/frames.json scene/scene.bin scene/model.bin evaluation/errors.csv; do
     [ -s "$work/run/$f" ] || fail "the run has no $f"
   done
+  most=$(grep -o '"count":[0-9]*' "$work/run/scene/frames.json" | cut -d: -f2 | sort -n | tail -1)
+  [ "$most" -gt 600 ] && [ "$most" -le 1200 ] || fail "$most points in a frame, expected 600..1200 (--set scene.max_points=1200)"
   [ "$(ls -a "$src/pipelines" | wc -l)" -eq "$before" ] || fail "a copy of the pipeline was left in pipelines/"
   grep -q "\"file\": \"$src/pipelines/tpsc.yaml\"" "$work/run/metrics.json" ||
     fail "metrics.json does not name the pipeline that was given: $(grep '"file"' "$work/run/metrics.json")"
   size=$(stat -c %s "$page")
-  # 40 frames of at most 1500 points, 9 bytes each, compressed; three.js compressed (~230 KB).
+  # 40 frames of at most 1200 points, 9 bytes each, compressed; three.js compressed (~230 KB).
   [ "$size" -lt 900000 ] || fail "the page is $size bytes, expected < 900 KB for 40 frames"
   grep -q 'id="three-src">[A-Za-z0-9+/]\{1000\}' "$page" || fail "three.js is not in the page"
   grep -q '"points_deflate_b64":"[A-Za-z0-9+/]' "$page" || fail "the scene points are not in the page"
