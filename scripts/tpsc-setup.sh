@@ -24,9 +24,9 @@ packages=(build-essential cmake ninja-build pkg-config
   zlib1g-dev npm)  # npm: three.js for `tpsc report`'s 3-D view (docs/report.md)
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
-# The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
 # The report page's test loads it in headless Chromium (tests/report/).
 if [ "$mode" = test ]; then packages+=(chromium); fi
+# The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
 if [ "$SANITIZE" = 1 ]; then packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev llvm-14); fi
 
 if [ "${SKIP_APT:-0}" != 1 ]; then
