@@ -17,6 +17,9 @@ namespace tpsc::detection {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Score by which a turned pose must beat the refined one (rank()): the colour term alone separates
+// a flipped box by ~0.1; noise between two equally good poses stays below 0.005.
+constexpr double kTurnMargin = 0.02;
 
 Eigen::Isometry3d iso(const sdk::Pose& p) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -124,6 +127,33 @@ struct Grid {
   }
 };
 
+// Every proper rotation with entries in {-1, 0, 1} (the cube's 24) but the identity that maps
+// the points' bounding box onto itself (sides equal within 5 mm or 5 %), about the box centre.
+std::vector<Eigen::Isometry3d> box_turns(const std::vector<Eigen::Vector3f>& points) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max()), hi = -lo;
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(p.cast<double>());
+    hi = hi.cwiseMax(p.cast<double>());
+  }
+  const Eigen::Vector3d c = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+  const double tol = std::max(0.005, 0.05 * half.maxCoeff());
+  std::vector<Eigen::Isometry3d> out;
+  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  for (const auto& pm : perms) {
+    for (int signs = 0; signs < 8; ++signs) {
+      Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
+      for (int r = 0; r < 3; ++r) R(r, pm[r]) = (signs >> r) & 1 ? -1.0 : 1.0;
+      if (R.determinant() < 0 || R.isIdentity()) continue;
+      if (((R.cwiseAbs() * half) - half).cwiseAbs().maxCoeff() > tol) continue;
+      Eigen::Isometry3d F = Eigen::Isometry3d::Identity();
+      F.linear() = R;
+      F.translation() = c - R * c;
+      out.push_back(F);
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 void pose_error(const sdk::Pose& a, const sdk::Pose& b, const std::vector<sdk::Vec3>& symmetry_axes,
@@ -149,6 +179,11 @@ struct Verifier::Impl {
   std::vector<Eigen::Vector3f> mp, mn;  // thinned surface, object frame
   std::vector<std::array<std::uint8_t, 3>> mrgb;
   bool model_normals = false, model_colors = false;
+  // The rotations of the model's bounding box onto itself (object frame, about the box centre):
+  // half turns about its axes, and quarter turns where two sides are equal (a square carton, a
+  // cube). Geometry alone (features, faces) cannot tell such a turn from the true pose of a box or
+  // a can; the colours can.
+  std::vector<Eigen::Isometry3d> box_turns;
   Grid grid;
   std::vector<Eigen::Vector3f> viewpoints;
   bool has_scene = false;
@@ -228,6 +263,8 @@ void Verifier::set_model(const sdk::ObjectModel& model) {
     if (m.model_colors) m.mrgb.push_back({s.rgb[3 * i], s.rgb[3 * i + 1], s.rgb[3 * i + 2]});
   }
   m.has_model = !m.mp.empty();
+  m.box_turns.clear();
+  if (m.has_model && m.model_colors) m.box_turns = box_turns(m.mp);
 }
 
 void Verifier::set_scene(const sdk::PointCloud& scene) {
@@ -415,7 +452,18 @@ std::vector<sdk::PoseHypothesis> Verifier::rank(std::vector<sdk::PoseHypothesis>
   for (int i = 0; i < ns; ++i) {
     auto& s = seeds[static_cast<std::size_t>(i)];
     s.world_from_object = refine(s.world_from_object);
-    const Evaluation e = evaluate(s.world_from_object);
+    Evaluation e = evaluate(s.world_from_object);
+    // A turn that the shape does not show but the colours do (a flipped box): taken only when
+    // clearly better, so that noise cannot turn a right pose over.
+    const Eigen::Isometry3d T = iso(s.world_from_object);
+    for (const auto& F : impl_->box_turns) {
+      const sdk::Pose turned = pose(T * F);
+      const Evaluation et = evaluate(turned);
+      if (et.score > e.score + kTurnMargin) {
+        s.world_from_object = turned;
+        e = et;
+      }
+    }
     s.score = e.score;
     s.inlier_share = e.inlier_share;
   }
