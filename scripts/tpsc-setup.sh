@@ -20,7 +20,7 @@ JOBS=${JOBS:-$(nproc)}
 packages=(build-essential cmake ninja-build pkg-config
   libpcl-dev libeigen3-dev libboost-dev libboost-filesystem-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev gnuplot-nox)
+  libgtest-dev libbenchmark-dev gnuplot-nox cyclonedds-dev cyclonedds-tools)
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
 # The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
