@@ -8,7 +8,14 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_sigint(int) { g_stop.store(true); }
+// The first SIGINT/SIGTERM asks the run to stop after the current frame (a live pipeline then
+// finishes cleanly: metrics, trajectory); a second one, for a run that does not stop, kills.
+extern "C" void on_stop_signal(int sig) {
+  if (g_stop.exchange(true)) {
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+  }
+}
 
 struct RunArgs {
   std::string pipeline;
@@ -50,9 +57,11 @@ tpsc::cli::CommandRegistrar reg("run", [](CLI::App& app, int& rc) {
       opt.progress = !a->quiet;
       opt.stop = &g_stop;
       auto pipeline = tpsc::fw::Pipeline::load(a->pipeline, registry, opt);
-      std::signal(SIGINT, on_sigint);
+      std::signal(SIGINT, on_stop_signal);
+      std::signal(SIGTERM, on_stop_signal);
       pipeline.run();
       std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
       return tpsc::cli::kOk;
     });
   });

@@ -50,7 +50,8 @@ struct Connection {
 
 const std::vector<std::string> kTopKeys = {"name",     "description", "seed",
                                            "frames",   "nodes",       "connections",
-                                           "prefetch", "deadline_ms", "on_deadline"};
+                                           "prefetch", "deadline_ms", "on_deadline",
+                                           "live"};
 constexpr int kDefaultPrefetch = 2;
 constexpr int kMaxPrefetch = 64;
 // A frame's stamp when no source sets one: 30 Hz, the rate of the sensors the method was made
@@ -150,6 +151,11 @@ struct Pipeline::Impl {
   std::optional<int> prefetch;        // the pipeline's `prefetch:` (or --set prefetch=N)
   std::optional<double> deadline_ms;  // every node's, unless its own is set
   std::string on_deadline = "skip";
+  // `live: true` (docs/live.md): the sources stream without end. A stop request (SIGINT/SIGTERM)
+  // ends the run cleanly; a Source that returns true with no output has nothing yet (the loop
+  // asks again, same frame index); no prefetch (the newest frame, never a queued one); the
+  // progress line is left to the sinks' status lines.
+  bool live = false;
   RunOptions options;
   std::vector<NodeDef> nodes;
   std::vector<Connection> conns;
@@ -493,6 +499,13 @@ Pipeline Pipeline::load(const std::string& path, const PluginRegistry& registry,
            fmt::format("'prefetch' must be an integer in [0, {}] (0 = off)", kMaxPrefetch));
     m.prefetch = f;
   }
+  if (root["live"]) {
+    try {
+      m.live = root["live"].as<bool>();
+    } catch (const YAML::Exception&) {
+      fail(Where::of(path, root["live"]), "'live' must be true or false");
+    }
+  }
   if (root["deadline_ms"])
     m.deadline_ms = parse_deadline(root["deadline_ms"], Where::of(path, root["deadline_ms"]));
   if (root["on_deadline"])
@@ -592,6 +605,7 @@ RunResult Pipeline::run() {
   std::exception_ptr failure;
   std::string error_text;
   int frames_done = 0;
+  bool stopped_by_signal = false;  // live: the run ended on a stop request
   double loop_s = 0;
   double first_s = 0;  // end of frame 0 (the filter starts; no feedback from a previous frame)
   std::vector<double> waits;             // prefetch: how long the main thread waited for each frame
@@ -644,7 +658,7 @@ RunResult Pipeline::run() {
       bool degraded = false;  // a non-finite estimate was dropped on this frame
     };
     // What one process() call left: go on, the source is exhausted, or skip the frame.
-    enum class Step { Ok, Exhausted, Skip };
+    enum class Step { Ok, Exhausted, Skip, Idle };
     const std::string estimate_type = sdk::PortType<sdk::Estimate>::name;
     auto finite_pose = [](const sdk::Pose& p) {
       for (double v : p.t)
@@ -686,6 +700,7 @@ RunResult Pipeline::run() {
       ++calls[i];
       if (d.resolved->info->kind == sdk::ComponentKind::Source) {
         if (!ok) return Step::Exhausted;
+        if (m.live && io.outputs().empty()) return Step::Idle;
         if (stamp.rank > rank[i] && io.stamp != handed) {
           stamp.value = io.stamp;
           stamp.rank = rank[i];
@@ -756,7 +771,8 @@ RunResult Pipeline::run() {
     // (and the run) are the same. A node with a delayed input (feedback) stays in the loop, and
     // so does every node after a Source that stays in it: such a source may set the frame's
     // stamp, which the nodes after it must see.
-    const int depth = opt.prefetch ? *opt.prefetch : m.prefetch.value_or(kDefaultPrefetch);
+    const int depth =
+        m.live ? 0 : opt.prefetch ? *opt.prefetch : m.prefetch.value_or(kDefaultPrefetch);
     std::vector<int> ahead;
     std::vector<char> is_ahead(n, 0);
     if (depth > 0)
@@ -855,9 +871,14 @@ RunResult Pipeline::run() {
     bool printed_progress = false;
     for (int frame = 0;; ++frame) {
       if (m.frames && frame >= *m.frames) break;
-      if (opt.stop && opt.stop->load())
+      if (opt.stop && opt.stop->load()) {
+        if (m.live) {
+          stopped_by_signal = true;
+          break;
+        }
         throw RuntimeError(fmt::format("interrupted on frame {}", frame));
-      bool exhausted = false, skip = false, stamp_checked = false;
+      }
+      bool exhausted = false, skip = false, stamp_checked = false, idle = false;
       FrameStamp stamp;
       if (!ahead.empty()) {
         const auto w0 = clock::now();
@@ -889,10 +910,19 @@ RunResult Pipeline::run() {
           exhausted = true;
           break;
         }
+        if (st == Step::Idle) {
+          idle = true;
+          break;
+        }
         times[i].push_back(ms);
         skip = st == Step::Skip || !stamp_ok(stamp, frame, stamp_checked);
       }
       if (exhausted) break;
+      if (idle) {  // live: nothing arrived yet; the same frame index again
+        for (auto& c : cur) c.clear();
+        --frame;
+        continue;
+      }
       if (skip) {  // nothing of the frame is kept; the delayed edges still hold the last frame's
         ++frames_skipped;
         for (auto& c : cur) c.clear();
@@ -911,7 +941,7 @@ RunResult Pipeline::run() {
           it = delayed_ports[i].count(it->first) ? std::next(it) : prev[i].erase(it);
       const auto now = clock::now();
       const double since_start = std::chrono::duration<double>(now - t_loop).count();
-      if (opt.progress && (tty || since_start > 2.0) &&
+      if (opt.progress && !m.live && (tty || since_start > 2.0) &&
           std::chrono::duration<double>(now - last_progress).count() >= 1.0) {
         last_progress = now;
         const std::string line =
@@ -982,6 +1012,10 @@ RunResult Pipeline::run() {
   j["fps_after_first"] = steady_fps;  // frames 1..N-1: the steady tracking rate
   j["total_s"] = std::chrono::duration<double>(clock::now() - t_start).count();
   j["status"] = failure ? "failed" : "ok";
+  if (m.live) {
+    j["live"] = true;
+    j["stopped"] = stopped_by_signal ? "signal" : "end";
+  }
   j["prefetch"] = depth_used;
   if (depth_used > 0) {
     j["prefetch_nodes"] = ahead_names;
