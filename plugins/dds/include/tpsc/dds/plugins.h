@@ -1,0 +1,16 @@
+// The component types of tpsc_dds.so (docs/live.md).
+#pragma once
+
+#include <string>
+
+#include "tpsc/sdk/component.h"
+
+namespace tpsc::dds {
+
+sdk::ComponentInfo cloud_source_info();  // tpsc.dds.pointcloud
+sdk::ComponentInfo pose_sink_info();     // tpsc.dds.pose
+
+// The topic `tpsc publish` and the source use for a camera without one: rt/tpsc/<name>/points.
+std::string default_camera_topic(const std::string& camera);
+
+}  // namespace tpsc::dds
