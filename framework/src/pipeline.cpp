@@ -48,10 +48,9 @@ struct Connection {
   Where where, from_where, to_where;
 };
 
-const std::vector<std::string> kTopKeys = {"name",     "description", "seed",
-                                           "frames",   "nodes",       "connections",
-                                           "prefetch", "deadline_ms", "on_deadline",
-                                           "live"};
+const std::vector<std::string> kTopKeys = {"name",        "description", "seed",     "frames",
+                                           "nodes",       "connections", "prefetch", "deadline_ms",
+                                           "on_deadline", "live"};
 constexpr int kDefaultPrefetch = 2;
 constexpr int kMaxPrefetch = 64;
 // A frame's stamp when no source sets one: 30 Hz, the rate of the sensors the method was made
@@ -771,8 +770,9 @@ RunResult Pipeline::run() {
     // (and the run) are the same. A node with a delayed input (feedback) stays in the loop, and
     // so does every node after a Source that stays in it: such a source may set the frame's
     // stamp, which the nodes after it must see.
-    const int depth =
-        m.live ? 0 : opt.prefetch ? *opt.prefetch : m.prefetch.value_or(kDefaultPrefetch);
+    const int depth = m.live         ? 0
+                      : opt.prefetch ? *opt.prefetch
+                                     : m.prefetch.value_or(kDefaultPrefetch);
     std::vector<int> ahead;
     std::vector<char> is_ahead(n, 0);
     if (depth > 0)
