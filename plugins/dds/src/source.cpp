@@ -323,7 +323,9 @@ class DdsCloudSource : public sdk::Node {
     std::deque<Sample> pending;
     bool missing = false;
     std::size_t received = 0, malformed = 0, missing_frames = 0, outages = 0, rejoined = 0;
-    std::size_t run = 0;  // frames in a row without this camera
+    std::size_t run = 0;          // frames in a row without this camera
+    steady::time_point logged{};  // last "missing" line: at most one per 2 s (flapping)
+    bool outage_logged = false;   // this outage's "missing" line was printed: so is its end
     std::vector<double> transport_ms, convert_ms;
   };
 
@@ -342,6 +344,16 @@ class DdsCloudSource : public sdk::Node {
     return best;
   }
 
+  // A camera that flaps (late by a little, again and again) is reported missing at most once per
+  // 2 s (and back when it was); every outage and return is still counted (metrics.json
+  // cameras.<name>.outages, .rejoined).
+  static bool may_log(CamState& s) {
+    const auto now = steady::now();
+    if (s.logged != steady::time_point{} && now - s.logged < std::chrono::seconds(2)) return false;
+    s.logged = now;
+    return true;
+  }
+
   void deliver(sdk::FrameIO& io, double stamp) {
     sdk::RgbdFrame f;
     f.index = io.index;
@@ -357,9 +369,10 @@ class DdsCloudSource : public sdk::Node {
         if (s.missing) {
           s.missing = false;
           ++s.rejoined;
-          log_(sdk::LogLevel::Warn, name_ + ": camera " + cams_[k].name + " (" + cams_[k].topic +
-                                        ") rejoined at stamp " + fmt(stamp) + " after " +
-                                        std::to_string(s.run) + " frame(s) without it");
+          if (s.outage_logged)
+            log_(sdk::LogLevel::Warn, name_ + ": camera " + cams_[k].name + " (" + cams_[k].topic +
+                                          ") rejoined at stamp " + fmt(stamp) + " after " +
+                                          std::to_string(s.run) + " frame(s) without it");
         }
         s.run = 0;
         sdk::Camera cam;
@@ -373,10 +386,12 @@ class DdsCloudSource : public sdk::Node {
         if (!s.missing) {
           s.missing = true;
           ++s.outages;
-          log_(sdk::LogLevel::Warn,
-               name_ + ": camera " + cams_[k].name + " (" + cams_[k].topic +
-                   ") missing from the frame at stamp " + fmt(stamp) +
-                   " (nothing within sync_window after sync_wait); frames go on without it");
+          s.outage_logged = may_log(s);
+          if (s.outage_logged)
+            log_(sdk::LogLevel::Warn,
+                 name_ + ": camera " + cams_[k].name + " (" + cams_[k].topic +
+                     ") missing from the frame at stamp " + fmt(stamp) +
+                     " (nothing within sync_window after sync_wait); frames go on without it");
         }
         ++s.run;
         ++s.missing_frames;
