@@ -19,6 +19,13 @@ add_dependencies(tpsc_live_tests tpsc tpsc_dds tpsc_model tpsc_preprocess tpsc_f
 gtest_discover_tests(tpsc_live_tests TEST_PREFIX "live." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}" RUN_SERIAL TRUE)
 
+# Not a test: the loopback transport numbers of docs/live.md.
+add_executable(tpsc_live_bench bench_transport.cpp)
+target_link_libraries(tpsc_live_bench PRIVATE tpsc_dds_core tpsc_framework tpsc_warnings)
+target_compile_definitions(tpsc_live_bench PRIVATE
+  TPSC_BUILD_PLUGIN_DIR="${TPSC_BUILD_PLUGIN_DIR}")
+add_dependencies(tpsc_live_bench tpsc_dds)
+
 find_program(_live_jq jq)
 find_package(Python3 COMPONENTS Interpreter QUIET)
 if(NOT _live_jq OR NOT Python3_Interpreter_FOUND)

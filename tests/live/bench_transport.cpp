@@ -1,0 +1,82 @@
+// Loopback transport of PointCloud2 between two processes (docs/live.md, "Numbers"): a child
+// publishes `cameras` topics of N-point clouds at `rate`, this process receives them through the
+// real tpsc.dds.pointcloud and prints the write -> taken-and-converted times and lost frames.
+//   tpsc_live_bench POINTS [FRAMES] [RATE] [CAMERAS]   (run it in `unshare -rn` or alone)
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+
+#include "tpsc/dds/dds.h"
+#include "tpsc/framework/host.h"
+
+using namespace tpsc;
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s POINTS [FRAMES] [RATE] [CAMERAS]\n", argv[0]);
+    return 2;
+  }
+  const std::size_t points = std::strtoul(argv[1], nullptr, 10);
+  const int frames = argc > 2 ? std::atoi(argv[2]) : 200;
+  const double rate = argc > 3 ? std::atof(argv[3]) : 30.0;
+  const int cameras = argc > 4 ? std::atoi(argv[4]) : 1;
+  const int domain = dds::resolve_domain(-1);
+  std::string topics;
+  for (int k = 0; k < cameras; ++k) topics += "/bench/cam" + std::to_string(k) + "/points,";
+  fw::PluginRegistry reg;
+  reg.load_directories({TPSC_BUILD_PLUGIN_DIR});
+  const double start = dds::wall_now() + 2.0;
+  const pid_t child = fork();
+  if (child == 0) {
+    std::vector<std::unique_ptr<dds::CloudPublisher>> pubs;
+    for (int k = 0; k < cameras; ++k)
+      pubs.push_back(std::make_unique<dds::CloudPublisher>(
+          domain, "/bench/cam" + std::to_string(k) + "/points"));
+    sdk::PointCloud c;
+    for (std::size_t i = 0; i < points; ++i) {
+      c.xyz.insert(c.xyz.end(), {0.001f * (i % 640), 0.001f * (i / 640), 1.5f});
+      c.rgb.insert(c.rgb.end(), {10, 20, 30});
+    }
+    for (int f = 0; f < frames; ++f) {
+      const double due = start + f / rate;
+      while (dds::wall_now() < due) std::this_thread::sleep_for(std::chrono::microseconds(200));
+      for (auto& p : pubs) p->publish(c, f / rate, "bench");
+    }
+    _exit(0);
+  }
+  // Cyclone's threads do not survive fork(): each process starts its own after it.
+  auto src = std::dynamic_pointer_cast<sdk::Node>(fw::create_component(
+      reg, "tpsc.dds.pointcloud", "{topics: '" + topics + "', type_check: 0, idle: 0.5}"));
+  int got = 0;
+  sdk::FrameIO io;
+  const double end = start + frames / rate + 1.0;
+  while (dds::wall_now() < end) {
+    io.outputs().clear();
+    src->process(io);
+    if (!io.outputs().empty()) ++got;
+    ++io.index;
+  }
+  waitpid(child, nullptr, 0);
+  sdk::Report r;
+  src->finish(r);
+  std::string p50, p99, mx, dropped, degraded, conv;
+  for (const auto& [k, v] : r.entries()) {
+    if (k == "transport_ms.p50") p50 = v;
+    if (k == "transport_ms.p99") p99 = v;
+    if (k == "transport_ms.max") mx = v;
+    if (k == "dropped") dropped = v;
+    if (k == "degraded") degraded = v;
+    if (k == "cameras.cam0.convert_ms.p50") conv = v;
+  }
+  std::printf(
+      "%zu points x %d camera(s) @ %.0f Hz: %d/%d frames, dropped %s, degraded %s; "
+      "transport p50 %s ms, p99 %s ms, max %s ms; convert p50 %s ms\n",
+      points, cameras, rate, got, frames, dropped.c_str(), degraded.c_str(), p50.c_str(),
+      p99.c_str(), mx.c_str(), conv.c_str());
+  return 0;
+}
