@@ -20,7 +20,7 @@ JOBS=${JOBS:-$(nproc)}
 packages=(build-essential cmake ninja-build pkg-config
   libpcl-dev libeigen3-dev libboost-dev libboost-filesystem-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev gnuplot-nox
+  libgtest-dev libbenchmark-dev gnuplot-nox cyclonedds-dev cyclonedds-tools
   zlib1g-dev npm)  # npm: three.js for `tpsc report`'s 3-D view (docs/report.md)
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
