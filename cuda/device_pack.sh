@@ -12,7 +12,7 @@ command -v ccache >/dev/null 2>&1 &&
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_CUDA_COMPILER_LAUNCHER=ccache)
 cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON "${launcher[@]}" >/dev/null
 targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
-[ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model"
+[ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model tpsc_detection tpsc_features"
 cmake --build "$B" -j"$JOBS" --target $targets
 exclude=$(git -C "$ROOT" rev-parse --git-path info/exclude)  # a worktree's .git is a file
 mkdir -p "$(dirname "$exclude")"
@@ -24,7 +24,7 @@ cp "$B"/tests/cuda/tpsc_cuda_tests "$B"/tests/cuda/tpsc_cuda_plugin_tests "$B"/t
 for p in tpsc_cuda tpsc_filter tpsc_likelihood; do cp "$B/plugins/$p.so" "$D/plugins/"; done
 if [ "${WITH_PIPELINE:-1}" = 1 ]; then
   for p in tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation \
-           tpsc_sequence tpsc_pcl_tracker tpsc_model; do
+           tpsc_sequence tpsc_pcl_tracker tpsc_model tpsc_detection tpsc_features; do
     [ -f "$B/plugins/$p.so" ] && cp "$B/plugins/$p.so" "$D/plugins/"
   done
 fi

@@ -118,6 +118,71 @@ class Primitives final : public tpsc::sdk::PoseDetector {
   double ms_sum_ = 0;
 };
 
+// Two detectors in turn: the first (fast, for objects resting on the support) answers when its
+// best hypothesis explains enough of the model; otherwise the second (e.g. local features, for an
+// object held in the air) is asked as well, and the better best hypothesis wins. Inlier shares
+// are comparable between detectors (the shared verifier's), scores are not.
+class Cascade final : public tpsc::sdk::PoseDetector {
+ public:
+  void configure(const tpsc::sdk::Config& c) override {
+    first_ = c.component<tpsc::sdk::PoseDetector>("first");
+    then_ = c.component<tpsc::sdk::PoseDetector>("then");
+    accept_ = c.params.get_double("accept_inlier_share");
+  }
+  void set_model(const tpsc::sdk::ObjectModel& model) override {
+    first_->set_model(model);
+    then_->set_model(model);
+  }
+  std::vector<tpsc::sdk::PoseHypothesis> detect(const tpsc::sdk::PointCloud& scene,
+                                                const tpsc::sdk::PrimitiveSet* primitives,
+                                                int top_k) override {
+    auto a = first_->detect(scene, primitives, top_k);
+    ++calls_;
+    if (!a.empty() && a.front().inlier_share >= accept_) return a;
+    ++second_calls_;
+    auto b = then_->detect(scene, primitives, top_k);
+    if (b.empty() || (!a.empty() && a.front().inlier_share >= b.front().inlier_share)) return a;
+    ++second_wins_;
+    return b;
+  }
+  void finish(tpsc::sdk::Report& report) override {
+    if (calls_ == 0) return;
+    report.set("cascade_calls", static_cast<double>(calls_));
+    report.set("cascade_second_calls", static_cast<double>(second_calls_));
+    report.set("cascade_second_wins", static_cast<double>(second_wins_));
+  }
+
+  static tpsc::sdk::ComponentInfo info() {
+    tpsc::sdk::ComponentInfo i;
+    i.type = "tpsc.pose_detector.cascade";
+    i.kind = tpsc::sdk::ComponentKind::PoseDetector;
+    i.description =
+        "the first detector, and the second one too when the first one's best hypothesis "
+        "matches less than accept_inlier_share of the visible model; the better best wins";
+    i.params = {
+        ParamSpec::component("first", "pose_detector", "tpsc.pose_detector.primitives",
+                             "asked first (a type name or {type, params})"),
+        ParamSpec::component("then", "pose_detector", "tpsc.pose_detector.features",
+                             "asked when the first one is not convincing"),
+        ParamSpec::real("accept_inlier_share", 0.6,
+                        "the first detector's best is taken alone from this inlier share")
+            .range(0.0, 1.0),
+    };
+    i.factory = []() -> std::unique_ptr<tpsc::sdk::Component> {
+      return std::make_unique<Cascade>();
+    };
+    return i;
+  }
+
+ private:
+  std::shared_ptr<tpsc::sdk::PoseDetector> first_, then_;
+  double accept_ = 0.6;
+  int calls_ = 0, second_calls_ = 0, second_wins_ = 0;
+};
+
 }  // namespace
 
-TPSC_PLUGIN("tpsc_detection", "1.0.0", registry) { registry.add(Primitives::info()); }
+TPSC_PLUGIN("tpsc_detection", "1.0.0", registry) {
+  registry.add(Primitives::info());
+  registry.add(Cascade::info());
+}
