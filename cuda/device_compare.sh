@@ -12,7 +12,7 @@ if [ "${TESTS:-1}" = 1 ]; then
 fi
 for sc in "test0 20" "test31 30"; do
   set -- $sc
-  "$T" make-sequence "$D/data/mosd/$1.pcd" --label "$2" --out "/tmp/seq_$1" --frames-free 45 --frames-slide 45 > /dev/null 2>&1
+  "$T" make-sequence "$ROOT/tests/data/real/mosd/$1.pcd" --label "$2" --out "/tmp/seq_$1" --frames-free 45 --frames-slide 45 > /dev/null 2>&1
   log "tpsc compare $1 (label $2), 2 pinned cores (taskset -c ${CORES:-0,1})"
   timeout 200 taskset -c "${CORES:-0,1}" "$T" compare --sequence "/tmp/seq_$1" --particles 300 --repeat ${REPEAT:-3} 2>&1 | tee -a "$S"
 done

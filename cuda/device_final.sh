@@ -34,11 +34,11 @@ if [ -x "$T" ]; then
   timeout 60 "$T" run "$ROOT/pipelines/tpsc_cuda.yaml" --out /tmp/gpu_tpsc --set evaluation.plots=false > "$OUT/run_tpsc_cuda.log" 2>&1; echo "rc=$?" | tee -a "$S"
   tail -16 "$OUT/run_tpsc_cuda.log" | tee -a "$S"
 fi
-if [ -x "$T" ] && [ -f "$D/data/mosd/test0.pcd" ]; then
+if [ -x "$T" ] && [ -f "$ROOT/tests/data/real/mosd/test0.pcd" ]; then
   # Issue 5's comparison on a quiet host: 2 pinned cores, as on the development machine.
   for sc in "test0 20" "test31 30"; do
     set -- $sc
-    "$T" make-sequence "$D/data/mosd/$1.pcd" --label "$2" --out "/tmp/seq_$1" --frames-free 45 --frames-slide 45 > /dev/null 2>&1
+    "$T" make-sequence "$ROOT/tests/data/real/mosd/$1.pcd" --label "$2" --out "/tmp/seq_$1" --frames-free 45 --frames-slide 45 > /dev/null 2>&1
     log "tpsc compare $1 (label $2), 2 pinned cores (taskset -c 0,1, OMP_NUM_THREADS=2)"
     OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive timeout 200 taskset -c 0,1 "$T" compare --sequence "/tmp/seq_$1" --particles 300 --repeat 3 2>&1 | tee -a "$S"
   done

@@ -28,12 +28,6 @@ if [ "${WITH_PIPELINE:-1}" = 1 ]; then
     [ -f "$B/plugins/$p.so" ] && cp "$B/plugins/$p.so" "$D/plugins/"
   done
 fi
-# The five labelled real scenes, for `tpsc make-sequence`, `tpsc compare` and the corpus there
-# (../shared does not travel with the working tree); as data/mosd/, the corpus spec's layout.
-REAL="$ROOT/tests/data/real/mosd"
-if [ "${WITH_PIPELINE:-1}" = 1 ] && [ -f "$REAL/test0.pcd" ]; then
-  mkdir -p "$D/data/mosd" && cp "$REAL"/test*.pcd "$D/data/mosd/"
-fi
 strip --strip-unneeded "$D"/bin/* "$D"/plugins/*.so 2>/dev/null || true
 # Shared libraries: everything ldd resolves except glibc's own and the CUDA driver.
 for f in "$D"/bin/* "$D"/plugins/*.so; do ldd "$f" | awk '/=> \//{print $3}'; done | sort -u |

@@ -15,7 +15,7 @@ if [ -n "${ONLY:-}" ]; then
   tag=$(echo "$ONLY" | tr -c 'A-Za-z0-9\n' '_')
   log "tpsc eval --corpus robustness --only '$ONLY' (2 pinned cores: taskset -c ${CORES:-0,1})"
   timeout "${LIMIT:-480}" taskset -c "${CORES:-0,1}" "$T" eval --corpus "$ROOT/tests/corpus/robustness.yaml" \
-    --data "$D/data" --work /tmp/corpus --only "$ONLY" --trackers "${TRACKERS:-tpsc,cuda,pcl}" \
+    --data "$ROOT/tests/data/real" --work /tmp/corpus --only "$ONLY" --trackers "${TRACKERS:-tpsc,cuda,pcl}" \
     --json "$OUT/corpus_$tag.json" --out "$OUT/corpus_$tag" > "$OUT/corpus_$tag.md" 2> "$OUT/corpus_$tag.log"
   echo "eval rc=$?" | tee -a "$S"
   tail -40 "$OUT/corpus_$tag.md" | tee -a "$S"
