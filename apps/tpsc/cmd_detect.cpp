@@ -31,7 +31,7 @@ namespace seq = tpsc::seq;
 using Clock = std::chrono::steady_clock;
 
 struct DetectArgs {
-  std::string frame, model, detector = "tpsc.pose_detector.primitives", params = "{}";
+  std::string frame, model, detector = "tpsc.pose_detector.cascade", params = "{}";
   std::string cameras, groundtruth;
   std::vector<double> camera_pose;
   int top = 5, repeat = 1;
@@ -208,7 +208,7 @@ tpsc::cli::CommandRegistrar reg("detect", [](CLI::App& app, int& rc) {
   sub->add_option("--model", a->model, "Object model (YAML, `tpsc model fit`)")->required();
   sub->add_option("--top", a->top, "Hypotheses to print (default 5)");
   sub->add_option("--detector", a->detector,
-                  "Detector type (default tpsc.pose_detector.primitives; `tpsc plugins`)");
+                  "Detector type (default tpsc.pose_detector.cascade; `tpsc plugins`)");
   sub->add_option("--params", a->params,
                   "Detector parameters, a YAML flow map: \"{min_score: 0.5}\"");
   sub->add_option("--camera-pose", a->camera_pose, "world_from_camera: x y z qx qy qz qw")

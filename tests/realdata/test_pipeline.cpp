@@ -395,7 +395,8 @@ namespace {
 bool have_tpsc_pipeline() {
   return have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
                "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
-               "tpsc.particle_filter", "tpsc.pose_detector.primitives", "tpsc.evaluation"});
+               "tpsc.particle_filter", "tpsc.pose_detector.cascade", "tpsc.pose_detector.primitives",
+               "tpsc.pose_detector.features", "tpsc.evaluation"});
 }
 // Frame index -> (error mm, error deg) of a run's errors.csv.
 std::map<int, std::pair<double, double>> frame_errors(const fs::path& out) {

@@ -152,7 +152,7 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
 
 std::vector<ParamSpec> detection_params() {
   return {
-      ParamSpec::component("detector", "pose_detector", "tpsc.pose_detector.primitives",
+      ParamSpec::component("detector", "pose_detector", "tpsc.pose_detector.cascade",
                            "global pose detector for init: detect / auto and the restart after "
                            "redetect_after lost frames (a type name or {type, params})"),
       ParamSpec::integer("detect_top", 5, "hypotheses of the detector that seed the particles")
