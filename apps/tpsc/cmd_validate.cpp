@@ -1,5 +1,6 @@
 // tpsc validate PIPELINE [--set k=v]...: loads plugins and checks the whole pipeline (YAML, keys,
-// types, values, ports, graph); instantiates nothing and runs no frame.
+// types, values, each component's rules between its parameters, ports, graph); instantiates
+// nothing and runs no frame.
 #include <cstdio>
 #include <memory>
 

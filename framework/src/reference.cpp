@@ -51,7 +51,9 @@ std::string md_escape(std::string s) {
   return o;
 }
 
-std::string example_yaml(const sdk::ComponentInfo& info) {
+}  // namespace
+
+std::string component_example(const sdk::ComponentInfo& info) {
   std::string node = info.type;
   const auto dot = node.rfind('.');
   if (dot != std::string::npos) node = node.substr(dot + 1);
@@ -70,8 +72,6 @@ std::string example_yaml(const sdk::ComponentInfo& info) {
   if (!params.empty()) out += "\n  params: {" + params + "}";
   return out;
 }
-
-}  // namespace
 
 std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
   std::string o;
@@ -102,7 +102,7 @@ std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
     };
     ports("Inputs", info.inputs);
     ports("Outputs", info.outputs);
-    o += "```yaml\n" + example_yaml(info) + "\n```\n\n";
+    o += "```yaml\n" + component_example(info) + "\n```\n\n";
     return o;
   }
   o += fmt::format("{}  ({})\n", info.type, sdk::to_string(info.kind));
@@ -127,7 +127,7 @@ std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
   ports("inputs", info.inputs);
   ports("outputs", info.outputs);
   o += "example:\n";
-  std::string ex = example_yaml(info);
+  std::string ex = component_example(info);
   std::size_t start = 0;
   while (start < ex.size()) {
     std::size_t end = ex.find('\n', start);

@@ -71,6 +71,24 @@ double to_double(const YAML::Node& n, const Where& w, const std::string& what,
 // "node 'f' (type): parameter 'k'"
 std::string param_label(const std::string& key) { return "parameter '" + key + "'"; }
 
+// The component's own rules between parameters (ComponentInfo::check), reported at the first
+// named key written in the YAML, else at the node.
+void run_check(const Resolved& r, RawSpec& spec) {
+  if (!r.info->check) return;
+  try {
+    r.info->check(r.params);
+  } catch (const sdk::ParamError& e) {
+    for (const auto& key : e.keys())
+      if (const RawParam* raw = spec.find(key))
+        fail(raw->key_where, fmt::format("{}: {}: {}", r.what, param_label(key), e.what()));
+    fail(spec.where,
+         fmt::format("{}: {}{}", r.what,
+                     e.keys().empty() ? "" : param_label(e.keys().front()) + ": ", e.what()));
+  } catch (const std::exception& e) {
+    fail(spec.where, fmt::format("{}: {}", r.what, e.what()));
+  }
+}
+
 }  // namespace
 
 RawParam* RawSpec::find(const std::string& key) {
@@ -305,6 +323,7 @@ std::shared_ptr<Resolved> resolve(const PluginRegistry& registry, RawSpec& spec,
       }
     }
   }
+  run_check(*r, spec);
   return r;
 }
 
@@ -350,10 +369,11 @@ std::string unknown_type_message(const PluginRegistry& registry, const std::stri
   return msg;
 }
 
-std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
+namespace {
+
+std::shared_ptr<detail::Resolved> resolve_inline(const PluginRegistry& registry,
                                                  const std::string& type,
-                                                 const std::string& yaml_params,
-                                                 std::uint64_t seed) {
+                                                 const std::string& yaml_params) {
   YAML::Node n;
   try {
     n = YAML::Load(yaml_params);
@@ -366,7 +386,21 @@ std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
   if (!n.IsNull() && !n.IsMap())
     throw ConfigError("parameters of '" + type + "' must be a YAML map, got '" + yaml_params + "'");
   detail::parse_params_map(n, "", spec);
-  auto r = detail::resolve(registry, spec, type, "", false);
+  return detail::resolve(registry, spec, type, "", false);
+}
+
+}  // namespace
+
+void check_component(const PluginRegistry& registry, const std::string& type,
+                     const std::string& yaml_params) {
+  resolve_inline(registry, type, yaml_params);
+}
+
+std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
+                                                 const std::string& type,
+                                                 const std::string& yaml_params,
+                                                 std::uint64_t seed) {
+  auto r = resolve_inline(registry, type, yaml_params);
   sdk::Config base;
   base.seed = seed;
   boost::system::error_code ec;

@@ -126,17 +126,22 @@ sdk::ComponentInfo PassThrough::info() {
   i.inputs = {sdk::port<sdk::PointCloud>("cloud", "input cloud")};
   i.outputs = {sdk::port<sdk::PointCloud>("cloud", "the points inside the box")};
   i.factory = sdk::make_component<PassThrough>;
+  i.check = [](const sdk::Params& p) {
+    const auto& lo = p.get_list("min");
+    const auto& hi = p.get_list("max");
+    for (int k = 0; k < 3; ++k) {
+      if (lo[k] <= hi[k]) continue;
+      char text[128];
+      std::snprintf(text, sizeof text, "min[%d] (%g) must be <= max[%d] (%g)", k, lo[k], k, hi[k]);
+      throw sdk::ParamError({"min", "max"}, text);
+    }
+  };
   return i;
 }
 
 void PassThrough::configure(const sdk::Config& config) {
   min_ = config.params.get_list("min");
   max_ = config.params.get_list("max");
-  for (int k = 0; k < 3; ++k)
-    if (min_[k] > max_[k])
-      throw std::invalid_argument("min[" + std::to_string(k) + "] = " + std::to_string(min_[k]) +
-                                  " is greater than max[" + std::to_string(k) +
-                                  "] = " + std::to_string(max_[k]));
 }
 
 bool PassThrough::process(sdk::FrameIO& io) {

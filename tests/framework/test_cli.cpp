@@ -112,6 +112,33 @@ TEST(Cli, ValidatePrintsCounts) {
   EXPECT_EQ(r.out, "ok: 3 nodes, 2 connections\n");
 }
 
+// The components' checks between parameters reject nothing that ships.
+TEST(Cli, ValidateAcceptsEveryShippedPipeline) {
+  namespace bfs = boost::filesystem;
+  int checked = 0;
+  for (bfs::directory_iterator it(std::string(TPSC_SOURCE_DIR) + "/pipelines"), end; it != end;
+       ++it) {
+    if (it->path().extension() != ".yaml") continue;
+    const auto r = tpsc::test::tpsc("validate " + quote(it->path().string()));
+    if (r.rc != 0 && r.err.find("unknown component type 'tpsc.cuda.") != std::string::npos)
+      continue;  // a build without CUDA
+    EXPECT_EQ(r.rc, 0) << it->path() << ": " << r.err;
+    ++checked;
+  }
+  EXPECT_GE(checked, 9);
+}
+
+// `tpsc run` stops where `tpsc validate` does: at load, with the same line, before any frame.
+TEST(Cli, RunRejectsACrossParameterRuleWithValidatesError) {
+  const std::string file = std::string(TPSC_BAD_PIPELINE_DIR) + "/cross_min_particles.yaml";
+  const auto v = tpsc::test::tpsc("validate " + quote(file));
+  const std::string out = tpsc::test::tmp_dir("cross_run") + "/out";
+  const auto r = tpsc::test::tpsc("run " + quote(file) + " --frames 1 --out " + quote(out));
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_EQ(single_error_line(r.err), single_error_line(v.err));
+  EXPECT_FALSE(boost::filesystem::exists(out + "/metrics.json"));
+}
+
 TEST(Cli, PluginsListsTheBasicPlugin) {
   const auto r = tpsc::test::tpsc("plugins --json");
   ASSERT_EQ(r.rc, 0) << r.err;

@@ -170,5 +170,6 @@ TPSC_PLUGIN("tpsc_cuda", "0.1.0", registry) {
   info.inputs = filter::filter_inputs();
   info.outputs = filter::filter_outputs();
   info.factory = sdk::make_component<CudaFilterNode>;
+  info.check = filter::check_filter_params;
   registry.add(std::move(info));
 }

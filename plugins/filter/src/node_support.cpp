@@ -235,16 +235,23 @@ FilterOptions options_from_params(const sdk::Params& p, std::uint64_t seed,
   o.noise_gain_max = p.get_double("noise_gain_max");
   o.particle_gain_max = p.get_double("particle_gain_max");
   o.recovery_frames = static_cast<int>(p.get_int("recovery_frames"));
-  if (o.min_particles > o.max_particles)
-    throw std::invalid_argument(node + ": min_particles (" + std::to_string(o.min_particles) +
-                                ") > max_particles (" + std::to_string(o.max_particles) + ")");
-  if (o.lost_rise > 0 && o.degraded_rise > o.lost_rise)
-    throw std::invalid_argument(node + ": degraded_rise must be <= lost_rise");
-  if (o.search_t > o.search_t_max || o.search_r > o.search_r_max)
-    throw std::invalid_argument(node + ": search_t/search_r must be <= search_t_max/search_r_max");
-  if (o.lost_likelihood > o.degraded_likelihood)
-    throw std::invalid_argument(node + ": lost_likelihood must be <= degraded_likelihood");
+  check_filter_params(p);
   return o;
+}
+
+void check_filter_params(const sdk::Params& p) {
+  auto order = [&p](const std::string& lo, const std::string& hi) {
+    const double a = p.get_double(lo), b = p.get_double(hi);
+    if (a <= b) return;
+    char text[256];
+    std::snprintf(text, sizeof text, "%s (%g) must be <= %s (%g)", lo.c_str(), a, hi.c_str(), b);
+    throw sdk::ParamError({lo, hi}, text);
+  };
+  order("min_particles", "max_particles");
+  if (p.get_double("lost_rise") > 0) order("degraded_rise", "lost_rise");
+  order("search_t", "search_t_max");
+  order("search_r", "search_r_max");
+  order("lost_likelihood", "degraded_likelihood");
 }
 
 StartPose::StartPose(const sdk::Params& p, std::string node,

@@ -75,6 +75,13 @@ class PclTrackerNode : public sdk::Node {
     };
     i.outputs = {sdk::port<sdk::Estimate>("estimate", "pose estimate")};
     i.factory = sdk::make_component<PclTrackerNode>;
+    i.check = [](const sdk::Params& p) {
+      if (p.get_int("particles") > p.get_int("max_particles"))
+        throw sdk::ParamError({"particles", "max_particles"},
+                              "particles (" + std::to_string(p.get_int("particles")) +
+                                  ") exceeds max_particles (" +
+                                  std::to_string(p.get_int("max_particles")) + ")");
+    };
     return i;
   }
 
@@ -84,10 +91,6 @@ class PclTrackerNode : public sdk::Node {
     pcltrack::Options o;
     o.particles = static_cast<int>(p.get_int("particles"));
     o.max_particles = static_cast<int>(p.get_int("max_particles"));
-    if (o.particles > o.max_particles)
-      throw std::invalid_argument(c.name + ".particles (" + std::to_string(o.particles) +
-                                  ") exceeds max_particles (" + std::to_string(o.max_particles) +
-                                  ")");
     o.step_covariance = six(p.get_list("step_covariance"));
     o.initial_noise_covariance = six(p.get_list("initial_noise_covariance"));
     o.initial_noise_mean = six(p.get_list("initial_noise_mean"));

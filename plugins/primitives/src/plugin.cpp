@@ -48,8 +48,6 @@ class DetectorNode final : public tpsc::sdk::Node {
     o.radius_min = p.get_double("radius_min");
     o.radius_max = p.get_double("radius_max");
     o.cylinder_preference = p.get_double("cylinder_preference");
-    if (o.radius_min >= o.radius_max)
-      throw std::invalid_argument("radius_min must be below radius_max");
     o.support = p.get_bool("support");
     const auto& up = p.get_list("up");
     o.up = {up[0], up[1], up[2]};
@@ -213,6 +211,11 @@ class DetectorNode final : public tpsc::sdk::Node {
     i.outputs = {
         port<tpsc::sdk::PrimitiveSet>("primitives", "support first, then planes, cylinders")};
     i.factory = tpsc::sdk::make_component<DetectorNode>;
+    i.check = [](const tpsc::sdk::Params& p) {
+      if (p.get_double("radius_min") >= p.get_double("radius_max"))
+        throw tpsc::sdk::ParamError({"radius_min", "radius_max"},
+                                    "radius_min must be below radius_max");
+    };
     return i;
   }
 

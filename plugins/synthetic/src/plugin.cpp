@@ -81,6 +81,10 @@ class SyntheticNode : public sdk::Node {
                                     "the tracked object's model, same pointer every frame"),
     };
     i.factory = sdk::make_component<SyntheticNode>;
+    i.check = [](const sdk::Params& p) {
+      if (!(p.get_double("max_range") > p.get_double("min_range")))
+        throw sdk::ParamError({"max_range", "min_range"}, "max_range must be > min_range");
+    };
     return i;
   }
 
@@ -128,8 +132,6 @@ class SyntheticNode : public sdk::Node {
     opt_.noise.grazing_deg = p.get_double("grazing_deg");
     opt_.noise.min_range = p.get_double("min_range");
     opt_.noise.max_range = p.get_double("max_range");
-    if (!(opt_.noise.max_range > opt_.noise.min_range))
-      throw std::invalid_argument(config.name + ": max_range must be > min_range");
     opt_.shading = p.get_double("shading");
     opt_.stride = static_cast<int>(p.get_int("stride"));
     const int threads = static_cast<int>(p.get_int("threads"));

@@ -83,6 +83,11 @@ std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
                                                  const std::string& yaml_params = "{}",
                                                  std::uint64_t seed = 1);
 
+// (additive) Validates parameters as create_component() does (schema, ranges, the component's
+// check between parameters) and instantiates nothing. Throws ConfigError.
+void check_component(const PluginRegistry& registry, const std::string& type,
+                     const std::string& yaml_params = "{}");
+
 // (additive) Where models and data files are looked up, in order: the pipeline's directory (when
 // given), $TPSC_DATA_PATH (colon separated), the source tree root, the install prefix's
 // share/tpsc. This is what Config::data_path holds.
@@ -93,6 +98,10 @@ std::vector<std::string> default_data_path(const std::string& pipeline_dir);
 // loaded types, sorted: the text of docs/yaml-reference.md.
 std::string describe_component(const sdk::ComponentInfo& info, bool markdown);
 std::string yaml_reference_markdown(const PluginRegistry& registry);
+// (additive) The example of one type in that reference: a pipeline node ("- name: ...\n  type:
+// ...\n  params: {...}") or, for a held component, "<parameter>: {type: ..., params: {...}}";
+// defaults filled in, "..." for required parameters.
+std::string component_example(const sdk::ComponentInfo& info);
 // (additive) "unknown component type 'x' (did you mean 'y'?); run `tpsc plugins` ..." (one line).
 std::string unknown_type_message(const PluginRegistry& registry, const std::string& type);
 

@@ -209,6 +209,11 @@ struct ComponentInfo {
   std::vector<PortSpec> inputs;
   std::vector<PortSpec> outputs;
   std::function<std::unique_ptr<Component>()> factory;
+  // Optional: the rules between parameters (min <= max), over the validated values with defaults
+  // filled in. The host runs it when it loads a pipeline (`tpsc validate` as `tpsc run`), before
+  // anything is configured; it throws ParamError. Keep it free of files and state: configure()
+  // still owns everything that needs more than the values.
+  std::function<void(const Params&)> check;
 };
 
 }  // namespace tpsc::sdk

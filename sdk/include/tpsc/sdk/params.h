@@ -17,12 +17,18 @@ enum class ParamType { Bool, Int, Double, String, DoubleList, Component };
 
 inline const char* to_string(ParamType t) {
   switch (t) {
-    case ParamType::Bool: return "bool";
-    case ParamType::Int: return "int";
-    case ParamType::Double: return "double";
-    case ParamType::String: return "string";
-    case ParamType::DoubleList: return "list of double";
-    case ParamType::Component: return "component";
+    case ParamType::Bool:
+      return "bool";
+    case ParamType::Int:
+      return "int";
+    case ParamType::Double:
+      return "double";
+    case ParamType::String:
+      return "string";
+    case ParamType::DoubleList:
+      return "list of double";
+    case ParamType::Component:
+      return "component";
   }
   return "?";
 }
@@ -34,10 +40,10 @@ struct ParamSpec {
   ParamType type = ParamType::Double;
   std::optional<ParamValue> default_value;  // none: required, or optional without default
   bool required = false;
-  std::optional<double> min, max;      // Int, Double, and each element of DoubleList
-  std::vector<std::string> choices;    // String: allowed values (empty = any)
-  int list_size = -1;                  // DoubleList: exact length, -1 = any
-  std::string component_kind;          // Component: the ComponentKind name it must have
+  std::optional<double> min, max;    // Int, Double, and each element of DoubleList
+  std::vector<std::string> choices;  // String: allowed values (empty = any)
+  int list_size = -1;                // DoubleList: exact length, -1 = any
+  std::string component_kind;        // Component: the ComponentKind name it must have
   std::string description;
 
   // Fluent constructors, e.g. ParamSpec::real("leaf", 0.005, "leaf size [m]").range(1e-4, 1)
@@ -60,8 +66,8 @@ struct ParamSpec {
   // name or as {type: ..., params: {...}}.
   static ParamSpec component(std::string k, std::string kind, std::string def_type,
                              std::string desc) {
-    ParamSpec s = make(std::move(k), ParamType::Component, ParamValue{std::move(def_type)},
-                       std::move(desc));
+    ParamSpec s =
+        make(std::move(k), ParamType::Component, ParamValue{std::move(def_type)}, std::move(desc));
     s.component_kind = std::move(kind);
     return s;
   }
@@ -101,6 +107,19 @@ struct ParamSpec {
     s.description = std::move(desc);
     return s;
   }
+};
+
+// A combination of parameter values that the per-parameter ranges cannot rule out (min_particles >
+// max_particles), thrown by a ComponentInfo::check. The host reports it at the first of `keys`
+// written in the YAML (else at the node), so `tpsc validate` names file, line and key.
+class ParamError : public std::invalid_argument {
+ public:
+  ParamError(std::vector<std::string> keys, const std::string& message)
+      : std::invalid_argument(message), keys_(std::move(keys)) {}
+  const std::vector<std::string>& keys() const { return keys_; }
+
+ private:
+  std::vector<std::string> keys_;
 };
 
 // Validated values of one node or component: every key of the schema that has a value (given or

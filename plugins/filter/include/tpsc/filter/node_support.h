@@ -30,8 +30,13 @@ std::vector<sdk::ParamSpec> filter_params(const FilterSchemaOptions& schema = {}
 std::vector<sdk::PortSpec> filter_inputs();
 std::vector<sdk::PortSpec> filter_outputs();
 
-// FilterOptions from validated parameters; throws std::invalid_argument naming `node` for
-// combinations the schema cannot check (min_particles > max_particles, ...).
+// The rules between filter_params() (min_particles <= max_particles, search_t <= search_t_max,
+// ...): the nodes' ComponentInfo::check, so that `tpsc validate` catches them. Throws
+// sdk::ParamError.
+void check_filter_params(const sdk::Params& params);
+
+// FilterOptions from validated parameters; throws sdk::ParamError when check_filter_params()
+// fails.
 FilterOptions options_from_params(const sdk::Params& params, std::uint64_t seed,
                                   const std::string& node);
 
