@@ -584,12 +584,19 @@ TEST(Solver, SolvesInTensOfMicroseconds) {
   const P gt = random_pose(g);
   const auto cs = box_planes(gt, {{2, -1}, {0, 1}, {1, -1}});
   const int n = 2000;
+  const sdk::Subspace first = solve1(cs, &gt);
   const auto t0 = std::chrono::steady_clock::now();
-  double sink = 0;
-  for (int i = 0; i < n; ++i) sink += solve1(cs, &gt).sigma_t;
+  int free_dof = 0, differ = 0;
+  for (int i = 0; i < n; ++i) {
+    const sdk::Subspace s = solve1(cs, &gt);
+    free_dof += s.free_dof();
+    differ += s.sigma_t != first.sigma_t || s.fixed_q[3] != first.fixed_q[3];
+  }
   const double us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / n;
-  EXPECT_GT(sink, 0);
+  // What was timed is the whole solve: every one fixes the pose, and the same way.
+  EXPECT_EQ(free_dof, 0);
+  EXPECT_EQ(differ, 0);
   std::printf("solve, 3 planes: %.2f us\n", us);
   EXPECT_LT(us, 100.0);
 }

@@ -231,13 +231,25 @@ TEST(KldSampling, FewerParticlesForAPeakedPosteriorThanForABroadOne) {
     f.initialize(pose_at(0, 0, 0));
     const auto c = cloud_at(0, 0, 0);
     int k = 0;
-    for (int i = 0; i < 5; ++i) k = f.step(i, i * 0.1, &c, nullptr).particles;
+    for (int i = 0; i < 5; ++i) {
+      // Each frame's count is the KLD bound of the bins the previous weighted set occupies,
+      // reached from inside [min, max], not by the clamp.
+      const sdk::ParticleSet before = f.particles();
+      const std::vector<double> w = f.weights();
+      k = f.step(i, i * 0.1, &c, nullptr).particles;
+      if (i == 0) continue;  // frame 0 starts from the uniform-weight initial spread
+      EXPECT_EQ(k, filter::kld_particles(o, i, before, w)) << "s_t " << s_t << " frame " << i;
+    }
     return k;
   };
   const int peaked = run(0.001), broad = run(0.05);
-  EXPECT_LT(peaked, broad);
-  EXPECT_GE(peaked, 50);
-  EXPECT_LE(broad, 2000);
+  // Peaked (1 mm, 0.01 rad around the origin, a bin corner): at most two bins per axis, k <= 2^6,
+  // and more than one bin, so the bound and not the clamp sets the count.
+  EXPECT_GT(peaked, 50);
+  EXPECT_LE(peaked, std::ceil(filter::kld_bound(64, FilterOptions{}.kld_epsilon,
+                                                FilterOptions{}.kld_delta)));
+  // Broad: nearly every particle in a bin of its own, a bound above max_particles.
+  EXPECT_EQ(broad, 2000);
 }
 
 // ---- particle count adaptation ----------------------------------------------------------------

@@ -325,9 +325,10 @@ TEST(FieldOnly, CandidateIsWithinCellDiagonalOfTheBruteForceNearest) {
     for (int i = 0; i < n; ++i)
       if (f.slot_of_point()[i] != tpsc::lik::FieldGrid::kNone)
         point_of_slot[f.slot_of_point()[i]] = i;
-    const float diag = f.cell_size() * std::sqrt(3.0f);
+    const float cell = f.cell_size(), diag = cell * std::sqrt(3.0f);
+    const float reach = r + diag / 2;  // R: the points a cell's centre chooses from
     std::uniform_real_distribution<float> uq(-0.3f, 0.4f);  // some queries outside the bbox
-    int found = 0, exact = 0;
+    int found = 0, chosen = 0;
     for (int i = 0; i < 4000; ++i) {
       float q[3] = {uq(rng), uq(rng), uq(rng)};
       if (i < 100)
@@ -336,18 +337,35 @@ TEST(FieldOnly, CandidateIsWithinCellDiagonalOfTheBruteForceNearest) {
       const int ref = tpsc::lik::brute_force_nearest(xyz.data(), static_cast<std::size_t>(n), r,
                                                      q[0], q[1], q[2], d_ref);
       const std::uint32_t c = f.candidate(q[0], q[1], q[2]);
+      if (c != tpsc::lik::FieldGrid::kNone) {
+        // The definition: the candidate is the point nearest to the query's cell centre.
+        ASSERT_LT(c, f.slots());
+        const float o[3] = {f.ox(), f.oy(), f.oz()};
+        float centre[3];
+        for (int k = 0; k < 3; ++k)
+          centre[k] = o[k] + (std::floor((q[k] - o[k]) * f.inv_h()) + 0.5f) * cell;
+        float d2_centre;
+        ASSERT_GE(
+            tpsc::lik::brute_force_nearest(xyz.data(), static_cast<std::size_t>(n), reach * 1.0001f,
+                                           centre[0], centre[1], centre[2], d2_centre),
+            0);
+        const float* p = &xyz[3 * point_of_slot[c]];
+        float d2_c = 0;
+        for (int k = 0; k < 3; ++k) d2_c += (p[k] - centre[k]) * (p[k] - centre[k]);
+        EXPECT_NEAR(std::sqrt(d2_c), std::sqrt(d2_centre), 1e-5f)
+            << "trial " << trial << " query " << i;
+        ++chosen;
+      }
       if (ref < 0) continue;
       ++found;
       ASSERT_NE(c, tpsc::lik::FieldGrid::kNone) << "trial " << trial << " query " << i;
-      ASSERT_LT(c, f.slots());
       const float* p = &xyz[3 * point_of_slot[c]];
       const float d = std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) +
                                 (p[2] - q[2]) * (p[2] - q[2]));
       EXPECT_LE(d, std::sqrt(d_ref) + diag + 1e-6f) << "trial " << trial << " query " << i;
-      exact += point_of_slot[c] == ref;
     }
     EXPECT_GT(found, 150) << "trial " << trial;
-    EXPECT_GT(exact, 0) << "trial " << trial;
+    EXPECT_GE(chosen, found) << "trial " << trial;
   }
   // Queries that are NaN or far outside: no candidate.
   std::vector<float> one = {0.f, 0.f, 0.f};
