@@ -23,10 +23,10 @@ const fw::PluginRegistry& registry() {
 }
 
 bool have_chain() {
-  for (const char* t : {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
-                        "tpsc.normals", "tpsc.likelihood.point", "tpsc.likelihood.fused",
-                        "tpsc.particle_filter", "tpsc.evaluation", "tpsc.primitive_detector",
-                        "tpsc.constraint_solver"})
+  for (const char* t :
+       {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid", "tpsc.normals",
+        "tpsc.likelihood.point", "tpsc.likelihood.fused", "tpsc.particle_filter", "tpsc.evaluation",
+        "tpsc.primitive_detector", "tpsc.constraint_solver"})
     if (!registry().find(t)) return false;
   return true;
 }
@@ -54,6 +54,14 @@ nlohmann::json run_pipeline(const std::string& file, const std::string& out,
 
 const std::string kPipelines = std::string(TPSC_SOURCE_DIR) + "/pipelines/";
 
+// The evaluation node's RMS per translation axis [mm] below x, y, z and per rotation axis below
+// deg [deg].
+void expect_rms_below(const nlohmann::json& e, double x, double y, double z, double deg) {
+  const double mm[3] = {x, y, z};
+  for (int k = 0; k < 3; ++k) EXPECT_LT(e["rms_mm"][std::string(1, "xyz"[k])].get<double>(), mm[k]);
+  for (const char* a : {"roll", "pitch", "yaw"}) EXPECT_LT(e["rms_deg"][a].get<double>(), deg) << a;
+}
+
 }  // namespace
 
 TEST(PscPlugins, DetectorAndSolverAreRegisteredWithTheirPorts) {
@@ -79,15 +87,18 @@ TEST(PscEndToEnd, ThreeDPscFindsTheSupportAndConstrainsTheTrackedBox) {
   EXPECT_LT(n["solver"]["free_dof_mean"].get<double>(), 6.0);
   EXPECT_GT(n["solver"]["active_frames"]["bottom coincident support"].get<double>(), 30.0);
   EXPECT_DOUBLE_EQ(n["evaluation"]["tracked_fraction"].get<double>(), 1.0);
+  // Measured, seeds 1-5: 0.20-0.32 mm per axis, 0.19-0.68 deg (seed 1: 0.26/0.22/0.23 mm);
+  // the bounds are about 1.5x the worst seed.
+  expect_rms_below(n["evaluation"], 0.5, 0.5, 0.5, 1.0);
 }
 
 TEST(PscEndToEnd, FullTpscTracksTheJuiceCarton) {
   if (!have_chain()) GTEST_SKIP() << "plugins of the chain not built";
-  const auto m = run_pipeline(kPipelines + "tpsc.yaml", tmp_dir("tpsc"),
-                              {"evaluation.plots=false"}, 150);
+  const auto m =
+      run_pipeline(kPipelines + "tpsc.yaml", tmp_dir("tpsc"), {"evaluation.plots=false"}, 150);
   const auto& e = m["nodes"]["evaluation"];
   EXPECT_DOUBLE_EQ(e["tracked_fraction"].get<double>(), 1.0);
-  EXPECT_LT(e["rms_mm"]["x"].get<double>(), 10.0);
-  EXPECT_LT(e["rms_mm"]["y"].get<double>(), 10.0);
-  EXPECT_LT(e["rms_mm"]["z"].get<double>(), 10.0);
+  // The README's first command. Measured, seeds 1-5: x, y 0.23-0.27 mm, z 0.30-0.65 mm, <= 0.47
+  // deg (seed 1: 0.27/0.24/0.31 mm, docs/robustness.md); the bounds are about 1.5x the worst seed.
+  expect_rms_below(e, 0.4, 0.4, 1.0, 0.75);
 }

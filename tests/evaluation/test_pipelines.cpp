@@ -129,6 +129,14 @@ nlohmann::json run_pipeline(const std::string& file, const std::string& out,
 
 const std::string kPipelines = std::string(TPSC_SOURCE_DIR) + "/pipelines/";
 
+// The evaluation node's RMS per translation axis [mm] below x, y, z and per rotation axis below
+// deg [deg].
+void expect_rms_below(const nlohmann::json& e, double x, double y, double z, double deg) {
+  const double mm[3] = {x, y, z};
+  for (int k = 0; k < 3; ++k) EXPECT_LT(e["rms_mm"][std::string(1, "xyz"[k])].get<double>(), mm[k]);
+  for (const char* a : {"roll", "pitch", "yaw"}) EXPECT_LT(e["rms_deg"][a].get<double>(), deg) << a;
+}
+
 bool have_chain() {
   for (const char* t : {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
                         "tpsc.normals", "tpsc.likelihood.point", "tpsc.likelihood.fused",
@@ -243,7 +251,9 @@ TEST(EndToEnd, Only3dTracksTheObjectOnTheBuiltInScene) {
   const auto& e = m["nodes"]["evaluation"];
   ASSERT_GE(e["frames"].get<int>(), 60);
   EXPECT_DOUBLE_EQ(e["tracked_fraction"].get<double>(), 1.0);
-  EXPECT_LT(e["rms_mm"]["x"].get<double>(), 20.0);
+  // Measured, seeds 1-5: x, y 0.24-0.33 mm, z 0.50-0.66 mm, <= 0.67 deg (seed 1: 0.30/0.33/0.50);
+  // the bounds are about 1.5x the worst seed.
+  expect_rms_below(e, 0.5, 0.5, 1.0, 1.0);
   EXPECT_TRUE(bfs::exists(out + "/evaluation/trajectory.txt"));
   EXPECT_TRUE(bfs::exists(out + "/evaluation/groundtruth.txt"));
   EXPECT_TRUE(bfs::exists(out + "/evaluation/errors.csv"));
@@ -260,6 +270,9 @@ TEST(EndToEnd, Color3dTracksTheObjectOnTheBuiltInScene) {
   ASSERT_GE(e["frames"].get<int>(), 60);
   EXPECT_DOUBLE_EQ(e["tracked_fraction"].get<double>(), 1.0);
   EXPECT_GT(e["color_weight"]["min"].get<double>(), 0.0);
+  // Measured, seeds 1-5: x, y 0.24-0.32 mm, z 0.53-0.66 mm, <= 0.58 deg (seed 1: 0.27/0.28/0.60);
+  // the bounds are about 1.5x the worst seed.
+  expect_rms_below(e, 0.5, 0.5, 1.0, 0.9);
 }
 
 TEST(EndToEnd, AbLikelihoodReportsBothBranchesOnTheSameFrames) {

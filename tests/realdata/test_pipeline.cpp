@@ -369,9 +369,13 @@ TEST(RealTracking, TpscTracksAMovedRealBoxWithinMillimetres) {
   const auto& ev = j.at("nodes").at("evaluation");
   std::printf("tpsc: %s\n", ev.dump().c_str());
   EXPECT_EQ(at(ev, {"frames"}), 40);
-  for (const char* a : {"x", "y", "z"}) EXPECT_LT(at(ev, {"rms_mm", a}), 5.0) << a;
-  for (const char* a : {"roll", "pitch", "yaw"}) EXPECT_LT(at(ev, {"rms_deg", a}), 3.0) << a;
-  EXPECT_GT(at(ev, {"tracked_fraction"}), 0.95);
+  // Measured (deterministic): 1.05 / 0.39 / 0.24 mm, 0.14 / 0.33 / 0.19 deg, all tracked; the
+  // bounds are about 2x that.
+  EXPECT_LT(at(ev, {"rms_mm", "x"}), 2.1);
+  EXPECT_LT(at(ev, {"rms_mm", "y"}), 0.8);
+  EXPECT_LT(at(ev, {"rms_mm", "z"}), 0.5);
+  for (const char* a : {"roll", "pitch", "yaw"}) EXPECT_LT(at(ev, {"rms_deg", a}), 0.7) << a;
+  EXPECT_DOUBLE_EQ(at(ev, {"tracked_fraction"}), 1.0);
 }
 
 TEST(RealTracking, PclBaselineRunsOnTheSameSequence) {
@@ -386,8 +390,14 @@ TEST(RealTracking, PclBaselineRunsOnTheSameSequence) {
   const auto& ev = j.at("nodes").at("evaluation");
   std::printf("pcl: %s\n", ev.dump().c_str());
   EXPECT_EQ(at(ev, {"frames"}), 40);
-  EXPECT_LT(at(ev, {"rms_mm", "x"}),
-            100.0);  // it runs and follows roughly; accuracy is compared by tpsc compare
+  // PCL's tracker is not deterministic (its own OpenMP draws). Measured over 4 runs: 4.9-7.5 /
+  // 2.3-3.2 / 3.3-4.0 mm, 1.2-1.3 / 4.8-6.5 / 1.9-2.4 deg, 82-100 % tracked; the bounds are about
+  // 2x the worst run, so a tracker that stops following fails.
+  EXPECT_LT(at(ev, {"rms_mm", "x"}), 15.0);
+  EXPECT_LT(at(ev, {"rms_mm", "y"}), 7.0);
+  EXPECT_LT(at(ev, {"rms_mm", "z"}), 8.0);
+  for (const char* a : {"roll", "pitch", "yaw"}) EXPECT_LT(at(ev, {"rms_deg", a}), 13.0) << a;
+  EXPECT_GT(at(ev, {"tracked_fraction"}), 0.6);
   EXPECT_TRUE(fs::exists(out.path / "evaluation" / "trajectory.txt"));
 }
 
