@@ -24,6 +24,8 @@ function(tpsc_add_plugin target)
     set_target_properties(${target} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${ARG_OUTPUT_DIR})
   elseif(DEFINED TPSC_BUILD_PLUGIN_DIR)
     set_target_properties(${target} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TPSC_BUILD_PLUGIN_DIR})
+    # Tests over every plugin of the build (tests/framework/test_conformance.cpp) depend on these.
+    set_property(GLOBAL APPEND PROPERTY TPSC_BUILD_PLUGIN_TARGETS ${target})
   endif()
   if(NOT ARG_NO_INSTALL)
     if(DEFINED TPSC_INSTALL_PLUGIN_DIR)

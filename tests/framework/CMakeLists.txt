@@ -87,3 +87,14 @@ add_dependencies(tpsc_stamp_tests tpsc_synthetic tpsc_sequence tpsc_model tpsc_p
   tpsc_primitives tpsc_constraints tpsc_filter tpsc_likelihood tpsc_evaluation)
 gtest_discover_tests(tpsc_stamp_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
+
+# Every component type of the build's plugins: reference example, defaults, empty and NaN clouds.
+add_executable(tpsc_conformance_tests test_conformance.cpp)
+target_link_libraries(tpsc_conformance_tests PRIVATE tpsc_framework tpsc_warnings GTest::gtest_main
+  yaml-cpp)
+target_compile_definitions(tpsc_conformance_tests PRIVATE
+  TPSC_BUILD_PLUGIN_DIR="${TPSC_BUILD_PLUGIN_DIR}")
+get_property(_build_plugins GLOBAL PROPERTY TPSC_BUILD_PLUGIN_TARGETS)
+add_dependencies(tpsc_conformance_tests ${_build_plugins})
+gtest_discover_tests(tpsc_conformance_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")

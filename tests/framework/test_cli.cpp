@@ -112,23 +112,33 @@ TEST(Cli, ValidatePrintsCounts) {
   EXPECT_EQ(r.out, "ok: 3 nodes, 2 connections\n");
 }
 
-// The components' checks between parameters reject nothing that ships.
+// The components' checks between parameters reject nothing that ships. The recorded-sequence
+// pipelines need the frames' location (--set source.path=DIR, as their headers say); without it
+// validate says so, as run would.
 TEST(Cli, ValidateAcceptsEveryShippedPipeline) {
   namespace bfs = boost::filesystem;
   int checked = 0;
   for (bfs::directory_iterator it(std::string(TPSC_SOURCE_DIR) + "/pipelines"), end; it != end;
        ++it) {
     if (it->path().extension() != ".yaml") continue;
-    const auto r = tpsc::test::tpsc("validate " + quote(it->path().string()));
+    const std::string file = quote(it->path().string());
+    auto r = tpsc::test::tpsc("validate " + file);
     if (r.rc != 0 && r.err.find("unknown component type 'tpsc.cuda.") != std::string::npos)
       continue;  // a build without CUDA
+    if (tpsc::test::read_file(it->path().string()).find("type: tpsc.sequence") !=
+        std::string::npos) {
+      EXPECT_EQ(r.rc, 2) << it->path();
+      EXPECT_NE(single_error_line(r.err).find("parameter 'path': no frames given"),
+                std::string::npos)
+          << r.err;
+      r = tpsc::test::tpsc("validate " + file + " --set source.path=frames");
+    }
     EXPECT_EQ(r.rc, 0) << it->path() << ": " << r.err;
     ++checked;
   }
   EXPECT_GE(checked, 9);
 }
 
-// `tpsc run` stops where `tpsc validate` does: at load, with the same line, before any frame.
 TEST(Cli, RunRejectsACrossParameterRuleWithValidatesError) {
   const std::string file = std::string(TPSC_BAD_PIPELINE_DIR) + "/cross_min_particles.yaml";
   const auto v = tpsc::test::tpsc("validate " + quote(file));

@@ -186,6 +186,11 @@ class SequenceSource : public sdk::Node {
         sdk::port<sdk::RgbdFrame>("frame", "one view per camera, in camera frame"),
         sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object, when the file has it")};
     i.factory = sdk::make_component<SequenceSource>;
+    i.check = [](const sdk::Params& p) {
+      if (p.get_string("path").empty() && p.get_string("cameras").empty())
+        throw sdk::ParamError({"path", "cameras"},
+                              "no frames given: set path (a directory or list file) or cameras");
+    };
     return i;
   }
 
@@ -217,8 +222,6 @@ class SequenceSource : public sdk::Node {
       cam.world_from_camera = seq::pose_from_list(p.get_list("camera_pose"));
       o.cameras.push_back(cam);
     }
-    if (p.get_string("path").empty() && cams.empty())
-      throw std::invalid_argument(c.name + ".path: no frames given (a directory or list file)");
 #if defined(__GLIBC__)
     if (p.get_bool("keep_memory")) {
       // Process-wide, once: frames are ~5-10 MB each, and glibc would otherwise hand each freed
