@@ -7,9 +7,13 @@ set -eu
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 B=${TPSC_BUILD:-$ROOT/build-cuda}
 JOBS=${JOBS:-1}
-launcher=()
-command -v ccache >/dev/null 2>&1 &&
+# Without ccache the launchers are removed, not just left unset: a build folder configured
+# earlier with ccache keeps them in its cache and every compile would fail "ccache: not found".
+if command -v ccache >/dev/null 2>&1; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_CUDA_COMPILER_LAUNCHER=ccache)
+else
+  launcher=(-UCMAKE_CXX_COMPILER_LAUNCHER -UCMAKE_CUDA_COMPILER_LAUNCHER)
+fi
 cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON "${launcher[@]}" >/dev/null
 targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
 [ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model"
