@@ -154,27 +154,8 @@ bool subspace_finite(const sdk::Subspace& s) {
   return ok(s.sigma_t) && ok(s.sigma_r);
 }
 
-}  // namespace
-
-sdk::Subspace solve(const std::vector<Constraint>& input, const sdk::Pose* previous,
-                    const std::vector<sdk::Vec3>& symmetry_rotation_axes,
-                    const std::vector<sdk::Vec3>& symmetry_translation_axes,
-                    const SolverOptions& opt, SolveInfo* info) {
-  SolveInfo local;
-  SolveInfo& inf = info ? *info : local;
-  inf = SolveInfo{};
-  inf.input = static_cast<int>(input.size());
-  const double cos_par = std::cos(opt.parallel_angle);
-
-  Eigen::Vector3d t_prev = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond q_prev = Eigen::Quaterniond::Identity();
-  if (previous) {
-    q_prev = to_eigen(*previous, &t_prev);
-    if (!finite(t_prev)) t_prev.setZero();
-  }
-  const Eigen::Matrix3d R_prev = q_prev.toRotationMatrix();
-
-  // 1. Validate and normalize.
+// 1. Finite constraints with unit directions; the others are counted invalid and dropped.
+std::vector<Constraint> normalized(const std::vector<Constraint>& input, SolveInfo& inf) {
   std::vector<Constraint> cs;
   cs.reserve(input.size());
   for (const Constraint& c0 : input) {
@@ -198,111 +179,129 @@ sdk::Subspace solve(const std::vector<Constraint>& input, const sdk::Pose* previ
     }
     cs.push_back(std::move(c));
   }
-  std::vector<bool> keep(cs.size(), true);
+  return cs;
+}
 
-  sdk::Subspace sub;  // defaults: unconstrained, identity bases
+// What the direction pairs decide about the rotation: fixed (>= 2 non-parallel pairs that hold
+// together), one pair (used.size() == 1, or parallel ones), or nothing.
+struct RotationFit {
+  Eigen::Matrix3d R_fixed = Eigen::Matrix3d::Identity();
+  bool fixed = false;
+  std::vector<Pair> used;
+};
 
-  // 2. Rotation from the direction pairs.
+// Drops `p` (its constraint) from the solution.
+void drop(const Pair& p, std::vector<bool>& keep, SolveInfo& inf) {
+  keep[static_cast<std::size_t>(p.c)] = false;
+  ++inf.dropped_pairs;
+}
+
+// Pairs with non-parallel world directions: Kabsch, dropping the worst pair until the rest hold
+// within max_pair_residual; down to the best pair alone when no two can.
+void fit_non_parallel(const std::vector<Pair>& pairs, const Eigen::Matrix3d& R_prev,
+                      const SolverOptions& opt, double cos_par, std::vector<bool>& keep,
+                      SolveInfo& inf, RotationFit& fit) {
+  const Pair& p0 = pairs.front();
+  // A pair whose world direction is parallel to p0 but whose model direction is not (or the
+  // reverse) can never hold together with p0: drop it before Kabsch.
+  std::vector<Pair> act;
+  for (const Pair& p : pairs) {
+    const bool fp = std::fabs(p.f.dot(p0.f)) >= cos_par, mp = std::fabs(p.m.dot(p0.m)) >= cos_par;
+    if (fp != mp)
+      drop(p, keep, inf);
+    else
+      act.push_back(p);
+  }
+  for (;;) {
+    std::vector<double> sign(act.size());
+    for (std::size_t i = 0; i < act.size(); ++i)
+      sign[i] = act[i].f.dot(R_prev * act[i].m) < 0 ? -1.0 : 1.0;
+    const Eigen::Matrix3d R = kabsch(act, sign);
+    double worst = -1, sum2 = 0;
+    std::size_t worst_i = 0;
+    for (std::size_t i = 0; i < act.size(); ++i) {
+      const double a = angle_between(sign[i] * act[i].f, R * act[i].m);
+      sum2 += a * a;
+      if (a > worst) {
+        worst = a;
+        worst_i = i;
+      }
+    }
+    bool still_non_parallel = false;
+    for (std::size_t i = 1; i < act.size(); ++i)
+      if (std::fabs(act[i].f.dot(act[0].f)) < cos_par) still_non_parallel = true;
+    if (worst <= opt.max_pair_residual && still_non_parallel) {
+      fit.R_fixed = R;
+      fit.fixed = true;
+      fit.used = act;
+      inf.rotation_residual = std::sqrt(sum2 / static_cast<double>(act.size()));
+      return;
+    }
+    if (act.size() <= 2 || !still_non_parallel) {
+      // Cannot be met together: keep the best pair alone (1-pair mode).
+      for (std::size_t i = 1; i < act.size(); ++i) drop(act[i], keep, inf);
+      act.resize(1);
+      fit.used = act;
+      return;
+    }
+    drop(act[worst_i], keep, inf);
+    act.erase(act.begin() + static_cast<std::ptrdiff_t>(worst_i));
+  }
+}
+
+// 2. The rotation from the direction pairs, most precise first.
+RotationFit fit_rotation(const std::vector<Constraint>& cs, const Eigen::Matrix3d& R_prev,
+                         const SolverOptions& opt, double cos_par, std::vector<bool>& keep,
+                         SolveInfo& inf) {
   std::vector<Pair> pairs;
   for (std::size_t i = 0; i < cs.size(); ++i)
     if (has_pair(cs[i].type))
       pairs.push_back(Pair{cs[i].fixed_dir, cs[i].model_dir, cs[i].sigma_r, static_cast<int>(i)});
   std::stable_sort(pairs.begin(), pairs.end(),
                    [](const Pair& a, const Pair& b) { return a.sigma < b.sigma; });
-
-  Eigen::Matrix3d R_fixed = Eigen::Matrix3d::Identity();
-  bool rotation_fixed = false;
-  std::vector<Pair> used_pairs;
-  if (!pairs.empty()) {
-    const Pair& p0 = pairs.front();
-    bool non_parallel = false;
-    for (const Pair& p : pairs)
-      if (std::fabs(p.f.dot(p0.f)) < cos_par && std::fabs(p.m.dot(p0.m)) < cos_par)
-        non_parallel = true;
-    if (non_parallel) {
-      std::vector<Pair> act = pairs;
-      // A pair whose world direction is parallel to p0 but whose model direction is not (or the
-      // reverse) can never hold together with p0: drop it before Kabsch.
-      std::vector<Pair> filtered;
-      for (const Pair& p : act) {
-        const bool fp = std::fabs(p.f.dot(p0.f)) >= cos_par,
-                   mp = std::fabs(p.m.dot(p0.m)) >= cos_par;
-        if (fp != mp) {
-          keep[static_cast<std::size_t>(p.c)] = false;
-          ++inf.dropped_pairs;
-        } else {
-          filtered.push_back(p);
-        }
-      }
-      act = std::move(filtered);
-      for (;;) {
-        std::vector<double> sign(act.size());
-        for (std::size_t i = 0; i < act.size(); ++i)
-          sign[i] = act[i].f.dot(R_prev * act[i].m) < 0 ? -1.0 : 1.0;
-        const Eigen::Matrix3d R = kabsch(act, sign);
-        double worst = -1, sum2 = 0;
-        std::size_t worst_i = 0;
-        for (std::size_t i = 0; i < act.size(); ++i) {
-          const double a = angle_between(sign[i] * act[i].f, R * act[i].m);
-          sum2 += a * a;
-          if (a > worst) {
-            worst = a;
-            worst_i = i;
-          }
-        }
-        bool still_non_parallel = false;
-        for (std::size_t i = 1; i < act.size(); ++i)
-          if (std::fabs(act[i].f.dot(act[0].f)) < cos_par) still_non_parallel = true;
-        if (worst <= opt.max_pair_residual && still_non_parallel) {
-          R_fixed = R;
-          rotation_fixed = true;
-          used_pairs = act;
-          inf.rotation_residual = std::sqrt(sum2 / static_cast<double>(act.size()));
-          break;
-        }
-        if (act.size() <= 2 || !still_non_parallel) {
-          // Cannot be met together: keep the best pair alone (1-pair mode below).
-          for (std::size_t i = 1; i < act.size(); ++i) {
-            keep[static_cast<std::size_t>(act[i].c)] = false;
-            ++inf.dropped_pairs;
-          }
-          act.resize(1);
-          used_pairs = act;
-          break;
-        }
-        keep[static_cast<std::size_t>(act[worst_i].c)] = false;
-        ++inf.dropped_pairs;
-        act.erase(act.begin() + static_cast<std::ptrdiff_t>(worst_i));
-      }
-    } else {
-      // All world directions parallel: one pair; a pair whose model direction is not parallel to
-      // p0's cannot hold together with it.
-      for (const Pair& p : pairs) {
-        if (std::fabs(p.m.dot(p0.m)) < cos_par) {
-          keep[static_cast<std::size_t>(p.c)] = false;
-          ++inf.dropped_pairs;
-        } else {
-          used_pairs.push_back(p);
-        }
-      }
-    }
+  RotationFit fit;
+  if (pairs.empty()) return fit;
+  const Pair& p0 = pairs.front();
+  bool non_parallel = false;
+  for (const Pair& p : pairs)
+    if (std::fabs(p.f.dot(p0.f)) < cos_par && std::fabs(p.m.dot(p0.m)) < cos_par)
+      non_parallel = true;
+  if (non_parallel) {
+    fit_non_parallel(pairs, R_prev, opt, cos_par, keep, inf, fit);
+    return fit;
   }
+  // All world directions parallel: one pair; a pair whose model direction is not parallel to
+  // p0's cannot hold together with it.
+  for (const Pair& p : pairs) {
+    if (std::fabs(p.m.dot(p0.m)) < cos_par)
+      drop(p, keep, inf);
+    else
+      fit.used.push_back(p);
+  }
+  return fit;
+}
 
-  // The rotation the projection gives to the previous estimate (places the symmetry axes).
-  Eigen::Matrix3d R_ref = R_prev;
-  Eigen::Matrix3d Br = Eigen::Matrix3d::Identity();
-  int free_r = 3;
-  if (rotation_fixed) {
-    const Eigen::Quaterniond q(R_fixed);
+// The rotation block of `sub` and its noise basis; R_ref is the rotation the projection gives
+// the previous estimate (it places the symmetry axes).
+struct Block {
+  Eigen::Matrix3d basis = Eigen::Matrix3d::Identity();  // free columns first
+  int free = 3;
+};
+Block rotation_block(const RotationFit& fit, const Eigen::Matrix3d& R_prev, sdk::Subspace& sub,
+                     Eigen::Matrix3d& R_ref) {
+  Block b;
+  R_ref = R_prev;
+  if (fit.fixed) {
+    const Eigen::Quaterniond q(fit.R_fixed);
     sub.num_direction_pairs = 2;
     sub.fixed_q[0] = q.x();
     sub.fixed_q[1] = q.y();
     sub.fixed_q[2] = q.z();
     sub.fixed_q[3] = q.w();
-    R_ref = R_fixed;
-    free_r = 0;
-  } else if (!used_pairs.empty()) {
-    const Pair& p = used_pairs.front();
+    R_ref = fit.R_fixed;
+    b.free = 0;
+  } else if (!fit.used.empty()) {
+    const Pair& p = fit.used.front();
     sub.num_direction_pairs = 1;
     for (int k = 0; k < 3; ++k) {
       sub.fixed_dir[k] = p.f[k];
@@ -313,13 +312,18 @@ sdk::Subspace solve(const std::vector<Constraint>& input, const sdk::Pose* previ
     R_ref = Eigen::Quaterniond::FromTwoVectors(a, f).toRotationMatrix() * R_prev;
     Eigen::Vector3d c1, c2;
     orthonormal_complement(p.f, c1, c2);
-    Br.col(0) = p.f;
-    Br.col(1) = c1;
-    Br.col(2) = c2;
-    free_r = 1;
+    b.basis.col(0) = p.f;
+    b.basis.col(1) = c1;
+    b.basis.col(2) = c2;
+    b.free = 1;
   }
+  return b;
+}
 
-  // 3. Translation rows for the projected rotation.
+// 3. Translation rows n . (R m + u) = c of the kept constraints, most precise first, without
+// (nearly) parallel duplicates, at most kMaxRows.
+std::vector<Row> translation_rows(const std::vector<Constraint>& cs, const std::vector<bool>& keep,
+                                  double cos_par, SolveInfo& inf) {
   std::vector<Row> rows;
   for (std::size_t i = 0; i < cs.size(); ++i) {
     if (!keep[i]) continue;
@@ -367,77 +371,73 @@ sdk::Subspace solve(const std::vector<Constraint>& input, const sdk::Pose* previ
     }
     kept_rows.push_back(r);
   }
+  return kept_rows;
+}
 
-  Eigen::Matrix3d Bt = Eigen::Matrix3d::Identity();
-  int free_t = 3;
-  if (!kept_rows.empty()) {
-    const int k = static_cast<int>(kept_rows.size());
-    Eigen::MatrixXd A(k, 3);
-    for (int i = 0; i < k; ++i) A.row(i) = kept_rows[static_cast<std::size_t>(i)].n.transpose();
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Eigen::VectorXd s = svd.singularValues();
-    const Eigen::MatrixXd U = svd.matrixU();
-    const Eigen::Matrix3d V = svd.matrixV();
-    int rank = 0;
-    for (int i = 0; i < s.size(); ++i)
-      if (s[i] > opt.rank_tolerance) ++rank;
-    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(3, k);
-    for (int i = 0; i < rank; ++i) P += V.col(i) * (1.0 / s[i]) * U.col(i).transpose();
-    sub.num_rows = k;
-    for (int i = 0; i < k; ++i) {
-      const Row& r = kept_rows[static_cast<std::size_t>(i)];
-      for (int a = 0; a < 3; ++a) {
-        sub.row_n[i][a] = r.n[a];
-        sub.row_m[i][a] = r.m[a];
-        sub.pinv[a][i] = P(a, i);
-      }
-      sub.row_c[i] = r.c;
+// The translation block of `sub`: rows, their pseudo-inverse, and the noise basis (free first).
+Block translation_block(const std::vector<Row>& rows, const SolverOptions& opt, sdk::Subspace& sub,
+                        SolveInfo& inf) {
+  Block b;
+  if (rows.empty()) return b;
+  const int k = static_cast<int>(rows.size());
+  Eigen::MatrixXd A(k, 3);
+  for (int i = 0; i < k; ++i) A.row(i) = rows[static_cast<std::size_t>(i)].n.transpose();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::VectorXd s = svd.singularValues();
+  const Eigen::MatrixXd U = svd.matrixU();
+  const Eigen::Matrix3d V = svd.matrixV();
+  int rank = 0;
+  for (int i = 0; i < s.size(); ++i)
+    if (s[i] > opt.rank_tolerance) ++rank;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(3, k);
+  for (int i = 0; i < rank; ++i) P += V.col(i) * (1.0 / s[i]) * U.col(i).transpose();
+  sub.num_rows = k;
+  for (int i = 0; i < k; ++i) {
+    const Row& r = rows[static_cast<std::size_t>(i)];
+    for (int a = 0; a < 3; ++a) {
+      sub.row_n[i][a] = r.n[a];
+      sub.row_m[i][a] = r.m[a];
+      sub.pinv[a][i] = P(a, i);
     }
-    inf.rank_t = rank;
-    free_t = 3 - rank;
-    for (int i = 0; i < free_t; ++i) Bt.col(i) = V.col(rank + i);
-    for (int i = 0; i < rank; ++i) Bt.col(free_t + i) = V.col(i);
+    sub.row_c[i] = r.c;
   }
+  inf.rank_t = rank;
+  b.free = 3 - rank;
+  for (int i = 0; i < b.free; ++i) b.basis.col(i) = V.col(rank + i);
+  for (int i = 0; i < rank; ++i) b.basis.col(b.free + i) = V.col(i);
+  return b;
+}
 
-  // 4. Symmetries: a free direction that is a symmetry axis needs no particles.
-  std::vector<Eigen::Vector3d> sym_r, sym_t;
-  for (const auto& a : symmetry_rotation_axes) {
+// Unit symmetry axes (object frame) moved to the world by R_ref; degenerate ones skipped.
+std::vector<Eigen::Vector3d> world_axes(const std::vector<sdk::Vec3>& axes,
+                                        const Eigen::Matrix3d& R_ref) {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& a : axes) {
     const Eigen::Vector3d v(a[0], a[1], a[2]);
-    if (finite(v) && v.norm() > 1e-6) sym_r.push_back(R_ref * v.normalized());
+    if (finite(v) && v.norm() > 1e-6) out.push_back(R_ref * v.normalized());
   }
-  for (const auto& a : symmetry_translation_axes) {
-    const Eigen::Vector3d v(a[0], a[1], a[2]);
-    if (finite(v) && v.norm() > 1e-6) sym_t.push_back(R_ref * v.normalized());
-  }
-  const int free_r_before = free_r, free_t_before = free_t;
-  const double cos_sym = std::cos(opt.symmetry_angle);
-  free_r = remove_symmetric(Br, free_r, sym_r, cos_sym);
-  free_t = remove_symmetric(Bt, free_t, sym_t, cos_sym);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) {
-      sub.basis_t[r][c] = Bt(r, c);
-      sub.basis_r[r][c] = Br(r, c);
-    }
-  sub.free_translation = free_t;
-  sub.free_rotation = free_r;
+  return out;
+}
 
-  // 5. Noise in the controlled directions: the controlling primitives' fitting errors.
-  std::vector<int> contributing;
+// 5. Noise in the controlled directions: the controlling primitives' fitting errors; the labels
+// of the active constraints into inf.
+void set_noise(const std::vector<Constraint>& cs, const std::vector<bool>& keep,
+               const std::vector<Row>& rows, const std::vector<Pair>& used_pairs,
+               bool translation_controlled, const SolverOptions& opt, sdk::Subspace& sub,
+               SolveInfo& inf) {
   double st2 = 0;
   int nst = 0;
-  {
-    std::vector<bool> seen(cs.size(), false);
-    for (const Row& r : kept_rows)
-      if (!seen[static_cast<std::size_t>(r.k)]) {
-        seen[static_cast<std::size_t>(r.k)] = true;
-        st2 += r.sigma * r.sigma;
-        ++nst;
-      }
-    for (const Pair& p : used_pairs) seen[static_cast<std::size_t>(p.c)] = true;
-    for (std::size_t i = 0; i < cs.size(); ++i)
-      if (seen[i] && keep[i]) inf.active.push_back(cs[i].label);
-  }
-  if (free_t_before < 3 || nst > 0)
+  std::vector<bool> seen(cs.size(), false);
+  for (const Row& r : rows)
+    if (!seen[static_cast<std::size_t>(r.k)]) {
+      seen[static_cast<std::size_t>(r.k)] = true;
+      st2 += r.sigma * r.sigma;
+      ++nst;
+    }
+  for (const Pair& p : used_pairs) seen[static_cast<std::size_t>(p.c)] = true;
+  for (std::size_t i = 0; i < cs.size(); ++i)
+    if (seen[i] && keep[i]) inf.active.push_back(cs[i].label);
+  if (translation_controlled || nst > 0)
     sub.sigma_t = std::max(opt.sigma_t_min, opt.sigma_scale * std::sqrt(st2 / std::max(1, nst)));
   if (!used_pairs.empty()) {
     double sr2 = 0;
@@ -446,8 +446,51 @@ sdk::Subspace solve(const std::vector<Constraint>& input, const sdk::Pose* previ
     sr2 += inf.rotation_residual * inf.rotation_residual;
     sub.sigma_r = std::max(opt.sigma_r_min, opt.sigma_scale * std::sqrt(sr2));
   }
-  (void)free_r_before;
+}
 
+}  // namespace
+
+sdk::Subspace solve(const std::vector<Constraint>& input, const sdk::Pose* previous,
+                    const std::vector<sdk::Vec3>& symmetry_rotation_axes,
+                    const std::vector<sdk::Vec3>& symmetry_translation_axes,
+                    const SolverOptions& opt, SolveInfo* info) {
+  SolveInfo local;
+  SolveInfo& inf = info ? *info : local;
+  inf = SolveInfo{};
+  inf.input = static_cast<int>(input.size());
+  const double cos_par = std::cos(opt.parallel_angle);
+
+  Eigen::Vector3d t_prev = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_prev = Eigen::Quaterniond::Identity();
+  if (previous) {
+    q_prev = to_eigen(*previous, &t_prev);
+    if (!finite(t_prev)) t_prev.setZero();
+  }
+  const Eigen::Matrix3d R_prev = q_prev.toRotationMatrix();
+
+  const std::vector<Constraint> cs = normalized(input, inf);
+  std::vector<bool> keep(cs.size(), true);
+  sdk::Subspace sub;  // defaults: unconstrained, identity bases
+  const RotationFit rot = fit_rotation(cs, R_prev, opt, cos_par, keep, inf);
+  Eigen::Matrix3d R_ref;
+  Block r = rotation_block(rot, R_prev, sub, R_ref);
+  const std::vector<Row> rows = translation_rows(cs, keep, cos_par, inf);
+  Block t = translation_block(rows, opt, sub, inf);
+  const bool translation_controlled = t.free < 3;
+
+  // 4. Symmetries: a free direction that is a symmetry axis needs no particles.
+  const double cos_sym = std::cos(opt.symmetry_angle);
+  r.free = remove_symmetric(r.basis, r.free, world_axes(symmetry_rotation_axes, R_ref), cos_sym);
+  t.free = remove_symmetric(t.basis, t.free, world_axes(symmetry_translation_axes, R_ref), cos_sym);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      sub.basis_t[i][j] = t.basis(i, j);
+      sub.basis_r[i][j] = r.basis(i, j);
+    }
+  sub.free_translation = t.free;
+  sub.free_rotation = r.free;
+
+  set_noise(cs, keep, rows, rot.used, translation_controlled, opt, sub, inf);
   if (!subspace_finite(sub)) {
     inf.active.clear();
     ++inf.invalid;
