@@ -304,7 +304,11 @@ bool fit_plane(const std::vector<float>& xyz, const std::vector<std::uint32_t>& 
   return n.allFinite();
 }
 
-struct PrimitiveDetector::Impl {
+namespace {
+
+// The sample consensus engine the models share: the subsample of the points searched, the
+// hypothesis scoring on it (method "fast") and PCL's segmentation (method "pcl").
+struct Sampler {
   PclCloud::Ptr sub{new PclCloud};  // method "pcl" (and clouds without normals) only
   pcl::search::KdTree<PclPoint>::Ptr tree{new pcl::search::KdTree<PclPoint>};
   std::vector<std::uint32_t> valid, region, pool, inl, inl2, rest;
@@ -520,7 +524,218 @@ struct PrimitiveDetector::Impl {
   }
 };
 
+}  // namespace
+
+struct detail::Frame {
+  View c;
+  bool normals = false;
+  bool fast = false;  // method "fast" (it needs normals)
+  double cos_ang = 1.0;
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();  // unit, or zero
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  int frame = 0;
+};
+
+namespace {
+
+using detail::Frame;
+
+// A plane (n, d) from PCL's coefficients, when they are one.
+bool plane_of(const Eigen::VectorXf& coef, Eigen::Vector3d& n, double& d) {
+  if (coef.size() < 4 || !(coef.head<3>().norm() > 1e-9)) return false;
+  const double nn = coef.head<3>().norm();
+  n = coef.head<3>().cast<double>() / nn;
+  d = coef[3] / nn;
+  return true;
+}
+
+// The support plane (SACMODEL_NORMAL_PARALLEL_PLANE / SACMODEL_PERPENDICULAR_PLANE along `up`,
+// any plane without it) on a subsample of all valid points, refit on them by least squares,
+// accepted when large enough, level, and below the predicted centre.
+class SupportPlaneModel {
+ public:
+  explicit SupportPlaneModel(const DetectorOptions& o) : o_(o) {}
+
+  // A new support; the `cached` one is replaced only by the same plane (the extents merged), or
+  // once it no longer lies below the centre.
+  std::optional<sdk::Primitive> find(const Frame& f, Sampler& im,
+                                     const std::optional<sdk::Primitive>& cached,
+                                     const std::array<double, 3>* centre,
+                                     DetectorStats& stats) const {
+    im.subsample(f.c, im.valid, o_.support_max_points, !f.fast);
+    ++stats.attempts;
+    Eigen::Vector3d n;
+    double d = 0;
+    if (!hypothesis(f, im, n, d)) return std::nullopt;
+    const double thr = o_.support_distance_threshold;
+    plane_inliers(f.c, f.normals, im.valid, n, d, thr, f.cos_ang, im.inl);
+    Eigen::Vector3d n2 = n, cen;
+    if (pca_plane(f.c, im.inl, n2, cen)) {
+      if (n2.dot(n) < 0) n2 = -n2;
+      plane_inliers(f.c, f.normals, im.valid, n2, -n2.dot(cen), thr, f.cos_ang, im.inl);
+    }
+    const bool have_up = f.up.squaredNorm() > 0;
+    const bool tilt_ok = !have_up || std::fabs(n2.dot(f.up)) >= std::cos(o_.support_max_tilt);
+    sdk::Primitive sp;
+    if (static_cast<int>(im.inl.size()) < o_.support_min_inliers || !tilt_ok ||
+        !make_plane(f.c, f.normals, im.inl, have_up ? f.up : Eigen::Vector3d::Zero(), f.viewpoint,
+                    sp) ||
+        std::min(sp.half_u, sp.half_v) < o_.support_min_half_extent ||
+        !below(sp, centre, o_.support_clearance))
+      return std::nullopt;
+    if (cached && !same_plane(*cached, sp, 5.0, 0.03) &&
+        below(*cached, centre, o_.support_clearance))
+      return std::nullopt;
+    sp.name = "support";
+    if (cached) merge_extent(*cached, sp);
+    return sp;
+  }
+
+ private:
+  bool hypothesis(const Frame& f, Sampler& im, Eigen::Vector3d& n, double& d) const {
+    const Eigen::Vector3f axis = f.up.cast<float>();
+    const bool have_up = f.up.squaredNorm() > 0;
+    if (f.fast) {
+      std::mt19937 rng(0x5u + static_cast<std::uint32_t>(f.frame));
+      return im.fast_plane(o_.support_distance_threshold, f.cos_ang, o_.support_iterations,
+                           o_.early_stop, o_.probability, rng, n, d, have_up ? &axis : nullptr,
+                           std::cos(o_.support_max_tilt));
+    }
+    const int model =
+        f.normals ? (have_up ? pcl::SACMODEL_NORMAL_PARALLEL_PLANE : pcl::SACMODEL_NORMAL_PLANE)
+                  : (have_up ? pcl::SACMODEL_PERPENDICULAR_PLANE : pcl::SACMODEL_PLANE);
+    Eigen::VectorXf coef;
+    return im.ransac(model, f.normals, o_, o_.support_distance_threshold, o_.support_iterations,
+                     have_up ? &axis : nullptr, o_.support_max_tilt, coef) &&
+           plane_of(coef, n, d);
+  }
+
+  const DetectorOptions& o_;
+};
+
+// An object face (SACMODEL_NORMAL_PLANE, SACMODEL_PLANE without normals): the best hypothesis of
+// the subsample, its inliers in the whole pool, least-squares refits while they grow.
+class PlaneModel {
+ public:
+  explicit PlaneModel(const DetectorOptions& o) : o_(o) {}
+
+  bool find(const Frame& f, Sampler& im, std::mt19937& rng, sdk::Primitive& out) const {
+    Eigen::Vector3d n;
+    double d = 0;
+    if (!hypothesis(f, im, rng, n, d)) return false;
+    const double thr = o_.distance_threshold;
+    plane_inliers(f.c, f.normals, im.pool, n, d, thr, f.cos_ang, im.inl);
+    // A hypothesis from one noisy normal is tilted; its refit explains the whole face.
+    for (int r = 0; r < std::max(1, o_.refine_iterations); ++r) {
+      Eigen::Vector3d n2, cc;
+      if (!pca_plane(f.c, im.inl, n2, cc)) break;
+      plane_inliers(f.c, f.normals, im.pool, n2, -n2.dot(cc), thr, f.cos_ang, im.inl2);
+      if (im.inl2.size() < im.inl.size()) break;
+      const bool grew = im.inl2.size() > im.inl.size();
+      std::swap(im.inl, im.inl2);
+      if (!grew) break;
+    }
+    return static_cast<int>(im.inl.size()) >= o_.min_inliers &&
+           make_plane(f.c, f.normals, im.inl, Eigen::Vector3d::Zero(), f.viewpoint, out);
+  }
+
+ private:
+  bool hypothesis(const Frame& f, Sampler& im, std::mt19937& rng, Eigen::Vector3d& n,
+                  double& d) const {
+    if (f.fast)
+      return im.fast_plane(o_.distance_threshold, f.cos_ang, o_.max_iterations, o_.early_stop,
+                           o_.probability, rng, n, d);
+    Eigen::VectorXf coef;
+    return im.ransac(f.normals ? pcl::SACMODEL_NORMAL_PLANE : pcl::SACMODEL_PLANE, f.normals, o_,
+                     o_.distance_threshold, o_.max_iterations, nullptr, 0.0, coef) &&
+           plane_of(coef, n, d);
+  }
+
+  const DetectorOptions& o_;
+};
+
+// A round surface (SACMODEL_CYLINDER, needs normals): the best hypothesis within the radius
+// limits, its inliers in the whole pool, refined once (axis from the normals, centre and radius
+// by least squares), the axis pointing up.
+class CylinderModel {
+ public:
+  explicit CylinderModel(const DetectorOptions& o) : o_(o) {}
+
+  bool find(const Frame& f, Sampler& im, std::mt19937& rng, sdk::Primitive& out) const {
+    Eigen::Vector3d p0, a;
+    double r = 0;
+    if (!hypothesis(f, im, rng, p0, a, r) || r < o_.radius_min || r > o_.radius_max) return false;
+    const double thr = o_.distance_threshold;
+    cylinder_inliers(f.c, f.normals, im.pool, p0, a, r, thr, f.cos_ang, im.inl);
+    Eigen::Vector3d p1 = p0, a1 = a;
+    double r1 = r;
+    if (refine_cylinder(f.c, im.inl, p1, a1, r1) && r1 >= o_.radius_min && r1 <= o_.radius_max) {
+      cylinder_inliers(f.c, f.normals, im.pool, p1, a1, r1, thr, f.cos_ang, im.inl2);
+      if (im.inl2.size() >= im.inl.size()) {
+        std::swap(im.inl, im.inl2);
+        p0 = p1;
+        a = a1;
+        r = r1;
+      }
+    }
+    if ((f.up.squaredNorm() > 0 ? a.dot(f.up) : a.z()) < 0) a = -a;
+    return static_cast<int>(im.inl.size()) >= o_.min_inliers &&
+           make_cylinder(f.c, im.inl, p0, a, r, out);
+  }
+
+ private:
+  bool hypothesis(const Frame& f, Sampler& im, std::mt19937& rng, Eigen::Vector3d& p0,
+                  Eigen::Vector3d& a, double& r) const {
+    if (f.fast) return im.fast_cylinder(o_, f.cos_ang, rng, p0, a, r);
+    Eigen::VectorXf coef;
+    if (!im.ransac(pcl::SACMODEL_CYLINDER, f.normals, o_, o_.distance_threshold, o_.max_iterations,
+                   nullptr, 0.0, coef) ||
+        coef.size() < 7 || !(coef.segment<3>(3).norm() > 1e-9))
+      return false;
+    p0 = coef.head<3>().cast<double>();
+    a = coef.segment<3>(3).cast<double>().normalized();
+    r = coef[6];
+    return true;
+  }
+
+  const DetectorOptions& o_;
+};
+
+// The finite points of `c` (with finite normals, when it has normals), in order.
+void valid_points(const View& c, std::size_t n, std::vector<std::uint32_t>& out) {
+  out.clear();
+  out.reserve(n);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const float* p = c.p + 3 * static_cast<std::size_t>(i);
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
+    if (c.n) {
+      const float* q = c.n + 3 * static_cast<std::size_t>(i);
+      if (!(std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]))) continue;
+    }
+    out.push_back(i);
+  }
+}
+
+// `pool` without the indices `used` (both sorted ascending); `rest` is scratch.
+void remove_sorted(std::vector<std::uint32_t>& pool, const std::vector<std::uint32_t>& used,
+                   std::vector<std::uint32_t>& rest) {
+  rest.clear();
+  rest.reserve(pool.size());
+  std::size_t j = 0;
+  for (auto i : pool) {
+    while (j < used.size() && used[j] < i) ++j;
+    if (j < used.size() && used[j] == i) continue;
+    rest.push_back(i);
+  }
+  pool.swap(rest);
+}
+
+}  // namespace
+
+struct PrimitiveDetector::Impl : Sampler {};
+
 PrimitiveDetector::PrimitiveDetector(DetectorOptions options)
+
     : options_(std::move(options)), impl_(std::make_unique<Impl>()) {}
 PrimitiveDetector::~PrimitiveDetector() = default;
 
@@ -541,103 +756,60 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
   const auto t0 = Clock::now();
   const double cpu0 = thread_cpu_ms();
   const DetectorOptions& o = options_;
-  Impl& im = *impl_;
   stats_ = DetectorStats{};
-  im.iterations_run = 0;
+  impl_->iterations_run = 0;
   sdk::PrimitiveSet out;
   out.frame_id = cloud.frame_id;
   out.stamp = cloud.stamp;
 
-  const bool normals = cloud.has_normals();
-  const View c{cloud.xyz.data(), normals ? cloud.normal.data() : nullptr};
-  const std::size_t npts = cloud.size();
-  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  Frame f;
+  f.normals = cloud.has_normals();
+  f.c = View{cloud.xyz.data(), f.normals ? cloud.normal.data() : nullptr};
+  f.fast = o.method == "fast" && f.normals;
+  f.cos_ang = std::cos(o.max_normal_angle);
+  f.frame = frame;
   if (!cloud.viewpoints.empty()) {
-    for (const auto& vp : cloud.viewpoints) viewpoint += Eigen::Vector3d(vp[0], vp[1], vp[2]);
-    viewpoint /= static_cast<double>(cloud.viewpoints.size());
+    for (const auto& vp : cloud.viewpoints) f.viewpoint += Eigen::Vector3d(vp[0], vp[1], vp[2]);
+    f.viewpoint /= static_cast<double>(cloud.viewpoints.size());
   }
-  im.valid.clear();
-  im.valid.reserve(npts);
-  for (std::uint32_t i = 0; i < npts; ++i) {
-    const float* p = c.p + 3 * static_cast<std::size_t>(i);
-    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) continue;
-    if (normals) {
-      const float* n = c.n + 3 * static_cast<std::size_t>(i);
-      if (!(std::isfinite(n[0]) && std::isfinite(n[1]) && std::isfinite(n[2]))) continue;
-    }
-    im.valid.push_back(i);
-  }
-  const double cos_ang = std::cos(o.max_normal_angle);
-  Eigen::Vector3d up(o.up[0], o.up[1], o.up[2]);
-  if (up.norm() > 1e-9)
-    up.normalize();
-  else
-    up.setZero();
-  const bool fast = o.method == "fast" && normals;
+  const Eigen::Vector3d up(o.up[0], o.up[1], o.up[2]);
+  if (up.norm() > 1e-9) f.up = up.normalized();
+  valid_points(f.c, cloud.size(), impl_->valid);
 
-  // 1. The support plane: detected on the first frame, refreshed every support_refresh frames.
-  // A cached support above the predicted object centre was an object face: forget it.
+  refresh_support(f, centre, out);
+  select_region(f, centre);
+  extract(f, out);
+  stats_.iterations = impl_->iterations_run;
+  stats_.ms_total = ms_since(t0);
+  stats_.cpu_ms_total = thread_cpu_ms() - cpu0;
+  return out;
+}
+
+// 1. The support plane: detected on the first frame, refreshed every support_refresh frames. A
+// cached support above the predicted object centre was an object face: forget it. While none is
+// found, it is searched for every support_retry frames (the crop around a lifted object holds no
+// table; searching every frame would cost the most where it finds nothing).
+void PrimitiveDetector::refresh_support(const Frame& f, const std::array<double, 3>* centre,
+                                        sdk::PrimitiveSet& out) {
+  const DetectorOptions& o = options_;
   if (support_ && !below(*support_, centre, o.support_clearance)) support_.reset();
-  bool fresh_support = false;
-  std::vector<std::uint32_t> fresh;
-  // While none is found, it is searched for every support_retry frames (the crop around a lifted
-  // object holds no table; searching every frame would cost the most where it finds nothing).
+  const int frame = f.frame;
   if (frame < support_frame_ || frame < support_attempt_) support_frame_ = support_attempt_ = -1;
   const bool retry = !support_ && (support_attempt_ < 0 ||
                                    frame - support_attempt_ >= std::max(1, o.support_retry));
+  std::vector<std::uint32_t> fresh;
+  bool fresh_support = false;
   if (o.support && (retry || (support_ && o.support_refresh > 0 &&
                               frame - support_frame_ >= o.support_refresh))) {
     support_attempt_ = frame;
     const auto ts = Clock::now();
     stats_.support_refreshed = true;
-    im.subsample(c, im.valid, o.support_max_points, !fast);
-    Eigen::VectorXf coef;
-    const Eigen::Vector3f axis = up.cast<float>();
-    const bool have_up = up.squaredNorm() > 0;
-    int model = normals
-                    ? (have_up ? pcl::SACMODEL_NORMAL_PARALLEL_PLANE : pcl::SACMODEL_NORMAL_PLANE)
-                    : (have_up ? pcl::SACMODEL_PERPENDICULAR_PLANE : pcl::SACMODEL_PLANE);
-    ++stats_.attempts;
-    Eigen::Vector3d n;
-    double d = 0;
-    bool ok = false;
-    if (fast) {
-      std::mt19937 rng(0x5u + static_cast<std::uint32_t>(frame));
-      ok = im.fast_plane(o.support_distance_threshold, cos_ang, o.support_iterations, o.early_stop,
-                         o.probability, rng, n, d, have_up ? &axis : nullptr,
-                         std::cos(o.support_max_tilt));
-    } else if (im.ransac(model, normals, o, o.support_distance_threshold, o.support_iterations,
-                         have_up ? &axis : nullptr, o.support_max_tilt, coef) &&
-               coef.size() >= 4 && coef.head<3>().norm() > 1e-9) {
-      const double nn = coef.head<3>().norm();
-      n = coef.head<3>().cast<double>() / nn;
-      d = coef[3] / nn;
-      ok = true;
-    }
-    if (ok) {
-      plane_inliers(c, normals, im.valid, n, d, o.support_distance_threshold, cos_ang, im.inl);
-      Eigen::Vector3d n2 = n, cen;
-      if (pca_plane(c, im.inl, n2, cen)) {
-        if (n2.dot(n) < 0) n2 = -n2;
-        plane_inliers(c, normals, im.valid, n2, -n2.dot(cen), o.support_distance_threshold, cos_ang,
-                      im.inl);
-      }
-      sdk::Primitive sp;
-      const bool tilt_ok = !have_up || std::fabs(n2.dot(up)) >= std::cos(o.support_max_tilt);
-      if (static_cast<int>(im.inl.size()) >= o.support_min_inliers && tilt_ok &&
-          make_plane(c, normals, im.inl, have_up ? up : Eigen::Vector3d::Zero(), viewpoint, sp) &&
-          std::min(sp.half_u, sp.half_v) >= o.support_min_half_extent &&
-          below(sp, centre, o.support_clearance) &&
-          (!support_ || same_plane(*support_, sp, 5.0, 0.03) ||
-           !below(*support_, centre, o.support_clearance))) {
-        sp.name = "support";
-        if (support_) merge_extent(*support_, sp);
-        fresh = sp.inlier_indices;
-        sp.inlier_indices.clear();  // indices are only valid for this frame's cloud
-        support_ = std::move(sp);
-        support_frame_ = frame;
-        fresh_support = true;
-      }
+    if (auto sp = SupportPlaneModel(o).find(f, *impl_, support_, centre, stats_)) {
+      fresh = std::move(sp->inlier_indices);
+      sp->inlier_indices.clear();  // indices are only valid for this frame's cloud
+      support_ = std::move(sp);
+      support_frame_ = frame;
+      fresh_support = true;
     }
     stats_.ms_support = ms_since(ts);
   }
@@ -645,15 +817,16 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     out.items.push_back(*support_);
     if (fresh_support) out.items.back().inlier_indices = std::move(fresh);
   }
+}
 
-  // 2. The region around the predicted position, without the support's points (and below it).
-  // Only the primitive kinds the tracked model has are searched for, at most as many as it has
-  // (a box has no cylinder, a ball neither planes nor cylinders): set_model().
-  const int plane_cap = model_planes_ < 0 ? o.max_primitives : model_planes_;
-  const int cyl_cap = model_cylinders_ < 0 ? o.max_primitives : model_cylinders_;
-  bool try_planes = o.planes && plane_cap > 0, try_cyl = o.cylinders && normals && cyl_cap > 0;
+// 2. The region around the predicted position, without the support's points (and below it).
+void PrimitiveDetector::select_region(const Frame& f, const std::array<double, 3>* centre) {
+  const DetectorOptions& o = options_;
+  Impl& im = *impl_;
   im.region.clear();
-  if (o.max_primitives > 0 && (try_planes || try_cyl)) {
+  const bool any =
+      (o.planes && plane_cap() > 0) || (o.cylinders && f.normals && cylinder_cap() > 0);
+  if (o.max_primitives > 0 && any) {
     Eigen::Vector3d cen = Eigen::Vector3d::Zero();
     const bool limit = centre && o.region_radius > 0;
     if (centre) cen = Eigen::Vector3d((*centre)[0], (*centre)[1], (*centre)[2]);
@@ -671,136 +844,71 @@ sdk::PrimitiveSet PrimitiveDetector::detect(const sdk::PointCloud& cloud,
     const float sthr = static_cast<float>(o.support_distance_threshold);
     im.region.reserve(im.valid.size());
     for (auto i : im.valid) {
-      const Eigen::Map<const Eigen::Vector3f> p(c.p + 3 * static_cast<std::size_t>(i));
+      const Eigen::Map<const Eigen::Vector3f> p(f.c.p + 3 * static_cast<std::size_t>(i));
       if (limit && (p - cf).squaredNorm() > r2) continue;
       if (support_ && sn.dot(p) + sd < sthr) continue;
       im.region.push_back(i);
     }
   }
   stats_.region_points = static_cast<int>(im.region.size());
+}
 
-  // 3. Iterative extraction: per round, the best plane and the best cylinder hypothesis of the
-  // subsample are scored on the whole remaining region; the one explaining more points wins
-  // (a plane strip on a cylinder loses to the cylinder, a cylinder on a flat face to the plane);
-  // a cylinder must explain cylinder_preference times the plane's points (rounded box edges).
+// Only the primitive kinds the tracked model has are searched for, at most as many as it has (a
+// box has no cylinder, a ball neither planes nor cylinders): set_model().
+int PrimitiveDetector::plane_cap() const {
+  return model_planes_ < 0 ? options_.max_primitives : model_planes_;
+}
+int PrimitiveDetector::cylinder_cap() const {
+  return model_cylinders_ < 0 ? options_.max_primitives : model_cylinders_;
+}
+
+// 3. Iterative extraction: per round, the best plane and the best cylinder hypothesis of the
+// subsample are scored on the whole remaining region; the one explaining more points wins (a
+// plane strip on a cylinder loses to the cylinder, a cylinder on a flat face to the plane); a
+// cylinder must explain cylinder_preference times the plane's points (rounded box edges).
+void PrimitiveDetector::extract(const Frame& f, sdk::PrimitiveSet& out) {
+  const DetectorOptions& o = options_;
+  Impl& im = *impl_;
+  const PlaneModel plane_model(o);
+  const CylinderModel cylinder_model(o);
+  bool try_planes = o.planes && plane_cap() > 0;
+  bool try_cyl = o.cylinders && f.normals && cylinder_cap() > 0;
   im.pool = im.region;
   int planes = 0, cylinders = 0;
   for (int k = 0; k < o.max_primitives && static_cast<int>(im.pool.size()) >= o.min_inliers &&
                   (try_planes || try_cyl);
        ++k) {
-    im.subsample(c, im.pool, o.max_points, !fast);
+    im.subsample(f.c, im.pool, o.max_points, !f.fast);
     stats_.sample_points = std::max(stats_.sample_points, im.sub_size());
     std::mt19937 rng(
-        static_cast<std::uint32_t>(0x9E3779B9u * static_cast<std::uint32_t>(frame + 1) +
+        static_cast<std::uint32_t>(0x9E3779B9u * static_cast<std::uint32_t>(f.frame + 1) +
                                    7919u * static_cast<std::uint32_t>(k)));
     sdk::Primitive best_plane, best_cyl;
     bool have_plane = false, have_cyl = false;
     if (try_planes) {
       ++stats_.attempts;
-      Eigen::Vector3d n;
-      double d = 0;
-      bool ok = false;
-      if (fast) {
-        ok = im.fast_plane(o.distance_threshold, cos_ang, o.max_iterations, o.early_stop,
-                           o.probability, rng, n, d);
-      } else {
-        Eigen::VectorXf coef;
-        ok = im.ransac(normals ? pcl::SACMODEL_NORMAL_PLANE : pcl::SACMODEL_PLANE, normals, o,
-                       o.distance_threshold, o.max_iterations, nullptr, 0.0, coef) &&
-             coef.size() >= 4 && coef.head<3>().norm() > 1e-9;
-        if (ok) {
-          const double nn = coef.head<3>().norm();
-          n = coef.head<3>().cast<double>() / nn;
-          d = coef[3] / nn;
-        }
-      }
-      if (ok) {
-        plane_inliers(c, normals, im.pool, n, d, o.distance_threshold, cos_ang, im.inl);
-        // Least-squares refits on the inliers while they grow (a hypothesis from one noisy
-        // normal is tilted; its refit explains the whole face).
-        for (int r = 0; r < std::max(1, o.refine_iterations); ++r) {
-          Eigen::Vector3d n2, cc;
-          if (!pca_plane(c, im.inl, n2, cc)) break;
-          plane_inliers(c, normals, im.pool, n2, -n2.dot(cc), o.distance_threshold, cos_ang,
-                        im.inl2);
-          if (im.inl2.size() < im.inl.size()) break;
-          const bool grew = im.inl2.size() > im.inl.size();
-          std::swap(im.inl, im.inl2);
-          if (!grew) break;
-        }
-        have_plane = static_cast<int>(im.inl.size()) >= o.min_inliers &&
-                     make_plane(c, normals, im.inl, Eigen::Vector3d::Zero(), viewpoint, best_plane);
-      }
+      have_plane = plane_model.find(f, im, rng, best_plane);
       if (!have_plane) try_planes = false;  // the largest plane left is too small
     }
     if (try_cyl) {
       ++stats_.attempts;
-      Eigen::Vector3d p0, a;
-      double r = 0;
-      bool ok = false;
-      if (fast) {
-        ok = im.fast_cylinder(o, cos_ang, rng, p0, a, r);
-      } else {
-        Eigen::VectorXf coef;
-        ok = im.ransac(pcl::SACMODEL_CYLINDER, normals, o, o.distance_threshold, o.max_iterations,
-                       nullptr, 0.0, coef) &&
-             coef.size() >= 7 && coef.segment<3>(3).norm() > 1e-9;
-        if (ok) {
-          p0 = coef.head<3>().cast<double>();
-          a = coef.segment<3>(3).cast<double>().normalized();
-          r = coef[6];
-        }
-      }
-      if (ok && r >= o.radius_min && r <= o.radius_max) {
-        cylinder_inliers(c, normals, im.pool, p0, a, r, o.distance_threshold, cos_ang, im.inl);
-        // Refine on all inliers (axis from the normals, centre and radius by least squares).
-        Eigen::Vector3d p1 = p0, a1 = a;
-        double r1 = r;
-        if (refine_cylinder(c, im.inl, p1, a1, r1) && r1 >= o.radius_min && r1 <= o.radius_max) {
-          cylinder_inliers(c, normals, im.pool, p1, a1, r1, o.distance_threshold, cos_ang, im.inl2);
-          if (im.inl2.size() >= im.inl.size()) {
-            std::swap(im.inl, im.inl2);
-            p0 = p1;
-            a = a1;
-            r = r1;
-          }
-        }
-        if ((up.squaredNorm() > 0 ? a.dot(up) : a.z()) < 0) a = -a;
-        have_cyl = static_cast<int>(im.inl.size()) >= o.min_inliers &&
-                   make_cylinder(c, im.inl, p0, a, r, best_cyl);
-      }
+      have_cyl = cylinder_model.find(f, im, rng, best_cyl);
       if (!have_cyl && !have_plane) try_cyl = false;
     }
-    bool found = false;
     if (have_cyl &&
         (!have_plane || best_cyl.inliers > o.cylinder_preference * best_plane.inliers)) {
       best_cyl.name = "cylinder" + std::to_string(cylinders++);
       out.items.push_back(std::move(best_cyl));
-      found = true;
     } else if (have_plane) {
       best_plane.name = "plane" + std::to_string(planes++);
       out.items.push_back(std::move(best_plane));
-      found = true;
+    } else {
+      break;
     }
-    if (!found) break;
-    if (planes >= plane_cap) try_planes = false;
-    if (cylinders >= cyl_cap) try_cyl = false;
-    // Remove the inliers from the pool.
-    const auto& used = out.items.back().inlier_indices;
-    im.rest.clear();
-    im.rest.reserve(im.pool.size());
-    std::size_t j = 0;  // both sorted ascending
-    for (auto i : im.pool) {
-      while (j < used.size() && used[j] < i) ++j;
-      if (j < used.size() && used[j] == i) continue;
-      im.rest.push_back(i);
-    }
-    im.pool.swap(im.rest);
+    if (planes >= plane_cap()) try_planes = false;
+    if (cylinders >= cylinder_cap()) try_cyl = false;
+    remove_sorted(im.pool, out.items.back().inlier_indices, im.rest);
   }
-  stats_.iterations = im.iterations_run;
-  stats_.ms_total = ms_since(t0);
-  stats_.cpu_ms_total = thread_cpu_ms() - cpu0;
-  return out;
 }
 
 }  // namespace tpsc::primitives

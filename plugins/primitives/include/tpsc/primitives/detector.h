@@ -65,6 +65,10 @@ struct DetectorStats {
   bool support_refreshed = false;
 };
 
+namespace detail {
+struct Frame;  // what the detector's models read of one frame (detector.cpp)
+}
+
 class PrimitiveDetector {
  public:
   explicit PrimitiveDetector(DetectorOptions options = {});
@@ -94,6 +98,14 @@ class PrimitiveDetector {
 
  private:
   struct Impl;
+  // One step each: the cached support, the region searched, the object primitives in it.
+  void refresh_support(const detail::Frame& f, const std::array<double, 3>* centre,
+                       sdk::PrimitiveSet& out);
+  void select_region(const detail::Frame& f, const std::array<double, 3>* centre);
+  void extract(const detail::Frame& f, sdk::PrimitiveSet& out);
+  int plane_cap() const;
+  int cylinder_cap() const;
+
   DetectorOptions options_;
   std::unique_ptr<Impl> impl_;
   std::optional<sdk::Primitive> support_;
