@@ -232,21 +232,184 @@ __attribute__((target("avx2"))) bool splat_window_avx2(float* best, std::uint32_
   return true;
 }
 
+// The field's arrays and geometry as the splat loops read them.
+struct SplatGrid {
+  float* best;
+  std::uint32_t* out;
+  std::size_t plane;  // cells per z plane
+  int nx, ny;
+  float ox, oy, oz, hc, ih;
+  float R2;  // squared splat radius
+  float rr;  // splat radius in cells
+};
+
+// The plane-window path needs the rounding of u, dx and d2 to stay far below one cell:
+// coordinates within 2^16 cells of the origin and a ball of at most ~28 cells.
+constexpr int kMaxVec = 16;
+
+// Rows [ya, yb] of plane iz through one x window [xa, xb], 4 cells at a time. False (nothing
+// written) when the window is wider than a row.
+bool splat_window_sse(const SplatGrid& g, int iz, int ya, int yb, int xa, int xb, float py,
+                      float dz, float x0, std::uint32_t k) {
+  const int nvp = (xb - xa + 4) >> 2;
+  if (!(xa <= xb && 4 * nvp <= g.nx)) return false;
+  const __m128 vR2 = _mm_set1_ps(g.R2), vh = _mm_set1_ps(g.hc), vx0 = _mm_set1_ps(x0);
+  const __m128 lane = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
+  const __m128i ilane = _mm_setr_epi32(0, 1, 2, 3);
+  const __m128i vk = _mm_set1_epi32(static_cast<int>(k));
+  const int ws = xa + 4 * nvp - 1 <= g.nx - 1 ? xa : g.nx - 4 * nvp;
+  __m128 mask[kMaxVec], wdx[kMaxVec];
+  const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
+  for (int j = 0; j < nvp; ++j) {
+    const __m128i idx = _mm_add_epi32(_mm_set1_epi32(ws + 4 * j), ilane);
+    mask[j] = _mm_castsi128_ps(_mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
+    // dx = x0 + float(ix) h per lane, float(ix) = float(ws + 4 j) + lane exactly.
+    const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(ws + 4 * j)), lane);
+    wdx[j] = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
+  }
+  for (int iy = ya; iy <= yb; ++iy) {
+    const float dy = g.oy + (static_cast<float>(iy) + 0.5f) * g.hc - py;
+    const float dyz = dz * dz + dy * dy;
+    const std::size_t row = g.plane * static_cast<std::size_t>(iz) +
+                            static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.nx);
+    float* __restrict brow = g.best + row + ws;
+    std::uint32_t* __restrict orow = g.out + row + ws;
+    const __m128 vdyz = _mm_set1_ps(dyz);
+    for (int j = 0; j < nvp; ++j) {
+      const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(wdx[j], wdx[j]));
+      const __m128 b = _mm_loadu_ps(brow + 4 * j);
+      const __m128 take =
+          _mm_and_ps(mask[j], _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
+      _mm_storeu_ps(brow + 4 * j, _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
+      const __m128i ti = _mm_castps_si128(take);
+      __m128i* op = reinterpret_cast<__m128i*>(orow + 4 * j);
+      const __m128i o = _mm_loadu_si128(op);
+      _mm_storeu_si128(op, _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
+    }
+  }
+  return true;
+}
+
+// Rows [ya, yb] of plane iz, each over its own chord of the ball (only for far-from-origin scenes
+// or huge balls; the plane window is the usual path). Per cell: dx = x0 + ix h,
+// d2 = dyz + dx dx, taken iff d2 <= R2 and !(best <= d2). SSE2, 4 cells at a time on 4-cell
+// boundaries of the whole array (a load then matches an earlier store exactly); lanes outside
+// [xa, xb] are masked off and write back what they read; near the ends of the slab's cells
+// [lo_idx, hi_idx) (where such lanes could be another thread's cells) the scalar loop runs.
+// float(ix) = float(s) + lane is exact.
+void splat_rows(const SplatGrid& g, int iz, int ya, int yb, float u, float py, float dz, float x0,
+                std::uint32_t k, std::ptrdiff_t lo_idx, std::ptrdiff_t hi_idx) {
+  const __m128 vR2 = _mm_set1_ps(g.R2), vh = _mm_set1_ps(g.hc), vx0 = _mm_set1_ps(x0);
+  const __m128 lane = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
+  const __m128i ilane = _mm_setr_epi32(0, 1, 2, 3);
+  const __m128i vk = _mm_set1_epi32(static_cast<int>(k));
+  for (int iy = ya; iy <= yb; ++iy) {
+    const float dy = g.oy + (static_cast<float>(iy) + 0.5f) * g.hc - py;
+    const float dyz = dz * dz + dy * dy;
+    const float ryz = g.R2 - dyz;
+    if (ryz < 0.0f) continue;
+    const float rx = std::sqrt(ryz) * g.ih;
+    // One cell of slack each side; the d2 <= R2 test below is the exact rule.
+    const int xa = std::max(0, iceil(u - rx) - 1);
+    const int xb = std::min(g.nx - 1, ifloor(u + rx) + 1);
+    const std::size_t row = g.plane * static_cast<std::size_t>(iz) +
+                            static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.nx);
+    float* __restrict brow = g.best + row;
+    std::uint32_t* __restrict orow = g.out + row;
+    const std::ptrdiff_t s0 =
+        xa - static_cast<std::ptrdiff_t>((row + static_cast<std::size_t>(xa)) & 3u);
+    if (static_cast<std::ptrdiff_t>(row) + s0 < lo_idx ||
+        static_cast<std::ptrdiff_t>(row) + xb + 4 > hi_idx) {
+      for (int ix = xa; ix <= xb; ++ix) {
+        const float dx = x0 + static_cast<float>(ix) * g.hc;
+        const float d2 = dyz + dx * dx;
+        const float b = brow[ix];
+        const bool take = (d2 <= g.R2) & !(b <= d2);
+        brow[ix] = take ? d2 : b;
+        orow[ix] = take ? k : orow[ix];
+      }
+      continue;
+    }
+    const __m128 vdyz = _mm_set1_ps(dyz);
+    const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
+    for (int s = static_cast<int>(s0); s <= xb; s += 4) {
+      const __m128i idx = _mm_add_epi32(_mm_set1_epi32(s), ilane);
+      const __m128 mask =
+          _mm_castsi128_ps(_mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
+      const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(s)), lane);
+      const __m128 dx = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
+      const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(dx, dx));
+      const __m128 b = _mm_loadu_ps(brow + s);
+      const __m128 take = _mm_and_ps(mask, _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
+      _mm_storeu_ps(brow + s, _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
+      const __m128i ti = _mm_castps_si128(take);
+      __m128i* op = reinterpret_cast<__m128i*>(orow + s);
+      const __m128i o = _mm_loadu_si128(op);
+      _mm_storeu_si128(op, _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
+    }
+  }
+}
+
+// Every point (m of them at sp, slot order) into the cells of its ball within z slab [z0, z1):
+// a later slot replaces only at a strictly smaller d2, so ties go to the smaller slot, and the
+// result does not depend on the thread count or the slab split. `fast`: the plane-window path
+// (the rounding guard holds), `wide`: with AVX2.
+void splat_slab(const SplatGrid& g, const float* sp, std::uint32_t m, int z0, int z1, bool fast,
+                bool wide) {
+  if (z1 <= z0) return;
+  // 0xFF bytes: kNone in cell_, NaN in best_ (!(NaN <= d2) holds: the first point wins).
+  std::memset(g.out + g.plane * z0, 0xFF, g.plane * (z1 - z0) * sizeof(std::uint32_t));
+  std::memset(g.best + g.plane * z0, 0xFF, g.plane * (z1 - z0) * sizeof(float));
+  const std::ptrdiff_t lo_idx = static_cast<std::ptrdiff_t>(g.plane) * z0,
+                       hi_idx = static_cast<std::ptrdiff_t>(g.plane) * z1;
+  for (std::uint32_t k = 0; k < m; ++k) {
+    const float px = sp[3 * k], py = sp[3 * k + 1], pz = sp[3 * k + 2];
+    // Cell i has its centre at o + (i + 0.5) h; the ball |c - p| <= R spans
+    // i in [(p - o - R) / h - 0.5, (p - o + R) / h - 0.5].
+    const float w = (pz - g.oz) * g.ih - 0.5f;
+    const int za = std::max(z0, iceil(w - g.rr));
+    const int zb = std::min(z1 - 1, ifloor(w + g.rr));
+    if (za > zb) continue;
+    const float v = (py - g.oy) * g.ih - 0.5f, u = (px - g.ox) * g.ih - 0.5f;
+    const float x0 = g.ox + 0.5f * g.hc - px;
+    for (int iz = za; iz <= zb; ++iz) {
+      const float dz = g.oz + (static_cast<float>(iz) + 0.5f) * g.hc - pz;
+      const float rz = g.R2 - dz * dz;
+      if (rz < 0.0f) continue;
+      const float ry = std::sqrt(rz) * g.ih;
+      const int ya = std::max(0, iceil(v - ry));
+      const int yb = std::min(g.ny - 1, ifloor(v + ry));
+      if (fast) {
+        // One x window for the whole plane: the union of its rows' ranges (rx <= ry holds in
+        // float, so [iceil(u - ry) - 1, ifloor(u + ry) + 1] contains every row's range). A cell
+        // of the window outside its row's range is a cell more than one cell beyond that row's
+        // ball chord: its d2 exceeds R2 by about h^2 or more, far above the float rounding
+        // (guarded by `fast`), so the d2 <= R2 test rejects it exactly as the row range did,
+        // and rows with ryz < 0 take nothing either. Same result, no sqrt per row.
+        const int xa = std::max(0, iceil(u - ry) - 1);
+        const int xb = std::min(g.nx - 1, ifloor(u + ry) + 1);
+        if (wide && xa <= xb &&
+            splat_window_avx2(g.best, g.out, g.plane, iz, ya, yb, xa, xb, g.nx, g.oy, g.hc, py, dz,
+                              x0, g.R2, k))
+          continue;
+        if (splat_window_sse(g, iz, ya, yb, xa, xb, py, dz, x0, k)) continue;
+      }
+      splat_rows(g, iz, ya, yb, u, py, dz, x0, k, lo_idx, hi_idx);
+    }
+  }
+}
+
 }  // namespace
 
-bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::size_t max_bytes,
-                      int threads, bool grow, bool avx2) {
-  // cell_ and best_ keep their size between frames (resize below initialises only growth; the
-  // build overwrites every cell anyway).
-  nx_ = ny_ = nz_ = 0;
-  fx_ = fy_ = fz_ = 0.0f;
-  h_req_ = h_ = h > 0.0f ? h : 0.5f * r;
+// The finite points, in slot order, and their bounding box.
+void FieldGrid::gather(const float* xyz, std::size_t n, float lo[3], float hi[3]) {
   slot_of_point_.assign(n, kNone);
   sxyz_.clear();
   sxyz_.reserve(3 * n);
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
-  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = std::numeric_limits<float>::max();
+    hi[k] = -lo[k];
+  }
   std::uint32_t m = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const float* p = xyz + 3 * i;
@@ -259,11 +422,12 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
     }
   }
   slots_ = m;
-  if (m == 0) {
-    cell_.clear();
-    return true;
-  }
-  // Padding: a query farther than r outside the box has no point within r.
+}
+
+// Origin and size of the box padded by r + h (a query farther than r outside the box has no
+// point within r); with `grow`, h grows until the field fits max_bytes, else false.
+bool FieldGrid::size_grid(const float lo[3], const float hi[3], float r, std::size_t max_bytes,
+                          bool grow) {
   for (;;) {
     const float pad = r + h_;
     ox_ = lo[0] - pad;
@@ -285,205 +449,80 @@ bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::si
   fx_ = static_cast<float>(nx_);
   fy_ = static_cast<float>(ny_);
   fz_ = static_cast<float>(nz_);
+  return true;
+}
+
+// z slabs of about equal work, 4 per thread taken as threads come free (a thread that the OS
+// holds back, e.g. for the source's read-ahead, delays only its current slab): plane iz is
+// weighted by the number of points whose z range [za, zb] (splat_slab) covers it. The slab split
+// does not change the result. Returns the slab count; slab_ holds their bounds.
+int FieldGrid::split_slabs(int threads, float rr) {
+  const int nz = nz_;
+  const int nslab = threads > 1 ? std::min(nz, 4 * threads) : 1;
+  slab_.assign(static_cast<std::size_t>(nslab) + 1, nz);
+  slab_[0] = 0;
+  if (nslab <= 1) return nslab;
+  const float* sp = sxyz_.data();
+  std::vector<int>& wz = plane_work_;
+  wz.assign(static_cast<std::size_t>(nz) + 1, 0);
+  for (std::size_t k = 0; k < slots_; ++k) {
+    const float w = (sp[3 * k + 2] - oz_) * inv_h_ - 0.5f;
+    const int za = std::max(0, iceil(w - rr)), zb = std::min(nz - 1, ifloor(w + rr));
+    if (za > zb) continue;
+    ++wz[za];
+    --wz[zb + 1];
+  }
+  long long total = 0, run = 0;
+  for (int iz = 0; iz < nz; ++iz) {
+    run += wz[iz];
+    wz[iz] = static_cast<int>(run);
+    total += run;
+  }
+  long long acc = 0;
+  int t = 1;
+  for (int iz = 0; iz < nz && t < nslab; ++iz) {
+    acc += wz[iz];
+    while (t < nslab && acc * nslab >= total * t) slab_[t++] = iz + 1;
+  }
+  for (; t < nslab; ++t) slab_[t] = nz;
+  return nslab;
+}
+
+bool FieldGrid::build(const float* xyz, std::size_t n, float r, float h, std::size_t max_bytes,
+                      int threads, bool grow, bool avx2) {
+  // cell_ and best_ keep their size between frames (resize below initialises only growth; the
+  // build overwrites every cell anyway).
+  nx_ = ny_ = nz_ = 0;
+  fx_ = fy_ = fz_ = 0.0f;
+  h_req_ = h_ = h > 0.0f ? h : 0.5f * r;
+  float lo[3], hi[3];
+  gather(xyz, n, lo, hi);
+  if (slots_ == 0) {
+    cell_.clear();
+    return true;
+  }
+  if (!size_grid(lo, hi, r, max_bytes, grow)) return false;
   const std::size_t plane = static_cast<std::size_t>(nx_) * ny_;
   const std::size_t ncells = plane * nz_;
   best_.resize(ncells);
   cell_.resize(ncells);
   const float R = r + h_ * 0.8660254f;
-  const float R2 = R * R;
-  const float* sp = sxyz_.data();
+  const SplatGrid g{best_.data(), cell_.data(), plane, nx_,    ny_,   ox_,
+                    oy_,          oz_,          h_,    inv_h_, R * R, R * inv_h_};
   const int nth = std::max(1, std::min(threads > 0 ? threads : omp_get_max_threads(), nz_));
-  float* best = best_.data();
-  std::uint32_t* out = cell_.data();
-  const float hc = h_, ih = inv_h_, ox = ox_, oy = oy_, oz = oz_;
-  const int nx = nx_, ny = ny_, nz = nz_;
-  const float rr = R * ih;
-  // z slabs of about equal work, 4 per thread taken as threads come free (a thread that the
-  // OS holds back, e.g. for the source's read-ahead, delays only its current slab): plane iz is
-  // weighted by the number of points whose z range [za, zb] (the loop below) covers it. The
-  // slab split does not change the result.
-  const int nslab = nth > 1 ? std::min(nz, 4 * nth) : 1;
-  slab_.assign(static_cast<std::size_t>(nslab) + 1, nz);
-  slab_[0] = 0;
-  if (nslab > 1) {
-    std::vector<int>& wz = plane_work_;
-    wz.assign(static_cast<std::size_t>(nz) + 1, 0);
-    for (std::uint32_t k = 0; k < m; ++k) {
-      const float w = (sp[3 * k + 2] - oz) * ih - 0.5f;
-      const int za = std::max(0, iceil(w - rr)), zb = std::min(nz - 1, ifloor(w + rr));
-      if (za > zb) continue;
-      ++wz[za];
-      --wz[zb + 1];
-    }
-    long long total = 0, run = 0;
-    for (int iz = 0; iz < nz; ++iz) {
-      run += wz[iz];
-      wz[iz] = static_cast<int>(run);
-      total += run;
-    }
-    long long acc = 0;
-    int t = 1;
-    for (int iz = 0; iz < nz && t < nslab; ++iz) {
-      acc += wz[iz];
-      while (t < nslab && acc * nslab >= total * t) slab_[t++] = iz + 1;
-    }
-    for (; t < nslab; ++t) slab_[t] = nz;
-  }
+  const int nslab = split_slabs(nth, g.rr);
+  const float span =
+      std::max({std::fabs(ox_), std::fabs(oy_), std::fabs(oz_), std::fabs(ox_ + fx_ * h_),
+                std::fabs(oy_ + fy_ * h_), std::fabs(oz_ + fz_ * h_)}) *
+      inv_h_;
+  const bool fast = span < 65536.0f && 2.0f * g.rr + 3.0f < 4.0f * (kMaxVec - 1);
+  const bool wide = fast && avx2 && sdk::cpu_has_avx2();
+  const float* sp = sxyz_.data();
+  const auto m = static_cast<std::uint32_t>(slots_);
   const int* slab = slab_.data();
-#pragma omp parallel num_threads(nth)
-  {
-    // Slab t, [z0, z1), is one thread's: it splats every point into it, in slot order: a later
-    // slot replaces only at a strictly smaller d2, so ties go to the smaller slot, and the
-    // result does not depend on the thread count or the slab split.
-#pragma omp for schedule(dynamic, 1)
-    for (int t = 0; t < nslab; ++t) {
-      const int z0 = slab[t], z1 = slab[t + 1];
-      // 0xFF bytes: kNone in cell_, NaN in best_ (!(NaN <= d2) holds: the first point wins).
-      if (z1 > z0) {
-        std::memset(out + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(std::uint32_t));
-        std::memset(best + plane * z0, 0xFF, plane * (z1 - z0) * sizeof(float));
-      }
-      const __m128 vR2 = _mm_set1_ps(R2), vh = _mm_set1_ps(hc);
-      const __m128 lane = _mm_setr_ps(0.0f, 1.0f, 2.0f, 3.0f);
-      const __m128i ilane = _mm_setr_epi32(0, 1, 2, 3);
-      // The plane-window path (below) needs the rounding of u, dx and d2 to stay far below one
-      // cell: coordinates within 2^16 cells of the origin and a ball of at most ~28 cells.
-      constexpr int kMaxVec = 16;
-      const float span =
-          std::max({std::fabs(ox), std::fabs(oy), std::fabs(oz), std::fabs(ox + fx_ * hc),
-                    std::fabs(oy + fy_ * hc), std::fabs(oz + fz_ * hc)}) *
-          ih;
-      const bool fast = span < 65536.0f && 2.0f * rr + 3.0f < 4.0f * (kMaxVec - 1);
-      const bool wide = fast && avx2 && sdk::cpu_has_avx2();
-      const std::ptrdiff_t lo_idx = static_cast<std::ptrdiff_t>(plane) * z0,
-                           hi_idx = static_cast<std::ptrdiff_t>(plane) * z1;
-      for (std::uint32_t k = 0; k < m && z1 > z0; ++k) {
-        const float px = sp[3 * k], py = sp[3 * k + 1], pz = sp[3 * k + 2];
-        // Cell i has its centre at o + (i + 0.5) h; the ball |c - p| <= R spans
-        // i in [(p - o - R) / h - 0.5, (p - o + R) / h - 0.5].
-        const float w = (pz - oz) * ih - 0.5f;
-        const int za = std::max(z0, iceil(w - rr));
-        const int zb = std::min(z1 - 1, ifloor(w + rr));
-        if (za > zb) continue;
-        const float v = (py - oy) * ih - 0.5f, u = (px - ox) * ih - 0.5f;
-        const float x0 = ox + 0.5f * hc - px;
-        const __m128 vx0 = _mm_set1_ps(x0);
-        const __m128i vk = _mm_set1_epi32(static_cast<int>(k));
-        for (int iz = za; iz <= zb; ++iz) {
-          const float dz = oz + (static_cast<float>(iz) + 0.5f) * hc - pz;
-          const float rz = R2 - dz * dz;
-          if (rz < 0.0f) continue;
-          const float ry = std::sqrt(rz) * ih;
-          const int ya = std::max(0, iceil(v - ry));
-          const int yb = std::min(ny - 1, ifloor(v + ry));
-          if (fast) {
-            // One x window for the whole plane: the union of its rows' ranges (rx <= ry holds in
-            // float, so [iceil(u - ry) - 1, ifloor(u + ry) + 1] contains every row's range).
-            // A cell of the window outside its row's range is a cell more than one cell beyond
-            // that row's ball chord: its d2 exceeds R2 by about h^2 or more, far above the float
-            // rounding (guarded by `fast`), so the d2 <= R2 test rejects it exactly as the row
-            // range did, and rows with ryz < 0 take nothing either. Same result, no sqrt per row.
-            const int xa = std::max(0, iceil(u - ry) - 1);
-            const int xb = std::min(nx - 1, ifloor(u + ry) + 1);
-            if (wide && xa <= xb &&
-                splat_window_avx2(best, out, plane, iz, ya, yb, xa, xb, nx, oy, hc, py, dz, x0, R2,
-                                  k))
-              continue;
-            const int nvp = (xb - xa + 4) >> 2;
-            if (xa <= xb && 4 * nvp <= nx) {
-              const int ws = xa + 4 * nvp - 1 <= nx - 1 ? xa : nx - 4 * nvp;
-              __m128 mask[kMaxVec], wdx[kMaxVec];
-              const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
-              for (int j = 0; j < nvp; ++j) {
-                const __m128i idx = _mm_add_epi32(_mm_set1_epi32(ws + 4 * j), ilane);
-                mask[j] = _mm_castsi128_ps(
-                    _mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
-                // dx = x0 + float(ix) h per lane, float(ix) = float(ws + 4 j) + lane exactly.
-                const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(ws + 4 * j)), lane);
-                wdx[j] = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
-              }
-              for (int iy = ya; iy <= yb; ++iy) {
-                const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
-                const float dyz = dz * dz + dy * dy;
-                const std::size_t row = plane * static_cast<std::size_t>(iz) +
-                                        static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
-                float* __restrict brow = best + row + ws;
-                std::uint32_t* __restrict orow = out + row + ws;
-                const __m128 vdyz = _mm_set1_ps(dyz);
-                for (int j = 0; j < nvp; ++j) {
-                  const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(wdx[j], wdx[j]));
-                  const __m128 b = _mm_loadu_ps(brow + 4 * j);
-                  const __m128 take =
-                      _mm_and_ps(mask[j], _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
-                  _mm_storeu_ps(brow + 4 * j,
-                                _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
-                  const __m128i ti = _mm_castps_si128(take);
-                  __m128i* op = reinterpret_cast<__m128i*>(orow + 4 * j);
-                  const __m128i o = _mm_loadu_si128(op);
-                  _mm_storeu_si128(op,
-                                   _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
-                }
-              }
-              continue;
-            }
-          }
-          for (int iy = ya; iy <= yb; ++iy) {
-            const float dy = oy + (static_cast<float>(iy) + 0.5f) * hc - py;
-            const float dyz = dz * dz + dy * dy;
-            const float ryz = R2 - dyz;
-            if (ryz < 0.0f) continue;
-            const float rx = std::sqrt(ryz) * ih;
-            // One cell of slack each side; the d2 <= R2 test below is the exact rule.
-            const int xa = std::max(0, iceil(u - rx) - 1);
-            const int xb = std::min(nx - 1, ifloor(u + rx) + 1);
-            const std::size_t row = plane * static_cast<std::size_t>(iz) +
-                                    static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx);
-            float* __restrict brow = best + row;
-            std::uint32_t* __restrict orow = out + row;
-            // Per cell: dx = x0 + ix h, d2 = dyz + dx dx, taken iff d2 <= R2 and !(best <= d2).
-            // (Only for far-from-origin scenes or huge balls; the plane window above is the
-            // usual path.) SSE2, 4 cells at a time on 4-cell boundaries of the whole array (a
-            // load then matches an earlier store exactly); lanes outside [xa, xb] are masked off
-            // and write back what they read; near the ends of this thread's slab (where such
-            // lanes could be another thread's cells) the scalar loop runs. float(ix) =
-            // float(s) + lane is exact.
-            const std::ptrdiff_t s0 =
-                xa - static_cast<std::ptrdiff_t>((row + static_cast<std::size_t>(xa)) & 3u);
-            if (static_cast<std::ptrdiff_t>(row) + s0 < lo_idx ||
-                static_cast<std::ptrdiff_t>(row) + xb + 4 > hi_idx) {
-              for (int ix = xa; ix <= xb; ++ix) {
-                const float dx = x0 + static_cast<float>(ix) * hc;
-                const float d2 = dyz + dx * dx;
-                const float b = brow[ix];
-                const bool take = (d2 <= R2) & !(b <= d2);
-                brow[ix] = take ? d2 : b;
-                orow[ix] = take ? k : orow[ix];
-              }
-              continue;
-            }
-            const __m128 vdyz = _mm_set1_ps(dyz);
-            const __m128i lo = _mm_set1_epi32(xa - 1), hi = _mm_set1_epi32(xb + 1);
-            for (int s = static_cast<int>(s0); s <= xb; s += 4) {
-              const __m128i idx = _mm_add_epi32(_mm_set1_epi32(s), ilane);
-              const __m128 mask = _mm_castsi128_ps(
-                  _mm_and_si128(_mm_cmpgt_epi32(idx, lo), _mm_cmpgt_epi32(hi, idx)));
-              const __m128 fx = _mm_add_ps(_mm_set1_ps(static_cast<float>(s)), lane);
-              const __m128 dx = _mm_add_ps(vx0, _mm_mul_ps(fx, vh));
-              const __m128 d2 = _mm_add_ps(vdyz, _mm_mul_ps(dx, dx));
-              const __m128 b = _mm_loadu_ps(brow + s);
-              const __m128 take =
-                  _mm_and_ps(mask, _mm_and_ps(_mm_cmple_ps(d2, vR2), _mm_cmpnle_ps(b, d2)));
-              _mm_storeu_ps(brow + s, _mm_or_ps(_mm_and_ps(take, d2), _mm_andnot_ps(take, b)));
-              const __m128i ti = _mm_castps_si128(take);
-              __m128i* op = reinterpret_cast<__m128i*>(orow + s);
-              const __m128i o = _mm_loadu_si128(op);
-              _mm_storeu_si128(op, _mm_or_si128(_mm_and_si128(ti, vk), _mm_andnot_si128(ti, o)));
-            }
-          }
-        }
-      }
-    }
-  }
+  // Slab t, [z0, z1), is one thread's.
+#pragma omp parallel for num_threads(nth) schedule(dynamic, 1)
+  for (int t = 0; t < nslab; ++t) splat_slab(g, sp, m, slab[t], slab[t + 1], fast, wide);
   return true;
 }
 

@@ -264,6 +264,10 @@ class FieldGrid {
   const std::vector<std::uint32_t>& slot_of_point() const { return slot_of_point_; }
 
  private:
+  void gather(const float* xyz, std::size_t n, float lo[3], float hi[3]);
+  bool size_grid(const float lo[3], const float hi[3], float r, std::size_t max_bytes, bool grow);
+  int split_slabs(int threads, float rr);
+
   std::vector<std::uint32_t> cell_;
   std::vector<float> best_;  // build scratch (d2 per cell), kept to avoid reallocation
   std::vector<std::uint32_t> slot_of_point_;
