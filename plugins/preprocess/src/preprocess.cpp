@@ -658,26 +658,27 @@ __attribute__((target("avx2"))) int within_avx2(const float* qx, const float* qy
   return m;
 }
 
-}  // namespace
+// The points sorted by the cell of a dense grid over their bounding box (cell size the radius,
+// grown until at most 2^23 cells; counting sort), their coordinates in that order, and the
+// occupied cells.
+struct CellGrid {
+  int dim[3] = {0, 0, 0};
+  std::vector<std::uint32_t> start;  // points of cell c: [start[c], start[c + 1]) in `order`
+  std::vector<std::uint32_t> order;  // sorted position -> point
+  std::vector<std::uint32_t> occupied;
+  std::vector<float> sx, sy, sz;  // by sorted position
+};
 
-void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
-  // Finite points only.
-  crop_sphere(cloud, nullptr, 0.0f, cloud);
-  const std::size_t n = cloud.size();
-  if (n == 0) {
-    cloud.normal.clear();
-    return;
-  }
-  const float* xyz = cloud.xyz.data();
-  // Dense cell grid over the bounding box, points sorted by cell (counting sort).
+CellGrid sort_into_cells(const float* xyz, std::size_t n, float radius) {
+  CellGrid g;
   float lo[3] = {xyz[0], xyz[1], xyz[2]}, hi[3] = {xyz[0], xyz[1], xyz[2]};
   for (std::size_t i = 1; i < n; ++i)
     for (int c = 0; c < 3; ++c) {
       lo[c] = std::min(lo[c], xyz[3 * i + c]);
       hi[c] = std::max(hi[c], xyz[3 * i + c]);
     }
-  float s = std::max(opt.radius, 1e-6f);
-  int dim[3];
+  float s = std::max(radius, 1e-6f);
+  int* dim = g.dim;
   for (;;) {
     double cells = 1;
     for (int c = 0; c < 3; ++c) {
@@ -693,215 +694,275 @@ void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
     return i < 0 ? 0 : (i >= dim[c] ? dim[c] - 1 : i);
   };
   const std::size_t ncells = static_cast<std::size_t>(dim[0]) * dim[1] * dim[2];
-  std::vector<std::uint32_t> start(ncells + 1, 0), cell(n), order(n);
+  g.start.assign(ncells + 1, 0);
+  g.order.resize(n);
+  std::vector<std::uint32_t> cell(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t c = (static_cast<std::size_t>(cell_axis(xyz[3 * i + 2], 2)) * dim[1] +
                            cell_axis(xyz[3 * i + 1], 1)) *
                               dim[0] +
                           cell_axis(xyz[3 * i], 0);
     cell[i] = static_cast<std::uint32_t>(c);
-    ++start[c + 1];
+    ++g.start[c + 1];
   }
-  for (std::size_t c = 0; c < ncells; ++c) start[c + 1] += start[c];
+  for (std::size_t c = 0; c < ncells; ++c) g.start[c + 1] += g.start[c];
   {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) order[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
+    std::vector<std::uint32_t> fill(g.start.begin(), g.start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) g.order[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
   }
-  std::vector<float> sx(n), sy(n), sz(n);
+  g.sx.resize(n);
+  g.sy.resize(n);
+  g.sz.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    sx[k] = xyz[3 * order[k]];
-    sy[k] = xyz[3 * order[k] + 1];
-    sz[k] = xyz[3 * order[k] + 2];
+    g.sx[k] = xyz[3 * g.order[k]];
+    g.sy[k] = xyz[3 * g.order[k] + 1];
+    g.sz[k] = xyz[3 * g.order[k] + 2];
   }
-  const float r2 = opt.radius * opt.radius;
+  g.occupied.reserve(n);
+  for (std::size_t c = 0; c < ncells; ++c)
+    if (g.start[c + 1] > g.start[c]) g.occupied.push_back(static_cast<std::uint32_t>(c));
+  return g;
+}
+
+// Sums of a point's neighbour offsets and of their products (relative to the point, for
+// precision), and the covariance they give.
+struct Moments {
+  double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
+  int count = 0;
+  // Products in the offsets' own type (float from the scan, double for the k nearest).
+  template <class T>
+  void add(T dx, T dy, T dz) {
+    sum[0] += dx;
+    sum[1] += dy;
+    sum[2] += dz;
+    sq[0] += dx * dx;
+    sq[1] += dx * dy;
+    sq[2] += dx * dz;
+    sq[3] += dy * dy;
+    sq[4] += dy * dz;
+    sq[5] += dz * dz;
+    ++count;
+  }
+  Eigen::Matrix3d covariance() const {
+    const double w = 1.0 / count;
+    const double m0 = sum[0] * w, m1 = sum[1] * w, m2 = sum[2] * w;
+    Eigen::Matrix3d C;
+    C(0, 0) = sq[0] * w - m0 * m0;
+    C(0, 1) = C(1, 0) = sq[1] * w - m0 * m1;
+    C(0, 2) = C(2, 0) = sq[2] * w - m0 * m2;
+    C(1, 1) = sq[3] * w - m1 * m1;
+    C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
+    C(2, 2) = sq[5] * w - m2 * m2;
+    return C;
+  }
+};
+
+// One thread's share of normals_grid: per occupied cell, the candidates of its 3x3x3 cells
+// gathered once into one contiguous list (in the order a per-point scan would visit them: z, y,
+// then x rows), which each point of the cell then scans; the normals into nrm / ok.
+class NormalWorker {
+ public:
+  NormalWorker(const sdk::PointCloud& cloud, const CellGrid& grid, const NormalOptions& opt,
+               bool wide, float* nrm, std::uint8_t* ok)
+      : cloud_(cloud), g_(grid), opt_(opt), wide_(wide), nrm_(nrm), ok_(ok) {
+    cand_.reserve(256);
+    pending_.reserve(4);
+  }
+
+  void cell(std::size_t c) {
+    const std::size_t len = gather_candidates(c);
+    const std::size_t padded = (len + 7) & ~std::size_t{7};
+    const float* xyz = cloud_.xyz.data();
+    for (std::uint32_t kc = g_.start[c]; kc < g_.start[c + 1]; ++kc) {
+      const std::size_t i = g_.order[kc];
+      const Moments mo = moments(xyz + 3 * i, len, padded);
+      if (mo.count < std::max(3, opt_.min_neighbours)) continue;
+      pending_.push_back({i, mo.covariance(), {}});
+      if (!eigen_poly(pending_.back().C, pending_.back().poly)) {
+        // Zero or non-finite: Eigen's solver.
+        solve(pending_.size() - 1, false, 0.0);
+        pending_.pop_back();
+      } else if (pending_.size() == 4) {
+        solve_all();
+      }
+    }
+    solve_all();  // the cell's last points
+  }
+
+ private:
+  // The candidates of cell c's 3x3x3 block into lx_.. lk_, padded to a multiple of 8 for the
+  // SIMD scan (+inf is never within the radius); returns their count.
+  std::size_t gather_candidates(std::size_t c) {
+    const int* dim = g_.dim;
+    const float* __restrict px_s = g_.sx.data();
+    const float* __restrict py_s = g_.sy.data();
+    const float* __restrict pz_s = g_.sz.data();
+    const std::uint32_t* __restrict st = g_.start.data();
+    const int cx = static_cast<int>(c % static_cast<std::size_t>(dim[0]));
+    const int cy =
+        static_cast<int>((c / static_cast<std::size_t>(dim[0])) % static_cast<std::size_t>(dim[1]));
+    const int cz =
+        static_cast<int>(c / (static_cast<std::size_t>(dim[0]) * static_cast<std::size_t>(dim[1])));
+    const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, dim[0] - 1);
+    std::size_t len = 0;
+    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dim[2] - 1); ++z)
+      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dim[1] - 1); ++y) {
+        const std::size_t row = (static_cast<std::size_t>(z) * dim[1] + y) * dim[0];
+        const std::uint32_t b = st[row + x0], e = st[row + x1 + 1];
+        if (lx_.size() < len + (e - b)) grow_lists(2 * (len + (e - b)));
+        for (std::uint32_t k = b; k < e; ++k, ++len) {
+          lx_[len] = px_s[k];
+          ly_[len] = py_s[k];
+          lz_[len] = pz_s[k];
+          lk_[len] = k;
+        }
+      }
+    const std::size_t padded = (len + 7) & ~std::size_t{7};
+    if (lx_.size() < padded) grow_lists(padded);
+    for (std::size_t j = len; j < padded; ++j) {
+      lx_[j] = ly_[j] = lz_[j] = std::numeric_limits<float>::infinity();
+      lk_[j] = 0;
+    }
+    if (nbx_.size() < padded + 8) {
+      nbx_.resize(padded + 8);
+      nby_.resize(padded + 8);
+      nbz_.resize(padded + 8);
+    }
+    return len;
+  }
+
+  void grow_lists(std::size_t size) {
+    lx_.resize(size);
+    ly_.resize(size);
+    lz_.resize(size);
+    lk_.resize(size);
+  }
+
+  // The neighbours of point p among the candidates: the k nearest within the radius (opt.k > 0),
+  // else all within it, their offsets gathered without a branch per candidate (the radius test
+  // passes for about a third of them, unpredictably), then summed in order: the same additions
+  // as summing them in the scan.
+  Moments moments(const float* p, std::size_t len, std::size_t padded) {
+    const float px = p[0], py = p[1], pz = p[2];
+    const float r2 = opt_.radius * opt_.radius;
+    const float* __restrict qx = lx_.data();
+    const float* __restrict qy = ly_.data();
+    const float* __restrict qz = lz_.data();
+    Moments mo;
+    if (opt_.k > 0) {
+      cand_.clear();
+      for (std::size_t j = 0; j < len; ++j) {
+        const float dx = qx[j] - px, dy = qy[j] - py, dz = qz[j] - pz;
+        if (dx * dx + dy * dy + dz * dz <= r2)
+          cand_.emplace_back(dx * dx + dy * dy + dz * dz, lk_[j]);
+      }
+      if (static_cast<int>(cand_.size()) > opt_.k) {
+        std::nth_element(cand_.begin(), cand_.begin() + opt_.k, cand_.end());
+        cand_.resize(static_cast<std::size_t>(opt_.k));
+      }
+      for (const auto& cd : cand_)
+        mo.add(static_cast<double>(g_.sx[cd.second] - px),
+               static_cast<double>(g_.sy[cd.second] - py),
+               static_cast<double>(g_.sz[cd.second] - pz));
+      return mo;
+    }
+    const int m =
+        wide_
+            ? within_avx2(qx, qy, qz, padded, px, py, pz, r2, nbx_.data(), nby_.data(), nbz_.data())
+            : within_sse(qx, qy, qz, padded, px, py, pz, r2, nbx_.data(), nby_.data(), nbz_.data());
+    for (int j = 0; j < m; ++j) mo.add(nbx_[j], nby_[j], nbz_[j]);  // float offsets, as in the scan
+    return mo;
+  }
+
+  // Point k of pending_: its eigenvector from the root x (root_ok), else from Eigen's solver;
+  // normalised, oriented towards its sensor and stored.
+  void solve(std::size_t k, bool root_ok, double x) {
+    const Pending& pd = pending_[k];
+    const std::size_t i = pd.i;
+    Eigen::Vector3d v;
+    if (!root_ok || !eigen_vector(pd.poly, x, v)) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(pd.C);
+      v = es.eigenvectors().col(0);
+    }
+    const double l = v.norm();
+    if (!(l > 0) || !std::isfinite(l)) return;
+    v /= l;
+    const float* xyz = cloud_.xyz.data();
+    const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
+    float vp[3];
+    viewpoint_of(cloud_, i, vp);
+    if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
+    nrm_[3 * i] = static_cast<float>(v.x());
+    nrm_[3 * i + 1] = static_cast<float>(v.y());
+    nrm_[3 * i + 2] = static_cast<float>(v.z());
+    ok_[i] = 1;
+  }
+
+  // Up to 4 pending points, their smallest roots found together (AVX2) or one by one; each
+  // point's normal depends only on its own covariance, so the order does not change the result.
+  void solve_all() {
+    if (wide_ && pending_.size() == 4) {
+      const EigenPoly* polys[4] = {&pending_[0].poly, &pending_[1].poly, &pending_[2].poly,
+                                   &pending_[3].poly};
+      double x[4];
+      bool good[4];
+      smallest_roots4(polys, x, good);
+      for (std::size_t k = 0; k < 4; ++k) solve(k, good[k], x[k]);
+    } else {
+      for (std::size_t k = 0; k < pending_.size(); ++k) {
+        double x;
+        const bool good = smallest_root(pending_[k].poly, x);
+        solve(k, good, x);
+      }
+    }
+    pending_.clear();
+  }
+
+  // A point whose covariance is known, waiting for its eigenvector.
+  struct Pending {
+    std::size_t i;
+    Eigen::Matrix3d C;
+    EigenPoly poly;
+  };
+
+  const sdk::PointCloud& cloud_;
+  const CellGrid& g_;
+  const NormalOptions& opt_;
+  const bool wide_;
+  float* nrm_;
+  std::uint8_t* ok_;
+  std::vector<std::pair<float, std::uint32_t>> cand_;
+  // The cell's candidates (coordinates, sorted index) and one point's offsets within the radius.
+  std::vector<float> lx_ = std::vector<float>(256), ly_ = std::vector<float>(256),
+                     lz_ = std::vector<float>(256), nbx_ = std::vector<float>(256),
+                     nby_ = std::vector<float>(256), nbz_ = std::vector<float>(256);
+  std::vector<std::uint32_t> lk_ = std::vector<std::uint32_t>(256);
+  std::vector<Pending> pending_;
+};
+
+}  // namespace
+
+void normals_grid(sdk::PointCloud& cloud, const NormalOptions& opt) {
+  // Finite points only.
+  crop_sphere(cloud, nullptr, 0.0f, cloud);
+  const std::size_t n = cloud.size();
+  if (n == 0) {
+    cloud.normal.clear();
+    return;
+  }
+  const CellGrid grid = sort_into_cells(cloud.xyz.data(), n, opt.radius);
   std::vector<float> nrm(3 * n);
   std::vector<std::uint8_t> ok(n, 0);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
-  // Work per occupied cell: all its points have the same 3x3x3 candidate cells, so their
-  // candidates are gathered once per cell into one contiguous list (in the order a per-point
-  // scan would visit them: z, y, then x rows), which each point of the cell then scans.
-  std::vector<std::uint32_t> occupied;
-  occupied.reserve(n);
-  for (std::size_t c = 0; c < ncells; ++c)
-    if (start[c + 1] > start[c]) occupied.push_back(static_cast<std::uint32_t>(c));
-  const long long nocc = static_cast<long long>(occupied.size());
-  // Raw pointers: inside the parallel region the vectors would be reached through the shared
-  // closure and their data pointers reloaded for every neighbour.
-  const float* __restrict px_s = sx.data();
-  const float* __restrict py_s = sy.data();
-  const float* __restrict pz_s = sz.data();
-  const std::uint32_t* __restrict st = start.data();
-  const std::uint32_t* __restrict ord = order.data();
-  const std::uint32_t* __restrict occ = occupied.data();
-  const int kk = opt.k;
   const bool wide = opt.avx2 && sdk::cpu_has_avx2();
+  const long long nocc = static_cast<long long>(grid.occupied.size());
 #pragma omp parallel num_threads(threads)
   {
-    std::vector<std::pair<float, std::uint32_t>> cand;
-    cand.reserve(256);
-    // The cell's candidates (coordinates, sorted index) and, per point, the offsets of those
-    // within the radius, gathered without a branch per candidate (the radius test passes for
-    // about a third of them, unpredictably), then summed in order: the same additions as
-    // summing them in the scan.
-    std::vector<float> lx(256), ly(256), lz(256), nbx(256), nby(256), nbz(256);
-    std::vector<std::uint32_t> lk(256);
-    auto grow_lists = [&](std::size_t size) {
-      lx.resize(size);
-      ly.resize(size);
-      lz.resize(size);
-      lk.resize(size);
-    };
-    // Points whose covariance is known, waiting for their eigenvector: up to 4, whose smallest
-    // roots are found together (AVX2) or one by one; each point's normal depends only on its own
-    // covariance, so the order does not change the result.
-    struct Pending {
-      std::size_t i;
-      Eigen::Matrix3d C;
-      EigenPoly poly;
-    };
-    std::vector<Pending> pending;
-    pending.reserve(4);
-    // Point k of `pending`: its eigenvector from the root x (root_ok), else from Eigen's solver;
-    // normalised, oriented towards its sensor and stored.
-    auto solve_pending = [&](std::size_t k, bool root_ok, double x) {
-      const Pending& pd = pending[k];
-      const std::size_t i = pd.i;
-      Eigen::Vector3d v;
-      if (!root_ok || !eigen_vector(pd.poly, x, v)) {
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-        es.computeDirect(pd.C);
-        v = es.eigenvectors().col(0);
-      }
-      const double l = v.norm();
-      if (!(l > 0) || !std::isfinite(l)) return;
-      v /= l;
-      const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
-      float vp[3];
-      viewpoint_of(cloud, i, vp);
-      if (v.x() * (vp[0] - px) + v.y() * (vp[1] - py) + v.z() * (vp[2] - pz) < 0) v = -v;
-      nrm[3 * i] = static_cast<float>(v.x());
-      nrm[3 * i + 1] = static_cast<float>(v.y());
-      nrm[3 * i + 2] = static_cast<float>(v.z());
-      ok[i] = 1;
-    };
-    auto solve_all = [&] {
-      if (wide && pending.size() == 4) {
-        const EigenPoly* polys[4] = {&pending[0].poly, &pending[1].poly, &pending[2].poly,
-                                     &pending[3].poly};
-        double x[4];
-        bool good[4];
-        smallest_roots4(polys, x, good);
-        for (std::size_t k = 0; k < 4; ++k) solve_pending(k, good[k], x[k]);
-      } else {
-        for (std::size_t k = 0; k < pending.size(); ++k) {
-          double x;
-          const bool good = smallest_root(pending[k].poly, x);
-          solve_pending(k, good, x);
-        }
-      }
-      pending.clear();
-    };
+    NormalWorker worker(cloud, grid, opt, wide, nrm.data(), ok.data());
 #pragma omp for schedule(dynamic, 16)
-    for (long long oc = 0; oc < nocc; ++oc) {
-      const std::size_t c = occ[oc];
-      const int cx = static_cast<int>(c % static_cast<std::size_t>(dim[0]));
-      const int cy = static_cast<int>((c / static_cast<std::size_t>(dim[0])) %
-                                      static_cast<std::size_t>(dim[1]));
-      const int cz = static_cast<int>(
-          c / (static_cast<std::size_t>(dim[0]) * static_cast<std::size_t>(dim[1])));
-      const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, dim[0] - 1);
-      std::size_t len = 0;
-      for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, dim[2] - 1); ++z)
-        for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, dim[1] - 1); ++y) {
-          const std::size_t row = (static_cast<std::size_t>(z) * dim[1] + y) * dim[0];
-          const std::uint32_t b = st[row + x0], e = st[row + x1 + 1];
-          if (lx.size() < len + (e - b)) grow_lists(2 * (len + (e - b)));
-          for (std::uint32_t k = b; k < e; ++k, ++len) {
-            lx[len] = px_s[k];
-            ly[len] = py_s[k];
-            lz[len] = pz_s[k];
-            lk[len] = k;
-          }
-        }
-      // Padding to a multiple of 8 for the SIMD scan: +inf is never within the radius.
-      const std::size_t padded = (len + 7) & ~std::size_t{7};
-      if (lx.size() < padded) grow_lists(padded);
-      for (std::size_t j = len; j < padded; ++j) {
-        lx[j] = ly[j] = lz[j] = std::numeric_limits<float>::infinity();
-        lk[j] = 0;
-      }
-      if (nbx.size() < padded + 8) {
-        nbx.resize(padded + 8);
-        nby.resize(padded + 8);
-        nbz.resize(padded + 8);
-      }
-      const float* __restrict qx = lx.data();
-      const float* __restrict qy = ly.data();
-      const float* __restrict qz = lz.data();
-      for (std::uint32_t kc = st[c]; kc < st[c + 1]; ++kc) {
-        const std::size_t i = ord[kc];
-        const float px = xyz[3 * i], py = xyz[3 * i + 1], pz = xyz[3 * i + 2];
-        // Accumulate relative to p for precision.
-        double sum[3] = {0, 0, 0}, sq[6] = {0, 0, 0, 0, 0, 0};
-        // Products in the offsets' own type (float from the scan, double for the k nearest).
-        auto accumulate = [&](auto dx, auto dy, auto dz) {
-          sum[0] += dx;
-          sum[1] += dy;
-          sum[2] += dz;
-          sq[0] += dx * dx;
-          sq[1] += dx * dy;
-          sq[2] += dx * dz;
-          sq[3] += dy * dy;
-          sq[4] += dy * dz;
-          sq[5] += dz * dz;
-        };
-        int count = 0;
-        if (kk > 0) {
-          cand.clear();
-          for (std::size_t j = 0; j < len; ++j) {
-            const float dx = qx[j] - px, dy = qy[j] - py, dz = qz[j] - pz;
-            if (dx * dx + dy * dy + dz * dz <= r2)
-              cand.emplace_back(dx * dx + dy * dy + dz * dz, lk[j]);
-          }
-          if (static_cast<int>(cand.size()) > kk) {
-            std::nth_element(cand.begin(), cand.begin() + kk, cand.end());
-            cand.resize(static_cast<std::size_t>(kk));
-          }
-          for (const auto& cd : cand) {
-            accumulate(static_cast<double>(px_s[cd.second] - px),
-                       static_cast<double>(py_s[cd.second] - py),
-                       static_cast<double>(pz_s[cd.second] - pz));
-            ++count;
-          }
-        } else {
-          const int m = wide ? within_avx2(qx, qy, qz, padded, px, py, pz, r2, nbx.data(),
-                                           nby.data(), nbz.data())
-                             : within_sse(qx, qy, qz, padded, px, py, pz, r2, nbx.data(),
-                                          nby.data(), nbz.data());
-          for (int j = 0; j < m; ++j)  // float offsets, as in the scan
-            accumulate(nbx[j], nby[j], nbz[j]);
-          count = m;
-        }
-        if (count < std::max(3, opt.min_neighbours)) continue;
-        const double w = 1.0 / count;
-        const double m0 = sum[0] * w, m1 = sum[1] * w, m2 = sum[2] * w;
-        Eigen::Matrix3d C;
-        C(0, 0) = sq[0] * w - m0 * m0;
-        C(0, 1) = C(1, 0) = sq[1] * w - m0 * m1;
-        C(0, 2) = C(2, 0) = sq[2] * w - m0 * m2;
-        C(1, 1) = sq[3] * w - m1 * m1;
-        C(1, 2) = C(2, 1) = sq[4] * w - m1 * m2;
-        C(2, 2) = sq[5] * w - m2 * m2;
-        pending.push_back({i, C, {}});
-        if (!eigen_poly(C, pending.back().poly)) {  // zero or non-finite: Eigen's solver
-          solve_pending(pending.size() - 1, false, 0.0);
-          pending.pop_back();
-        } else if (pending.size() == 4) {
-          solve_all();
-        }
-      }
-      solve_all();  // the cell's last points
-    }
+    for (long long oc = 0; oc < nocc; ++oc)
+      worker.cell(grid.occupied[static_cast<std::size_t>(oc)]);
   }
   cloud.normal.swap(nrm);
   std::vector<std::uint32_t> keep;
