@@ -1036,21 +1036,15 @@ bool parse_frame_range(const std::string& text, int& first, int& last, std::stri
   return true;
 }
 
-bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error) {
-  if (!check_options(o, error)) return false;
-  out = BuildResult{};
-  ScenePart s;
-  if (!load_scene(o, s, out.note, error)) return false;
-  Eigen::Isometry3d camera_from_world;
-  if (!fit_world(o, s, out, camera_from_world, error)) return false;
-  const Eigen::Isometry3d world_from_camera = camera_from_world.inverse();
-  Eigen::Vector3d rest_t;
-  FitResult mr;
-  if (!make_model(o, s, world_from_camera, out, rest_t, mr, error)) return false;
+namespace {
 
+// The object's trajectory (a path over the table, or the two built-in segments), its events, and
+// the ground truth of the frames recorded (all but the dropped ones).
+bool plan_trajectory(const BuildOptions& o, const ScenePart& s,
+                     const Eigen::Isometry3d& camera_from_world, const Eigen::Vector3d& rest_t,
+                     BuildResult& out, std::vector<Eigen::Isometry3d>& traj, TableArea& area,
+                     std::string& error) {
   SequenceEvents& ev = out.events;
-  std::vector<Eigen::Isometry3d> traj;
-  TableArea area;
   // The two segments need no table extent (the occluder only the object's radius, set first).
   std::string area_error;
   if (!table_area(o, s, out.model, rest_t.z(), camera_from_world, area, area_error) &&
@@ -1081,8 +1075,14 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     out.groundtruth.push_back(TimedPose{static_cast<double>(i) / o.rate_hz, pose(traj[i])});
     out.recorded.push_back(static_cast<int>(i));
   }
+  return true;
+}
 
-  if (o.out_dir.empty()) return true;
+// The sequence folder: frames, ground truth, model, cameras and events.
+bool write_sequence(const BuildOptions& o, const ScenePart& s,
+                    const Eigen::Isometry3d& camera_from_world, const Eigen::Vector3d& rest_t,
+                    FitResult& mr, const std::vector<Eigen::Isometry3d>& traj,
+                    const TableArea& area, BuildResult& out, std::string& error) {
   std::error_code ec;
   fs::create_directories(fs::path(o.out_dir) / "frames", ec);
   if (ec) {
@@ -1102,7 +1102,27 @@ bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error)
     return false;
   if (!write_model(o, rest_t, mr, out, error)) return false;
   write_cameras(o, out, traj.size(), s.K);
-  return write_events(o.out_dir, ev, error);
+  return write_events(o.out_dir, out.events, error);
+}
+
+}  // namespace
+
+bool build_sequence(const BuildOptions& o, BuildResult& out, std::string& error) {
+  if (!check_options(o, error)) return false;
+  out = BuildResult{};
+  ScenePart s;
+  if (!load_scene(o, s, out.note, error)) return false;
+  Eigen::Isometry3d camera_from_world;
+  if (!fit_world(o, s, out, camera_from_world, error)) return false;
+  const Eigen::Isometry3d world_from_camera = camera_from_world.inverse();
+  Eigen::Vector3d rest_t;
+  FitResult mr;
+  if (!make_model(o, s, world_from_camera, out, rest_t, mr, error)) return false;
+  std::vector<Eigen::Isometry3d> traj;
+  TableArea area;
+  if (!plan_trajectory(o, s, camera_from_world, rest_t, out, traj, area, error)) return false;
+  if (o.out_dir.empty()) return true;
+  return write_sequence(o, s, camera_from_world, rest_t, mr, traj, area, out, error);
 }
 
 }  // namespace tpsc::seq
