@@ -20,8 +20,10 @@ JOBS=${JOBS:-$(nproc)}
 packages=(build-essential cmake ninja-build pkg-config
   libpcl-dev libeigen3-dev libboost-dev libboost-filesystem-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev gnuplot-nox cyclonedds-dev cyclonedds-tools
-  zlib1g-dev npm)  # npm: three.js for `tpsc report`'s 3-D view (docs/report.md)
+  libgtest-dev libbenchmark-dev gnuplot-nox cyclonedds-dev cyclonedds-tools zlib1g-dev)
+# npm: three.js for `tpsc report`'s 3-D view (docs/report.md); a Node.js from elsewhere (e.g.
+# NodeSource) brings its own npm and conflicts with Debian's package.
+command -v npm >/dev/null 2>&1 || packages+=(npm)
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
 # The report page's test loads it in headless Chromium (tests/report/).
