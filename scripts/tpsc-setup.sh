@@ -26,8 +26,10 @@ packages=(build-essential cmake ninja-build pkg-config
 command -v npm >/dev/null 2>&1 || packages+=(npm)
 SANITIZE=${SANITIZE:-1}
 [ "$mode" = test ] || SANITIZE=0
-# The report page's test loads it in headless Chromium (tests/report/).
-if [ "$mode" = test ]; then packages+=(chromium); fi
+# The report page's test loads it in headless Chromium (tests/report/); the live tests
+# (tests/live/) read metrics.json with jq and python3 and put the tracker and its cameras in a
+# network namespace of their own (iproute2).
+if [ "$mode" = test ]; then packages+=(chromium jq python3 iproute2); fi
 # The sanitizer / fuzz build: clang with its sanitizer runtimes, libFuzzer and OpenMP.
 if [ "$SANITIZE" = 1 ]; then packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev llvm-14); fi
 

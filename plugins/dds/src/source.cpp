@@ -154,6 +154,17 @@ class DdsCloudSource : public sdk::Node {
     i.outputs = {sdk::port<sdk::RgbdFrame>(
         "frame", "one view per camera that delivered within the sync window, in camera frame")};
     i.factory = sdk::make_component<DdsCloudSource>;
+    i.check = [](const sdk::Params& p) {
+      if (!p.get_string("cameras").empty()) return;
+      const std::size_t topics = split_topics(p.get_string("topics")).size();
+      if (topics == 0)
+        throw sdk::ParamError({"topics", "cameras"},
+                              "no cameras: give topics ('/cam0/points, ...') or cameras");
+      const std::size_t poses = p.get_list("poses").size();
+      if (poses != 0 && poses != 7 * topics)
+        throw sdk::ParamError({"poses"}, std::to_string(poses) + " values for " +
+                                             std::to_string(topics) + " topic(s); 7 per topic");
+    };
     return i;
   }
 
@@ -174,15 +185,8 @@ class DdsCloudSource : public sdk::Node {
         throw std::invalid_argument(name_ + ".cameras: " + e.what());
       }
     } else {
-      const auto topics = split_topics(p.get_string("topics"));
-      if (topics.empty())
-        throw std::invalid_argument(name_ +
-                                    ": no cameras: give topics ('/cam0/points, ...') or cameras");
-      const auto& poses = p.get_list("poses");
-      if (!poses.empty() && poses.size() != 7 * topics.size())
-        throw std::invalid_argument(name_ + ".poses: " + std::to_string(poses.size()) +
-                                    " values for " + std::to_string(topics.size()) +
-                                    " topic(s); 7 per topic");
+      const auto topics = split_topics(p.get_string("topics"));  // i.check: not empty
+      const auto& poses = p.get_list("poses");                   // i.check: 7 per topic
       for (std::size_t k = 0; k < topics.size(); ++k) {
         CameraConf cam;
         cam.topic = ros_topic(topics[k]);
