@@ -112,22 +112,23 @@ TEST(RealSequencePlugin, BadFrameIsSkippedOrStopsTheRunByConfiguration) {
   }
 }
 
-// Builds one short real-object sequence for the tracking tests (once).
+// Builds one short real-object sequence for the tracking tests (once; removed at exit).
 const fs::path& built_sequence() {
-  static realdata::TempDir* dir = nullptr;
-  if (!dir) {
-    dir = new realdata::TempDir("tracking_seq");
+  static const realdata::TempDir dir("tracking_seq");
+  static const bool built = [] {
     seq::BuildOptions o;
     o.scene = realdata::dir() + "/mosd/test0.pcd";
     o.label = 20;
-    o.out_dir = dir->path.string();
+    o.out_dir = dir.path.string();
     o.frames_free = 20;
     o.frames_slide = 20;
     seq::BuildResult r;
     std::string err;
     if (!seq::build_sequence(o, r, err)) throw std::runtime_error(err);
-  }
-  return dir->path;
+    return true;
+  }();
+  (void)built;
+  return dir.path;
 }
 
 TEST(RealTracking, FittedModelFileLoadsInTheModelLibrary) {
