@@ -7,13 +7,13 @@
 // Runs every pipeline on every object and seed through fw::Pipeline and prints the paper's
 // Table III (or, with --particles, Table IV) as Markdown; --convergence starts each tracker from
 // an offset pose and writes the error over time (paper Fig. 7).
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -55,16 +55,11 @@ std::string stem(const std::string& path) {
   return dot == std::string::npos ? s : s.substr(0, dot);
 }
 
+// mkdir -p: false when the folder does not exist afterwards.
 bool make_dirs(const std::string& path) {
-  std::string cur;
-  for (std::size_t i = 0; i <= path.size(); ++i) {
-    if ((i == path.size() || path[i] == '/') && !cur.empty()) {
-      struct stat st;
-      if (stat(cur.c_str(), &st) != 0 && mkdir(cur.c_str(), 0755) != 0) return false;
-    }
-    if (i < path.size()) cur += path[i];
-  }
-  return true;
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  return std::filesystem::is_directory(path, ec);
 }
 
 double num(const json& j, const char* a, const char* b = nullptr) {

@@ -1,11 +1,10 @@
 #include "recorder.h"
 
-#include <sys/stat.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <stdexcept>
 #include <unordered_set>
 
@@ -17,16 +16,11 @@ using sdk::ParamSpec;
 
 namespace {
 
+// mkdir -p: false when the folder does not exist afterwards.
 bool make_dirs(const std::string& path) {
-  std::string cur;
-  for (std::size_t i = 0; i <= path.size(); ++i) {
-    if ((i == path.size() || path[i] == '/') && !cur.empty()) {
-      struct stat st;
-      if (stat(cur.c_str(), &st) != 0 && mkdir(cur.c_str(), 0755) != 0) return false;
-    }
-    if (i < path.size()) cur += path[i];
-  }
-  return true;
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  return std::filesystem::is_directory(path, ec);
 }
 
 bool in_range(float v) { return std::isfinite(v) && std::fabs(v) < 32.7f; }
