@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the small seed inputs of the cloud and groundtruth fuzz targets (seeds/<target>/).
+"""Writes the small seed inputs of the cloud, groundtruth and pointcloud2 fuzz targets (seeds/<target>/).
 The pipeline and model targets are seeded from the repository's pipelines/ and models/ (run.sh).
 Run from anywhere: python3 tests/fuzz/make_seeds.py"""
 import math
@@ -118,3 +118,31 @@ c, s = math.cos(0.3), math.sin(0.3)
 put("groundtruth", "object.motion",
     f"1 0 0 0.1 0 1 0 0.2 0 0 1 1.0 0 0 0 1\n"
     f"{c:.6f} {-s:.6f} 0 0.1 {s:.6f} {c:.6f} 0 0.2 0 0 1 1.0 0 0 0 1\n")
+
+
+def pointcloud2_message(h, w, ps, rs, flags, fields, data):
+    """fuzz_pointcloud2.cpp's input: header, fields (name index, offset, datatype, count), data."""
+    b = struct.pack("<IIIIBB", h, w, ps, rs, flags, len(fields))
+    for name, off, dt, cnt in fields:
+        b += struct.pack("<BIBI", name, off, dt, cnt)
+    return b + data
+
+
+def pointcloud2_seeds():
+    X, Y, Z, RGB, RGBA = 0, 1, 2, 3, 4  # fuzz_pointcloud2.cpp's kNames
+    F32, U32 = 7, 6
+    xyz = [(X, 0, F32, 1), (Y, 4, F32, 1), (Z, 8, F32, 1)]
+    pts = b"".join(struct.pack("<ffff", 0.1 * i, -0.2 * i, 1.0 + 0.01 * i, 0) for i in range(6))
+    rgb = b"".join(struct.pack("<fffI", 0.1 * i, 0.0, 1.0, 0x00FF8040) for i in range(6))
+    nan = struct.pack("<ffff", float("nan"), 0, 0, 0)
+    put("pointcloud2", "xyz_padded.bin", pointcloud2_message(1, 6, 16, 96, 2, xyz, pts))
+    put("pointcloud2", "xyz_rgb_float.bin",
+        pointcloud2_message(1, 6, 16, 96, 2, xyz + [(RGB, 12, F32, 1)], rgb))
+    put("pointcloud2", "organized_2x3_rgba_u32.bin",
+        pointcloud2_message(2, 3, 16, 48, 0, xyz + [(RGBA, 12, U32, 1)], rgb))
+    put("pointcloud2", "nan_point_row_padding.bin",
+        pointcloud2_message(1, 2, 16, 40, 0, xyz, nan + pts[:16] + b"\0" * 8))
+    put("pointcloud2", "size_mismatch.bin", pointcloud2_message(1, 6, 16, 96, 0, xyz, pts[:80]))
+
+
+pointcloud2_seeds()

@@ -7,7 +7,8 @@
 # (FUZZ_RUNS=gate: per target about 10 s worth): the same inputs on every machine, so a gate (CI)
 # fails only on a change of the code, never on a lucky mutation (exploring is what timed runs do).
 # FUZZ_WORKERS=N runs each timed target as N libFuzzer processes at once (summed in the table).
-# Environment: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_TARGETS (default: all four), JOBS
+# Environment: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_TARGETS (default: all: pipeline model
+# cloud groundtruth, and pointcloud2 where the build has Cyclone DDS), JOBS
 # (default 2), FUZZ_NO_BUILD=1 (use the build as is). The corpus grows in
 # $FUZZ_BUILD_DIR/fuzz-corpus/<target> across runs; crashes land in fuzz-artifacts/<target>/
 # (to be copied into tests/fuzz/regressions/<target>/ with the fix). Exit 1 if any target failed.
@@ -17,7 +18,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 cd "$root"
 build=$(realpath -m "${FUZZ_BUILD_DIR:-build-fuzz}")  # absolute: the targets change directory
-targets=(${FUZZ_TARGETS:-pipeline model cloud groundtruth})
+targets=(${FUZZ_TARGETS:-})
 jobs=${JOBS:-2}
 
 if [ "${FUZZ_NO_BUILD:-0}" != 1 ]; then
@@ -33,7 +34,16 @@ if [ "${FUZZ_NO_BUILD:-0}" != 1 ]; then
       -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DTPSC_FUZZ=ON -DTPSC_WITH_CUDA=OFF \
       "${launcher[@]}" >/dev/null
   fi
-  cmake --build "$build" -j "$jobs" --target $(printf 'tpsc_fuzz_%s ' "${targets[@]}")
+  if [ ${#targets[@]} -eq 0 ]; then
+    cmake --build "$build" -j "$jobs" --target tpsc_fuzz_all
+  else
+    cmake --build "$build" -j "$jobs" --target $(printf 'tpsc_fuzz_%s ' "${targets[@]}")
+  fi
+fi
+if [ ${#targets[@]} -eq 0 ]; then
+  targets=(pipeline model cloud groundtruth)
+  # The live source's PointCloud2 target, where the build has Cyclone DDS.
+  [ -x "$build/tests/fuzz/tpsc_fuzz_pointcloud2" ] && targets+=(pointcloud2)
 fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:suppressions=$root/scripts/sanitizers/asan.supp}
@@ -60,8 +70,8 @@ seed() {
   esac
 }
 
-declare -A gate_runs=([pipeline]=20000 [model]=1000 [cloud]=40000 [groundtruth]=60000)
-declare -A max_len=([pipeline]=8192 [model]=4096 [cloud]=16384 [groundtruth]=4096)
+declare -A gate_runs=([pipeline]=20000 [model]=1000 [cloud]=40000 [groundtruth]=60000 [pointcloud2]=60000)
+declare -A max_len=([pipeline]=8192 [model]=4096 [cloud]=16384 [groundtruth]=4096 [pointcloud2]=4096)
 rows=()
 status=0
 total=0

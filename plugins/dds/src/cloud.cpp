@@ -85,7 +85,9 @@ bool read_cloud(const CloudMessage& m, sdk::PointCloud& out, std::string& why) {
   const std::size_t n = static_cast<std::size_t>(m.width) * m.height;
   out.xyz.reserve(3 * n);
   if (cf) out.rgb.reserve(3 * n);
-  for (std::uint32_t r = 0; r < m.height; ++r) {
+  // No points in a row: no rows to walk either (a width-0 message may claim 4 G empty rows).
+  const std::uint32_t rows = m.width == 0 ? 0 : m.height;
+  for (std::uint32_t r = 0; r < rows; ++r) {
     const std::uint8_t* row = m.data + static_cast<std::size_t>(r) * m.row_step;
     for (std::uint32_t c = 0; c < m.width; ++c) {
       const std::uint8_t* p = row + static_cast<std::size_t>(c) * m.point_step;
