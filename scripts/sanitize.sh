@@ -36,8 +36,9 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan
 # tracker). PCL's mismatch, the same glibc allocator underneath, outside our code; ASan cannot
 # suppress it by stack, so only these tests run with alloc_dealloc_mismatch=0.
 # The detectors' plugins hold PCL sample-consensus models the same way (DetectionPlugin,
-# FeaturesPlugin: the primitives core's SAC models released in ~PrimitiveDetector).
-PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|FeaturesPlugin'}
+# FeaturesPlugin: the primitives core's SAC models released in ~PrimitiveDetector; CascadeDetector:
+# the features detector behind the primitive matcher).
+PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|FeaturesPlugin|CascadeDetector'}
 # Left out of this build, for time only (each over 60 s under the sanitizers; the same code runs
 # in the other tests at fewer frames): the full 150-frame tracking runs on the synthetic scene,
 # and the corpus slice evaluation (both trackers over every CI entry: over 300 s).

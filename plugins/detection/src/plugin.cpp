@@ -129,9 +129,12 @@ class Cascade final : public tpsc::sdk::PoseDetector {
     then_ = c.component<tpsc::sdk::PoseDetector>("then");
     accept_ = c.params.get_double("accept_inlier_share");
   }
+  // The second detector learns the model when it is first asked: building its model (FPFH of
+  // the surface) costs a run that never needs it ~0.1 s.
   void set_model(const tpsc::sdk::ObjectModel& model) override {
     first_->set_model(model);
-    then_->set_model(model);
+    model_ = model;
+    then_has_model_ = false;
   }
   std::vector<tpsc::sdk::PoseHypothesis> detect(const tpsc::sdk::PointCloud& scene,
                                                 const tpsc::sdk::PrimitiveSet* primitives,
@@ -140,6 +143,10 @@ class Cascade final : public tpsc::sdk::PoseDetector {
     ++calls_;
     if (!a.empty() && a.front().inlier_share >= accept_) return a;
     ++second_calls_;
+    if (!then_has_model_) {
+      then_->set_model(model_);
+      then_has_model_ = true;
+    }
     auto b = then_->detect(scene, primitives, top_k);
     if (b.empty() || (!a.empty() && a.front().inlier_share >= b.front().inlier_share)) return a;
     ++second_wins_;
@@ -176,6 +183,8 @@ class Cascade final : public tpsc::sdk::PoseDetector {
 
  private:
   std::shared_ptr<tpsc::sdk::PoseDetector> first_, then_;
+  tpsc::sdk::ObjectModel model_;
+  bool then_has_model_ = false;
   double accept_ = 0.6;
   int calls_ = 0, second_calls_ = 0, second_wins_ = 0;
 };
