@@ -41,8 +41,11 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan
 PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|FeaturesPlugin|CascadeDetector'}
 # Left out of this build, for time only (each over 60 s under the sanitizers; the same code runs
 # in the other tests at fewer frames): the full 150-frame tracking runs on the synthetic scene,
-# and the corpus slice evaluation (both trackers over every CI entry: over 300 s).
-SAN_EXCLUDE=${SAN_EXCLUDE:-'CorpusEval\.CiSlice|PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
+# and the corpus slice evaluation (both trackers over every CI entry: over 300 s). Also the live
+# loopback runs: three cameras publish in real time at 15 Hz and the tracker, 3-5x slower under
+# the sanitizers, tracks only the frames it keeps up with (38 of 90); their DDS code runs in the
+# live.Dds tests.
+SAN_EXCLUDE=${SAN_EXCLUDE:-'live\.loopback|CorpusEval\.CiSlice|PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
 [ -n "$SAN_EXCLUDE" ] || SAN_EXCLUDE='^$'  # an empty alternative would match every test
 status=0
 ctest --test-dir "$SAN_BUILD_DIR" --output-on-failure -j "$JOBS" -E "$PCL_MISMATCH_TESTS|$SAN_EXCLUDE" \
