@@ -232,8 +232,10 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
 // place the `rgb` field got when it read `red`; without a `red` before them that place is
 // outside the point, and PCL (Debian's, built with assertions) aborts the process in
 // vertexColorCallback. So: green, blue and alpha (uchar, or their diffuse_ names) need a uchar
-// red before them in the vertex element.
-bool ply_colours_ok(const std::string& path, std::string& why) {
+// red before them in the vertex element. And every element count must be a plausible count.
+bool ply_header_ok(const std::string& path, std::string& why) {
+  std::error_code ec;
+  const std::uint64_t file_size = fs::file_size(path, ec);
   std::ifstream in(path, std::ios::binary);
   std::string line;
   bool vertex = false, red = false;
@@ -245,6 +247,15 @@ bool ply_colours_ok(const std::string& path, std::string& why) {
     if (key == "element") {
       vertex = a == "vertex";
       red = false;
+      // Every element takes at least one byte of the file, in any format. PCL's reader takes a
+      // negative count as 2^32 - 6 elements and never returns.
+      const bool digits =
+          !b.empty() && b.size() <= 19 && b.find_first_not_of("0123456789") == std::string::npos;
+      if (!digits || std::stoull(b) > file_size) {
+        why = "malformed PLY: element '" + a + "' count '" + b.substr(0, 24) +
+              "' is not a count of at most the file's " + std::to_string(file_size) + " bytes";
+        return false;
+      }
     } else if (key == "property" && vertex && (a == "uchar" || a == "uint8")) {
       if (b.rfind("diffuse_", 0) == 0) b = b.substr(8);
       if (b == "red") red = true;
@@ -699,7 +710,7 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
       }
     } else if (ext == ".ply") {
       std::string why;
-      if (!ply_colours_ok(path, why)) return fail(why);
+      if (!ply_header_ok(path, why)) return fail(why);
       pcl::PLYReader reader;
       quiet = std::make_unique<QuietPcl>();
       if (reader.read(path, d.blob) < 0) return fail("malformed or truncated PLY");
