@@ -232,7 +232,8 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
 // place the `rgb` field got when it read `red`; without a `red` before them that place is
 // outside the point, and PCL (Debian's, built with assertions) aborts the process in
 // vertexColorCallback. So: green, blue and alpha (uchar, or their diffuse_ names) need a uchar
-// red before them in the vertex element. And every element count must be a plausible count.
+// red before them in the vertex element. Also refused before PCL sees them: an element count
+// that is not a plausible count, and list properties of the vertices (PCL asserts on them).
 bool ply_header_ok(const std::string& path, std::string& why) {
   std::error_code ec;
   const std::uint64_t file_size = fs::file_size(path, ec);
@@ -256,6 +257,10 @@ bool ply_header_ok(const std::string& path, std::string& why) {
               "' is not a count of at most the file's " + std::to_string(file_size) + " bytes";
         return false;
       }
+    } else if (key == "property" && vertex && a == "list") {
+      // PCL's PLY reader asserts (aborts the process) on a list property of the vertices.
+      why = "malformed PLY: vertex list property '" + line.substr(0, 48) + "' (not supported)";
+      return false;
     } else if (key == "property" && vertex && (a == "uchar" || a == "uint8")) {
       if (b.rfind("diffuse_", 0) == 0) b = b.substr(8);
       if (b == "red") red = true;
