@@ -451,6 +451,17 @@ bool read_pcd_ascii(const std::string& path, const pcl::PCLPointCloud2& header,
   }
   std::size_t values = 0;
   for (const auto& f : header.fields) values += f.count;
+  // A point's line holds `values` numbers of a character at least: a header that claims more
+  // points than the body can hold is refused before its buffer (at most 8 bytes a value, so
+  // 8x the body) is allocated.
+  std::error_code ec;
+  const std::uint64_t body =
+      fs::file_size(path, ec) - std::min<std::uint64_t>(data_idx, fs::file_size(path, ec));
+  if (ec || points > body / std::max<std::uint64_t>(values, 1)) {
+    why = "truncated: " + std::to_string(body) + " bytes of ascii data cannot hold the " +
+          std::to_string(points) + " points the header declares";
+    return false;
+  }
   d.blob.fields = header.fields;
   d.blob.width = header.width;
   d.blob.height = header.height;
