@@ -274,7 +274,8 @@ bool ply_header_ok(const std::string& path, std::string& why) {
 }
 
 // PCL checks little of a PCD body against its header; do it here so that a truncated file is an
-// error rather than zeros or a read past the end. (An ascii body is checked as it is parsed.)
+// error rather than zeros or a read past the end, and a size claim is refused before a buffer of
+// that size is allocated. (An ascii body's values are checked as it is parsed.)
 bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, int data_type,
                     unsigned int data_idx, std::string& why) {
   std::error_code ec;
@@ -290,7 +291,16 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
     why = "malformed: WIDTH x HEIGHT x point size is too large";
     return false;
   }
-  if (data_type == 1) {  // binary
+  if (data_type == 0) {  // ascii: a point's line holds a character per value at least
+    std::uint64_t values = 0;
+    for (const auto& f : header.fields) values += f.count;
+    const std::uint64_t body = file_size - std::min<std::uint64_t>(data_idx, file_size);
+    if (points > body / std::max<std::uint64_t>(values, 1)) {
+      why = "truncated: " + std::to_string(body) + " bytes of ascii data cannot hold the " +
+            std::to_string(points) + " points the header declares";
+      return false;
+    }
+  } else if (data_type == 1) {  // binary
     const std::uint64_t need = data_idx + body_bytes;
     if (file_size < need) {
       why = "truncated: " + std::to_string(file_size) + " bytes, the header needs " +
@@ -451,17 +461,6 @@ bool read_pcd_ascii(const std::string& path, const pcl::PCLPointCloud2& header,
   }
   std::size_t values = 0;
   for (const auto& f : header.fields) values += f.count;
-  // A point's line holds `values` numbers of a character at least: a header that claims more
-  // points than the body can hold is refused before its buffer (at most 8 bytes a value, so
-  // 8x the body) is allocated.
-  std::error_code ec;
-  const std::uint64_t body =
-      fs::file_size(path, ec) - std::min<std::uint64_t>(data_idx, fs::file_size(path, ec));
-  if (ec || points > body / std::max<std::uint64_t>(values, 1)) {
-    why = "truncated: " + std::to_string(body) + " bytes of ascii data cannot hold the " +
-          std::to_string(points) + " points the header declares";
-    return false;
-  }
   d.blob.fields = header.fields;
   d.blob.width = header.width;
   d.blob.height = header.height;
