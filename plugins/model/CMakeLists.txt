@@ -25,6 +25,7 @@ add_library(tpsc_model_core STATIC
   src/geometry.cpp
   src/surface_io.cpp
   src/mesh_io.cpp
+  src/mesh_formats.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/builtin_models.cpp)
 target_include_directories(tpsc_model_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tpsc_model_core PUBLIC tpsc_sdk PRIVATE yaml-cpp tpsc_pcl tpsc_warnings)

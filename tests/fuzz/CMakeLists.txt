@@ -3,7 +3,7 @@
 # feeds it the target's regression inputs (regressions/<target>/) and seeds. With TPSC_FUZZ=ON
 # (clang): also the libFuzzer executables tpsc_fuzz_<target>; tests/fuzz/run.sh runs them.
 set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
-set(TPSC_FUZZ_TARGETS pipeline model cloud groundtruth)
+set(TPSC_FUZZ_TARGETS pipeline model cloud groundtruth mesh)
 if(TARGET tpsc_dds_core)  # the live source's PointCloud2 decoding (built with Cyclone DDS only)
   list(APPEND TPSC_FUZZ_TARGETS pointcloud2)
 endif()
@@ -35,6 +35,8 @@ function(_tpsc_fuzz_links target name)
     add_dependencies(${target} ${_plugin_modules})
   elseif(name STREQUAL "model")
     target_link_libraries(${target} PRIVATE tpsc_model_core yaml-cpp)
+  elseif(name STREQUAL "mesh")
+    target_link_libraries(${target} PRIVATE tpsc_model_core)
   elseif(name STREQUAL "pointcloud2")
     target_link_libraries(${target} PRIVATE tpsc_dds_core)
   else()

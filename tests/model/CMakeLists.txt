@@ -10,3 +10,9 @@ if(TARGET tpsc_model)
 endif()
 gtest_discover_tests(tpsc_model_tests
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${CMAKE_BINARY_DIR}/plugins")
+
+# The PLY / OBJ / STL readers, checked against PCL's PLY reader on the files PCL writes.
+add_executable(tpsc_mesh_format_tests test_mesh_formats.cpp)
+target_link_libraries(tpsc_mesh_format_tests PRIVATE tpsc_model_core tpsc_pcl tpsc_warnings
+  GTest::gtest_main)
+gtest_discover_tests(tpsc_mesh_format_tests)

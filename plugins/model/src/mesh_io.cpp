@@ -1,12 +1,6 @@
-// Triangle meshes (PLY with faces, OBJ, STL; PCL/VTK io) sampled to surface points with normals
-// and colours. One implementation for the model node (surface.file), `tpsc model fit` and the
-// real-data sequence builder.
-#include <pcl/PolygonMesh.h>
-#include <pcl/console/print.h>
-#include <pcl/conversions.h>
-#include <pcl/io/ply_io.h>
-#include <pcl/io/vtk_lib_io.h>
-#include <pcl/point_types.h>
+// Triangle meshes (PLY with faces, OBJ, STL; read by mesh_formats.cpp) sampled to surface points
+// with normals and colours. One implementation for the model node (surface.file), `tpsc model fit`
+// and the real-data sequence builder.
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -16,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "tpsc/model/mesh_formats.h"
 #include "tpsc/model/model.h"
 
 namespace tpsc::model {
@@ -49,64 +44,51 @@ bool is_mesh_file(const std::string& path) {
   return false;
 }
 
-bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out,
-                 std::string& error) {
+bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out, std::string& error,
+                 double max_points) {
   out = sdk::PointCloud{};
   out.frame_id = "object";
   if (!fs::exists(path)) {
     error = path + ": no such file";
     return false;
   }
-  pcl::PolygonMesh mesh;
-  {
-    const auto old = pcl::console::getVerbosityLevel();
-    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
-    int ok = 0;
-    try {
-      // PLY through PCL's own parser (VTK's PLY reader crashes on truncated files); OBJ and STL
-      // through VTK.
-      if (lower_ext(path) == ".ply") {
-        pcl::PLYReader reader;
-        ok = reader.read(path, mesh) < 0 ? 0 : 1;
-      } else {
-        ok = pcl::io::loadPolygonFile(path, mesh);
-      }
-    } catch (const std::exception& e) {
-      ok = 0;
-    }
-    pcl::console::setVerbosityLevel(old);
-    if (ok <= 0 || mesh.polygons.empty()) {
-      error = path + ": not a readable triangle mesh (PLY, OBJ or STL with faces)";
-      return false;
+  PolygonMesh mesh;
+  std::string why;
+  if (!read_mesh(path, mesh, why)) {
+    error = path + ": not a readable triangle mesh: " + why;
+    return false;
+  }
+  const bool colors = !mesh.rgb.empty();
+  auto vertex = [&](std::uint32_t i) {
+    return Eigen::Vector3d(mesh.xyz[3 * i], mesh.xyz[3 * i + 1], mesh.xyz[3 * i + 2]);
+  };
+  const double cell = spacing * spacing;
+  // The points a sampling would make, bounded before any is made (a mesh of a huge area, or a
+  // tiny spacing, would otherwise fill the memory).
+  double total_area = 0;
+  for (std::size_t f = 0; f < mesh.faces(); ++f) {
+    const std::uint32_t* idx = mesh.face_vertex.data() + mesh.face_start[f];
+    const std::size_t corners = mesh.face_start[f + 1] - mesh.face_start[f];
+    for (std::size_t k = 1; k + 1 < corners; ++k) {
+      const double area =
+          0.5 * (vertex(idx[k]) - vertex(idx[0])).cross(vertex(idx[k + 1]) - vertex(idx[0])).norm();
+      if (area > 0) total_area += area;
     }
   }
-  pcl::PointCloud<pcl::PointXYZRGB> v;
-  bool colors = false;
-  for (const auto& fl : mesh.cloud.fields)
-    if (fl.name == "rgb" || fl.name == "rgba") colors = true;
-  if (colors) {
-    pcl::fromPCLPointCloud2(mesh.cloud, v);
-  } else {
-    pcl::PointCloud<pcl::PointXYZ> xyz;
-    pcl::fromPCLPointCloud2(mesh.cloud, xyz);
-    v.resize(xyz.size());
-    for (std::size_t i = 0; i < xyz.size(); ++i) {
-      v[i].x = xyz[i].x;
-      v[i].y = xyz[i].y;
-      v[i].z = xyz[i].z;
-    }
+  if (!(total_area / cell <= max_points)) {
+    error = path + ": the mesh's area (" + std::to_string(total_area) + " m^2) at spacing " +
+            std::to_string(spacing) + " m gives more than " + std::to_string(static_cast<long long>(max_points)) +
+            " points";
+    return false;
   }
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  const double cell = spacing * spacing;
-  for (const auto& poly : mesh.polygons) {
-    const auto& idx = poly.vertices;
-    for (std::size_t k = 1; k + 1 < idx.size(); ++k) {  // fan triangulation
+  for (std::size_t f = 0; f < mesh.faces(); ++f) {
+    const std::uint32_t* idx = mesh.face_vertex.data() + mesh.face_start[f];
+    const std::size_t corners = mesh.face_start[f + 1] - mesh.face_start[f];
+    for (std::size_t k = 1; k + 1 < corners; ++k) {  // fan triangulation
       const std::uint32_t ia = idx[0], ib = idx[k], ic = idx[k + 1];
-      if (ia >= v.size() || ib >= v.size() || ic >= v.size()) continue;
-      const Eigen::Vector3d a = v[ia].getVector3fMap().cast<double>();
-      const Eigen::Vector3d b = v[ib].getVector3fMap().cast<double>();
-      const Eigen::Vector3d c = v[ic].getVector3fMap().cast<double>();
+      const Eigen::Vector3d a = vertex(ia), b = vertex(ib), c = vertex(ic);
       const Eigen::Vector3d cr = (b - a).cross(c - a);
       const double area = 0.5 * cr.norm();
       if (!(area > 0)) continue;
@@ -127,13 +109,11 @@ bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out,
           out.normal.push_back(static_cast<float>(n[j]));
         }
         if (colors) {
-          const auto& va = v[ia];
-          const auto& vb = v[ib];
-          const auto& vc = v[ic];
           const double w0 = 1 - r1 - r2;
-          out.rgb.push_back(static_cast<std::uint8_t>(w0 * va.r + r1 * vb.r + r2 * vc.r + 0.5));
-          out.rgb.push_back(static_cast<std::uint8_t>(w0 * va.g + r1 * vb.g + r2 * vc.g + 0.5));
-          out.rgb.push_back(static_cast<std::uint8_t>(w0 * va.b + r1 * vb.b + r2 * vc.b + 0.5));
+          for (int j = 0; j < 3; ++j)
+            out.rgb.push_back(static_cast<std::uint8_t>(w0 * mesh.rgb[3 * ia + j] +
+                                                        r1 * mesh.rgb[3 * ib + j] +
+                                                        r2 * mesh.rgb[3 * ic + j] + 0.5));
         }
       }
     }

@@ -1,18 +1,19 @@
-// Model surfaces from files (PCL io): clouds here, meshes sampled in mesh_io.cpp (the translation
-// units of tpsc_model_core that include PCL).
+// Model surfaces from files: clouds here (PCD through PCL, PLY by mesh_formats.cpp), meshes sampled
+// in mesh_io.cpp (the translation units of tpsc_model_core that include PCL).
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
+#include "tpsc/model/mesh_formats.h"
 #include "tpsc/model/model.h"
 
 namespace tpsc::model {
@@ -21,6 +22,44 @@ namespace {
 bool has_field(const pcl::PCLPointCloud2& c, const std::string& name) {
   return std::any_of(c.fields.begin(), c.fields.end(),
                      [&](const pcl::PCLPointField& f) { return f.name == name; });
+}
+
+// The PLY's vertices as PCL points; none when it has no x y z.
+pcl::PointCloud<pcl::PointXYZRGBNormal> cloud_of(const PlyData& ply, bool& normals, bool& colors) {
+  pcl::PointCloud<pcl::PointXYZRGBNormal> cloud;
+  const PlyProperty* xyz[3] = {ply.find("x"), ply.find("y"), ply.find("z")};
+  const PlyProperty* n[3] = {ply.find("normal_x"), ply.find("normal_y"), ply.find("normal_z")};
+  const PlyProperty* c[3] = {ply.find("red"), ply.find("green"), ply.find("blue")};
+  if (!xyz[0] || !xyz[1] || !xyz[2]) return cloud;
+  normals = n[0] && n[1] && n[2];
+  colors = c[0] && c[1] && c[2];
+  auto f = [&](const PlyProperty* p, std::size_t v) {
+    const double x = ply.value(*p, v);
+    return std::fabs(x) <= std::numeric_limits<float>::max() ? static_cast<float>(x)
+                                                             : std::nanf("");
+  };
+  auto channel = [&](const PlyProperty* p, std::size_t v) {
+    const double x = ply.value(*p, v);
+    return static_cast<std::uint8_t>(x > 0 ? std::min(x, 255.0) : 0.0);
+  };
+  cloud.resize(ply.vertices);
+  for (std::size_t v = 0; v < ply.vertices; ++v) {
+    auto& p = cloud[v];
+    p.x = f(xyz[0], v);
+    p.y = f(xyz[1], v);
+    p.z = f(xyz[2], v);
+    if (normals) {
+      p.normal_x = f(n[0], v);
+      p.normal_y = f(n[1], v);
+      p.normal_z = f(n[2], v);
+    }
+    if (colors) {
+      p.r = channel(c[0], v);
+      p.g = channel(c[1], v);
+      p.b = channel(c[2], v);
+    }
+  }
+  return cloud;
 }
 
 }  // namespace
@@ -32,31 +71,31 @@ sdk::PointCloud load_surface_cloud(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
-  pcl::PCLPointCloud2 blob;
-  int rc = -1;
-  if (ext == ".pcd") {
-    pcl::PCDReader reader;
-    rc = reader.read(path, blob);
-  } else if (ext == ".ply") {
-    pcl::PLYReader reader;
-    rc = reader.read(path, blob);
-  } else {
-    throw ModelError(path + ": unsupported surface file type '" + ext +
-                     "' (use .pcd or .ply clouds, .ply/.obj/.stl meshes)");
-  }
-  if (rc < 0) throw ModelError(path + ": cannot read surface file (malformed or truncated)");
-  const bool normals =
-      has_field(blob, "normal_x") && has_field(blob, "normal_y") && has_field(blob, "normal_z");
-  const bool colors =
-      has_field(blob, "rgb") || has_field(blob, "rgba") ||
-      (has_field(blob, "red") && has_field(blob, "green") && has_field(blob, "blue"));
   pcl::PointCloud<pcl::PointXYZRGBNormal> cloud;
-  {
+  bool normals = false, colors = false;
+  if (ext == ".pcd") {
+    pcl::PCLPointCloud2 blob;
+    pcl::PCDReader reader;
+    if (reader.read(path, blob) < 0)
+      throw ModelError(path + ": cannot read surface file (malformed or truncated)");
+    normals =
+        has_field(blob, "normal_x") && has_field(blob, "normal_y") && has_field(blob, "normal_z");
+    colors = has_field(blob, "rgb") || has_field(blob, "rgba");
     // Missing optional fields are expected; keep PCL from printing about each.
     const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
     pcl::fromPCLPointCloud2(blob, cloud);
     pcl::console::setVerbosityLevel(level);
+  } else if (ext == ".ply") {
+    std::string why;
+    PlyData ply;
+    if (!read_ply(path, ply, why, false))
+      throw ModelError(path + ": cannot read surface file: " + why);
+    cloud = cloud_of(ply, normals, colors);
+    if (cloud.empty()) throw ModelError(path + ": surface file has no x y z vertex properties");
+  } else {
+    throw ModelError(path + ": unsupported surface file type '" + ext +
+                     "' (use .pcd or .ply clouds, .ply/.obj/.stl meshes)");
   }
   sdk::PointCloud out;
   out.frame_id = "object";

@@ -6,7 +6,6 @@
 #include <pcl/console/print.h>
 #include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
 #include <unistd.h>
 #include <xmmintrin.h>
 
@@ -25,8 +24,13 @@
 #include <memory>
 #include <sstream>
 
+#include "tpsc/model/mesh_formats.h"
+
 namespace tpsc::seq {
 namespace fs = std::filesystem;
+static_assert(static_cast<int>(model::PlyType::Float64) == pcl::PCLPointField::FLOAT64 &&
+                  static_cast<int>(model::PlyType::Int8) == pcl::PCLPointField::INT8,
+              "PLY value types are numbered as PCL's field types");
 
 namespace {
 
@@ -228,51 +232,6 @@ bool read_pcd_header(const std::string& path, pcl::PCLPointCloud2& h, int& data_
   return true;
 }
 
-// PCL's PLY reader stores a vertex's uchar colour when it reads `blue` (or `alpha`) at the
-// place the `rgb` field got when it read `red`; without a `red` before them that place is
-// outside the point, and PCL (Debian's, built with assertions) aborts the process in
-// vertexColorCallback. So: green, blue and alpha (uchar, or their diffuse_ names) need a uchar
-// red before them in the vertex element. Also refused before PCL sees them: an element count
-// that is not a plausible count, and list properties of the vertices (PCL asserts on them).
-bool ply_header_ok(const std::string& path, std::string& why) {
-  std::error_code ec;
-  const std::uint64_t file_size = fs::file_size(path, ec);
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  bool vertex = false, red = false;
-  for (int n = 0; n < 4096 && std::getline(in, line); ++n) {
-    std::istringstream ss(line);
-    std::string key, a, b;
-    ss >> key >> a >> b;
-    if (key == "end_header") break;
-    if (key == "element") {
-      vertex = a == "vertex";
-      red = false;
-      // Every element takes at least one byte of the file, in any format. PCL's reader takes a
-      // negative count as 2^32 - 6 elements and never returns.
-      const bool digits =
-          !b.empty() && b.size() <= 19 && b.find_first_not_of("0123456789") == std::string::npos;
-      if (!digits || std::stoull(b) > file_size) {
-        why = "malformed PLY: element '" + a + "' count '" + b.substr(0, 24) +
-              "' is not a count of at most the file's " + std::to_string(file_size) + " bytes";
-        return false;
-      }
-    } else if (key == "property" && vertex && a == "list") {
-      // PCL's PLY reader asserts (aborts the process) on a list property of the vertices.
-      why = "malformed PLY: vertex list property '" + line.substr(0, 48) + "' (not supported)";
-      return false;
-    } else if (key == "property" && vertex && (a == "uchar" || a == "uint8")) {
-      if (b.rfind("diffuse_", 0) == 0) b = b.substr(8);
-      if (b == "red") red = true;
-      if ((b == "green" || b == "blue" || b == "alpha") && !red) {
-        why = "malformed PLY: vertex property '" + b + "' without a uchar 'red' before it";
-        return false;
-      }
-    }
-  }
-  return true;
-}
-
 // PCL checks little of a PCD body against its header; do it here so that a truncated file is an
 // error rather than zeros or a read past the end, and a size claim is refused before a buffer of
 // that size is allocated. (An ascii body's values are checked as it is parsed.)
@@ -346,7 +305,7 @@ bool check_pcd_body(const std::string& path, const pcl::PCLPointCloud2& header, 
 namespace {
 
 // One field of a decoded cloud: where its first value lies and the bytes between two points'
-// values. Interleaved data (binary and ascii PCD, PLY through PCL): base = data + offset, stride
+// values. Interleaved data (binary and ascii PCD, PLY): base = data + offset, stride
 // = point step; binary_compressed PCD is field-major after decompression: base = the field's block,
 // stride = its size * count.
 struct Column {
@@ -374,7 +333,8 @@ struct Decoded {
   ~Decoded() {
     if (fd >= 0) ::close(fd);
   }
-  pcl::PCLPointCloud2 blob;  // PCL's blob (ascii PCD, PLY), the columns' bytes
+  pcl::PCLPointCloud2 blob;  // ascii PCD (parsed here) or padded binary_compressed PCD (PCL)
+  model::PlyData ply;        // a PLY file's vertices, the columns' bytes
   const Column* find(const char* name) const {
     for (const auto& c : columns)
       if (c.name == name) return &c;
@@ -390,6 +350,18 @@ void columns_of_blob(Decoded& d) {
   for (const auto& f : d.blob.fields)
     d.columns.push_back({f.name, empty ? nullptr : d.blob.data.data() + f.offset, d.blob.point_step,
                          f.datatype, type_size(f.datatype), f.offset});
+}
+
+// PLY vertices are organized when the file says so (obj_info num_cols / num_rows, as PCL writes).
+void columns_of_ply(Decoded& d) {
+  const model::PlyData& p = d.ply;
+  d.width = p.rows > 0 ? p.cols : p.vertices;
+  d.height = p.rows > 0 ? p.rows : 1;
+  const bool empty = p.vertex_data.empty();
+  for (const auto& f : p.properties)
+    d.columns.push_back({f.name, empty ? nullptr : p.vertex_data.data() + f.offset, p.stride,
+                         static_cast<std::uint8_t>(f.type), model::ply_type_size(f.type),
+                         f.offset});
 }
 
 // One ascii PCD value into `to`, as the field's type; false if it is not a number of that type.
@@ -678,6 +650,385 @@ struct IntrinsicsFit {
   }
 };
 
+// Decodes a .pcd or .ply file into `d` (its columns, or for binary PCD a row fetcher).
+bool decode_file(const std::string& path, const std::string& ext, Decoded& d, std::string& why) {
+  if (ext == ".ply") {
+    if (!model::read_ply(path, d.ply, why, false)) return false;
+    columns_of_ply(d);
+    return true;
+  }
+  if (ext != ".pcd") {
+    why = "unsupported extension '" + ext + "' (expected .pcd or .ply)";
+    return false;
+  }
+  pcl::PCLPointCloud2 header;
+  int data_type = 0;
+  unsigned int data_idx = 0;
+  if (!read_pcd_header(path, header, data_type, data_idx, why)) return false;
+  bool padding = false;
+  for (const auto& f : header.fields) {
+    if (type_size(f.datatype) == 0) {
+      why = "malformed PCD header: bad TYPE/SIZE of '" + f.name + "'";
+      return false;
+    }
+    padding = padding || f.name == "_";
+  }
+  if (!check_pcd_body(path, header, data_type, data_idx, why)) return false;
+  if (data_type == 0) return read_pcd_ascii(path, header, data_idx, d, why);
+  if (data_type == 1 || !padding) return read_pcd_body(path, header, data_type, data_idx, d, why);
+  // binary_compressed with padding fields: PCL's reader, quiet (it prints about what it skips)
+  QuietPcl quiet;
+  pcl::PCDReader reader;
+  if (reader.read(path, d.blob) < 0) {
+    why = "malformed PCD data";
+    return false;
+  }
+  if (d.blob.data.size() <
+      static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step) {
+    why = "truncated: data shorter than the header";
+    return false;
+  }
+  columns_of_blob(d);
+  return true;
+}
+
+// The columns a cloud is made of, found by name (the first of PCL's and PLY's names present).
+struct Fields {
+  const Column *x = nullptr, *y = nullptr, *z = nullptr;
+  const Column* rgb = nullptr;                            // packed rgb / rgba
+  const Column *r = nullptr, *g = nullptr, *b = nullptr;  // separate channels (no packed one)
+  const Column *nx = nullptr, *ny = nullptr, *nz = nullptr;
+  const Column* label = nullptr;
+  bool colors() const { return rgb || r; }
+  bool normals() const { return nx; }
+  bool xyz_f32() const {
+    return x->type == pcl::PCLPointField::FLOAT32 && y->type == pcl::PCLPointField::FLOAT32 &&
+           z->type == pcl::PCLPointField::FLOAT32;
+  }
+};
+
+bool find_fields(const Decoded& d, const LoadOptions& options, const std::string& names, Fields& f,
+                 std::string& why) {
+  f.x = d.find("x");
+  f.y = d.find("y");
+  f.z = d.find("z");
+  if (!f.x || !f.y || !f.z) {
+    why = "wrong fields: need x y z, has " + names;
+    return false;
+  }
+  for (const auto* c : {f.x, f.y, f.z})
+    if (c->type != pcl::PCLPointField::FLOAT32 && c->type != pcl::PCLPointField::FLOAT64) {
+      why = "wrong fields: '" + c->name + "' is not a float";
+      return false;
+    }
+  f.rgb = d.find("rgba");
+  if (!f.rgb) f.rgb = d.find("rgb");
+  if (f.rgb && f.rgb->size != 4) {
+    why = "wrong fields: '" + f.rgb->name + "' is not 4 bytes";
+    return false;
+  }
+  const Column* r = d.find("r") ? d.find("r") : d.find("red");
+  const Column* g = d.find("g") ? d.find("g") : d.find("green");
+  const Column* b = d.find("b") ? d.find("b") : d.find("blue");
+  if (!f.rgb && r && g && b) {
+    f.r = r;
+    f.g = g;
+    f.b = b;
+  }
+  if (options.require_color && !f.colors()) {
+    why = "wrong fields: no colour (rgb, rgba or r g b), has " + names;
+    return false;
+  }
+  if (options.keep_normals) {
+    const Column* nx = d.find("normal_x");
+    const Column* ny = d.find("normal_y");
+    const Column* nz = d.find("normal_z");
+    if (nx && ny && nz) {
+      f.nx = nx;
+      f.ny = ny;
+      f.nz = nz;
+    }
+  }
+  if (options.keep_labels) f.label = d.find("label");
+  return true;
+}
+
+// The pixels looked at: all, or the ROI's rectangle of an organized cloud.
+struct Window {
+  std::uint32_t u0 = 0, u1 = 0, v0 = 0, v1 = 0;
+  std::size_t cols = 0, rows = 0;  // 0 when the rectangle is empty
+  bool whole(const Decoded& d) const {
+    return u0 == 0 && v0 == 0 && u1 == d.width - 1 && v1 == d.height - 1;
+  }
+};
+
+Window window_of(const Decoded& d, const Roi& roi) {
+  Window w{0, d.width - 1, 0, d.height - 1};
+  if (roi.enabled && d.height > 1) {
+    w.u0 = std::min(roi.u0, d.width - 1);
+    w.u1 = std::min(roi.u1, d.width - 1);
+    w.v0 = std::min(roi.v0, d.height - 1);
+    w.v1 = std::min(roi.v1, d.height - 1);
+  }
+  if (w.u0 <= w.u1 && w.v0 <= w.v1) {
+    w.cols = std::size_t{w.u1} - w.u0 + 1;
+    w.rows = std::size_t{w.v1} - w.v0 + 1;
+  }
+  return w;
+}
+
+// Where the kept points' values go: per-thread scratch for every pixel of the window, written
+// first and copied out at the final size. Sizing the cloud's vectors for all candidates would
+// zero-fill megabytes (and fault their pages in) for the ~15 % of a region that the sphere test
+// keeps; the scratch is not initialised, so only the pages of the points kept are touched.
+struct Slots {
+  float* xyz = nullptr;
+  std::uint8_t* rgb = nullptr;
+  float* normal = nullptr;
+  std::uint32_t* pixel = nullptr;
+  std::uint32_t* label = nullptr;
+};
+
+Slots scratch_slots(const Fields& f, bool pixels, std::size_t m) {
+  thread_local Scratch s_xyz, s_rgb, s_normal, s_pixel, s_label;
+  auto room = [m](Scratch& b, std::size_t bytes_per_point) {
+    return b.get(std::max<std::size_t>(1, bytes_per_point * m));
+  };
+  Slots s;
+  s.xyz = reinterpret_cast<float*>(room(s_xyz, 12));
+  if (f.colors()) s.rgb = room(s_rgb, 3);
+  if (f.normals()) s.normal = reinterpret_cast<float*>(room(s_normal, 12));
+  if (pixels) s.pixel = reinterpret_cast<std::uint32_t*>(room(s_pixel, 4));
+  if (f.label) s.label = reinterpret_cast<std::uint32_t*>(room(s_label, 4));
+  return s;
+}
+
+// What a chunk of rows gave: its points' count (in its part of the slots), its intrinsics
+// samples, or the error of its read.
+struct Part {
+  std::size_t kept = 0;
+  IntrinsicsFit fit;
+  std::string error;
+};
+
+// The fields' columns over one chunk's rows: a binary PCD's rows fetched into a buffer, else
+// the decoded data.
+struct ChunkColumns {
+  Column x, y, z, rgb, r, g, b, nx, ny, nz, label;
+  ChunkColumns(const Fields& f, const std::uint8_t* rows) {
+    auto column = [rows](const Column* c) {
+      Column out;
+      if (!c) return out;
+      out.base = rows ? rows + c->offset : c->base;
+      out.stride = c->stride;
+      out.type = c->type;
+      out.size = c->size;
+      return out;
+    };
+    x = column(f.x), y = column(f.y), z = column(f.z), rgb = column(f.rgb), r = column(f.r),
+    g = column(f.g), b = column(f.b), nx = column(f.nx), ny = column(f.ny), nz = column(f.nz),
+    label = column(f.label);
+  }
+};
+
+std::uint8_t color_channel(const Column& f, std::size_t i) {
+  double value = read_any(f, i);
+  if (f.type == pcl::PCLPointField::FLOAT32 || f.type == pcl::PCLPointField::FLOAT64)
+    value = value <= 1.0 ? value * 255.0 : value;
+  if (!std::isfinite(value)) value = 0;
+  return static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+}
+
+// Converts rows of the window into slots, in parallel by chunks of rows; each chunk writes its
+// own part of the slots (from its first row's place), so nothing depends on the thread count.
+class ChunkConverter {
+ public:
+  ChunkConverter(const Decoded& d, const Fields& f, const Window& w, const Roi& roi, const Slots& s,
+                 bool fit)
+      : d_(d),
+        f_(f),
+        w_(w),
+        roi_(roi),
+        s_(s),
+        fit_(fit),
+        lattice_(std::max<std::size_t>(1, std::size_t{d.width} * d.height / 5000)),
+        r2_(roi.radius * roi.radius),
+        spans_(!fit && roi.span.size() == 2 * (std::size_t{roi.v1} - roi.v0 + 1)) {}
+
+  // Rows [vb, ve] of the window.
+  void convert(std::size_t vb, std::size_t ve, Part& part) const {
+    const std::uint8_t* rows = nullptr;  // rows [vb, ve] of a binary PCD
+    if (d_.fetch) {
+      rows = d_.fetch(static_cast<std::uint32_t>(vb), static_cast<std::uint32_t>(ve - vb + 1),
+                      part.error);
+      if (!rows) return;
+    }
+    const ChunkColumns c(f_, rows);
+    Cursor at;
+    at.row0 = rows ? vb : 0;
+    // The first pixel of the chunk sampled for the fit: every lattice-th of the image.
+    const std::size_t idx0 = vb * d_.width;
+    at.until_sample = (idx0 + lattice_ - 1) / lattice_ * lattice_ - idx0 + 1;
+    const std::size_t first = (vb - w_.v0) * w_.cols;  // this chunk's part of the slots
+    at.k = first;
+    for (std::size_t v = vb; v <= ve; ++v) {
+      std::size_t ua = w_.u0, ub = w_.u1;
+      if (spans_ && v >= roi_.v0 && v <= roi_.v1) {
+        ua = std::max<std::size_t>(ua, roi_.span[2 * (v - roi_.v0)]);
+        ub = std::min<std::size_t>(ub, roi_.span[2 * (v - roi_.v0) + 1]);
+        if (ua > ub) continue;
+      }
+      const std::size_t u = simd(c) ? row_simd(c, at, v, ua, ub) : ua;
+      row_scalar(c, at, part, v, u, ub);
+    }
+    part.kept = at.k - first;
+  }
+
+ private:
+  struct Cursor {
+    std::size_t row0 = 0;          // the first row the chunk's columns hold
+    std::size_t until_sample = 0;  // pixels to the next intrinsics sample
+    std::size_t k = 0;             // the next slot
+  };
+
+  // Point i (stored at pixel (u, v)) is kept: its values go to slot at.k.
+  void emit(const ChunkColumns& c, Cursor& at, std::size_t i, std::size_t u, std::size_t v, float x,
+            float y, float z) const {
+    const std::size_t k = at.k++;
+    s_.xyz[3 * k] = x;
+    s_.xyz[3 * k + 1] = y;
+    s_.xyz[3 * k + 2] = z;
+    if (f_.rgb) {
+      std::uint32_t word;
+      std::memcpy(&word, seq::at(c.rgb, i), 4);
+      s_.rgb[3 * k] = static_cast<std::uint8_t>((word >> 16) & 0xff);
+      s_.rgb[3 * k + 1] = static_cast<std::uint8_t>((word >> 8) & 0xff);
+      s_.rgb[3 * k + 2] = static_cast<std::uint8_t>(word & 0xff);
+    } else if (f_.r) {
+      s_.rgb[3 * k] = color_channel(c.r, i);
+      s_.rgb[3 * k + 1] = color_channel(c.g, i);
+      s_.rgb[3 * k + 2] = color_channel(c.b, i);
+    }
+    if (f_.normals()) {
+      float nx = static_cast<float>(read_any(c.nx, i));
+      float ny = static_cast<float>(read_any(c.ny, i));
+      float nz = static_cast<float>(read_any(c.nz, i));
+      const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+      if (std::isfinite(len) && len > 1e-6f) {
+        nx /= len;
+        ny /= len;
+        nz /= len;
+      } else {
+        nx = ny = nz = std::nanf("");
+      }
+      s_.normal[3 * k] = nx;
+      s_.normal[3 * k + 1] = ny;
+      s_.normal[3 * k + 2] = nz;
+    }
+    if (s_.pixel) s_.pixel[k] = static_cast<std::uint32_t>(v * d_.width + u);
+    if (f_.label) s_.label[k] = label_value(read_any(c.label, i));
+  }
+
+  // The interleaved float x y z of a binary PCD (x, y, z at 0, 4, 8 bytes of a point of at
+  // least 16) under a sphere test with no intrinsics fit: 4 pixels at a time.
+  bool simd(const ChunkColumns& c) const {
+    return roi_.enabled && !fit_ && f_.xyz_f32() && c.y.base == c.x.base + 4 &&
+           c.z.base == c.x.base + 8 && c.x.stride >= 16 && c.y.stride == c.x.stride &&
+           c.z.stride == c.x.stride && f_.x->offset + 16 <= c.x.stride;
+  }
+
+  // Pixels [ua, ub] of row v, 4 at a time, one 16-byte load each, the sphere test in SSE (the
+  // scalar expression: a NaN or inf coordinate fails it as the finite test would). Returns the
+  // first pixel it left to the scalar loop.
+  std::size_t row_simd(const ChunkColumns& c, Cursor& at, std::size_t v, std::size_t ua,
+                       std::size_t ub) const {
+    const __m128 vcx = _mm_set1_ps(roi_.center[0]), vcy = _mm_set1_ps(roi_.center[1]),
+                 vcz = _mm_set1_ps(roi_.center[2]), vr2 = _mm_set1_ps(r2_);
+    const std::size_t s = c.x.stride;
+    std::size_t u = ua;
+    for (; u + 3 <= ub; u += 4) {
+      const std::size_t i = (v - at.row0) * d_.width + u;
+      const std::uint8_t* p = seq::at(c.x, i);
+      __m128 X = _mm_loadu_ps(reinterpret_cast<const float*>(p));
+      __m128 Y = _mm_loadu_ps(reinterpret_cast<const float*>(p + s));
+      __m128 Z = _mm_loadu_ps(reinterpret_cast<const float*>(p + 2 * s));
+      __m128 W = _mm_loadu_ps(reinterpret_cast<const float*>(p + 3 * s));
+      _MM_TRANSPOSE4_PS(X, Y, Z, W);
+      const __m128 dx = _mm_sub_ps(X, vcx), dy = _mm_sub_ps(Y, vcy), dz = _mm_sub_ps(Z, vcz);
+      const __m128 d2 =
+          _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      unsigned mask = static_cast<unsigned>(_mm_movemask_ps(_mm_cmple_ps(d2, vr2)));
+      if (mask == 0) continue;
+      alignas(16) float lx[4], ly[4], lz[4];
+      _mm_store_ps(lx, X);
+      _mm_store_ps(ly, Y);
+      _mm_store_ps(lz, Z);
+      for (; mask; mask &= mask - 1) {
+        const int l = __builtin_ctz(mask);
+        emit(c, at, i + static_cast<std::size_t>(l), u + static_cast<std::size_t>(l), v, lx[l],
+             ly[l], lz[l]);
+      }
+    }
+    return u;
+  }
+
+  // Pixels [u, ub] of row v one by one: the finite test, an intrinsics sample every lattice-th
+  // pixel (when fitting), the sphere test.
+  void row_scalar(const ChunkColumns& c, Cursor& at, Part& part, std::size_t v, std::size_t u,
+                  std::size_t ub) const {
+    const bool f32 = f_.xyz_f32();
+    for (; u <= ub; ++u) {
+      const bool sample = fit_ && --at.until_sample == 0;
+      if (sample) at.until_sample = lattice_;
+      const std::size_t i = (v - at.row0) * d_.width + u;  // where the point is stored
+      float x, y, z;
+      if (f32) {
+        x = read_f32(c.x, i);
+        y = read_f32(c.y, i);
+        z = read_f32(c.z, i);
+        if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
+      } else {
+        const double dx = read_any(c.x, i), dy = read_any(c.y, i), dz = read_any(c.z, i);
+        // Finite and within the float range (a finite double beyond it is no finite float).
+        constexpr double fmax = std::numeric_limits<float>::max();
+        if (!(std::fabs(dx) <= fmax && std::fabs(dy) <= fmax && std::fabs(dz) <= fmax)) continue;
+        x = static_cast<float>(dx);
+        y = static_cast<float>(dy);
+        z = static_cast<float>(dz);
+      }
+      if (sample && z > 0) part.fit.add(static_cast<double>(u), static_cast<double>(v), x, y, z);
+      if (roi_.enabled) {
+        const float dx = x - roi_.center[0], dy = y - roi_.center[1], dz = z - roi_.center[2];
+        if (dx * dx + dy * dy + dz * dz > r2_) continue;
+      }
+      emit(c, at, i, u, v, x, y, z);
+    }
+  }
+
+  const Decoded& d_;
+  const Fields& f_;
+  const Window& w_;
+  const Roi& roi_;
+  const Slots& s_;
+  const bool fit_;
+  const std::size_t lattice_;
+  const float r2_;
+  const bool spans_;
+};
+
+// The chunks' slots joined in row order (reserve + append: no zero fill of what is then
+// overwritten).
+template <class T>
+void join(std::vector<T>& to, const T* from, std::size_t per_point, const std::vector<Part>& parts,
+          std::size_t slots_per_chunk, std::size_t kept) {
+  to.clear();
+  to.reserve(per_point * kept);
+  for (std::size_t c = 0; c < parts.size(); ++c) {
+    const T* part = from + per_point * (c * slots_per_chunk);
+    to.insert(to.end(), part, part + per_point * parts[c].kept);
+  }
+}
+
 }  // namespace
 
 bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
@@ -691,55 +1042,14 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
   if (!fs::exists(path, ec)) return fail("no such file");
   if (fs::is_directory(path, ec)) return fail("is a directory, not a cloud file");
   if (fs::file_size(path, ec) == 0) return fail("empty file");
-  const std::string ext = lower(fs::path(path).extension().string());
 
   Decoded d;
-  std::unique_ptr<QuietPcl> quiet;  // only around PCL's readers (the direct parse touches no
-                                    // global state)
+  std::string why;
   try {
-    if (ext == ".pcd") {
-      pcl::PCDReader reader;
-      pcl::PCLPointCloud2 header;
-      int data_type = 0;
-      unsigned int data_idx = 0;
-      std::string why;
-      if (!read_pcd_header(path, header, data_type, data_idx, why)) return fail(why);
-      bool padding = false;
-      for (const auto& f : header.fields) {
-        if (type_size(f.datatype) == 0)
-          return fail("malformed PCD header: bad TYPE/SIZE of '" + f.name + "'");
-        padding = padding || f.name == "_";
-      }
-      if (!check_pcd_body(path, header, data_type, data_idx, why)) return fail(why);
-      if (data_type == 0) {
-        if (!read_pcd_ascii(path, header, data_idx, d, why)) return fail(why);
-      } else if (data_type == 1 || !padding) {
-        if (!read_pcd_body(path, header, data_type, data_idx, d, why)) return fail(why);
-      } else {  // binary_compressed with padding fields
-        quiet = std::make_unique<QuietPcl>();
-        if (reader.read(path, d.blob) < 0) return fail("malformed PCD data");
-        if (d.blob.data.size() <
-            static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step)
-          return fail("truncated: data shorter than the header");
-        columns_of_blob(d);
-      }
-    } else if (ext == ".ply") {
-      std::string why;
-      if (!ply_header_ok(path, why)) return fail(why);
-      pcl::PLYReader reader;
-      quiet = std::make_unique<QuietPcl>();
-      if (reader.read(path, d.blob) < 0) return fail("malformed or truncated PLY");
-      if (d.blob.data.size() <
-          static_cast<std::uint64_t>(d.blob.width) * d.blob.height * d.blob.point_step)
-        return fail("truncated: data shorter than the header");
-      columns_of_blob(d);
-    } else {
-      return fail("unsupported extension '" + ext + "' (expected .pcd or .ply)");
-    }
+    if (!decode_file(path, lower(fs::path(path).extension().string()), d, why)) return fail(why);
   } catch (const std::exception& e) {
     return fail(std::string("read failed: ") + e.what());
   }
-
   const std::uint64_t n = static_cast<std::uint64_t>(d.width) * d.height;
   if (n == 0) return fail("no points");
   std::string names;
@@ -747,257 +1057,50 @@ bool load_cloud(const std::string& path, LoadedCloud& out, std::string& error,
     out.fields.push_back(c.name);
     names += (names.empty() ? "" : " ") + c.name;
   }
-  if (names.empty()) names = "none";
+  Fields f;
+  if (!find_fields(d, options, names.empty() ? "none" : names, f, why)) return fail(why);
   out.width = d.width;
   out.height = d.height;
   out.total_points = n;
 
-  const Column* fx = d.find("x");
-  const Column* fy = d.find("y");
-  const Column* fz = d.find("z");
-  if (!fx || !fy || !fz) return fail("wrong fields: need x y z, has " + names);
-  for (const auto* f : {fx, fy, fz})
-    if (f->type != pcl::PCLPointField::FLOAT32 && f->type != pcl::PCLPointField::FLOAT64)
-      return fail("wrong fields: '" + f->name + "' is not a float");
-  const Column* frgb = d.find("rgba");
-  if (!frgb) frgb = d.find("rgb");
-  if (frgb && frgb->size != 4) return fail("wrong fields: '" + frgb->name + "' is not 4 bytes");
-  const Column* fr = d.find("r");
-  const Column* fg = d.find("g");
-  const Column* fb = d.find("b");
-  if (!fr) fr = d.find("red");
-  if (!fg) fg = d.find("green");
-  if (!fb) fb = d.find("blue");
-  const bool separate_rgb = !frgb && fr && fg && fb;
-  const bool colors = frgb || separate_rgb;
-  if (options.require_color && !colors)
-    return fail("wrong fields: no colour (rgb, rgba or r g b), has " + names);
-  const Column* fnx = options.keep_normals ? d.find("normal_x") : nullptr;
-  const Column* fny = options.keep_normals ? d.find("normal_y") : nullptr;
-  const Column* fnz = options.keep_normals ? d.find("normal_z") : nullptr;
-  const bool normals = fnx && fny && fnz;
-  const Column* flabel = options.keep_labels ? d.find("label") : nullptr;
-
-  sdk::PointCloud& pc = out.cloud;
-  pc.frame_id = "camera";
+  const Window w = window_of(d, options.roi);
   const bool organized = d.height > 1;
-  // The pixels looked at: all, or the ROI's rectangle of an organized cloud.
-  const Roi& roi = options.roi;
-  std::uint32_t u0 = 0, u1 = d.width - 1, v0 = 0, v1 = d.height - 1;
-  if (roi.enabled && organized) {
-    u0 = std::min(roi.u0, d.width - 1);
-    u1 = std::min(roi.u1, d.width - 1);
-    v0 = std::min(roi.v0, d.height - 1);
-    v1 = std::min(roi.v1, d.height - 1);
-  }
-  const std::size_t m = u0 <= u1 && v0 <= v1 ? static_cast<std::size_t>(u1 - u0 + 1) * (v1 - v0 + 1)
-                                             : 0;  // at most this many points kept
-  // Written into per-thread scratch first, then copied out at their final size: sizing the
-  // cloud's vectors for all m candidates would zero-fill megabytes (and fault their pages in)
-  // for the ~15 % of a region that the sphere test keeps. The scratch is not initialised, so
-  // only the pages of the points kept are ever touched.
-  thread_local Scratch s_xyz, s_rgb, s_normal, s_pixel, s_label;
-  auto room = [m](Scratch& b, std::size_t bytes_per_point) {
-    return b.get(std::max<std::size_t>(1, bytes_per_point * m));
-  };
-  float* xyz = reinterpret_cast<float*>(room(s_xyz, 12));
-  std::uint8_t* rgb = colors ? room(s_rgb, 3) : nullptr;
-  float* nrm = normals ? reinterpret_cast<float*>(room(s_normal, 12)) : nullptr;
-  auto* pixel = organized && options.keep_pixels
-                    ? reinterpret_cast<std::uint32_t*>(room(s_pixel, 4))
-                    : nullptr;
-  auto* label = flabel ? reinterpret_cast<std::uint32_t*>(room(s_label, 4)) : nullptr;
-  const bool xyz_f32 = fx->type == pcl::PCLPointField::FLOAT32 &&
-                       fy->type == pcl::PCLPointField::FLOAT32 &&
-                       fz->type == pcl::PCLPointField::FLOAT32;
-  // Intrinsics are fitted when the whole organized image is looked at: least squares of
-  // u = fx x/z + cx and v = fy y/z + cy over the finite points of every `lattice`-th pixel.
-  const bool fit = organized && u0 == 0 && v0 == 0 && u1 == d.width - 1 && v1 == d.height - 1;
-  const std::size_t lattice = std::max<std::size_t>(1, n / 5000);
-  const float r2 = roi.radius * roi.radius;
-  // Rows in chunks of ~256 kB, converted in parallel, each into its own part of the scratch
-  // (read on demand into its thread's buffer for a binary PCD); the parts are joined in row
-  // order and their sums added in chunk order, so nothing depends on the number of threads.
-  const std::size_t cols = m ? std::size_t{u1} - u0 + 1 : 0;
-  const std::size_t rows_total = m ? std::size_t{v1} - v0 + 1 : 0;
+  const Slots slots = scratch_slots(f, organized && options.keep_pixels, w.cols * w.rows);
+  // Intrinsics are fitted when the whole organized image is looked at.
+  const bool fit = organized && w.whole(d);
+  // Rows in chunks of ~256 kB (read on demand into their thread's buffer for a binary PCD);
+  // their intrinsics sums are added in chunk order.
   const std::size_t chunk =
       d.fetch ? std::max<std::size_t>(
                     1, (std::size_t{256} << 10) / (std::size_t{d.width} * d.columns[0].stride))
-              : std::max<std::size_t>(1, rows_total);
-  const std::size_t chunks = (rows_total + chunk - 1) / chunk;
-  struct Part {
-    std::size_t kept = 0;
-    IntrinsicsFit fit;
-    std::string error;
-  };
+              : std::max<std::size_t>(1, w.rows);
+  const std::size_t chunks = (w.rows + chunk - 1) / chunk;
   std::vector<Part> parts(chunks);
+  const ChunkConverter converter(d, f, w, options.roi, slots, fit);
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(static) num_threads(threads) if (chunks > 1 && threads > 1)
   for (std::ptrdiff_t c = 0; c < static_cast<std::ptrdiff_t>(chunks); ++c) {
-    Part& part = parts[static_cast<std::size_t>(c)];
-    const std::size_t vb = v0 + static_cast<std::size_t>(c) * chunk;
-    const std::size_t ve = std::min<std::size_t>(v1, vb + chunk - 1);
-    const std::uint8_t* rows = nullptr;  // rows [vb, ve] of a binary PCD
-    if (d.fetch) {
-      rows = d.fetch(static_cast<std::uint32_t>(vb), static_cast<std::uint32_t>(ve - vb + 1),
-                     part.error);
-      if (!rows) continue;
-    }
-    const std::size_t row0 = rows ? vb : 0;  // the first row the columns hold
-    auto column = [rows](const Column* f) {
-      Column x;
-      if (!f) return x;
-      x.base = rows ? rows + f->offset : f->base;
-      x.stride = f->stride;
-      x.type = f->type;
-      x.size = f->size;
-      return x;
-    };
-    const Column cx = column(fx), cy = column(fy), cz = column(fz), crgb = column(frgb),
-                 cr = column(fr), cg = column(fg), cb = column(fb), cnx = column(fnx),
-                 cny = column(fny), cnz = column(fnz), clabel = column(flabel);
-    // The first pixel of the chunk sampled for the fit: every lattice-th of the image.
-    const std::size_t idx0 = vb * d.width;
-    std::size_t until_sample = (idx0 + lattice - 1) / lattice * lattice - idx0 + 1;
-    const std::size_t first = (vb - v0) * cols;  // this chunk's part of the scratch
-    std::size_t k = first;
-    // Point i (stored at pixel (u, v)) is kept: its outputs go to slot k.
-    auto emit = [&](std::size_t i, std::size_t u, std::size_t v, float x, float y, float z) {
-      xyz[3 * k] = x;
-      xyz[3 * k + 1] = y;
-      xyz[3 * k + 2] = z;
-      if (frgb) {
-        std::uint32_t word;
-        std::memcpy(&word, at(crgb, i), 4);
-        rgb[3 * k] = static_cast<std::uint8_t>((word >> 16) & 0xff);
-        rgb[3 * k + 1] = static_cast<std::uint8_t>((word >> 8) & 0xff);
-        rgb[3 * k + 2] = static_cast<std::uint8_t>(word & 0xff);
-      } else if (separate_rgb) {
-        auto chan = [&](const Column& f) {
-          double value = read_any(f, i);
-          if (f.type == pcl::PCLPointField::FLOAT32 || f.type == pcl::PCLPointField::FLOAT64)
-            value = value <= 1.0 ? value * 255.0 : value;
-          if (!std::isfinite(value)) value = 0;
-          return static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
-        };
-        rgb[3 * k] = chan(cr);
-        rgb[3 * k + 1] = chan(cg);
-        rgb[3 * k + 2] = chan(cb);
-      }
-      if (normals) {
-        float nx = static_cast<float>(read_any(cnx, i));
-        float ny = static_cast<float>(read_any(cny, i));
-        float nz = static_cast<float>(read_any(cnz, i));
-        const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-        if (std::isfinite(len) && len > 1e-6f) {
-          nx /= len;
-          ny /= len;
-          nz /= len;
-        } else {
-          nx = ny = nz = std::nanf("");
-        }
-        nrm[3 * k] = nx;
-        nrm[3 * k + 1] = ny;
-        nrm[3 * k + 2] = nz;
-      }
-      if (pixel) pixel[k] = static_cast<std::uint32_t>(v * d.width + u);
-      if (flabel) label[k] = label_value(read_any(clabel, i));
-      ++k;
-    };
-    // The interleaved float x y z of a binary PCD (x, y, z at 0, 4, 8 bytes of a point of at
-    // least 16): 4 pixels at a time, one 16-byte load each, the sphere test in SSE (the scalar
-    // expression: a NaN or inf coordinate fails it as the finite test would).
-    const bool simd = roi.enabled && !fit && xyz_f32 && cy.base == cx.base + 4 &&
-                      cz.base == cx.base + 8 && cx.stride >= 16 && cy.stride == cx.stride &&
-                      cz.stride == cx.stride && fx->offset + 16 <= cx.stride;
-    const __m128 vcx = _mm_set1_ps(roi.center[0]), vcy = _mm_set1_ps(roi.center[1]),
-                 vcz = _mm_set1_ps(roi.center[2]), vr2 = _mm_set1_ps(r2);
-    const bool spans = !fit && roi.span.size() == 2 * (std::size_t{roi.v1} - roi.v0 + 1);
-    for (std::size_t v = vb; v <= ve; ++v) {
-      std::size_t ua = u0, ub = u1;
-      if (spans && v >= roi.v0 && v <= roi.v1) {
-        ua = std::max<std::size_t>(ua, roi.span[2 * (v - roi.v0)]);
-        ub = std::min<std::size_t>(ub, roi.span[2 * (v - roi.v0) + 1]);
-        if (ua > ub) continue;
-      }
-      std::size_t u = ua;
-      if (simd) {
-        const std::size_t s = cx.stride;
-        for (; u + 3 <= ub; u += 4) {
-          const std::size_t i = (v - row0) * d.width + u;
-          const std::uint8_t* p = at(cx, i);
-          __m128 X = _mm_loadu_ps(reinterpret_cast<const float*>(p));
-          __m128 Y = _mm_loadu_ps(reinterpret_cast<const float*>(p + s));
-          __m128 Z = _mm_loadu_ps(reinterpret_cast<const float*>(p + 2 * s));
-          __m128 W = _mm_loadu_ps(reinterpret_cast<const float*>(p + 3 * s));
-          _MM_TRANSPOSE4_PS(X, Y, Z, W);
-          const __m128 dx = _mm_sub_ps(X, vcx), dy = _mm_sub_ps(Y, vcy), dz = _mm_sub_ps(Z, vcz);
-          const __m128 d2 =
-              _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-          unsigned mask = static_cast<unsigned>(_mm_movemask_ps(_mm_cmple_ps(d2, vr2)));
-          if (mask == 0) continue;
-          alignas(16) float lx[4], ly[4], lz[4];
-          _mm_store_ps(lx, X);
-          _mm_store_ps(ly, Y);
-          _mm_store_ps(lz, Z);
-          for (; mask; mask &= mask - 1) {
-            const int l = __builtin_ctz(mask);
-            emit(i + static_cast<std::size_t>(l), u + static_cast<std::size_t>(l), v, lx[l], ly[l],
-                 lz[l]);
-          }
-        }
-      }
-      for (; u <= ub; ++u) {
-        const bool sample = fit && --until_sample == 0;
-        if (sample) until_sample = lattice;
-        const std::size_t i = (v - row0) * d.width + u;  // where the point is stored
-        float x, y, z;
-        if (xyz_f32) {
-          x = read_f32(cx, i);
-          y = read_f32(cy, i);
-          z = read_f32(cz, i);
-          if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
-        } else {
-          const double dx = read_any(cx, i), dy = read_any(cy, i), dz = read_any(cz, i);
-          // Finite and within the float range (a finite double beyond it is no finite float).
-          constexpr double fmax = std::numeric_limits<float>::max();
-          if (!(std::fabs(dx) <= fmax && std::fabs(dy) <= fmax && std::fabs(dz) <= fmax)) continue;
-          x = static_cast<float>(dx);
-          y = static_cast<float>(dy);
-          z = static_cast<float>(dz);
-        }
-        if (sample && z > 0) part.fit.add(static_cast<double>(u), static_cast<double>(v), x, y, z);
-        if (roi.enabled) {
-          const float dx = x - roi.center[0], dy = y - roi.center[1], dz = z - roi.center[2];
-          if (dx * dx + dy * dy + dz * dz > r2) continue;
-        }
-        emit(i, u, v, x, y, z);
-      }
-    }
-    part.kept = k - first;
+    const std::size_t vb = w.v0 + static_cast<std::size_t>(c) * chunk;
+    converter.convert(vb, std::min<std::size_t>(w.v1, vb + chunk - 1),
+                      parts[static_cast<std::size_t>(c)]);
   }
-  std::size_t k = 0;
+  std::size_t kept = 0;
   IntrinsicsFit fit_sums;
   for (const Part& p : parts) {
     if (!p.error.empty()) return fail(p.error);
-    k += p.kept;
+    kept += p.kept;
     fit_sums.add(p.fit);
   }
-  if (k == 0) return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
-  // Joined in row order (reserve + append: no zero fill of what is then overwritten).
-  auto join = [&](auto& to, const auto* from, std::size_t per_point) {
-    to.clear();
-    to.reserve(per_point * k);
-    for (std::size_t c = 0; c < chunks; ++c) {
-      const auto* part = from + per_point * (c * chunk * cols);
-      to.insert(to.end(), part, part + per_point * parts[c].kept);
-    }
-  };
-  join(pc.xyz, xyz, 3);
-  if (colors) join(pc.rgb, rgb, 3);
-  if (normals) join(pc.normal, nrm, 3);
-  if (pixel) join(out.pixel, pixel, 1);
-  if (flabel) join(out.label, label, 1);
+  if (kept == 0)
+    return fail("no finite point (all " + std::to_string(n) + " points are NaN or inf)");
+  sdk::PointCloud& pc = out.cloud;
+  pc.frame_id = "camera";
+  const std::size_t per_chunk = chunk * w.cols;
+  join(pc.xyz, slots.xyz, 3, parts, per_chunk, kept);
+  if (slots.rgb) join(pc.rgb, slots.rgb, 3, parts, per_chunk, kept);
+  if (slots.normal) join(pc.normal, slots.normal, 3, parts, per_chunk, kept);
+  if (slots.pixel) join(out.pixel, slots.pixel, 1, parts, per_chunk, kept);
+  if (slots.label) join(out.label, slots.label, 1, parts, per_chunk, kept);
   pc.viewpoints = {{0.0f, 0.0f, 0.0f}};
   out.intrinsics = fit_sums.solve(d.width, d.height, out.intrinsics_residual);
   return true;

@@ -125,11 +125,13 @@ double auto_spacing(const std::vector<sdk::Primitive>& prims, int target_points)
 sdk::PointCloud sample_surface(const std::vector<sdk::Primitive>& prims,
                                const std::vector<Appearance>& appearance, double spacing);
 
-// Area-weighted sampling of a triangle mesh (PLY with faces, OBJ, STL; PCL/VTK io) at about one
+// Area-weighted sampling of a triangle mesh (PLY with faces, OBJ, STL; mesh_formats.h) at about one
 // point per spacing^2, with face normals (turned outward when the mesh is wound inside out) and
 // vertex colours interpolated where the mesh has them. Returns false with a one-line `error`
-// naming the file when it is missing, not a readable mesh, or has no area. (mesh_io.cpp)
-bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out, std::string& error);
+// naming the file when it is missing, not a readable mesh, has no area, or would give more than
+// `max_points` points. (mesh_io.cpp)
+bool sample_mesh(const std::string& path, double spacing, sdk::PointCloud& out, std::string& error,
+                 double max_points = 2e7);
 // .obj / .stl, or a .ply whose header declares faces.
 bool is_mesh_file(const std::string& path);
 
