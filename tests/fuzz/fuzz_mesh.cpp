@@ -34,7 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // Sampled as a model surface would be, at a spacing that keeps a run fast.
   tpsc::sdk::PointCloud surface;
   std::string error;
-  if (!tpsc::model::sample_mesh(path, 0.01, surface, error, 1e5)) {
+  if (!tpsc::model::sample_mesh(path, 0.01, surface, error, 1000)) {
     TPSC_FUZZ_REQUIRE_ONE_LINE(error);
     return 0;
   }
