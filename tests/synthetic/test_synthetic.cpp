@@ -685,6 +685,51 @@ TEST(SyntheticNode, SpeedThreeShowsSpeedOnesFrameThreeIAndEndsWithThePath) {
   }
 }
 
+// `loop`: the path forward, back and forward again (never a jump, never exhausted), with the
+// pipeline frame's own index and stamp: frame 149 + k shows path frame 149 - k, frame 298 path
+// frame 0 again.
+TEST(SyntheticNode, LoopRunsThePathBackAndForthWithStampsCountingOn) {
+  void* h = nullptr;
+  const sdk::ComponentInfo* info = synthetic_info(h);
+  if (!h) GTEST_SKIP() << "plugin not built: " << dlerror();
+  auto poses = [&](bool loop, int frames) {
+    auto comp = info->factory();
+    auto* node = dynamic_cast<sdk::Node*>(comp.get());
+    sdk::Config cfg;
+    cfg.name = "source";
+    cfg.params = defaults(*info);
+    cfg.params.set("cameras", std::int64_t{1});
+    cfg.params.set("stride", std::int64_t{16});
+    cfg.params.set("loop", loop);
+    node->configure(cfg);
+    std::vector<sdk::Pose> out;
+    for (int f = 0; f < frames; ++f) {
+      sdk::FrameIO io;
+      io.index = f;
+      if (!node->process(io)) break;
+      EXPECT_DOUBLE_EQ(io.stamp, f / 30.0) << f;
+      auto fr = std::static_pointer_cast<const sdk::RgbdFrame>(io.outputs().at("frame").data);
+      EXPECT_EQ(fr->index, f);
+      EXPECT_DOUBLE_EQ(fr->views.at(0).stamp, f / 30.0) << f;
+      auto gt =
+          std::static_pointer_cast<const sdk::GroundTruth>(io.outputs().at("groundtruth").data);
+      EXPECT_EQ(gt->index, f);
+      out.push_back(gt->world_from_object);
+    }
+    return out;
+  };
+  const std::vector<sdk::Pose> once = poses(false, 400);
+  const std::vector<sdk::Pose> looped = poses(true, 400);
+  ASSERT_EQ(once.size(), 150u);
+  ASSERT_EQ(looped.size(), 400u);
+  for (int f = 0; f < 400; ++f) {
+    const int r = f % 298;
+    const int path = r < 150 ? r : 298 - r;
+    EXPECT_EQ(looped[f].t, once[path].t) << f;
+    EXPECT_EQ(looped[f].q, once[path].q) << f;
+  }
+}
+
 // A fractional speed lies on the same path: frame i is the trajectory at path frame speed * i,
 // and speed 1 is the integer trajectory itself (the frames of before).
 TEST(SyntheticScene, FractionalSpeedSamplesTheSamePath) {

@@ -41,6 +41,10 @@ class SyntheticNode : public sdk::Node {
                 "trajectory speed: frame i shows the path at speed * i (same path, in 1/speed "
                 "of the frames; the source ends with the path)")
             .range(0.01, 100),
+        P::boolean("loop", false,
+                   "after the path's end run it back to the start and forward again, without "
+                   "end (continuous motion, stamps counting on): a scene that repeats, for soaks; "
+                   "stop with --frames"),
         P::integer("seed", -1, "noise seed; -1 = the run's --seed").at_least(-1),
         P::real("noise", 1.0, "global noise scale: 0 = noise-free, unquantised depth").range(0, 10),
         P::real("axial_noise", 1.0, "scale of the axial sigma(z) = 1.5 mm + 1.5 mm (z - 0.5)^2")
@@ -140,6 +144,7 @@ class SyntheticNode : public sdk::Node {
     seed_ = s >= 0 ? static_cast<std::uint64_t>(s) : config.seed;
     model_ = std::make_shared<const sdk::ObjectModel>(m.object);
     scene_ = std::make_unique<synthetic::Scene>(std::move(m), so);
+    loop_ = p.get_bool("loop");
     write_ = p.get_bool("write");
     if (write_) {
       if (config.out_dir.empty())
@@ -157,7 +162,7 @@ class SyntheticNode : public sdk::Node {
   }
 
   bool process(sdk::FrameIO& io) override {
-    const int f = io.index;
+    const int f = scene_frame(io.index);
     if (f >= scene_->frame_count()) return false;
     const auto t0 = std::chrono::steady_clock::now();
     // Reuse a frame buffer nobody downstream holds any more (no allocation, no page faults).
@@ -176,6 +181,7 @@ class SyntheticNode : public sdk::Node {
       if (pool_.size() < kPool) pool_.push_back(frame);
     }
     scene_->render_frame(f, opt_, seed_, *frame);
+    if (loop_) retime(*frame, io.index);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     render_ms_.push_back(ms);
@@ -183,7 +189,7 @@ class SyntheticNode : public sdk::Node {
     for (const auto& v : frame->views) pts += v.size();
     points_ += static_cast<double>(pts);
     sdk::GroundTruth gt;
-    gt.index = f;
+    gt.index = io.index;
     gt.stamp = frame->stamp;
     gt.valid = true;
     gt.object = model_->name;
@@ -218,11 +224,27 @@ class SyntheticNode : public sdk::Node {
   }
 
  private:
+  // The scene frame that pipeline frame `index` shows: itself, or with `loop` the path back and
+  // forth (0 1 .. n-1 n-2 .. 1 0 1 ..), so the motion never jumps.
+  int scene_frame(int index) const {
+    const int n = scene_->frame_count();
+    if (!loop_ || n < 2) return loop_ ? 0 : index;
+    const int r = index % (2 * (n - 1));
+    return r < n ? r : 2 * (n - 1) - r;
+  }
+  // A looped frame carries the pipeline frame's index and stamp, not the scene frame's.
+  void retime(sdk::RgbdFrame& frame, int index) const {
+    frame.index = index;
+    frame.stamp = scene_->stamp(index);
+    for (auto& v : frame.views) v.stamp = frame.stamp;
+  }
+
   std::string name_, dir_;
   synthetic::RenderOptions opt_;
   std::uint64_t seed_ = 0;
   std::unique_ptr<synthetic::Scene> scene_;
   std::shared_ptr<const sdk::ObjectModel> model_;
+  bool loop_ = false;
   bool write_ = false;
   std::ofstream gt_;
   std::vector<double> render_ms_;
