@@ -231,6 +231,270 @@ void Matcher::set_model(const sdk::ObjectModel& model) {
       for (float& v : (*impl_->model_fpfh)[i].histogram) v = 1e6f;
 }
 
+namespace {
+
+Eigen::Vector3d point(const sdk::PointCloud& c, std::size_t i) {
+  return Eigen::Vector3d(c.xyz[3 * i], c.xyz[3 * i + 1], c.xyz[3 * i + 2]);
+}
+
+// The support-removal RANSAC's draws (xorshift64, seeded from the options' seed).
+class PlaneDraws {
+ public:
+  explicit PlaneDraws(std::uint64_t seed)
+      : s_(0x2545F4914F6CDD1Dull ^ (seed * 0x9E3779B97F4A7C15ull)) {}
+  std::uint64_t next() {
+    s_ ^= s_ << 13;
+    s_ ^= s_ >> 7;
+    s_ ^= s_ << 17;
+    return s_;
+  }
+
+ private:
+  std::uint64_t s_;
+};
+
+// Removes support planes from a voxelized scene: `keep` marks what is left. A removed plane takes
+// what lies behind it (away from the sensors) along.
+class SupportRemoval {
+ public:
+  SupportRemoval(const sdk::PointCloud& down, double band) : down_(down), band_(band) {
+    const std::size_t n = down.size();
+    keep.assign(n, 1);
+    for (std::size_t i = 0; i < n; ++i)
+      if (!std::isfinite(down.xyz[3 * i]) ||
+          (down.has_normals() && !std::isfinite(down.normal[3 * i])))
+        keep[i] = 0;
+    if (!down.viewpoints.empty()) {
+      for (const auto& v : down.viewpoints) vp_ += Eigen::Vector3d(v[0], v[1], v[2]);
+      vp_ /= static_cast<double>(down.viewpoints.size());
+    }
+  }
+
+  // Cuts the plane through p0 with normal nrm and everything behind it.
+  void cut(const Eigen::Vector3d& p0, Eigen::Vector3d nrm) {
+    if (nrm.dot(vp_ - p0) < 0) nrm = -nrm;
+    for (std::size_t i = 0; i < keep.size(); ++i)
+      if (keep[i] && nrm.dot(point(down_, i) - p0) < band_) keep[i] = 0;
+  }
+
+  // Cuts the "support" plane of `primitives`; false when there is none.
+  bool cut_given(const sdk::PrimitiveSet* primitives) {
+    if (!primitives) return false;
+    for (const auto& pr : primitives->items)
+      if (pr.kind == sdk::PrimitiveKind::Plane && pr.name == "support") {
+        cut(Eigen::Vector3d(pr.point[0], pr.point[1], pr.point[2]),
+            Eigen::Vector3d(pr.direction[0], pr.direction[1], pr.direction[2]).normalized());
+        return true;
+      }
+    return false;
+  }
+
+  // Up to three planes (a table, the floor, a wall) found by RANSAC over every `stride`-th kept
+  // point, each cut while it holds at least `need_points` (scaled by the stride).
+  void cut_found(PlaneDraws& draws, std::size_t stride, double need_points) {
+    for (int plane = 0; plane < 3; ++plane) {
+      std::vector<std::size_t> live;
+      for (std::size_t i = 0; i < keep.size(); i += stride)
+        if (keep[i]) live.push_back(i);
+      if (live.size() < 30) break;
+      Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), nrm = Eigen::Vector3d::UnitZ();
+      const std::size_t best = best_plane(draws, live, p0, nrm);
+      if (static_cast<double>(best * stride) < need_points) break;
+      cut_refit(live, p0, nrm);
+    }
+  }
+
+  std::vector<char> keep;
+
+ private:
+  // 200 draws of three live points; the plane with the most live points in the band (with
+  // agreeing normals when the scene has them): its point count, p0 and nrm.
+  std::size_t best_plane(PlaneDraws& draws, const std::vector<std::size_t>& live,
+                         Eigen::Vector3d& p0, Eigen::Vector3d& nrm) const {
+    std::size_t best = 0;
+    for (int it = 0; it < 200; ++it) {
+      const std::size_t a = live[draws.next() % live.size()], b = live[draws.next() % live.size()],
+                        c = live[draws.next() % live.size()];
+      Eigen::Vector3d nn = (P(b) - P(a)).cross(P(c) - P(a));
+      if (nn.norm() < 1e-9) continue;
+      nn.normalize();
+      std::size_t count = 0;
+      for (std::size_t i : live) {
+        if (std::fabs(nn.dot(P(i) - P(a))) >= band_) continue;
+        if (down_.has_normals()) {
+          const Eigen::Vector3d ni(down_.normal[3 * i], down_.normal[3 * i + 1],
+                                   down_.normal[3 * i + 2]);
+          if (std::fabs(ni.dot(nn)) < 0.8) continue;
+        }
+        ++count;
+      }
+      if (count > best) {
+        best = count;
+        p0 = P(a);
+        nrm = nn;
+      }
+    }
+    return best;
+  }
+
+  // Least-squares refit over the band's inliers, then the cut.
+  void cut_refit(const std::vector<std::size_t>& live, const Eigen::Vector3d& p0,
+                 const Eigen::Vector3d& nrm) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    std::size_t m = 0;
+    for (std::size_t i : live)
+      if (std::fabs(nrm.dot(P(i) - p0)) < band_) {
+        mean += P(i);
+        ++m;
+      }
+    mean /= static_cast<double>(m);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t i : live)
+      if (std::fabs(nrm.dot(P(i) - p0)) < band_) cov += (P(i) - mean) * (P(i) - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    cut(mean, es.eigenvectors().col(0).normalized());
+  }
+
+  Eigen::Vector3d P(std::size_t i) const { return point(down_, i); }
+
+  const sdk::PointCloud& down_;
+  double band_;
+  Eigen::Vector3d vp_ = Eigen::Vector3d::Zero();
+};
+
+// The points of `c` that `keep` marks (normals and sensor indices along).
+sdk::PointCloud kept_points(const sdk::PointCloud& c, const std::vector<char>& keep) {
+  sdk::PointCloud out;
+  out.viewpoints = c.viewpoints;
+  const std::size_t n = c.size();
+  const bool normals = c.has_normals(), sensors = c.sensor.size() == n;
+  for (std::size_t i = 0; i < n; ++i)
+    if (keep[i]) {
+      out.xyz.insert(out.xyz.end(), &c.xyz[3 * i], &c.xyz[3 * i + 3]);
+      if (normals) out.normal.insert(out.normal.end(), &c.normal[3 * i], &c.normal[3 * i + 3]);
+      if (sensors) out.sensor.push_back(c.sensor[i]);
+    }
+  return out;
+}
+
+// Euclidean clusters of `fgc` of a size the model could leave visible, at most max_clusters.
+std::vector<pcl::PointIndices> model_sized_clusters(const CloudN::Ptr& fgc, const Options& o,
+                                                    int model_points, double model_diameter) {
+  pcl::search::KdTree<PointN>::Ptr tree(new pcl::search::KdTree<PointN>);
+  tree->setInputCloud(fgc);
+  pcl::EuclideanClusterExtraction<PointN> ec;
+  ec.setClusterTolerance(o.cluster_tolerance > 0 ? o.cluster_tolerance : 2.0 * o.leaf);
+  ec.setMinClusterSize(std::max(10, model_points / 50));
+  ec.setMaxClusterSize(std::numeric_limits<int>::max());
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(fgc);
+  std::vector<pcl::PointIndices> all;
+  ec.extract(all);
+  const double max_extent = o.max_cluster_extent * model_diameter;
+  std::vector<pcl::PointIndices> clusters;
+  for (auto& c : all) {
+    if (static_cast<int>(clusters.size()) >= o.max_clusters) break;
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
+    for (int i : c.indices) {
+      lo = lo.cwiseMin((*fgc)[i].getVector3fMap());
+      hi = hi.cwiseMax((*fgc)[i].getVector3fMap());
+    }
+    if (static_cast<double>((hi - lo).norm()) > max_extent) continue;
+    clusters.push_back(std::move(c));
+  }
+  return clusters;
+}
+
+// FPFH of the clusters' points, cluster after cluster (the whole foreground as the search
+// surface).
+FpfhCloud cluster_features(const CloudN::Ptr& fgc, const std::vector<pcl::PointIndices>& clusters,
+                           const Options& o) {
+  pcl::IndicesPtr sel(new pcl::Indices);
+  for (const auto& c : clusters) sel->insert(sel->end(), c.indices.begin(), c.indices.end());
+  FpfhCloud feats;
+  pcl::FPFHEstimationOMP<PointN, PointN, Fpfh> est;
+  est.setNumberOfThreads(static_cast<unsigned>(o.threads));
+  est.setInputCloud(fgc);
+  est.setIndices(sel);
+  est.setInputNormals(fgc);
+  est.setSearchMethod(pcl::search::KdTree<PointN>::Ptr(new pcl::search::KdTree<PointN>));
+  est.setRadiusSearch(feature_radius(o));
+  est.compute(feats);
+  return feats;
+}
+
+// The distinctive points of one cluster with their features (`feats` from `offset` on).
+void distinctive_points(const CloudN& fgc, const std::vector<int>& idx, const FpfhCloud& feats,
+                        std::size_t offset, double distinct_share, CloudN& points,
+                        FpfhCloud& features) {
+  FpfhCloud part;
+  std::vector<char> valid(idx.size());
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    part.push_back(feats[offset + k]);
+    valid[k] = finite_feature(feats[offset + k]);
+  }
+  const std::vector<float> d = distinctiveness(part, valid);
+  const float thr = keep_threshold(d, distinct_share);
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    if (!valid[k] || d[k] < thr) continue;
+    points.push_back(fgc[idx[k]]);
+    features.push_back(part[k]);
+  }
+}
+
+using Prerejective = pcl::SampleConsensusPrerejective<PointN, PointN, Fpfh>;
+
+void configure_alignment(Prerejective& align, const CloudN::Ptr& model,
+                         const FpfhCloud::Ptr& model_fpfh, const Options& o) {
+  align.setInputTarget(model);
+  align.setTargetFeatures(model_fpfh);
+  align.setMaximumIterations(o.max_iterations);
+  align.setNumberOfSamples(3);
+  align.setCorrespondenceRandomness(o.correspondences);
+  align.setSimilarityThreshold(static_cast<float>(o.similarity));
+  align.setMaxCorrespondenceDistance(o.max_correspondence > 0 ? o.max_correspondence
+                                                              : 1.5 * o.leaf);
+  align.setInlierFraction(static_cast<float>(o.inlier_fraction));
+}
+
+// The converged runs of the prerejective RANSAC on cluster `ci` (source already set).
+void align_cluster(Prerejective& align, std::size_t source_points, int ci, const Options& o,
+                   std::vector<Candidate>& out) {
+  for (int run = 0; run < o.restarts; ++run) {
+    std::srand(mix_seed(o.seed, ci, run));
+    CloudN aligned;
+    align.align(aligned);
+    if (!align.hasConverged()) continue;
+    const Eigen::Matrix4f model_from_scene = align.getFinalTransformation();
+    Candidate c;
+    c.world_from_object = to_pose(model_from_scene.inverse());
+    c.inlier_fraction =
+        static_cast<double>(align.getInliers().size()) / static_cast<double>(source_points);
+    c.mse = align.getFitnessScore(static_cast<double>(align.getMaxCorrespondenceDistance()));
+    c.cluster = ci;
+    c.cue = "fpfh";
+    out.push_back(c);
+  }
+}
+
+// What is left of `down` without its support planes: the "support" primitive, else up to three
+// large planes.
+std::vector<char> support_free(const sdk::PointCloud& down, const sdk::PrimitiveSet* primitives,
+                               const Options& o, int model_points) {
+  SupportRemoval removal(down, o.support_distance > 0 ? o.support_distance : 1.5 * o.leaf);
+  if (!o.remove_support || removal.cut_given(primitives)) return std::move(removal.keep);
+  // A support is a plane larger than the model could show: 5 % of the scene and 3 model surfaces
+  // at least.
+  const std::size_t n = down.size();
+  PlaneDraws draws(o.seed);
+  removal.cut_found(
+      draws, std::max<std::size_t>(1, n / 4000),
+      std::max(0.05 * static_cast<double>(n), 3.0 * static_cast<double>(model_points)));
+  return std::move(removal.keep);
+}
+
+}  // namespace
+
 std::vector<Candidate> Matcher::candidates(const sdk::PointCloud& scene,
                                            const sdk::PrimitiveSet* primitives,
                                            sdk::PointCloud* prepared) {
@@ -250,112 +514,14 @@ std::vector<Candidate> Matcher::candidates(const sdk::PointCloud& scene,
   if (prepared) *prepared = down;
   if (down.size() < 4) return out;
 
-  // 2. Support planes: the "support" primitive, else large planes (deterministic RANSAC), each
-  // removed with what lies behind it (away from the sensors).
+  // 2. Support planes: the "support" primitive, else large planes (deterministic RANSAC).
   t0 = std::chrono::steady_clock::now();
-  const std::size_t n = down.size();
-  const bool normals_in = down.has_normals();
-  std::vector<char> keep(n, 1);
-  for (std::size_t i = 0; i < n; ++i)
-    if (!std::isfinite(down.xyz[3 * i]) || (normals_in && !std::isfinite(down.normal[3 * i])))
-      keep[i] = 0;
-  auto P = [&down](std::size_t i) {
-    return Eigen::Vector3d(down.xyz[3 * i], down.xyz[3 * i + 1], down.xyz[3 * i + 2]);
-  };
-  Eigen::Vector3d vp(0, 0, 0);
-  if (!down.viewpoints.empty()) {
-    for (const auto& v : down.viewpoints) vp += Eigen::Vector3d(v[0], v[1], v[2]);
-    vp /= static_cast<double>(down.viewpoints.size());
-  }
-  const double band = opt_.support_distance > 0 ? opt_.support_distance : 1.5 * opt_.leaf;
-  auto cut = [&](Eigen::Vector3d p0, Eigen::Vector3d nrm) {
-    if (nrm.dot(vp - p0) < 0) nrm = -nrm;
-    for (std::size_t i = 0; i < n; ++i)
-      if (keep[i] && nrm.dot(P(i) - p0) < band) keep[i] = 0;
-  };
-  if (opt_.remove_support) {
-    bool given = false;
-    if (primitives)
-      for (const auto& pr : primitives->items)
-        if (pr.kind == sdk::PrimitiveKind::Plane && pr.name == "support") {
-          cut(Eigen::Vector3d(pr.point[0], pr.point[1], pr.point[2]),
-              Eigen::Vector3d(pr.direction[0], pr.direction[1], pr.direction[2]).normalized());
-          given = true;
-          break;
-        }
-    std::uint64_t s = 0x2545F4914F6CDD1Dull ^ (opt_.seed * 0x9E3779B97F4A7C15ull);
-    auto next = [&s]() {
-      s ^= s << 13;
-      s ^= s >> 7;
-      s ^= s << 17;
-      return s;
-    };
-    // A support is a plane larger than the model could show: 5 % of the scene and 3 model
-    // surfaces at least; up to three (a table, the floor, a wall).
-    const std::size_t stride = std::max<std::size_t>(1, n / 4000);
-    const double need_points =
-        std::max(0.05 * static_cast<double>(n), 3.0 * static_cast<double>(model_points()));
-    for (int plane = 0; plane < 3 && !given; ++plane) {
-      std::vector<std::size_t> live;
-      for (std::size_t i = 0; i < n; i += stride)
-        if (keep[i]) live.push_back(i);
-      if (live.size() < 30) break;
-      std::size_t best = 0;
-      Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), nrm = Eigen::Vector3d::UnitZ();
-      for (int it = 0; it < 200; ++it) {
-        const std::size_t a = live[next() % live.size()], b = live[next() % live.size()],
-                          c = live[next() % live.size()];
-        Eigen::Vector3d nn = (P(b) - P(a)).cross(P(c) - P(a));
-        if (nn.norm() < 1e-9) continue;
-        nn.normalize();
-        std::size_t count = 0;
-        for (std::size_t i : live) {
-          if (std::fabs(nn.dot(P(i) - P(a))) >= band) continue;
-          if (normals_in) {
-            const Eigen::Vector3d ni(down.normal[3 * i], down.normal[3 * i + 1],
-                                     down.normal[3 * i + 2]);
-            if (std::fabs(ni.dot(nn)) < 0.8) continue;
-          }
-          ++count;
-        }
-        if (count > best) {
-          best = count;
-          p0 = P(a);
-          nrm = nn;
-        }
-      }
-      if (static_cast<double>(best * stride) < need_points) break;
-      // Least-squares refit over the band's inliers.
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      std::size_t m = 0;
-      for (std::size_t i : live)
-        if (std::fabs(nrm.dot(P(i) - p0)) < band) {
-          mean += P(i);
-          ++m;
-        }
-      mean /= static_cast<double>(m);
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (std::size_t i : live)
-        if (std::fabs(nrm.dot(P(i) - p0)) < band) cov += (P(i) - mean) * (P(i) - mean).transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-      cut(mean, es.eigenvectors().col(0).normalized());
-    }
-  }
-  sdk::PointCloud fg;
-  fg.viewpoints = down.viewpoints;
-  const bool sensors = down.sensor.size() == n;
-  for (std::size_t i = 0; i < n; ++i)
-    if (keep[i]) {
-      fg.xyz.insert(fg.xyz.end(), &down.xyz[3 * i], &down.xyz[3 * i + 3]);
-      if (normals_in)
-        fg.normal.insert(fg.normal.end(), &down.normal[3 * i], &down.normal[3 * i + 3]);
-      if (sensors) fg.sensor.push_back(down.sensor[i]);
-    }
+  sdk::PointCloud fg = kept_points(down, support_free(down, primitives, opt_, model_points()));
   timing_.segment_ms = ms_since(t0);
 
   // 3. Normals of what is left (the scene's own when it has them).
   t0 = std::chrono::steady_clock::now();
-  if (!normals_in && !fg.empty()) {
+  if (!down.has_normals() && !fg.empty()) {
     pre::NormalOptions no;
     no.radius = static_cast<float>(normal_radius(opt_));
     no.threads = opt_.threads;
@@ -368,100 +534,32 @@ std::vector<Candidate> Matcher::candidates(const sdk::PointCloud& scene,
   CloudN::Ptr fgc = to_pcl(fg);
 
   // 4. Clusters of a size the model could leave visible.
-  std::vector<pcl::PointIndices> clusters;
-  {
-    pcl::search::KdTree<PointN>::Ptr tree(new pcl::search::KdTree<PointN>);
-    tree->setInputCloud(fgc);
-    pcl::EuclideanClusterExtraction<PointN> ec;
-    ec.setClusterTolerance(opt_.cluster_tolerance > 0 ? opt_.cluster_tolerance : 2.0 * opt_.leaf);
-    ec.setMinClusterSize(std::max(10, model_points() / 50));
-    ec.setMaxClusterSize(std::numeric_limits<int>::max());
-    ec.setSearchMethod(tree);
-    ec.setInputCloud(fgc);
-    std::vector<pcl::PointIndices> all;
-    ec.extract(all);
-    const double max_extent = opt_.max_cluster_extent * impl_->diameter;
-    for (auto& c : all) {
-      if (static_cast<int>(clusters.size()) >= opt_.max_clusters) break;
-      Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
-      for (int i : c.indices) {
-        lo = lo.cwiseMin((*fgc)[i].getVector3fMap());
-        hi = hi.cwiseMax((*fgc)[i].getVector3fMap());
-      }
-      if (static_cast<double>((hi - lo).norm()) > max_extent) continue;
-      clusters.push_back(std::move(c));
-    }
-  }
+  const std::vector<pcl::PointIndices> clusters =
+      model_sized_clusters(fgc, opt_, model_points(), impl_->diameter);
   timing_.clusters = static_cast<int>(clusters.size());
   timing_.segment_ms += ms_since(t0);
   if (clusters.empty()) return out;
 
-  // 5. FPFH of the clusters' points (the whole foreground as the search surface).
+  // 5. FPFH of the clusters' points.
   t0 = std::chrono::steady_clock::now();
-  pcl::IndicesPtr sel(new pcl::Indices);
-  for (const auto& c : clusters) sel->insert(sel->end(), c.indices.begin(), c.indices.end());
-  FpfhCloud feats;
-  {
-    pcl::FPFHEstimationOMP<PointN, PointN, Fpfh> est;
-    est.setNumberOfThreads(static_cast<unsigned>(opt_.threads));
-    est.setInputCloud(fgc);
-    est.setIndices(sel);
-    est.setInputNormals(fgc);
-    est.setSearchMethod(pcl::search::KdTree<PointN>::Ptr(new pcl::search::KdTree<PointN>));
-    est.setRadiusSearch(feature_radius(opt_));
-    est.compute(feats);
-  }
+  const FpfhCloud feats = cluster_features(fgc, clusters, opt_);
   timing_.features_ms = ms_since(t0);
 
   // 6. Prerejective RANSAC per cluster: cluster points -> model.
   t0 = std::chrono::steady_clock::now();
-  pcl::SampleConsensusPrerejective<PointN, PointN, Fpfh> align;
-  align.setInputTarget(impl_->model);
-  align.setTargetFeatures(impl_->model_fpfh);
-  align.setMaximumIterations(opt_.max_iterations);
-  align.setNumberOfSamples(3);
-  align.setCorrespondenceRandomness(opt_.correspondences);
-  align.setSimilarityThreshold(static_cast<float>(opt_.similarity));
-  align.setMaxCorrespondenceDistance(opt_.max_correspondence > 0 ? opt_.max_correspondence
-                                                                 : 1.5 * opt_.leaf);
-  align.setInlierFraction(static_cast<float>(opt_.inlier_fraction));
+  Prerejective align;
+  configure_alignment(align, impl_->model, impl_->model_fpfh, opt_);
   std::size_t offset = 0;
   for (std::size_t ci = 0; ci < clusters.size(); ++ci) {
     const auto& idx = clusters[ci].indices;
     CloudN::Ptr src(new CloudN);
     FpfhCloud::Ptr src_f(new FpfhCloud);
-    FpfhCloud part;
-    std::vector<char> valid(idx.size());
-    for (std::size_t k = 0; k < idx.size(); ++k) {
-      part.push_back(feats[offset + k]);
-      valid[k] = finite_feature(feats[offset + k]);
-    }
-    const std::vector<float> d = distinctiveness(part, valid);
-    const float thr = keep_threshold(d, opt_.distinct_share);
-    for (std::size_t k = 0; k < idx.size(); ++k) {
-      if (!valid[k] || d[k] < thr) continue;
-      src->push_back((*fgc)[idx[k]]);
-      src_f->push_back(part[k]);
-    }
+    distinctive_points(*fgc, idx, feats, offset, opt_.distinct_share, *src, *src_f);
     offset += idx.size();
     if (src->size() < 10) continue;
     align.setInputSource(src);
     align.setSourceFeatures(src_f);
-    for (int run = 0; run < opt_.restarts; ++run) {
-      std::srand(mix_seed(opt_.seed, static_cast<int>(ci), run));
-      CloudN aligned;
-      align.align(aligned);
-      if (!align.hasConverged()) continue;
-      const Eigen::Matrix4f model_from_scene = align.getFinalTransformation();
-      Candidate c;
-      c.world_from_object = to_pose(model_from_scene.inverse());
-      c.inlier_fraction =
-          static_cast<double>(align.getInliers().size()) / static_cast<double>(src->size());
-      c.mse = align.getFitnessScore(static_cast<double>(align.getMaxCorrespondenceDistance()));
-      c.cluster = static_cast<int>(ci);
-      c.cue = "fpfh";
-      out.push_back(c);
-    }
+    align_cluster(align, src->size(), static_cast<int>(ci), opt_, out);
   }
   timing_.match_ms = ms_since(t0);
   return out;
