@@ -94,110 +94,144 @@ bool faces_overlap(const Eigen::Vector3d& c1, const Eigen::Vector3d& u1, const E
   return !(separated(u1) || separated(v1) || separated(u2) || separated(v2));
 }
 
-std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::PrimitiveSet& scene,
-                                  const sdk::Pose& pose, const AssociationOptions& o,
-                                  std::vector<Match>* matches) {
-  std::vector<Constraint> out;
-  Eigen::Vector3d t;
-  const Eigen::Matrix3d R = to_eigen(pose, &t).toRotationMatrix();
-  if (!t.allFinite()) return out;
+namespace {
 
-  std::set<std::string> env_targets;
-  for (const auto& e : model.environment) env_targets.insert(e.scene_primitive);
+// How well a moved model primitive fits one scene primitive (lower score: better).
+struct Fit {
+  double angle = 0, offset = 0, signed_offset = 0;
+  double score(const AssociationOptions& o) const {
+    return angle / o.max_angle + offset / o.max_distance;
+  }
+};
 
-  auto find_model = [&](const std::string& name) -> int {
-    for (std::size_t i = 0; i < model.primitives.size(); ++i)
-      if (model.primitives[i].name == name) return static_cast<int>(i);
-    return -1;
-  };
+int find_model_primitive(const sdk::ObjectModel& model, const std::string& name) {
+  for (std::size_t i = 0; i < model.primitives.size(); ++i)
+    if (model.primitives[i].name == name) return static_cast<int>(i);
+  return -1;
+}
 
-  // Environment constraints: declared, active only while their association test holds.
-  std::set<int> env_models;
-  if (o.environment) {
-    for (const auto& e : model.environment) {
-      const int mi = find_model(e.model_primitive);
-      if (mi < 0) continue;
-      const sdk::Primitive& mp = model.primitives[static_cast<std::size_t>(mi)];
-      const Moved mm = move(mp, R, t);
-      int best = -1;
-      double best_score = 1e18, best_angle = 0, best_offset = 0, best_signed = 0;
-      for (std::size_t si = 0; si < scene.items.size(); ++si) {
-        const sdk::Primitive& sp = scene.items[si];
-        if (sp.name != e.scene_primitive || sp.kind != sdk::PrimitiveKind::Plane) continue;
-        double angle = 0, offset = 0, signed_offset = 0;
-        bool ok = false;
-        if (mp.kind == sdk::PrimitiveKind::Plane) {
-          const double expect = e.type == "distance" ? std::fabs(e.distance) : 0.0;
-          ok = plane_test(mp, mm, sp, true, expect, o, angle, offset, signed_offset);
-        } else if (mp.kind == sdk::PrimitiveKind::Sphere || mp.kind == sdk::PrimitiveKind::Point) {
-          const Eigen::Vector3d ns = unit_or_zero(vec(sp.direction));
-          signed_offset = ns.dot(mm.p - vec(sp.point));
-          // coincident: the sphere touches the plane (centre at its radius); distance: the
-          // centre at the declared distance.
-          const double expect = e.type == "distance"
-                                    ? std::fabs(e.distance)
-                                    : (mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0);
-          offset = std::fabs(std::fabs(signed_offset) - expect);
-          ok = !ns.isZero() && offset <= o.max_distance &&
-               faces_overlap(mm.p, ns.unitOrthogonal(), ns.cross(ns.unitOrthogonal()), 1e-3, 1e-3,
-                             vec(sp.point), unit_or_zero(vec(sp.u)), unit_or_zero(vec(sp.v)),
-                             sp.half_u, sp.half_v, o.extent_margin);
-        } else if (mp.kind == sdk::PrimitiveKind::Cylinder || mp.kind == sdk::PrimitiveKind::Line) {
-          // An axis declared parallel to a plane's normal (a can standing on the table).
-          const Eigen::Vector3d ns = unit_or_zero(vec(sp.direction));
-          angle = std::acos(std::clamp(std::fabs(ns.dot(mm.d)), 0.0, 1.0));
-          ok = e.type == "parallel" && angle <= o.max_angle;
-        }
-        if (!ok) continue;
-        const double score = angle / o.max_angle + offset / o.max_distance;
-        if (score < best_score) {
-          best_score = score;
-          best = static_cast<int>(si);
-          best_angle = angle;
-          best_offset = offset;
-          best_signed = signed_offset;
-        }
-      }
-      if (best < 0) continue;
-      const sdk::Primitive& sp = scene.items[static_cast<std::size_t>(best)];
-      Constraint c;
-      c.fixed_point = vec(sp.point);
-      c.fixed_dir = unit_or_zero(vec(sp.direction));
-      c.model_point = vec(mp.point);
-      c.model_dir = unit_or_zero(vec(mp.direction));
-      c.sigma_t = safe_rms(sp);
-      c.sigma_r = angle_sigma(sp, o.min_extent);
-      const double side = best_signed < 0 ? -1.0 : 1.0;
-      if (mp.kind == sdk::PrimitiveKind::Plane) {
-        if (e.type == "parallel") {
-          c.type = ConstraintType::LineParallel;
-        } else if (e.type == "distance" && e.distance != 0.0) {
-          c.type = ConstraintType::PlaneDistance;
-          c.distance = side * std::fabs(e.distance);
-        } else {
-          c.type = ConstraintType::PlaneCoincident;
-        }
-      } else if (mp.kind == sdk::PrimitiveKind::Sphere || mp.kind == sdk::PrimitiveKind::Point) {
-        c.type = ConstraintType::PointOnPlane;
-        c.distance = side * (e.type == "distance"
-                                 ? std::fabs(e.distance)
-                                 : (mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0));
-      } else {
-        c.type = ConstraintType::LineParallel;
-      }
-      c.label = e.model_primitive + " " + e.type + " " + e.scene_primitive;
-      out.push_back(c);
-      env_models.insert(mi);
-      if (matches) matches->push_back(Match{mi, best, true, best_angle, best_offset});
+// The offset a sphere or point declared on a plane keeps from it: coincident, the sphere touches
+// the plane (centre at its radius); distance, the centre at the declared distance.
+double point_on_plane_offset(const sdk::EnvironmentConstraint& e, const sdk::Primitive& mp) {
+  return e.type == "distance" ? std::fabs(e.distance)
+                              : (mp.kind == sdk::PrimitiveKind::Sphere ? mp.radius : 0.0);
+}
+
+// The association test of an environment constraint `e` of model primitive `mp` (moved: `mm`)
+// against the scene plane `sp`.
+bool environment_test(const sdk::EnvironmentConstraint& e, const sdk::Primitive& mp,
+                      const Moved& mm, const sdk::Primitive& sp, const AssociationOptions& o,
+                      Fit& f) {
+  if (mp.kind == sdk::PrimitiveKind::Plane) {
+    const double expect = e.type == "distance" ? std::fabs(e.distance) : 0.0;
+    return plane_test(mp, mm, sp, true, expect, o, f.angle, f.offset, f.signed_offset);
+  }
+  if (mp.kind == sdk::PrimitiveKind::Sphere || mp.kind == sdk::PrimitiveKind::Point) {
+    const Eigen::Vector3d ns = unit_or_zero(vec(sp.direction));
+    f.signed_offset = ns.dot(mm.p - vec(sp.point));
+    f.offset = std::fabs(std::fabs(f.signed_offset) - point_on_plane_offset(e, mp));
+    return !ns.isZero() && f.offset <= o.max_distance &&
+           faces_overlap(mm.p, ns.unitOrthogonal(), ns.cross(ns.unitOrthogonal()), 1e-3, 1e-3,
+                         vec(sp.point), unit_or_zero(vec(sp.u)), unit_or_zero(vec(sp.v)), sp.half_u,
+                         sp.half_v, o.extent_margin);
+  }
+  if (mp.kind == sdk::PrimitiveKind::Cylinder || mp.kind == sdk::PrimitiveKind::Line) {
+    // An axis declared parallel to a plane's normal (a can standing on the table).
+    const Eigen::Vector3d ns = unit_or_zero(vec(sp.direction));
+    f.angle = std::acos(std::clamp(std::fabs(ns.dot(mm.d)), 0.0, 1.0));
+    return e.type == "parallel" && f.angle <= o.max_angle;
+  }
+  return false;
+}
+
+// The best scene plane named as `e` says that passes its association test (-1: none).
+int best_environment_plane(const sdk::EnvironmentConstraint& e, const sdk::Primitive& mp,
+                           const Moved& mm, const sdk::PrimitiveSet& scene,
+                           const AssociationOptions& o, Fit& best_fit) {
+  int best = -1;
+  double best_score = 1e18;
+  for (std::size_t si = 0; si < scene.items.size(); ++si) {
+    const sdk::Primitive& sp = scene.items[si];
+    if (sp.name != e.scene_primitive || sp.kind != sdk::PrimitiveKind::Plane) continue;
+    Fit f;
+    if (!environment_test(e, mp, mm, sp, o, f)) continue;
+    const double score = f.score(o);
+    if (score < best_score) {
+      best_score = score;
+      best = static_cast<int>(si);
+      best_fit = f;
     }
   }
+  return best;
+}
 
-  // The object's own primitives observed in the scene.
-  struct Cand {
-    int mi, si;
-    double score, angle, offset;
-  };
-  std::vector<Cand> cands;
+Constraint environment_constraint(const sdk::EnvironmentConstraint& e, const sdk::Primitive& mp,
+                                  const sdk::Primitive& sp, double signed_offset,
+                                  const AssociationOptions& o) {
+  Constraint c;
+  c.fixed_point = vec(sp.point);
+  c.fixed_dir = unit_or_zero(vec(sp.direction));
+  c.model_point = vec(mp.point);
+  c.model_dir = unit_or_zero(vec(mp.direction));
+  c.sigma_t = safe_rms(sp);
+  c.sigma_r = angle_sigma(sp, o.min_extent);
+  const double side = signed_offset < 0 ? -1.0 : 1.0;
+  if (mp.kind == sdk::PrimitiveKind::Plane) {
+    if (e.type == "parallel") {
+      c.type = ConstraintType::LineParallel;
+    } else if (e.type == "distance" && e.distance != 0.0) {
+      c.type = ConstraintType::PlaneDistance;
+      c.distance = side * std::fabs(e.distance);
+    } else {
+      c.type = ConstraintType::PlaneCoincident;
+    }
+  } else if (mp.kind == sdk::PrimitiveKind::Sphere || mp.kind == sdk::PrimitiveKind::Point) {
+    c.type = ConstraintType::PointOnPlane;
+    c.distance = side * point_on_plane_offset(e, mp);
+  } else {
+    c.type = ConstraintType::LineParallel;
+  }
+  c.label = e.model_primitive + " " + e.type + " " + e.scene_primitive;
+  return c;
+}
+
+// Environment constraints: declared, active only while their association test holds. Returns
+// the model primitives they hold.
+std::set<int> associate_environment(const sdk::ObjectModel& model, const sdk::PrimitiveSet& scene,
+                                    const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                                    const AssociationOptions& o, std::vector<Constraint>& out,
+                                    std::vector<Match>* matches) {
+  std::set<int> env_models;
+  for (const auto& e : model.environment) {
+    const int mi = find_model_primitive(model, e.model_primitive);
+    if (mi < 0) continue;
+    const sdk::Primitive& mp = model.primitives[static_cast<std::size_t>(mi)];
+    Fit fit;
+    const int best = best_environment_plane(e, mp, move(mp, R, t), scene, o, fit);
+    if (best < 0) continue;
+    out.push_back(environment_constraint(e, mp, scene.items[static_cast<std::size_t>(best)],
+                                         fit.signed_offset, o));
+    env_models.insert(mi);
+    if (matches) matches->push_back(Match{mi, best, true, fit.angle, fit.offset});
+  }
+  return env_models;
+}
+
+// A model primitive against a scene primitive of its kind.
+struct Pairing {
+  int mi, si;
+  double score, angle, offset;
+};
+
+// Every pairing of the object's own primitives with scene primitives that passes its test. The
+// scene primitives that environment constraints name and the model primitives they hold (but
+// spheres) are left out.
+std::vector<Pairing> own_pairings(const sdk::ObjectModel& model, const sdk::PrimitiveSet& scene,
+                                  const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                                  const AssociationOptions& o, const std::set<int>& env_models) {
+  std::set<std::string> env_targets;
+  for (const auto& e : model.environment) env_targets.insert(e.scene_primitive);
+  std::vector<Pairing> pairings;
   for (std::size_t mi = 0; mi < model.primitives.size(); ++mi) {
     const sdk::Primitive& mp = model.primitives[mi];
     const bool plane = mp.kind == sdk::PrimitiveKind::Plane && o.match_planes;
@@ -211,50 +245,73 @@ std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::Prim
     for (std::size_t si = 0; si < scene.items.size(); ++si) {
       const sdk::Primitive& sp = scene.items[si];
       if (env_targets.count(sp.name) || sp.kind != mp.kind) continue;
-      double angle = 0, offset = 0, signed_offset = 0;
+      Fit f;
       bool ok = false;
       if (sph) {
-        offset = (mm.p - vec(sp.point)).norm();
-        ok = std::fabs(sp.radius - mp.radius) <= o.radius_tolerance && offset <= o.max_distance;
+        f.offset = (mm.p - vec(sp.point)).norm();
+        ok = std::fabs(sp.radius - mp.radius) <= o.radius_tolerance && f.offset <= o.max_distance;
       } else {
-        ok = plane ? plane_test(mp, mm, sp, false, 0.0, o, angle, offset, signed_offset)
-                   : cylinder_test(mp, mm, sp, o, angle, offset);
+        ok = plane ? plane_test(mp, mm, sp, false, 0.0, o, f.angle, f.offset, f.signed_offset)
+                   : cylinder_test(mp, mm, sp, o, f.angle, f.offset);
       }
       if (ok)
-        cands.push_back(Cand{static_cast<int>(mi), static_cast<int>(si),
-                             angle / o.max_angle + offset / o.max_distance, angle, offset});
+        pairings.push_back(
+            Pairing{static_cast<int>(mi), static_cast<int>(si), f.score(o), f.angle, f.offset});
     }
   }
-  std::stable_sort(cands.begin(), cands.end(),
-                   [](const Cand& a, const Cand& b) { return a.score < b.score; });
+  return pairings;
+}
+
+Constraint own_constraint(const sdk::Primitive& mp, const sdk::Primitive& sp,
+                          const AssociationOptions& o) {
+  Constraint c;
+  c.fixed_point = vec(sp.point);
+  c.fixed_dir = unit_or_zero(vec(sp.direction));
+  c.model_dir = unit_or_zero(vec(mp.direction));
+  c.sigma_t = safe_rms(sp);
+  c.sigma_r = angle_sigma(sp, o.min_extent);
+  if (mp.kind == sdk::PrimitiveKind::Plane) {
+    c.type = ConstraintType::PlaneCoincident;
+    c.model_point = vec(mp.point);
+  } else if (mp.kind == sdk::PrimitiveKind::Sphere) {
+    c.type = ConstraintType::PointCoincident;  // centre on centre, rotation free
+    c.model_point = vec(mp.point);
+    c.fixed_dir = c.model_dir = Eigen::Vector3d::UnitZ();
+    c.sigma_r = 0.0;
+  } else {
+    c.type = ConstraintType::LineCoincident;
+    c.model_point = vec(mp.point) + 0.5 * (mp.h_min + mp.h_max) * c.model_dir;
+  }
+  c.label = mp.name + " coincident " + sp.name;
+  return c;
+}
+
+}  // namespace
+
+std::vector<Constraint> associate(const sdk::ObjectModel& model, const sdk::PrimitiveSet& scene,
+                                  const sdk::Pose& pose, const AssociationOptions& o,
+                                  std::vector<Match>* matches) {
+  std::vector<Constraint> out;
+  Eigen::Vector3d t;
+  const Eigen::Matrix3d R = to_eigen(pose, &t).toRotationMatrix();
+  if (!t.allFinite()) return out;
+
+  const std::set<int> env_models =
+      o.environment ? associate_environment(model, scene, R, t, o, out, matches) : std::set<int>{};
+
+  // The object's own primitives observed in the scene: the best pairings first, each primitive
+  // in one at most.
+  std::vector<Pairing> pairings = own_pairings(model, scene, R, t, o, env_models);
+  std::stable_sort(pairings.begin(), pairings.end(),
+                   [](const Pairing& a, const Pairing& b) { return a.score < b.score; });
   std::set<int> used_m, used_s;
-  for (const Cand& cd : cands) {
-    if (used_m.count(cd.mi) || used_s.count(cd.si)) continue;
-    used_m.insert(cd.mi);
-    used_s.insert(cd.si);
-    const sdk::Primitive& mp = model.primitives[static_cast<std::size_t>(cd.mi)];
-    const sdk::Primitive& sp = scene.items[static_cast<std::size_t>(cd.si)];
-    Constraint c;
-    c.fixed_point = vec(sp.point);
-    c.fixed_dir = unit_or_zero(vec(sp.direction));
-    c.model_dir = unit_or_zero(vec(mp.direction));
-    c.sigma_t = safe_rms(sp);
-    c.sigma_r = angle_sigma(sp, o.min_extent);
-    if (mp.kind == sdk::PrimitiveKind::Plane) {
-      c.type = ConstraintType::PlaneCoincident;
-      c.model_point = vec(mp.point);
-    } else if (mp.kind == sdk::PrimitiveKind::Sphere) {
-      c.type = ConstraintType::PointCoincident;  // centre on centre, rotation free
-      c.model_point = vec(mp.point);
-      c.fixed_dir = c.model_dir = Eigen::Vector3d::UnitZ();
-      c.sigma_r = 0.0;
-    } else {
-      c.type = ConstraintType::LineCoincident;
-      c.model_point = vec(mp.point) + 0.5 * (mp.h_min + mp.h_max) * c.model_dir;
-    }
-    c.label = mp.name + " coincident " + sp.name;
-    out.push_back(c);
-    if (matches) matches->push_back(Match{cd.mi, cd.si, false, cd.angle, cd.offset});
+  for (const Pairing& pr : pairings) {
+    if (used_m.count(pr.mi) || used_s.count(pr.si)) continue;
+    used_m.insert(pr.mi);
+    used_s.insert(pr.si);
+    out.push_back(own_constraint(model.primitives[static_cast<std::size_t>(pr.mi)],
+                                 scene.items[static_cast<std::size_t>(pr.si)], o));
+    if (matches) matches->push_back(Match{pr.mi, pr.si, false, pr.angle, pr.offset});
   }
   return out;
 }
