@@ -321,6 +321,181 @@ struct Pixel {
   std::int32_t label;
 };
 
+// The sensor noise of a frame's pixels, scaled by NoiseModel::scale (all 0 without noise).
+struct PixelNoise {
+  double dropout, lateral, axial, quantization, cos_graze, min_range, max_range;
+};
+
+PixelNoise pixel_noise(const NoiseModel& nm) {
+  const bool noisy = nm.scale > 0;
+  PixelNoise p;
+  p.dropout = noisy ? nm.dropout * nm.scale : 0.0;
+  p.lateral = noisy ? nm.lateral_px * nm.scale : 0.0;
+  p.axial = noisy ? nm.axial * nm.scale : 0.0;
+  p.quantization = noisy ? nm.quantization : 0.0;
+  p.cos_graze = nm.grazing_deg >= 90 ? -1.0 : std::cos(nm.grazing_deg * M_PI / 180.0);
+  p.min_range = nm.min_range;
+  p.max_range = nm.max_range;
+  return p;
+}
+
+// Lambert shading from an overhead light.
+struct Lighting {
+  Vector3d light = Vector3d(0.3, 0.2, 1.0).normalized();
+  double amount = 0;
+};
+
+// The rendered (strided) grid of every camera, its rows counted through all cameras.
+struct RenderGrid {
+  std::vector<int> cols, rows, row_offset;  // row_offset[c]: camera c's first global row
+
+  RenderGrid(const std::vector<CameraSetup>& setups, int stride)
+      : cols(setups.size()), rows(setups.size()), row_offset(setups.size() + 1, 0) {
+    for (std::size_t c = 0; c < setups.size(); ++c) {
+      cols[c] = (setups[c].K.width + stride - 1) / stride;
+      rows[c] = (setups[c].K.height + stride - 1) / stride;
+      row_offset[c + 1] = row_offset[c] + rows[c];
+    }
+  }
+  int cameras() const { return static_cast<int>(cols.size()); }
+  int total_rows() const { return row_offset.back(); }
+  std::size_t pixels(int c) const { return static_cast<std::size_t>(cols[c]) * rows[c]; }
+  int camera_of(int global_row) const {
+    int c = 0;
+    while (global_row >= row_offset[c + 1]) ++c;
+    return c;
+  }
+};
+
+// Per camera, a pixel buffer of the rendered grid: scratch reused across calls (per calling
+// thread); Pixel is trivial, so no zero-fill.
+std::vector<Pixel*> pixel_buffers(const RenderGrid& grid) {
+  struct Scratch {
+    std::unique_ptr<Pixel[]> data;
+    std::size_t size = 0;
+  };
+  static thread_local std::vector<Scratch> scratch;
+  const int ncam = grid.cameras();
+  if (scratch.size() < static_cast<std::size_t>(ncam)) scratch.resize(ncam);
+  std::vector<Pixel*> buf(ncam);
+  for (int c = 0; c < ncam; ++c) {
+    const std::size_t n = grid.pixels(c);
+    if (scratch[c].size < n) {
+      scratch[c].data.reset(new Pixel[n]);
+      scratch[c].size = n;
+    }
+    buf[c] = scratch[c].data.get();
+  }
+  return buf;
+}
+
+// One pixel's return: the nearest hit of the (jittered) ray through (x, yv), its noisy depth and
+// shaded colour; px.z stays 0 without one. pk: the pixel's random key.
+inline void cast_pixel(const CameraSetup& s, const std::vector<int>& cand, int x, double yv,
+                       std::uint64_t pk, const PixelNoise& nz, const Lighting& lit, Pixel& px) {
+  px.z = 0;
+  px.label = -1;
+  if (nz.dropout > 0 && uniform_from(mix64(pk)) < nz.dropout) return;
+  double u = x, v = yv;
+  if (nz.lateral > 0) {
+    u += nz.lateral * normal_from(mix64(pk + 0x9E3779B97F4A7C15ull));
+    v += nz.lateral * normal_from(mix64(pk + 2 * 0x9E3779B97F4A7C15ull));
+  }
+  const Vector3d dc((u - s.K.cx) / s.K.fx, (v - s.K.cy) / s.K.fy, 1.0);
+  const Vector3d d = s.R * dc;
+  double t;
+  Vector3d n;
+  const int hit = cast(s, cand, x, d, t, n);
+  if (hit < 0) return;
+  if (nz.cos_graze > 0) {  // incidence > grazing_deg  <=>  cos(incidence) < cos_graze
+    const double nd = -n.dot(d);
+    if (nd < 0 || nd * nd < nz.cos_graze * nz.cos_graze * d.squaredNorm()) return;
+  }
+  double z = t;
+  if (nz.axial > 0)
+    z += nz.axial * NoiseModel::axial_sigma(t) * normal_from(mix64(pk + 3 * 0x9E3779B97F4A7C15ull));
+  if (nz.quantization > 0)
+    z = static_cast<double>(static_cast<std::int64_t>(z / nz.quantization + 0.5)) * nz.quantization;
+  if (z < nz.min_range || z > nz.max_range) return;
+  const WorldPrim& w = *s.prims[hit].w;
+  model::Rgb col = w.look ? w.look->color : model::Rgb{};
+  if (w.look && w.look->texture != model::TextureKind::Solid) {
+    const Vector3d q = s.o + t * d;
+    col = model::shade(*w.look, w.world, {q.x(), q.y(), q.z()});
+  }
+  const double f = (1.0 - lit.amount) + lit.amount * std::max(0.0, n.dot(lit.light));
+  px.z = static_cast<float>(z);
+  px.rgb[0] = static_cast<std::uint8_t>(col.r * f + 0.5);
+  px.rgb[1] = static_cast<std::uint8_t>(col.g * f + 0.5);
+  px.rgb[2] = static_cast<std::uint8_t>(col.b * f + 0.5);
+  px.label = w.body;
+}
+
+// Casts rendered row r of camera c into `out`; returns its number of returns.
+std::size_t cast_row(const CameraSetup& s, int c, int r, int cols, int stride,
+                     std::uint64_t frame_key, const PixelNoise& nz, const Lighting& lit,
+                     Pixel* out) {
+  const std::vector<int>& cand = s.rows[r];
+  const double yv = r * stride;
+  const std::uint64_t row_key = mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
+  std::size_t valid = 0;
+  for (int k = 0; k < cols; ++k) {
+    const int x = k * stride;
+    const std::uint64_t pk = row_key + 4ull * static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
+    cast_pixel(s, cand, x, yv, pk, nz, lit, out[k]);
+    valid += out[k].z > 0;  // the compaction's test
+  }
+  return valid;
+}
+
+// Sizes each view for its returns and turns row_count (returns per global row) into each row's
+// first output index within its camera.
+void size_views(const std::vector<sdk::Camera>& cameras, const RenderGrid& grid,
+                std::vector<std::size_t>& row_count, std::vector<sdk::PointCloud>& views,
+                std::vector<std::vector<std::int32_t>>* labels) {
+  for (int c = 0; c < grid.cameras(); ++c) {
+    sdk::PointCloud& pc = views[c];
+    pc.frame_id = cameras[c].name;
+    // No clear() before the resize below: every element up to the new size is overwritten, and a
+    // recycled frame buffer then keeps its values instead of being zero-filled (~5 MB).
+    pc.normal.clear();
+    pc.sensor.clear();
+    pc.viewpoints = {{0.f, 0.f, 0.f}};
+    std::size_t n = 0;
+    for (int gr = grid.row_offset[c]; gr < grid.row_offset[c + 1]; ++gr) {
+      const std::size_t k = row_count[gr];
+      row_count[gr] = n;  // now: the row's first output index
+      n += k;
+    }
+    pc.xyz.resize(3 * n);
+    pc.rgb.resize(3 * n);
+    if (labels) (*labels)[c].resize(n);
+  }
+}
+
+// Writes the returns of rendered row r (camera frame points) from output index `first` on.
+void write_row(const CameraSetup& s, const Pixel* row, int cols, int stride, int r,
+               std::size_t first, sdk::PointCloud& pc, std::vector<std::int32_t>* lab) {
+  float* xyz = pc.xyz.data();
+  std::uint8_t* rgb = pc.rgb.data();
+  const double yv = r * stride;
+  const double yn = (yv - s.K.cy) / s.K.fy;
+  std::size_t i = first;
+  for (int k = 0; k < cols; ++k) {
+    const Pixel& p = row[k];
+    if (!(p.z > 0)) continue;
+    const double xn = (k * stride - s.K.cx) / s.K.fx;
+    xyz[3 * i] = static_cast<float>(xn * p.z);
+    xyz[3 * i + 1] = static_cast<float>(yn * p.z);
+    xyz[3 * i + 2] = p.z;
+    rgb[3 * i] = p.rgb[0];
+    rgb[3 * i + 1] = p.rgb[1];
+    rgb[3 * i + 2] = p.rgb[2];
+    if (lab) (*lab)[i] = p.label;
+    ++i;
+  }
+}
+
 }  // namespace
 
 sdk::Pose look_at(const sdk::Vec3& position, const sdk::Vec3& target) {
@@ -350,165 +525,47 @@ void render(const std::vector<Body>& bodies, const std::vector<sdk::Camera>& cam
   setups.reserve(cameras.size());
   const double jitter = opt.noise.scale > 0 ? opt.noise.lateral_px * opt.noise.scale : 0.0;
   for (const auto& cam : cameras) setups.push_back(setup_camera(cam, prims, stride, jitter));
-
-  const NoiseModel& nm = opt.noise;
-  const bool noisy = nm.scale > 0;
-  const double dropout = noisy ? nm.dropout * nm.scale : 0.0;
-  const double lateral = noisy ? nm.lateral_px * nm.scale : 0.0;
-  const double axial = noisy ? nm.axial * nm.scale : 0.0;
-  const double quant = noisy ? nm.quantization : 0.0;
-  const double cos_graze = nm.grazing_deg >= 90 ? -1.0 : std::cos(nm.grazing_deg * M_PI / 180.0);
-  const Vector3d light = Vector3d(0.3, 0.2, 1.0).normalized();
-  const double shading = std::clamp(opt.shading, 0.0, 1.0);
+  const PixelNoise noise = pixel_noise(opt.noise);
+  Lighting lit;
+  lit.amount = std::clamp(opt.shading, 0.0, 1.0);
 
   // Dense per-camera buffers of the rendered (strided) grid, filled in parallel, compacted in
   // order.
-  const int ncam = static_cast<int>(cameras.size());
-  std::vector<int> cols(ncam), nrows(ncam), row_offset(ncam + 1, 0);
-  for (int c = 0; c < ncam; ++c) {
-    cols[c] = (setups[c].K.width + stride - 1) / stride;
-    nrows[c] = (setups[c].K.height + stride - 1) / stride;
-    row_offset[c + 1] = row_offset[c] + nrows[c];
-  }
-  // Scratch reused across calls (per calling thread); Pixel is trivial, so no zero-fill.
-  struct Scratch {
-    std::unique_ptr<Pixel[]> data;
-    std::size_t size = 0;
-  };
-  static thread_local std::vector<Scratch> scratch;
-  if (scratch.size() < static_cast<std::size_t>(ncam)) scratch.resize(ncam);
-  std::vector<Pixel*> buf(ncam);
-  for (int c = 0; c < ncam; ++c) {
-    const std::size_t n = static_cast<std::size_t>(cols[c]) * nrows[c];
-    if (scratch[c].size < n) {
-      scratch[c].data.reset(new Pixel[n]);
-      scratch[c].size = n;
-    }
-    buf[c] = scratch[c].data.get();
-  }
+  const RenderGrid grid(setups, stride);
+  const std::vector<Pixel*> buf = pixel_buffers(grid);
   const std::uint64_t frame_key =
       mix64(seed * 0x9E3779B97F4A7C15ull + 0x5EED) ^ mix64(frame + 1ull);
-
-  const int total_rows = row_offset[ncam];
+  const int total_rows = grid.total_rows();
   // Returns per rendered row (counted while casting), then each row's first output index within
   // its camera: the compaction writes rows in parallel, in row order, as a serial pass would.
   std::vector<std::size_t> row_count(static_cast<std::size_t>(total_rows) + 1, 0);
-  views.resize(ncam);
-  if (labels) labels->resize(ncam);
+  views.resize(grid.cameras());
+  if (labels) labels->resize(grid.cameras());
   // One parallel region per frame (casting, then compaction per camera), and none for small
   // frames: on a busy machine every region costs a thread wake-up.
   std::size_t rays = 0;
-  for (int c = 0; c < ncam; ++c) rays += static_cast<std::size_t>(cols[c]) * nrows[c];
+  for (int c = 0; c < grid.cameras(); ++c) rays += grid.pixels(c);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
 #pragma omp parallel if (rays > 60000) num_threads(threads)
   {
 #pragma omp for schedule(dynamic, 8)
     for (int gr = 0; gr < total_rows; ++gr) {
-      int c = 0;
-      while (gr >= row_offset[c + 1]) ++c;
-      const int r = gr - row_offset[c];
-      const CameraSetup& s = setups[c];
-      const std::vector<int>& cand = s.rows[r];
-      Pixel* out = &buf[c][static_cast<std::size_t>(r) * cols[c]];
-      const double yv = r * stride;
-      const std::uint64_t row_key =
-          mix64(frame_key ^ mix64((static_cast<std::uint64_t>(c) << 32) | r));
-      std::size_t valid = 0;
-      for (int k = 0; k < cols[c]; ++k) {
-        Pixel& px = out[k];
-        px.z = 0;
-        px.label = -1;
-        const int x = k * stride;
-        const std::uint64_t pk =
-            row_key + 4ull * static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ull;
-        if (dropout > 0 && uniform_from(mix64(pk)) < dropout) continue;
-        double u = x, v = yv;
-        if (lateral > 0) {
-          u += lateral * normal_from(mix64(pk + 0x9E3779B97F4A7C15ull));
-          v += lateral * normal_from(mix64(pk + 2 * 0x9E3779B97F4A7C15ull));
-        }
-        const Vector3d dc((u - s.K.cx) / s.K.fx, (v - s.K.cy) / s.K.fy, 1.0);
-        const Vector3d d = s.R * dc;
-        double t;
-        Vector3d n;
-        const int hit = cast(s, cand, x, d, t, n);
-        if (hit < 0) continue;
-        if (cos_graze > 0) {  // incidence > grazing_deg  <=>  cos(incidence) < cos_graze
-          const double nd = -n.dot(d);
-          if (nd < 0 || nd * nd < cos_graze * cos_graze * d.squaredNorm()) continue;
-        }
-        double z = t;
-        if (axial > 0)
-          z += axial * NoiseModel::axial_sigma(t) *
-               normal_from(mix64(pk + 3 * 0x9E3779B97F4A7C15ull));
-        if (quant > 0) z = static_cast<double>(static_cast<std::int64_t>(z / quant + 0.5)) * quant;
-        if (z < nm.min_range || z > nm.max_range) continue;
-        const WorldPrim& w = *s.prims[hit].w;
-        model::Rgb col = w.look ? w.look->color : model::Rgb{};
-        if (w.look && w.look->texture != model::TextureKind::Solid) {
-          const Vector3d q = s.o + t * d;
-          col = model::shade(*w.look, w.world, {q.x(), q.y(), q.z()});
-        }
-        const double f = (1.0 - shading) + shading * std::max(0.0, n.dot(light));
-        px.z = static_cast<float>(z);
-        px.rgb[0] = static_cast<std::uint8_t>(col.r * f + 0.5);
-        px.rgb[1] = static_cast<std::uint8_t>(col.g * f + 0.5);
-        px.rgb[2] = static_cast<std::uint8_t>(col.b * f + 0.5);
-        px.label = w.body;
-        valid += px.z > 0;  // the compaction's test
-      }
-      row_count[gr] = valid;
+      const int c = grid.camera_of(gr);
+      const int r = gr - grid.row_offset[c];
+      row_count[gr] = cast_row(setups[c], c, r, grid.cols[c], stride, frame_key, noise, lit,
+                               &buf[c][static_cast<std::size_t>(r) * grid.cols[c]]);
     }
 
 #pragma omp single
-    {
-      for (int c = 0; c < ncam; ++c) {
-        sdk::PointCloud& pc = views[c];
-        pc.frame_id = cameras[c].name;
-        // No clear() before the resize below: every element up to the new size is overwritten,
-        // and a recycled frame buffer then keeps its values instead of being zero-filled (~5 MB).
-        pc.normal.clear();
-        pc.sensor.clear();
-        pc.viewpoints = {{0.f, 0.f, 0.f}};
-        std::size_t n = 0;
-        for (int gr = row_offset[c]; gr < row_offset[c + 1]; ++gr) {
-          const std::size_t k = row_count[gr];
-          row_count[gr] = n;  // now: the row's first output index
-          n += k;
-        }
-        pc.xyz.resize(3 * n);
-        pc.rgb.resize(3 * n);
-        if (labels) (*labels)[c].resize(n);
-      }
-    }  // implicit barrier: offsets and sizes are set
+    size_views(cameras, grid, row_count, views, labels);
+    // implicit barrier: offsets and sizes are set
 
 #pragma omp for schedule(static)
     for (int gr = 0; gr < total_rows; ++gr) {
-      int c = 0;
-      while (gr >= row_offset[c + 1]) ++c;
-      const int r = gr - row_offset[c];
-      const CameraSetup& s = setups[c];
-      sdk::PointCloud& pc = views[c];
-      std::vector<std::int32_t>* lab = labels ? &(*labels)[c] : nullptr;
-      float* xyz = pc.xyz.data();
-      std::uint8_t* rgb = pc.rgb.data();
-      const double yv = r * stride;
-      const double yn = (yv - s.K.cy) / s.K.fy;
-      const Pixel* row = &buf[c][static_cast<std::size_t>(r) * cols[c]];
-      std::size_t i = row_count[gr];
-      for (int k = 0; k < cols[c]; ++k) {
-        const Pixel& p = row[k];
-        if (!(p.z > 0)) continue;
-        const double xn = (k * stride - s.K.cx) / s.K.fx;
-        xyz[3 * i] = static_cast<float>(xn * p.z);
-        xyz[3 * i + 1] = static_cast<float>(yn * p.z);
-        xyz[3 * i + 2] = p.z;
-        rgb[3 * i] = p.rgb[0];
-        rgb[3 * i + 1] = p.rgb[1];
-        rgb[3 * i + 2] = p.rgb[2];
-        if (lab) (*lab)[i] = p.label;
-        ++i;
-      }
+      const int c = grid.camera_of(gr);
+      const int r = gr - grid.row_offset[c];
+      write_row(setups[c], &buf[c][static_cast<std::size_t>(r) * grid.cols[c]], grid.cols[c],
+                stride, r, row_count[gr], views[c], labels ? &(*labels)[c] : nullptr);
     }
   }  // omp parallel
 }
