@@ -32,7 +32,8 @@ double heading(const Eigen::Vector3d& v) { return std::atan2(v.y(), v.x()); }
 struct Rest {
   Eigen::Matrix3d R0 = Eigen::Matrix3d::Identity();
   double lift = 0.0;
-  double height = 0.0;  // top of the surface sample above the support
+  double height = 0.0;    // top of the surface sample above the support
+  double reach_xy = 0.0;  // the surface sample's largest horizontal distance from the origin
   struct Side {
     double angle;  // heading of the face's outward normal
     Eigen::Vector3d point;
@@ -50,6 +51,98 @@ struct Rest {
   };
   std::vector<Cyl> cylinders;
 };
+
+// At most 400 points of the surface sample, evenly spaced through it, with their normals (zero
+// where the sample has none).
+void thin_surface(const sdk::PointCloud& s, std::vector<Eigen::Vector3d>& mp,
+                  std::vector<Eigen::Vector3d>& mn) {
+  mp.clear();
+  mn.clear();
+  const std::size_t n = s.size(), keep = std::min<std::size_t>(n, 400);
+  for (std::size_t j = 0; j < keep; ++j) {
+    const std::size_t i = (j * n) / keep;
+    mp.emplace_back(s.xyz[3 * i], s.xyz[3 * i + 1], s.xyz[3 * i + 2]);
+    mn.push_back(s.has_normals()
+                     ? Eigen::Vector3d(s.normal[3 * i], s.normal[3 * i + 1], s.normal[3 * i + 2])
+                     : Eigen::Vector3d::Zero());
+  }
+}
+
+// Resting faces (outward normal, the origin's lift above the support): the declared contact with
+// the support, else each large plane face, else the model frame's -z. A fallback adds a note.
+std::vector<std::pair<Eigen::Vector3d, double>> resting_faces(
+    const sdk::ObjectModel& model, const std::vector<Eigen::Vector3d>& mp,
+    std::vector<std::string>& notes) {
+  std::vector<std::pair<Eigen::Vector3d, double>> downs;
+  for (const auto& c : model.environment) {
+    if (c.scene_primitive != "support" || (c.type != "coincident" && c.type != "distance"))
+      continue;
+    for (const auto& p : model.primitives)
+      if (p.name == c.model_primitive && p.kind == sdk::PrimitiveKind::Plane) {
+        const Eigen::Vector3d d = v3(p.direction).normalized();
+        downs.emplace_back(d, d.dot(v3(p.point)) + (c.type == "distance" ? c.distance : 0.0));
+      }
+  }
+  if (!downs.empty()) return downs;
+  std::vector<const sdk::Primitive*> planes;
+  for (const auto& p : model.primitives)
+    if (p.kind == sdk::PrimitiveKind::Plane) planes.push_back(&p);
+  std::sort(planes.begin(), planes.end(), [](const auto* a, const auto* b) {
+    return a->half_u * a->half_v > b->half_u * b->half_v;
+  });
+  for (std::size_t i = 0; i < planes.size() && i < 6; ++i) {
+    const Eigen::Vector3d d = v3(planes[i]->direction).normalized();
+    downs.emplace_back(d, d.dot(v3(planes[i]->point)));
+  }
+  if (!downs.empty()) {
+    notes.push_back("model '" + model.name +
+                    "' declares no contact with the support: each of its " +
+                    std::to_string(downs.size()) + " largest plane faces tried as resting face");
+    return downs;
+  }
+  double lo = HUGE_VAL;
+  for (const auto& p : mp) lo = std::min(lo, p.z());
+  downs.emplace_back(Eigen::Vector3d(0, 0, -1), -lo);
+  notes.push_back("model '" + model.name +
+                  "' has no primitives: resting on its lowest point (object z up), seeded by "
+                  "clusters and the yaw sweep only");
+  return downs;
+}
+
+// The object resting on its face `down` (outward normal, object frame), the origin `lift` above
+// the support: its height and its side faces, top faces and cylinders in the rest frame.
+Rest rest_on(const Eigen::Vector3d& down, double lift, const sdk::ObjectModel& model,
+             const std::vector<Eigen::Vector3d>& mp, double vertical_tolerance_deg) {
+  const double sin_tol = std::sin(vertical_tolerance_deg * kPi / 180.0);
+  const double cos_tol = std::cos(vertical_tolerance_deg * kPi / 180.0);
+  Rest r;
+  r.R0 = Eigen::Quaterniond::FromTwoVectors(down, -Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  r.lift = lift;
+  double hi = -HUGE_VAL;
+  for (const auto& p : mp) {
+    const Eigen::Vector3d q = r.R0 * p;
+    hi = std::max(hi, q.z() + lift);
+    r.reach_xy = std::max(r.reach_xy, q.head<2>().norm());
+  }
+  r.height = hi;
+  for (const auto& p : model.primitives) {
+    if (p.kind == sdk::PrimitiveKind::Plane) {
+      const Eigen::Vector3d nn = r.R0 * v3(p.direction).normalized();
+      const Eigen::Vector3d pt = r.R0 * v3(p.point);
+      if (std::fabs(nn.z()) < sin_tol) r.sides.push_back({heading(nn), pt});
+      if (nn.z() > cos_tol) r.tops.push_back({heading(r.R0 * v3(p.u)), pt});
+    } else if (p.kind == sdk::PrimitiveKind::Cylinder && p.radius > 0) {
+      const Eigen::Vector3d a = r.R0 * v3(p.direction).normalized();
+      const double hm = p.h_max > p.h_min ? 0.5 * (p.h_min + p.h_max) : 0.0;
+      const Eigen::Vector3d mid = r.R0 * (v3(p.point) + hm * v3(p.direction).normalized());
+      if (std::fabs(a.z()) > cos_tol)
+        r.cylinders.push_back({true, p.radius, 0.0, mid});
+      else if (std::fabs(a.z()) < sin_tol)
+        r.cylinders.push_back({false, p.radius, heading(a), mid});
+    }
+  }
+  return r;
+}
 
 // The support frame S: z = the support's normal (turned to `up`), origin on the support.
 Eigen::Isometry3d support_frame(const sdk::Primitive& support, const std::array<double, 3>& up_in) {
@@ -427,85 +520,12 @@ void PrimitiveMatcher::set_model(const sdk::ObjectModel& model) {
   im.model = model;
   im.verifier.set_model(model);
   im.cluster_detector->set_model(&model);
-  im.mp.clear();
-  im.mn.clear();
-  const auto& s = model.surface;
-  const std::size_t n = s.size(), keep = std::min<std::size_t>(n, 400);
-  for (std::size_t j = 0; j < keep; ++j) {
-    const std::size_t i = (j * n) / keep;
-    im.mp.emplace_back(s.xyz[3 * i], s.xyz[3 * i + 1], s.xyz[3 * i + 2]);
-    im.mn.push_back(s.has_normals()
-                        ? Eigen::Vector3d(s.normal[3 * i], s.normal[3 * i + 1], s.normal[3 * i + 2])
-                        : Eigen::Vector3d::Zero());
-  }
-  // Resting faces: the declared contact with the support, else each large plane face, else the
-  // model frame's -z.
-  std::vector<std::pair<Eigen::Vector3d, double>> downs;  // outward normal, origin's lift
-  for (const auto& c : model.environment) {
-    if (c.scene_primitive != "support" || (c.type != "coincident" && c.type != "distance"))
-      continue;
-    for (const auto& p : model.primitives)
-      if (p.name == c.model_primitive && p.kind == sdk::PrimitiveKind::Plane) {
-        const Eigen::Vector3d d = v3(p.direction).normalized();
-        downs.emplace_back(d, d.dot(v3(p.point)) + (c.type == "distance" ? c.distance : 0.0));
-      }
-  }
-  if (downs.empty()) {
-    std::vector<const sdk::Primitive*> planes;
-    for (const auto& p : model.primitives)
-      if (p.kind == sdk::PrimitiveKind::Plane) planes.push_back(&p);
-    std::sort(planes.begin(), planes.end(), [](const auto* a, const auto* b) {
-      return a->half_u * a->half_v > b->half_u * b->half_v;
-    });
-    for (std::size_t i = 0; i < planes.size() && i < 6; ++i) {
-      const Eigen::Vector3d d = v3(planes[i]->direction).normalized();
-      downs.emplace_back(d, d.dot(v3(planes[i]->point)));
-    }
-    if (!downs.empty())
-      notes_.push_back("model '" + model.name +
-                       "' declares no contact with the support: each of its " +
-                       std::to_string(downs.size()) + " largest plane faces tried as resting face");
-  }
-  if (downs.empty()) {
-    double lo = HUGE_VAL;
-    for (const auto& p : im.mp) lo = std::min(lo, p.z());
-    downs.emplace_back(Eigen::Vector3d(0, 0, -1), -lo);
-    notes_.push_back("model '" + model.name +
-                     "' has no primitives: resting on its lowest point (object z up), seeded by "
-                     "clusters and the yaw sweep only");
-  }
+  thin_surface(model.surface, im.mp, im.mn);
   im.rests.clear();
   im.radius_xy = 0.0;
-  const double sin_tol = std::sin(options_.vertical_tolerance_deg * kPi / 180.0);
-  for (const auto& [d, lift] : downs) {
-    Rest r;
-    r.R0 = Eigen::Quaterniond::FromTwoVectors(d, -Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    r.lift = lift;
-    double hi = -HUGE_VAL;
-    for (const auto& p : im.mp) {
-      const Eigen::Vector3d q = r.R0 * p;
-      hi = std::max(hi, q.z() + lift);
-      im.radius_xy = std::max(im.radius_xy, q.head<2>().norm());
-    }
-    r.height = hi;
-    for (const auto& p : model.primitives) {
-      if (p.kind == sdk::PrimitiveKind::Plane) {
-        const Eigen::Vector3d nn = r.R0 * v3(p.direction).normalized();
-        const Eigen::Vector3d pt = r.R0 * v3(p.point);
-        if (std::fabs(nn.z()) < sin_tol) r.sides.push_back({heading(nn), pt});
-        if (nn.z() > std::cos(options_.vertical_tolerance_deg * kPi / 180.0))
-          r.tops.push_back({heading(r.R0 * v3(p.u)), pt});
-      } else if (p.kind == sdk::PrimitiveKind::Cylinder && p.radius > 0) {
-        const Eigen::Vector3d a = r.R0 * v3(p.direction).normalized();
-        const double hm = p.h_max > p.h_min ? 0.5 * (p.h_min + p.h_max) : 0.0;
-        const Eigen::Vector3d mid = r.R0 * (v3(p.point) + hm * v3(p.direction).normalized());
-        if (std::fabs(a.z()) > std::cos(options_.vertical_tolerance_deg * kPi / 180.0))
-          r.cylinders.push_back({true, p.radius, 0.0, mid});
-        else if (std::fabs(a.z()) < sin_tol)
-          r.cylinders.push_back({false, p.radius, heading(a), mid});
-      }
-    }
-    im.rests.push_back(std::move(r));
+  for (const auto& [d, lift] : resting_faces(model, im.mp, notes_)) {
+    im.rests.push_back(rest_on(d, lift, model, im.mp, options_.vertical_tolerance_deg));
+    im.radius_xy = std::max(im.radius_xy, im.rests.back().reach_xy);
   }
   im.has_model = true;
 }
