@@ -1,6 +1,7 @@
 # Scoring math (tpsc_eval_core) and, with the framework, the filter/sink plugins end to end.
 add_executable(tpsc_eval_tests test_score.cpp)
-target_link_libraries(tpsc_eval_tests PRIVATE tpsc_eval_core GTest::gtest_main tpsc_warnings)
+target_link_libraries(tpsc_eval_tests PRIVATE tpsc_eval_core GTest::gtest_main
+  nlohmann_json::nlohmann_json tpsc_warnings)
 gtest_discover_tests(tpsc_eval_tests
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${CMAKE_BINARY_DIR}/plugins")
 

@@ -242,6 +242,39 @@ connections:
   EXPECT_TRUE(m["nodes"]["evaluation"].contains("rms_mm"));
 }
 
+// A constraint label with quotes, a backslash and control characters (labels are built from model
+// primitive names) is written into metrics.json as valid JSON and reads back unchanged.
+TEST(EvaluationSink, ConstraintLabelsWithQuotesBackslashesAndControlCharactersReadBack) {
+  if (!have("tpsc.evaluation")) GTEST_SKIP() << "tpsc_evaluation not built";
+  auto node = std::dynamic_pointer_cast<sdk::Node>(
+      fw::create_component(registry(), "tpsc.evaluation", "{plots: false}"));
+  ASSERT_TRUE(node);
+  const std::string odd = "lid \"top\" \\ coincident\t\x01support\n";
+  for (int i = 0; i < 3; ++i) {
+    auto est = std::make_shared<sdk::Estimate>();
+    est->index = i;
+    est->stamp = i / 30.0;
+    if (i < 2) est->constraints = {odd, "bottom coincident support"};
+    sdk::FrameIO io;
+    io.index = i;
+    io.stamp = est->stamp;
+    io.inputs()["estimate"] =
+        sdk::FrameIO::Packet{sdk::PortType<sdk::Estimate>::name, std::move(est)};
+    node->process(io);
+  }
+  sdk::Report report;
+  node->finish(report);
+  std::string raw;
+  for (const auto& [key, value] : report.entries())
+    if (key == "constraints") raw = value;
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(raw)) << raw;
+  EXPECT_EQ(j["constrained_frames"], 2);
+  EXPECT_EQ(j["frames_active"][odd], 2) << raw;
+  EXPECT_EQ(j["frames_active"]["bottom coincident support"], 2);
+  EXPECT_EQ(j["frames_active"].size(), 2u);
+}
+
 // ---- shipped pipelines end to end ---------------------------------------------------------------
 
 TEST(EndToEnd, Only3dTracksTheObjectOnTheBuiltInScene) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "tpsc/evaluation/score.h"
@@ -153,4 +154,37 @@ TEST(Score, MedianOfEvenAndOddCounts) {
   EXPECT_DOUBLE_EQ(eval::median({3, 1, 2}), 2.0);
   EXPECT_DOUBLE_EQ(eval::median({4, 1, 3, 2}), 2.5);
   EXPECT_DOUBLE_EQ(eval::median({}), 0.0);
+}
+
+// `tpsc score --json` prints this object: every field by its key, full precision, and null for a
+// value that is not a number.
+TEST(Score, SummaryJsonHoldsEveryFieldAndNullForANonFiniteValue) {
+  eval::Summary s;
+  s.frames = 12;
+  s.rms_mm[0] = 1.25;
+  s.rms_mm[1] = 0.1234567891;
+  s.rms_mm[2] = 3;
+  s.rms_deg[0] = 0.5;
+  s.rms_deg[1] = std::nan("");
+  s.rms_deg[2] = 2;
+  s.rms_deg_symmetry = 7;
+  s.mean_t_mm = 1;
+  s.max_t_mm = 4;
+  s.mean_r_deg = 0.25;
+  s.max_r_deg = 1.5;
+  s.tracked_fraction = 0.75;
+  const auto j = nlohmann::json::parse(eval::summary_json(s));
+  EXPECT_EQ(j["frames"], 12);
+  EXPECT_EQ(j["rms_mm"], nlohmann::json::parse(R"({"x": 1.25, "y": 0.1234567891, "z": 3})"));
+  EXPECT_EQ(j["rms_deg"]["roll"], 0.5);
+  EXPECT_TRUE(j["rms_deg"]["pitch"].is_null());
+  EXPECT_EQ(j["rms_deg"]["yaw"], 2);
+  EXPECT_EQ(j["rms_deg_symmetry"], 7);
+  EXPECT_EQ(j["rms_mm_symmetry"], 0);
+  EXPECT_EQ(j["mean_mm"], 1);
+  EXPECT_EQ(j["max_mm"], 4);
+  EXPECT_EQ(j["mean_deg"], 0.25);
+  EXPECT_EQ(j["max_deg"], 1.5);
+  EXPECT_EQ(j["tracked_fraction"], 0.75);
+  EXPECT_EQ(j.size(), 10u);
 }

@@ -10,6 +10,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -200,20 +201,13 @@ class EvaluationNode : public sdk::Node {
     double mean = 0;
     for (double v : frame_ms_) mean += v;
     r.set("ms_per_frame.mean", frame_ms_.empty() ? 0.0 : mean / frame_ms_.size());
-    std::string cj =
-        "{\"constrained_frames\":" + std::to_string(constrained_frames_) + ",\"frames_active\":{";
-    bool first = true;
-    for (const auto& [name, n] : constraint_frames_) {
-      if (!first) cj += ",";
-      first = false;
-      std::string q;
-      for (char c : name) {
-        if (c == '"' || c == '\\') q += '\\';
-        q += c;
-      }
-      cj += "\"" + q + "\":" + std::to_string(n);
-    }
-    r.set_json("constraints", cj + "}}");
+    nlohmann::ordered_json constraints;
+    constraints["constrained_frames"] = constrained_frames_;
+    constraints["frames_active"] = nlohmann::ordered_json::object();
+    for (const auto& [name, n] : constraint_frames_) constraints["frames_active"][name] = n;
+    // Invalid UTF-8 in a constraint label becomes U+FFFD rather than an exception at the run's end.
+    r.set_json("constraints",
+               constraints.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     if (no_gt_ > 0) r.set("frames_without_groundtruth", no_gt_);
     if (nonfinite_ > 0) r.set("nonfinite_estimates", nonfinite_);
     if (!dir_.empty() && plots_ && !rows_.empty()) plot();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -18,12 +19,6 @@ Eigen::Quaterniond to_eigen(const std::array<double, 4>& q) {
 }
 Eigen::Vector3d to_eigen(const sdk::Vec3& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
 
-std::string fmt(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
 }  // namespace
 
 std::vector<StampedPose> read_tum(const std::string& path) {
@@ -221,18 +216,19 @@ ScoreResult score(const std::vector<StampedPose>& gt, const std::vector<StampedP
 }
 
 std::string summary_json(const Summary& s) {
-  std::string o = "{";
-  o += "\"frames\":" + std::to_string(s.frames);
-  o += ",\"rms_mm\":{\"x\":" + fmt(s.rms_mm[0]) + ",\"y\":" + fmt(s.rms_mm[1]) +
-       ",\"z\":" + fmt(s.rms_mm[2]) + "}";
-  o += ",\"rms_deg\":{\"roll\":" + fmt(s.rms_deg[0]) + ",\"pitch\":" + fmt(s.rms_deg[1]) +
-       ",\"yaw\":" + fmt(s.rms_deg[2]) + "}";
-  o += ",\"rms_deg_symmetry\":" + fmt(s.rms_deg_symmetry);
-  o += ",\"rms_mm_symmetry\":" + fmt(s.rms_mm_symmetry);
-  o += ",\"mean_mm\":" + fmt(s.mean_t_mm) + ",\"max_mm\":" + fmt(s.max_t_mm);
-  o += ",\"mean_deg\":" + fmt(s.mean_r_deg) + ",\"max_deg\":" + fmt(s.max_r_deg);
-  o += ",\"tracked_fraction\":" + fmt(s.tracked_fraction);
-  return o + "}";
+  // Key order as printed since the first version; non-finite values dump as null.
+  nlohmann::ordered_json j;
+  j["frames"] = s.frames;
+  j["rms_mm"] = {{"x", s.rms_mm[0]}, {"y", s.rms_mm[1]}, {"z", s.rms_mm[2]}};
+  j["rms_deg"] = {{"roll", s.rms_deg[0]}, {"pitch", s.rms_deg[1]}, {"yaw", s.rms_deg[2]}};
+  j["rms_deg_symmetry"] = s.rms_deg_symmetry;
+  j["rms_mm_symmetry"] = s.rms_mm_symmetry;
+  j["mean_mm"] = s.mean_t_mm;
+  j["max_mm"] = s.max_t_mm;
+  j["mean_deg"] = s.mean_r_deg;
+  j["max_deg"] = s.max_r_deg;
+  j["tracked_fraction"] = s.tracked_fraction;
+  return j.dump();  // numbers only: no string to be invalid UTF-8
 }
 
 std::string summary_text(const Summary& s) {
