@@ -77,6 +77,45 @@ TEST(PscPlugins, DetectorAndSolverAreRegisteredWithTheirPorts) {
   EXPECT_EQ(sol->outputs[0].type, "ConstraintSet");
 }
 
+// A model face whose name holds quotes, a backslash and control characters: the solver's
+// active_frames entry is valid JSON and names the constraint as it was labelled.
+TEST(PscPlugins, SolverActiveFramesKeepAFaceNameWithQuotesBackslashesAndControlCharacters) {
+  if (!registry().find("tpsc.constraint_solver")) GTEST_SKIP() << "tpsc_constraints not built";
+  auto node = std::dynamic_pointer_cast<sdk::Node>(
+      fw::create_component(registry(), "tpsc.constraint_solver", "{}"));
+  ASSERT_TRUE(node);
+  const std::string face = "bottom \"under\" \\ \x01\t\n";
+  auto model = std::make_shared<sdk::ObjectModel>();
+  model->name = "box";
+  sdk::Primitive bottom;
+  bottom.name = face;
+  bottom.point = {0, 0, -0.05};
+  bottom.direction = {0, 0, -1};
+  bottom.half_u = bottom.half_v = 0.05;
+  model->primitives = {bottom};
+  model->environment = {{face, "support", "coincident", 0.0}};
+  auto scene = std::make_shared<sdk::PrimitiveSet>();
+  sdk::Primitive support;
+  support.name = "support";
+  scene->items = {support};
+  auto est = std::make_shared<sdk::Estimate>();
+  est->world_from_object.t = {0, 0, 0.05};  // the bottom face on the support
+  sdk::FrameIO io;
+  io.inputs()["model"] = sdk::FrameIO::Packet{sdk::PortType<sdk::ObjectModel>::name, model};
+  io.inputs()["primitives"] = sdk::FrameIO::Packet{sdk::PortType<sdk::PrimitiveSet>::name, scene};
+  io.inputs()["estimate"] = sdk::FrameIO::Packet{sdk::PortType<sdk::Estimate>::name, est};
+  node->process(io);
+  sdk::Report report;
+  node->finish(report);
+  std::string raw;
+  for (const auto& [key, value] : report.entries())
+    if (key == "active_frames") raw = value;
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(raw)) << raw;
+  EXPECT_EQ(j[face + " coincident support"], 1) << raw;
+  EXPECT_EQ(j.size(), 1u) << raw;
+}
+
 TEST(PscEndToEnd, ThreeDPscFindsTheSupportAndConstrainsTheTrackedBox) {
   if (!have_chain()) GTEST_SKIP() << "plugins of the chain not built";
   const auto m = run_pipeline(kPipelines + "3d_psc.yaml", tmp_dir("3d_psc"),

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "tpsc/constraints/association.h"
@@ -90,17 +91,11 @@ class ConstraintSolverNode final : public tpsc::sdk::Node {
     r.set("free_dof_min", static_cast<double>(min_free_));
     r.set("solve_us_mean", us_sum_ / static_cast<double>(frames_));
     r.set("solve_us_max", us_max_);
-    std::string json = "{";
-    for (const auto& [k, v] : active_counts_) {
-      if (json.size() > 1) json += ",";
-      std::string key;
-      for (char ch : k) {
-        if (ch == '"' || ch == '\\') key += '\\';
-        key += ch;
-      }
-      json += "\"" + key + "\":" + std::to_string(v);
-    }
-    r.set_json("active_frames", json + "}");
+    nlohmann::ordered_json active = nlohmann::ordered_json::object();
+    for (const auto& [label, frames] : active_counts_) active[label] = frames;
+    // Invalid UTF-8 in a constraint label becomes U+FFFD rather than an exception at the run's end.
+    r.set_json("active_frames",
+               active.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   }
 
   static ComponentInfo info() {
