@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <unordered_set>
 
@@ -46,22 +47,7 @@ std::uint64_t voxel_key(const float* p, double leaf, bool fine) {
   return (cell(p[0]) << 43) | (cell(p[1]) << 22) | (cell(p[2]) << 1) | (fine ? 1u : 0u);
 }
 
-void append_pose(std::string& s, const sdk::Pose& p) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "\"t\":[%.6f,%.6f,%.6f],\"q\":[%.7f,%.7f,%.7f,%.7f]", p.t[0],
-                p.t[1], p.t[2], p.q[0], p.q[1], p.q[2], p.q[3]);
-  s += buf;
-}
-
-std::string quoted(const std::string& in) {
-  std::string o = "\"";
-  for (char c : in) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;
-    o += c;
-  }
-  return o + "\"";
-}
+nlohmann::ordered_json pose_json(const sdk::Pose& p) { return {{"t", p.t}, {"q", p.q}}; }
 
 bool finite_pose(const sdk::Pose& p) {
   for (double v : p.t)
@@ -131,32 +117,27 @@ std::vector<std::uint8_t> decimate(const sdk::PointCloud& cloud, const Decimatio
 
 std::string frames_json(const std::vector<FrameRecord>& frames, const std::string& model_name,
                         std::size_t model_points, double model_radius) {
-  std::string s =
-      "{\"format\":\"tpsc.scene_recorder/1\",\"point_bytes\":" + std::to_string(kPointBytes) +
-      ",\"model\":{\"name\":" + quoted(model_name) + ",\"points\":" + std::to_string(model_points);
-  char buf[128];
-  std::snprintf(buf, sizeof buf, ",\"radius\":%.4f},\"frames\":[", model_radius);
-  s += buf;
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    const FrameRecord& f = frames[i];
-    std::snprintf(buf, sizeof buf, "%s\n{\"index\":%d,\"stamp\":%.6f,\"first\":%zu,\"count\":%zu",
-                  i ? "," : "", f.index, f.stamp, f.first, f.count);
-    s += buf;
+  nlohmann::ordered_json j;
+  j["format"] = "tpsc.scene_recorder/1";
+  j["point_bytes"] = kPointBytes;
+  j["model"] = {{"name", model_name}, {"points", model_points}, {"radius", model_radius}};
+  j["frames"] = nlohmann::ordered_json::array();
+  for (const FrameRecord& f : frames) {
+    nlohmann::ordered_json jf;
+    jf["index"] = f.index;
+    jf["stamp"] = f.stamp;
+    jf["first"] = f.first;
+    jf["count"] = f.count;
     if (f.estimate) {
-      s += ",\"estimate\":{";
-      append_pose(s, f.estimate->world_from_object);
-      std::snprintf(buf, sizeof buf, ",\"state\":\"%s\",\"particles\":%d}",
-                    sdk::to_string(f.estimate->state), f.estimate->particles);
-      s += buf;
+      jf["estimate"] = pose_json(f.estimate->world_from_object);
+      jf["estimate"]["state"] = sdk::to_string(f.estimate->state);
+      jf["estimate"]["particles"] = f.estimate->particles;
     }
-    if (f.groundtruth) {
-      s += ",\"groundtruth\":{";
-      append_pose(s, *f.groundtruth);
-      s += "}";
-    }
-    s += "}";
+    if (f.groundtruth) jf["groundtruth"] = pose_json(*f.groundtruth);
+    j["frames"].push_back(std::move(jf));
   }
-  return s + "\n]}\n";
+  // A model name that is not valid UTF-8 gets U+FFFD in place of its bad bytes.
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 sdk::ComponentInfo SceneRecorder::info() {

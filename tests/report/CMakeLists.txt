@@ -3,7 +3,7 @@
 # missing; scripts/tpsc-setup.sh test installs Chromium).
 add_executable(tpsc_scene_recorder_tests test_scene_recorder.cpp)
 target_link_libraries(tpsc_scene_recorder_tests PRIVATE tpsc_scene_recorder_core GTest::gtest_main
-  tpsc_warnings)
+  nlohmann_json::nlohmann_json tpsc_warnings)
 gtest_discover_tests(tpsc_scene_recorder_tests)
 
 if(TARGET tpsc)

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "recorder.h"
@@ -107,17 +108,49 @@ TEST(SceneRecorder, FramesJsonHoldsPosesStatesAndPointRanges) {
   a.count = 10;
   a.estimate = tpsc::sdk::Estimate{};
   a.estimate->state = tpsc::sdk::TrackState::Lost;
+  a.estimate->particles = 300;
   a.estimate->world_from_object.t = {0.5, 0, 1};
   sr::FrameRecord b;
   b.index = 1;
+  b.stamp = 0.05;
   b.first = 10;
   b.count = 5;
   b.groundtruth = tpsc::sdk::Pose{};
-  const std::string j = sr::frames_json({a, b}, "ju\"ice", 7, 0.11);
-  EXPECT_NE(j.find("\"state\":\"lost\""), std::string::npos) << j;
-  EXPECT_NE(j.find("\"t\":[0.500000,0.000000,1.000000]"), std::string::npos) << j;
-  EXPECT_NE(j.find("\"first\":10,\"count\":5,\"groundtruth\""), std::string::npos) << j;
-  EXPECT_NE(j.find("\"name\":\"ju\\\"ice\""), std::string::npos) << j;
-  EXPECT_EQ(j.find("\"index\":1,\"stamp\":0.000000,\"first\":10,\"count\":5,\"estimate\""),
-            std::string::npos);
+  b.groundtruth->q = {0, 0, 0.6, 0.8};
+  const auto j = nlohmann::json::parse(sr::frames_json({a, b}, "juice", 7, 0.11));
+  EXPECT_EQ(j["format"], "tpsc.scene_recorder/1");
+  EXPECT_EQ(j["point_bytes"], sr::kPointBytes);
+  EXPECT_EQ(j["model"], nlohmann::json::parse(R"({"name": "juice", "points": 7, "radius": 0.11})"));
+  ASSERT_EQ(j["frames"].size(), 2u);
+  const auto& f0 = j["frames"][0];
+  EXPECT_EQ(f0["index"], 0);
+  EXPECT_EQ(f0["first"], 0);
+  EXPECT_EQ(f0["count"], 10);
+  EXPECT_EQ(f0["estimate"]["state"], "lost");
+  EXPECT_EQ(f0["estimate"]["particles"], 300);
+  EXPECT_EQ(f0["estimate"]["t"], nlohmann::json::parse("[0.5, 0, 1]"));
+  EXPECT_EQ(f0["estimate"]["q"], nlohmann::json::parse("[0, 0, 0, 1]"));
+  EXPECT_FALSE(f0.contains("groundtruth"));
+  const auto& f1 = j["frames"][1];
+  EXPECT_EQ(f1["stamp"], 0.05);
+  EXPECT_EQ(f1["first"], 10);
+  EXPECT_EQ(f1["count"], 5);
+  EXPECT_EQ(f1["groundtruth"]["q"], nlohmann::json::parse("[0, 0, 0.6, 0.8]"));
+  EXPECT_FALSE(f1.contains("estimate"));
+}
+
+TEST(SceneRecorder, FramesJsonKeepsAModelNameWithQuotesBackslashesAndControlCharacters) {
+  const std::string name = "ju\"ice\\ \x01\t\n\x1f carton";
+  const std::string text = sr::frames_json({}, name, 7, 0.11);
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(text)) << text;
+  EXPECT_EQ(j["model"]["name"], name);
+  EXPECT_TRUE(j["frames"].is_array());
+}
+
+TEST(SceneRecorder, FramesJsonReplacesBytesOfAModelNameThatAreNotUtf8) {
+  const std::string text = sr::frames_json({}, "caf\xe9", 7, 0.11);
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(text)) << text;
+  EXPECT_EQ(j["model"]["name"], "caf\xef\xbf\xbd");  // U+FFFD
 }
