@@ -17,7 +17,7 @@ real=(--set source.cameras=$SEQ/cameras.yaml --set source.groundtruth=$SEQ/groun
 log "soaks (cores 0-1 synthetic, 2-3 real) and detection timing (cores 4-5)"
 taskset -c 0,1 python3 "$ROOT/scripts/soak.py" --tpsc "$T" --frames "${SOAK_SYNTH:-4000}" \
   --out "$OUT/soak_synth" --no-goals --every 2 "$ROOT/pipelines/tpsc.yaml" \
-  --set "source.frames=${SOAK_SYNTH:-4000}" >"$OUT/soak_synth.log" 2>&1 &
+  --set source.loop=true >"$OUT/soak_synth.log" 2>&1 &
 taskset -c 2,3 python3 "$ROOT/scripts/soak.py" --tpsc "$T" --frames "${SOAK_REAL:-6000}" \
   --out "$OUT/soak_real" --no-goals --every 1 "$ROOT/pipelines/pcd_sequence.yaml" "${real[@]}" \
   >"$OUT/soak_real.log" 2>&1 &
