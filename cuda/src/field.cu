@@ -101,7 +101,8 @@ __global__ void k_field_records(const unsigned long long* __restrict__ keys, int
   if (k != kNoKey) {
     const unsigned i = static_cast<unsigned>(k);
     const int bin =
-        rgb ? hs_bin(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], hue_bins, sat_bins) : white_bin;
+        rgb ? sdk::color::hs_bin(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], hue_bins, sat_bins)
+            : white_bin;
     A = make_float4(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], __int_as_float(bin));
     if (normal) {
       const float na = normal[3 * i], nb = normal[3 * i + 1], nc = normal[3 * i + 2];
@@ -183,7 +184,7 @@ bool SceneGrid::build_field(const sdk::PointCloud& cloud, float radius, float h_
   m.frec.reserve((nc + 1) * 2 * sizeof(float4));
   f.rec = m.frec.as<float4>();
   m.fview = f;
-  const int white = hs_bin(255, 255, 255, hue_bins, sat_bins);
+  const int white = sdk::color::hs_bin(255, 255, 255, hue_bins, sat_bins);
   if (finite == 0) {  // no cell: every query reads the sentinel (e = 1), as the CPU's empty field
     k_field_records<<<1, 32, 0, s>>>(nullptr, 0, nullptr, nullptr, nullptr, hue_bins, sat_bins,
                                      white, m.frec.as<float4>());

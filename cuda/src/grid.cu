@@ -39,7 +39,8 @@ __global__ void k_gather(const float* __restrict__ xyz, const float* __restrict_
   if (j >= n) return;
   const unsigned i = perm[j];
   const int bin =
-      rgb ? hs_bin(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], hue_bins, sat_bins) : white_bin;
+      rgb ? sdk::color::hs_bin(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2], hue_bins, sat_bins)
+          : white_bin;
   pos[j] = make_float4(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], __int_as_float(bin));
   float4 m = make_float4(0.f, 0.f, 0.f, 0.f);
   if (normal) {
@@ -180,7 +181,7 @@ void SceneGrid::build(const sdk::PointCloud& cloud, float cell, int hue_bins, in
       m.vals.as<unsigned>(), m.vals_sorted.as<unsigned>(), ni, 0, static_cast<int>(bits) + 1, s));
   TPSC_CUDA_CHECK(cub::DeviceScan::ExclusiveSum(m.temp.data(), scan_bytes, count, begin,
                                                 static_cast<int>(table + 1), s));
-  const int white = hs_bin(255, 255, 255, hue_bins, sat_bins);
+  const int white = sdk::color::hs_bin(255, 255, 255, hue_bins, sat_bins);
   k_gather<<<blocks_for(n, threads), threads, 0, s>>>(
       d_xyz, d_nrm, d_rgb, ni, m.vals_sorted.as<unsigned>(), hue_bins, sat_bins, white,
       m.pos.as<float4>(), m.nrm.as<float4>());
@@ -236,9 +237,9 @@ void DeviceModel::upload(const sdk::PointCloud& c, int hue_bins, int sat_bins, v
       if (!std::isfinite(q[0]) || !std::isfinite(q[1]) || !std::isfinite(q[2])) continue;
       nn = make_float4(q[0], q[1], q[2], 0.f);
     }
-    const int bin =
-        colors ? hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], hue_bins, sat_bins)
-               : hs_bin(255, 255, 255, hue_bins, sat_bins);
+    const int bin = colors ? sdk::color::hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2],
+                                                hue_bins, sat_bins)
+                           : sdk::color::hs_bin(255, 255, 255, hue_bins, sat_bins);
     float w;
     std::memcpy(&w, &bin, sizeof w);
     pos.push_back(make_float4(p[0], p[1], p[2], w));

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "tpsc/cuda/gpu.h"
+#include "tpsc/sdk/color.h"  // sdk::color::hs_bin, the CPU likelihoods' binning
 
 namespace tpsc::cuda {
 
@@ -84,35 +85,5 @@ struct DeviceModel::Impl {
   std::size_t n = 0;
   bool normals = false;
 };
-
-// HSV hue/saturation bin of 8-bit RGB, bit for bit the CPU rule (plugins/likelihood color.h).
-#if defined(__CUDACC__)
-__host__ __device__
-#endif
-    inline int
-    hs_bin(unsigned r8, unsigned g8, unsigned b8, int hue_bins, int sat_bins) {
-  const double r = r8 / 255.0, g = g8 / 255.0, b = b8 / 255.0;
-  const double mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
-  const double mn = r < g ? (r < b ? r : b) : (g < b ? g : b);
-  const double delta = mx - mn;
-  const double s = mx > 0.0 ? delta / mx : 0.0;
-  double h;
-  if (delta <= 0.0) {
-    h = 0.0;
-  } else if (r >= g && r >= b) {
-    h = 60.0 * ((g - b) / delta);
-    if (h < 0.0) h += 360.0;
-  } else if (g >= b) {
-    h = 60.0 * ((b - r) / delta + 2.0);
-  } else {
-    h = 60.0 * ((r - g) / delta + 4.0);
-  }
-  if (h >= 360.0) h -= 360.0;
-  int hb = static_cast<int>(h / 360.0 * hue_bins);
-  int sb = static_cast<int>(s * sat_bins);
-  hb = hb < hue_bins - 1 ? hb : hue_bins - 1;
-  sb = sb < sat_bins - 1 ? sb : sat_bins - 1;
-  return (hb > 0 ? hb : 0) * sat_bins + (sb > 0 ? sb : 0);
-}
 
 }  // namespace tpsc::cuda

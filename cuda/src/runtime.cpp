@@ -154,10 +154,6 @@ void copy_to_host(void* dst, const void* src, std::size_t bytes, void* stream) {
 }
 void sync(void* stream) { TPSC_CUDA_CHECK(cudaStreamSynchronize(as_stream(stream))); }
 
-int color_bin(std::uint8_t r, std::uint8_t g, std::uint8_t b, int hue_bins, int sat_bins) {
-  return hs_bin(r, g, b, hue_bins, sat_bins);
-}
-
 void principal_eigenvector4(const double m[16], double v[4]) {
   Eigen::Matrix4d M;
   for (int r = 0; r < 4; ++r)

@@ -1,4 +1,4 @@
-add_executable(tpsc_likelihood_tests test_likelihood.cpp test_field_identity.cpp)
+add_executable(tpsc_likelihood_tests test_likelihood.cpp test_field_identity.cpp test_color.cpp)
 target_link_libraries(tpsc_likelihood_tests PRIVATE tpsc_likelihood_core tpsc_preprocess_core
   tpsc_warnings GTest::gtest_main)
 gtest_discover_tests(tpsc_likelihood_tests TEST_PREFIX "likelihood." DISCOVERY_TIMEOUT 60)

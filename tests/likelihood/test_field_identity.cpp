@@ -11,10 +11,10 @@
 #include <random>
 #include <vector>
 
-#include "tpsc/likelihood/color.h"
 #include "tpsc/likelihood/likelihood.h"
 #include "tpsc/likelihood/neighbours.h"
 #include "tpsc/preprocess/test_scene.h"
+#include "tpsc/sdk/color.h"
 #include "tpsc/sdk/geometry.h"
 
 namespace {
@@ -196,10 +196,10 @@ tpsc::lik::ParticleDetail reference(const sdk::ObjectModel& model, const sdk::Po
     }
     sum += e < 1.0f ? e : 1.0f;
     ++matched;
-    ++hm[tpsc::lik::hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], s.hue_bins,
-                           s.sat_bins)];
-    ++hs[tpsc::lik::hs_bin(scene.rgb[3 * j], scene.rgb[3 * j + 1], scene.rgb[3 * j + 2], s.hue_bins,
-                           s.sat_bins)];
+    ++hm[tpsc::sdk::color::hs_bin(c.rgb[3 * i], c.rgb[3 * i + 1], c.rgb[3 * i + 2], s.hue_bins,
+                                  s.sat_bins)];
+    ++hs[tpsc::sdk::color::hs_bin(scene.rgb[3 * j], scene.rgb[3 * j + 1], scene.rgb[3 * j + 2],
+                                  s.hue_bins, s.sat_bins)];
   }
   tpsc::lik::ParticleDetail d;
   d.visible = visible;

@@ -7,7 +7,6 @@
 #include <limits>
 #include <random>
 
-#include "tpsc/likelihood/color.h"
 #include "tpsc/likelihood/likelihood.h"
 #include "tpsc/likelihood/neighbours.h"
 #include "tpsc/preprocess/test_scene.h"
@@ -464,16 +463,6 @@ TEST(FieldOnly, FallsBackToTheExactGridForAFrameWhoseFieldWouldBeTooLarge) {
   F2.set_model(model);
   F2.prepare(scene);
   EXPECT_EQ(F2.active_structure(), Structure::Field);
-}
-
-TEST(HueSaturationBins, FollowTheDocumentedFormula) {
-  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 0, 8, 8), 0 * 8 + 7);    // red: h 0, s 1
-  EXPECT_EQ(tpsc::lik::hs_bin(0, 255, 0, 8, 8), 2 * 8 + 7);    // green: h 120 -> bin 2
-  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 255, 8, 8), 5 * 8 + 7);    // blue: h 240 -> bin 5
-  EXPECT_EQ(tpsc::lik::hs_bin(255, 255, 255, 8, 8), 0);        // white: h 0, s 0
-  EXPECT_EQ(tpsc::lik::hs_bin(0, 0, 0, 8, 8), 0);              // black
-  EXPECT_EQ(tpsc::lik::hs_bin(255, 0, 1, 8, 8), 7 * 8 + 7);    // h just below 360
-  EXPECT_EQ(tpsc::lik::hs_bin(128, 64, 64, 8, 8), 0 * 8 + 4);  // s = 0.5 -> lower edge inclusive
 }
 
 TEST(LikelihoodSettings, RejectBadValuesWithAClearMessage) {

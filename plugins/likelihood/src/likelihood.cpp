@@ -11,11 +11,13 @@
 #include <cstddef>
 #include <stdexcept>
 
-#include "tpsc/likelihood/color.h"
+#include "tpsc/sdk/color.h"
 #include "tpsc/sdk/cpu.h"
 #include "tpsc/sdk/geometry.h"
 
 namespace tpsc::lik {
+
+using sdk::color::hs_bin;
 
 Likelihood::Likelihood(Variant variant, const Settings& settings)
     : variant_(variant), s_(settings) {

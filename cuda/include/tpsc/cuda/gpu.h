@@ -100,11 +100,6 @@ void copy_to_device(void* dst, const void* src, std::size_t bytes, void* stream)
 void copy_to_host(void* dst, const void* src, std::size_t bytes, void* stream);
 void sync(void* stream);
 
-// Colour histogram binning shared with the CPU models: HSV hue in [0, 360) and saturation in
-// [0, 1] from 8-bit RGB, bin = min(bins - 1, floor(value / range * bins)), index hue * sat_bins +
-// sat.
-int color_bin(std::uint8_t r, std::uint8_t g, std::uint8_t b, int hue_bins, int sat_bins);
-
 // The scene on the device: sorted points (float4 position, float4 normal, colour bin) and a
 // uniform grid of cell size >= the search radius, its cell keys hashed into a power-of-two table
 // (a spatial hash that keeps consecutive x cells consecutive, so that one x row of cells is one

@@ -5,13 +5,8 @@
 
 #include <cmath>
 
+#include "tpsc/sdk/host_device.h"
 #include "tpsc/sdk/types.h"
-
-#if defined(__CUDACC__)
-#define TPSC_HD __host__ __device__ inline
-#else
-#define TPSC_HD inline
-#endif
 
 namespace tpsc::sdk::geom {
 
@@ -162,7 +157,8 @@ TPSC_HD void project_pose(const Subspace& sub, S t[3], S q[4]) {
       rotate(R, m, rm);
       const S n0 = S(sub.row_n[i][0]), n1 = S(sub.row_n[i][1]), n2 = S(sub.row_n[i][2]);
       // residual b_i - A_i u = c_i - n_i·(R m_i) - n_i·u
-      const S r = S(sub.row_c[i]) - (n0 * (rm[0] + t[0]) + n1 * (rm[1] + t[1]) + n2 * (rm[2] + t[2]));
+      const S r =
+          S(sub.row_c[i]) - (n0 * (rm[0] + t[0]) + n1 * (rm[1] + t[1]) + n2 * (rm[2] + t[2]));
       for (int k = 0; k < 3; ++k) delta[k] += S(sub.pinv[k][i]) * r;
     }
     for (int k = 0; k < 3; ++k) t[k] += delta[k];
