@@ -11,7 +11,7 @@ gtest_discover_tests(tpsc_cuda_tests DISCOVERY_TIMEOUT 60)
 add_executable(tpsc_cuda_plugin_tests test_plugin.cpp)
 target_link_libraries(tpsc_cuda_plugin_tests PRIVATE tpsc_framework tpsc_cuda_kernels
                       GTest::gtest_main tpsc_warnings)
-add_dependencies(tpsc_cuda_plugin_tests tpsc_cuda tpsc_filter tpsc_likelihood)
+add_dependencies(tpsc_cuda_plugin_tests tpsc_cuda tpsc_filter tpsc_likelihood tpsc_detection)
 gtest_discover_tests(tpsc_cuda_plugin_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
 # The GPU-vs-CPU benchmark (the one benchmark of the CUDA kernels; cuda/device_final.sh runs it).

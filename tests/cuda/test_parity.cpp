@@ -181,15 +181,21 @@ std::vector<sdk::Pose> trajectory(int frames) {
   return out;
 }
 
-void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames,
-                          bool field = false) {
+// host_likelihood: the GPU filter gets the CPU likelihood (no device facet: weighed on the host).
+void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames, bool field = false,
+                          bool host_likelihood = false) {
   const sdk::ObjectModel model = test::box_model();
   const auto gt = trajectory(frames);
   cuda::LikelihoodParams lp;
   lp.alpha_c = 0.3;  // fused: the pipelines' colour weight
   lp.field = field;
   auto glik = std::make_shared<cuda_plugin::CudaLikelihoodModel>(v, lp);
-  cuda_plugin::CudaParticleFilter gpu(o, glik);
+  std::shared_ptr<sdk::LikelihoodModel> gpu_lik = glik;
+  if (host_likelihood)
+    gpu_lik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(cuda_plugin::to_cpu(v),
+                                                                  glik->cpu_settings());
+  cuda_plugin::CudaParticleFilter gpu(o, gpu_lik);
+  EXPECT_EQ(gpu.device_likelihood(), !host_likelihood);
   auto clik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(cuda_plugin::to_cpu(v),
                                                                   glik->cpu_settings());
   filter::ParticleFilter cpu(o, clik);
@@ -227,13 +233,14 @@ void compare_trajectories(const filter::FilterOptions& o, Variant v, int frames,
           << "frame " << f;
     }
   }
-  if (field) {
+  if (field && !host_likelihood) {
     EXPECT_TRUE(glik->field_active());
   }
   std::printf(
-      "trajectory parity (%s) over %d frames: max |dt| = %.3g mm, max angle = %.3g deg; "
+      "trajectory parity (%s%s) over %d frames: max |dt| = %.3g mm, max angle = %.3g deg; "
       "CPU error vs truth <= %.2f mm\n",
-      field ? "field" : "exact", frames, worst_t * 1e3, worst_r * 180.0 / M_PI, err_t * 1e3);
+      field ? "field" : "exact", host_likelihood ? ", GPU filter with the host likelihood" : "",
+      frames, worst_t * 1e3, worst_r * 180.0 / M_PI, err_t * 1e3);
   // Exact grid: 1 mm / 0.1 deg (observed 0.0006 mm); field: 3 mm / 2 deg (observed 0.96 mm /
   // 0.87 deg over 25 frames on the H100), see above.
   EXPECT_LT(worst_t, field ? 3e-3 : 1e-3);
@@ -248,6 +255,15 @@ TEST(CudaParity, SameSequenceGivesTheSameTrajectory) {
   o.particles = 400;
   o.velocity = 0.8;  // the constant-velocity drift as well
   compare_trajectories(o, Variant::Fused, 25);
+}
+
+TEST(CudaParity, GpuFilterWithTheHostLikelihoodGivesTheCpuTrajectory) {
+  TPSC_REQUIRE_GPU();
+  filter::FilterOptions o;
+  o.seed = 8;
+  o.particles = 400;
+  o.velocity = 0.8;
+  compare_trajectories(o, Variant::Fused, 15, false, true);
 }
 
 TEST(CudaParity, SameTrajectoryWithKldSampling) {

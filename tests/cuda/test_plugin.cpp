@@ -1,12 +1,15 @@
 // The plugin tpsc_cuda through the framework (real .so, no mocks): registration, one-line
-// switching (same parameters as tpsc.particle_filter), and the graceful fallback. These run on CI
-// without a GPU too: there, configure must fail with "no CUDA device", or run on the CPU with
-// `fallback: cpu`.
+// switching (same parameters as tpsc.particle_filter), either filter with either kind of
+// likelihood, and the graceful fallback. Most run on CI without a GPU too: there, configure must
+// fail with "no CUDA device", or run on the CPU with `fallback: cpu`; the rest skip.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <set>
+#include <stdexcept>
 #include <string>
 
 #include "fixture.h"
@@ -40,7 +43,7 @@ TEST(CudaPlugin, RegistersTheGpuComponentsWithTheCpuFilterParameters) {
   EXPECT_TRUE(kg.count("fallback"));
   for (const auto& p : gpu->params)
     if (p.key == "likelihood") {
-      EXPECT_EQ(p.component_kind, "cuda_likelihood");
+      EXPECT_EQ(p.component_kind, "likelihood");  // any model, as the CPU filter's
     }
   ASSERT_EQ(gpu->inputs.size(), cpu->inputs.size());
   for (std::size_t i = 0; i < gpu->inputs.size(); ++i) {
@@ -52,7 +55,7 @@ TEST(CudaPlugin, RegistersTheGpuComponentsWithTheCpuFilterParameters) {
        {"tpsc.cuda.likelihood.point", "tpsc.cuda.likelihood.color", "tpsc.cuda.likelihood.fused"}) {
     const auto* l = registry().find(t);
     ASSERT_NE(l, nullptr) << t;
-    EXPECT_EQ(l->kind, sdk::ComponentKind::CudaLikelihood) << t;
+    EXPECT_EQ(l->kind, sdk::ComponentKind::Likelihood) << t;
   }
 }
 
@@ -63,7 +66,6 @@ TEST(CudaPlugin, CpuLikelihoodParametersCarryOverUnchanged) {
   auto l = std::dynamic_pointer_cast<sdk::CudaLikelihood>(c);
   ASSERT_TRUE(l);
   EXPECT_DOUBLE_EQ(l->color_weight(), 0.4);
-  EXPECT_FLOAT_EQ(static_cast<float>(l->sigma()), 0.01f);
 }
 
 TEST(CudaPlugin, WithoutGpuConfigureFailsClearlyElseRunsOnTheGpu) {
@@ -83,14 +85,9 @@ TEST(CudaPlugin, WithoutGpuConfigureFailsClearlyElseRunsOnTheGpu) {
   }
 }
 
-TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
-  auto c = fw::create_component(registry(), "tpsc.cuda.particle_filter",
-                                "{particles: 300, fallback: cpu, "
-                                "likelihood: {type: tpsc.cuda.likelihood.fused, "
-                                "params: {alpha_c: 0.2}}}",
-                                3);
-  auto node = std::dynamic_pointer_cast<sdk::Node>(c);
-  ASSERT_TRUE(node);
+// Runs `node` over 8 frames of a box moving on the table, initialized from the ground truth;
+// the worst translation error of the estimates [m].
+double track_box(sdk::Node& node) {
   auto model = std::make_shared<const sdk::ObjectModel>(test::box_model());
   double worst = 0;
   for (int f = 0; f < 8; ++f) {
@@ -106,21 +103,109 @@ TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
     io.inputs()["model"] = {sdk::PortType<sdk::ObjectModel>::name, model};
     io.inputs()["groundtruth"] = {sdk::PortType<sdk::GroundTruth>::name,
                                   std::make_shared<const sdk::GroundTruth>(gt)};
-    node->process(io);
+    node.process(io);
     auto it = io.outputs().find("estimate");
-    ASSERT_NE(it, io.outputs().end());
+    if (it == io.outputs().end()) {
+      ADD_FAILURE() << "no estimate at frame " << f;
+      return 1.0;
+    }
     const auto* e = static_cast<const sdk::Estimate*>(it->second.data.get());
     double d = 0;
     for (int k = 0; k < 3; ++k) d += std::pow(e->world_from_object.t[k] - pose.t[k], 2);
     worst = std::max(worst, std::sqrt(d));
   }
-  EXPECT_LT(worst, 0.01);
+  return worst;
+}
+
+std::shared_ptr<sdk::Node> make_node(const std::string& type, const std::string& params) {
+  return std::dynamic_pointer_cast<sdk::Node>(fw::create_component(registry(), type, params, 3));
+}
+
+std::string report_value(sdk::Node& node, const std::string& key) {
   sdk::Report r;
-  node->finish(r);
-  bool has_device = false;
+  node.finish(r);
   for (const auto& [k, v] : r.entries())
-    if (k == "device") has_device = true;
-  EXPECT_TRUE(has_device);
+    if (k == key) return v;
+  return "";
+}
+
+TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
+  auto node = make_node("tpsc.cuda.particle_filter",
+                        "{particles: 300, fallback: cpu, "
+                        "likelihood: {type: tpsc.cuda.likelihood.fused, params: {alpha_c: 0.2}}}");
+  ASSERT_TRUE(node);
+  EXPECT_LT(track_box(*node), 0.01);
+  EXPECT_FALSE(report_value(*node, "device").empty());
+}
+
+TEST(CudaPlugin, CpuFilterTakesAGpuLikelihoodAndConfiguresWithoutTouchingTheDevice) {
+  const std::string params = "{particles: 200, likelihood: tpsc.cuda.likelihood.point}";
+  EXPECT_NO_THROW(fw::check_component(registry(), "tpsc.particle_filter", params));
+  auto node = make_node("tpsc.particle_filter", params);
+  ASSERT_TRUE(node);
+  std::string why;
+  if (cuda::device_available(&why)) return;  // CpuFilterTracksWithAGpuLikelihood runs it
+  // Without a GPU the first frame fails, clearly: the model upload needs the device.
+  try {
+    track_box(*node);
+    FAIL() << "a GPU likelihood must fail without a GPU";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CudaPlugin, CpuFilterTracksWithAGpuLikelihood) {
+  TPSC_REQUIRE_GPU();
+  auto node = make_node("tpsc.particle_filter",
+                        "{particles: 300, likelihood: {type: tpsc.cuda.likelihood.fused, "
+                        "params: {alpha_c: 0.2}}}");
+  ASSERT_TRUE(node);
+  EXPECT_LT(track_box(*node), 0.01);
+}
+
+TEST(CudaPlugin, GpuFilterTakesACpuLikelihoodAndWithoutGpuFailsOrFallsBack) {
+  const std::string lik = "likelihood: {type: tpsc.likelihood.fused, params: {alpha_c: 0.2}}";
+  EXPECT_NO_THROW(fw::check_component(registry(), "tpsc.cuda.particle_filter",
+                                      "{particles: 300, " + lik + "}"));
+  std::string why;
+  if (cuda::device_available(&why)) return;  // GpuFilterTracksWithACpuLikelihoodOnTheHost
+  try {
+    make_node("tpsc.cuda.particle_filter", "{particles: 300, " + lik + "}");
+    FAIL() << "configure must fail without a GPU";
+  } catch (const fw::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
+  }
+  // fallback: cpu runs the CPU filter with the CPU likelihood as given.
+  auto node =
+      make_node("tpsc.cuda.particle_filter", "{particles: 300, fallback: cpu, " + lik + "}");
+  ASSERT_TRUE(node);
+  EXPECT_LT(track_box(*node), 0.01);
+  EXPECT_EQ(report_value(*node, "device").rfind("\"cpu (fallback", 0), 0u);
+}
+
+TEST(CudaPlugin, GpuFilterTracksWithACpuLikelihoodOnTheHost) {
+  TPSC_REQUIRE_GPU();
+  auto node = make_node("tpsc.cuda.particle_filter",
+                        "{particles: 300, likelihood: {type: tpsc.likelihood.fused, "
+                        "params: {alpha_c: 0.2}}}");
+  ASSERT_TRUE(node);
+  EXPECT_LT(track_box(*node), 0.01);
+  EXPECT_EQ(report_value(*node, "device").find("cpu"), std::string::npos);
+  EXPECT_NE(report_value(*node, "point_evaluations"), "0");  // counted on the host
+}
+
+TEST(CudaPlugin, FiltersRefuseAHeldComponentThatIsNotALikelihood) {
+  for (const char* filter : {"tpsc.particle_filter", "tpsc.cuda.particle_filter"}) {
+    try {
+      fw::check_component(registry(), filter, "{likelihood: tpsc.pose_detector.primitives}");
+      ADD_FAILURE() << filter << " took a pose detector as its likelihood";
+    } catch (const fw::ConfigError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("expected a likelihood"), std::string::npos) << m;
+      EXPECT_NE(m.find("tpsc.cuda.likelihood.point"), std::string::npos) << m;  // listed
+      EXPECT_NE(m.find("tpsc.likelihood.point"), std::string::npos) << m;
+    }
+  }
 }
 
 }  // namespace

@@ -208,7 +208,12 @@ TEST_P(EveryComponent, EmptyAndAllNanCloudsGiveNoResultAndNoCrash) {
       if (!takes_points(info)) GTEST_SKIP() << "takes no points";
       process_degenerate(info.type, *node, n);
     } else if (auto lik = std::dynamic_pointer_cast<sdk::LikelihoodModel>(c)) {
-      lik->set_model(*juice());
+      try {
+        lik->set_model(*juice());
+      } catch (const std::exception& e) {  // a GPU model (kind Likelihood too) without a GPU
+        if (needs_missing_gpu(info.type, e)) GTEST_SKIP() << e.what();
+        throw;
+      }
       lik->prepare(cloud);
       sdk::ParticleSet particles;
       particles.resize(8);

@@ -4,10 +4,13 @@
 // filter::target_particles, filter::kld_particles in tpsc_filter_core). Per frame: one upload of
 // the cloud (in the likelihood's prepare), one download of the estimate reduction; nothing else
 // crosses the bus (KLD sampling, when on, also downloads the previous weighted set: it runs on
-// the host, as in the CPU filter).
+// the host, as in the CPU filter). A likelihood without the device facet (a CPU model) is
+// evaluated on the host instead: each weighting then downloads the particles and uploads K
+// log-likelihoods and distances.
 #include <chrono>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 #include "tpsc/cuda_plugin/cuda_plugin.h"
 
@@ -19,11 +22,17 @@ enum Ev { kStart, kResampled, kPredicted, kGridBuilt, kWeighted, kReduced, kEven
 }  // namespace
 
 CudaParticleFilter::CudaParticleFilter(filter::FilterOptions options,
-                                       std::shared_ptr<sdk::CudaLikelihood> likelihood)
+                                       std::shared_ptr<sdk::LikelihoodModel> likelihood)
     : opt_(options), likelihood_(std::move(likelihood)) {
   if (!likelihood_) throw std::invalid_argument("CUDA particle filter: no likelihood model");
   book_ = filter::TrackBookkeeping(opt_, likelihood_->color_weight());  // checks the counts
   cuda::require_device();
+  device_ = dynamic_cast<sdk::CudaLikelihood*>(likelihood_.get());
+  if (!device_) own_stream_ = std::make_unique<cuda::Stream>();
+}
+
+void* CudaParticleFilter::stream() const {
+  return device_ ? device_->stream() : own_stream_->get();
 }
 
 CudaParticleFilter::~CudaParticleFilter() = default;
@@ -40,9 +49,8 @@ void CudaParticleFilter::initialize(const std::vector<sdk::Pose>& seeds) {
     ev_ = std::make_unique<cuda::EventTimer>(kEvents);
   }
   // Everything runs on the likelihood's stream (it exists once the model was set).
-  if (!likelihood_->stream())
-    throw std::logic_error("CUDA particle filter: set_model() before initialize()");
-  gpu_->set_stream(likelihood_->stream());
+  if (!stream()) throw std::logic_error("CUDA particle filter: set_model() before initialize()");
+  gpu_->set_stream(stream());
   gpu_->set_particles(ps);
   likelihood_->set_color_weight(book_.restart());
   initialized_ = true;
@@ -63,7 +71,7 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
   const auto wall0 = Clock::now();
   const sdk::Subspace sub = constraints ? constraints->subspace : sdk::Subspace{};
   const int free_dof = sub.free_dof();
-  void* s = likelihood_->stream();
+  void* s = stream();
   ev_->record(kStart, s);
 
   // 1. Particle count, resampling of the previous weighted set into it.
@@ -92,9 +100,7 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
       gpu_->resample(static_cast<std::size_t>(K), opt_.seed, fr, static_cast<std::uint32_t>(pass));
       gpu_->predict(book_.refinement(motion, m, pass), opt_.seed, filter::pass_stream(frame, pass));
     }
-    if (have)
-      likelihood_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(), gpu_->d_log_likelihood(),
-                                   gpu_->d_distance(), gpu_->d_evals());
+    if (have) weigh();
     ev_->record(kWeighted, s);
     gpu_->reduce(have);
     ev_->record(kReduced, s);
@@ -124,6 +130,27 @@ sdk::Estimate CudaParticleFilter::step(int frame, double stamp, const sdk::Point
   last_.step_ms = std::chrono::duration<double, std::milli>(Clock::now() - wall0).count();
   last_.passes = m.passes;
   return e;
+}
+
+void CudaParticleFilter::weigh() {
+  if (device_) {
+    device_->evaluate_device(gpu_->d_t(), gpu_->d_q(), gpu_->size(), gpu_->d_log_likelihood(),
+                             gpu_->d_distance(), gpu_->d_evals());
+    return;
+  }
+  gpu_->get_particles(host_particles_);  // synchronous
+  const std::size_t n = host_particles_.size();
+  likelihood_->evaluate(host_particles_, host_result_);
+  if (host_result_.log_likelihood.size() != n || host_result_.distance.size() != n)
+    throw std::runtime_error("likelihood returned " +
+                             std::to_string(host_result_.log_likelihood.size()) + " values for " +
+                             std::to_string(n) + " particles");
+  host_evals_ += host_result_.point_evaluations;
+  // Pageable sources: the copies have read them when they return.
+  cuda::copy_to_device(gpu_->d_log_likelihood(), host_result_.log_likelihood.data(),
+                       n * sizeof(float), stream());
+  cuda::copy_to_device(gpu_->d_distance(), host_result_.distance.data(), n * sizeof(float),
+                       stream());
 }
 
 }  // namespace tpsc::cuda_plugin

@@ -1,6 +1,7 @@
-// Plugin `tpsc_cuda`: the GPU likelihoods (kind CudaLikelihood) and the GPU particle filter node
-// `tpsc.cuda.particle_filter`, with the ports and parameters of `tpsc.particle_filter` (plus
-// `fallback`), so that switching a pipeline to the GPU is one line of YAML.
+// Plugin `tpsc_cuda`: the GPU likelihoods (kind Likelihood, with the device facet
+// sdk::CudaLikelihood) and the GPU particle filter node `tpsc.cuda.particle_filter`, with the
+// ports and parameters of `tpsc.particle_filter` (plus `fallback`), so that switching a pipeline
+// to the GPU is one line of YAML. Either filter takes either kind of likelihood.
 #include <functional>
 #include <memory>
 #include <optional>
@@ -26,29 +27,34 @@ class CudaFilterNode : public sdk::Node {
     start_ = std::make_unique<filter::StartPose>(p, name_, config.log);
     detection_ = std::make_unique<filter::TrackDetection>(config);
     const filter::FilterOptions o = filter::options_from_params(p, config.seed, name_);
-    auto lik = config.component<sdk::CudaLikelihood>("likelihood");
+    auto lik = config.component<sdk::LikelihoodModel>("likelihood");
     std::string why;
     if (cuda::device_available(&why)) {
       gpu_ = std::make_unique<cuda_plugin::CudaParticleFilter>(o, lik);
       device_ = cuda::device_description();
       mem_free_at_start_ = cuda::mem_info().free;  // after the context exists
       log_(sdk::LogLevel::Info, name_ + ": on " + device_);
+      if (!gpu_->device_likelihood())
+        log_(sdk::LogLevel::Info,
+             name_ + ": likelihood " + p.get_string("likelihood") +
+                 " has no GPU implementation; it is evaluated on the host, each weighting "
+                 "downloads the particles and uploads their likelihoods");
       return;
     }
     if (p.get_string("fallback") != "cpu")
       throw std::invalid_argument("no CUDA device: " + why + " (" + name_ +
                                   "; set 'fallback: cpu' to run the CPU filter instead)");
-    auto* own = dynamic_cast<cuda_plugin::CudaLikelihoodModel*>(lik.get());
-    if (!own)
-      throw std::invalid_argument("no CUDA device: " + why + " (" + name_ +
-                                  ": fallback: cpu needs a tpsc.cuda.likelihood.* model)");
-    auto cpu_lik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(
-        cuda_plugin::to_cpu(own->variant()), own->cpu_settings());
+    // A GPU model runs as the CPU model of the same variant and parameters; any other model
+    // is a host model already.
+    std::shared_ptr<sdk::LikelihoodModel> cpu_lik = lik;
+    if (auto* own = dynamic_cast<cuda_plugin::CudaLikelihoodModel*>(lik.get()))
+      cpu_lik = std::make_shared<cuda_plugin::CpuLikelihoodAdapter>(
+          cuda_plugin::to_cpu(own->variant()), own->cpu_settings());
     cpu_ = std::make_unique<filter::ParticleFilter>(o, cpu_lik);
     device_ = "cpu (fallback: " + why + ")";
     log_(sdk::LogLevel::Warn, name_ + ": no CUDA device (" + why +
-                                  "); fallback: cpu, running the CPU particle filter and the "
-                                  "CPU likelihood tpsc.likelihood.* with the same parameters");
+                                  "); fallback: cpu, running the CPU particle filter with the "
+                                  "CPU likelihood of the same parameters");
   }
 
   bool process(sdk::FrameIO& io) override {
@@ -116,12 +122,14 @@ class CudaFilterNode : public sdk::Node {
   double grid_ms_ = 0, estimate_ms_ = 0, step_ms_ = 0;
 };
 
-// The parameters of tpsc.particle_filter (plugins/filter), with a CUDA likelihood, plus fallback.
+// The parameters of tpsc.particle_filter (plugins/filter), with a GPU likelihood by default, plus
+// fallback.
 std::vector<ParamSpec> filter_params() {
   filter::FilterSchemaOptions schema;
-  schema.likelihood_kind = "cuda_likelihood";
   schema.default_likelihood = "tpsc.cuda.likelihood.point";
-  schema.likelihood_description = "GPU likelihood model (a type name or {type, params})";
+  schema.likelihood_description =
+      "likelihood model (a type name or {type, params}); one without a GPU implementation "
+      "(tpsc.likelihood.*) is evaluated on the host";
   schema.max_particles = 1e7;
   schema.kld_note = " (runs on the host: downloads the weighted set each frame)";
   std::vector<ParamSpec> p = filter::filter_params(schema);
@@ -136,7 +144,7 @@ std::vector<ParamSpec> filter_params() {
 sdk::ComponentInfo likelihood_info(const char* type, Variant v, const char* desc) {
   sdk::ComponentInfo i;
   i.type = type;
-  i.kind = sdk::ComponentKind::CudaLikelihood;
+  i.kind = sdk::ComponentKind::Likelihood;
   i.description = desc;
   // The CPU likelihood's parameters, so that they carry over unchanged; `threads` is unused here.
   i.params = lik::likelihood_params(

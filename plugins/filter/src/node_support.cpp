@@ -36,7 +36,7 @@ std::vector<ParamSpec> filter_params(const FilterSchemaOptions& s) {
   const FilterOptions d;
   const double kmax = s.max_particles;
   std::vector<ParamSpec> p = {
-      ParamSpec::component("likelihood", s.likelihood_kind, s.default_likelihood,
+      ParamSpec::component("likelihood", "likelihood", s.default_likelihood,
                            s.likelihood_description),
       ParamSpec::integer("particles", d.particles, "fixed particle count K (no adaptation)")
           .range(1, kmax),

@@ -25,8 +25,7 @@ enum class ComponentKind {
   ConstraintSolver,   // primitives + model + previous estimate in, constraint set out
   Filter,             // cloud + model (+ constraints) in, estimate out
   Sink,               // consumes, writes files/metrics; flushed on every exit path
-  Likelihood,         // not a node: a CPU likelihood model held by a filter
-  CudaLikelihood,     // not a node: a GPU likelihood model held by a CUDA filter
+  Likelihood,         // not a node: a likelihood model held by a filter (CPU or GPU)
   PoseDetector,       // not a node: a global pose detector held by a filter (pose_detector.h)
 };
 
@@ -46,8 +45,6 @@ inline const char* to_string(ComponentKind k) {
       return "sink";
     case ComponentKind::Likelihood:
       return "likelihood";
-    case ComponentKind::CudaLikelihood:
-      return "cuda_likelihood";
     case ComponentKind::PoseDetector:
       return "pose_detector";
   }
@@ -55,8 +52,7 @@ inline const char* to_string(ComponentKind k) {
 }
 
 inline bool is_node_kind(ComponentKind k) {
-  return k != ComponentKind::Likelihood && k != ComponentKind::CudaLikelihood &&
-         k != ComponentKind::PoseDetector;
+  return k != ComponentKind::Likelihood && k != ComponentKind::PoseDetector;
 }
 
 struct PortSpec {
@@ -184,8 +180,12 @@ class Node : public Component {
   virtual bool process(FrameIO& io) = 0;
 };
 
-// The CPU likelihood interface (method.md §6). prepare() is called once per frame and builds
-// the scene's neighbour structure; evaluate() is then called for all particles of that frame.
+// The likelihood interface (method.md §6), of every filter: the CPU filter and the CUDA filter
+// each take any model. prepare() is called once per frame and builds the scene's neighbour
+// structure; evaluate() is then called for all particles of that frame, on the host. A model that
+// can also evaluate particles in device memory implements sdk::CudaLikelihood
+// (cuda_likelihood.h), its device facet; the CUDA filter uses it when present, and otherwise
+// evaluates on the host, copying the particles out and the results in.
 class LikelihoodModel : public Component {
  public:
   struct Result {

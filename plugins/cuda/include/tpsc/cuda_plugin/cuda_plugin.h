@@ -2,7 +2,8 @@
 //   - CudaLikelihoodModel: sdk::CudaLikelihood for D_p / D_c / D_f on the GPU;
 //   - CudaParticleFilter: the adaptive particle filter of plugins/filter, stage for stage, with
 //     the particles and the scene grid on the device (one cloud upload, one estimate download per
-//     frame).
+//     frame). It takes any sdk::LikelihoodModel: one without the device facet is evaluated on
+//     the host (particles down, results up, each weighting).
 #pragma once
 
 #include <cstdint>
@@ -34,7 +35,6 @@ class CudaLikelihoodModel final : public sdk::CudaLikelihood {
   void evaluate(const sdk::ParticleSet& particles, sdk::LikelihoodModel::Result& out) override;
   double color_weight() const override;
   void set_color_weight(double alpha_c) override;
-  double sigma() const override { return p_.sigma; }
   void* stream() const override;
   void finish(sdk::Report& report) override;
 
@@ -93,9 +93,14 @@ struct GpuTimings {
 
 class CudaParticleFilter {
  public:
+  // Requires a usable device. With an sdk::CudaLikelihood everything runs on its stream, else on
+  // a stream of the filter's own.
   CudaParticleFilter(filter::FilterOptions options,
-                     std::shared_ptr<sdk::CudaLikelihood> likelihood);
+                     std::shared_ptr<sdk::LikelihoodModel> likelihood);
   ~CudaParticleFilter();
+  // Whether the likelihood weighs the particles on the device (it has the device facet); false:
+  // each weighting downloads the particles, evaluates on the host and uploads the results.
+  bool device_likelihood() const { return device_ != nullptr; }
 
   void set_model(const sdk::ObjectModel& model) { likelihood_->set_model(model); }
   // Same spread and draws as filter::ParticleFilter::initialize; one upload.
@@ -111,14 +116,23 @@ class CudaParticleFilter {
   void weights(std::vector<double>& out) const { gpu_->get_weights(out); }
   const GpuTimings& last_timings() const { return last_; }
   double color_weight() const { return book_.color_weight(); }
-  unsigned long long point_evaluations() const { return gpu_->read_evals(); }
+  unsigned long long point_evaluations() const { return gpu_->read_evals() + host_evals_; }
   int target_particles(int free_dof) const { return filter::target_particles(opt_, free_dof); }
 
  private:
   int kld_particles(int frame) const;  // downloads the weighted set
+  void* stream() const;
+  // The likelihood of the current particles into the device's log-likelihood and distance
+  // arrays (prepare() done).
+  void weigh();
 
   filter::FilterOptions opt_;
-  std::shared_ptr<sdk::CudaLikelihood> likelihood_;
+  std::shared_ptr<sdk::LikelihoodModel> likelihood_;
+  sdk::CudaLikelihood* device_ = nullptr;     // likelihood_'s device facet, or null
+  std::unique_ptr<cuda::Stream> own_stream_;  // without the device facet
+  sdk::ParticleSet host_particles_;           // without the device facet: the download
+  sdk::LikelihoodModel::Result host_result_;  // ... and the host evaluation
+  unsigned long long host_evals_ = 0;         // point evaluations counted on the host
   std::unique_ptr<cuda::ParticleFilterGpu> gpu_;
   std::unique_ptr<cuda::EventTimer> ev_;
   bool initialized_ = false;

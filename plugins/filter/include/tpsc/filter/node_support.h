@@ -17,7 +17,6 @@
 namespace tpsc::filter {
 
 struct FilterSchemaOptions {
-  std::string likelihood_kind = "likelihood";  // ComponentKind name the likelihood must have
   std::string default_likelihood = "tpsc.likelihood.point";
   std::string likelihood_description = "likelihood model (a type name or {type, params})";
   double max_particles = 1e6;  // upper bound of every particle-count parameter
