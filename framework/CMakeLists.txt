@@ -5,6 +5,10 @@ add_library(tpsc_framework STATIC
   src/paths.cpp
   src/schema.cpp
   src/pipeline.cpp
+  src/pipeline_config.cpp
+  src/pipeline_graph.cpp
+  src/pipeline_runtime.cpp
+  src/process.cpp
   src/reference.cpp)
 target_include_directories(tpsc_framework PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -17,16 +17,7 @@ namespace tpsc::fw {
 std::vector<std::string> default_data_path(const std::string& pipeline_dir) {
   std::vector<std::string> out;
   if (!pipeline_dir.empty()) out.push_back(pipeline_dir);
-  if (const char* env = std::getenv("TPSC_DATA_PATH")) {
-    std::string s = env;
-    std::size_t start = 0;
-    while (start <= s.size()) {
-      std::size_t end = s.find(':', start);
-      if (end == std::string::npos) end = s.size();
-      if (end > start) out.push_back(s.substr(start, end - start));
-      start = end + 1;
-    }
-  }
+  for (auto& d : sdk::search_path_from_env("TPSC_DATA_PATH")) out.push_back(std::move(d));
   out.push_back(TPSC_SOURCE_DIR);
   try {
     const auto rel = boost::dll::program_location().parent_path() / TPSC_REL_DATA_DIR;

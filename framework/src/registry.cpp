@@ -101,6 +101,8 @@ struct PluginRegistry::Impl {
   std::set<std::string> loaded_paths;        // canonical paths
   std::set<std::string> loaded_names;        // file names: the first on the path wins
 
+  void register_components(const std::string& path, const sdk::PluginDescriptor& d,
+                           PluginRecord& rec);
   bool refuse(const std::string& path, const std::string& reason) {
     errors.push_back({path, detail::one_line(reason)});
     spdlog::debug("plugin {} refused: {}", path, reason);
@@ -114,16 +116,7 @@ PluginRegistry::~PluginRegistry() = default;
 std::vector<std::string> PluginRegistry::default_search_path(
     const std::vector<std::string>& explicit_dirs) {
   std::vector<std::string> out = explicit_dirs;
-  if (const char* env = std::getenv("TPSC_PLUGIN_PATH")) {
-    std::string s = env;
-    std::size_t start = 0;
-    while (start <= s.size()) {
-      std::size_t end = s.find(':', start);
-      if (end == std::string::npos) end = s.size();
-      if (end > start) out.push_back(s.substr(start, end - start));
-      start = end + 1;
-    }
-  }
+  for (auto& d : sdk::search_path_from_env("TPSC_PLUGIN_PATH")) out.push_back(std::move(d));
   // An installed executable (<prefix>/bin/tpsc next to <prefix>/lib/tpsc/plugins) does not look
   // into the build tree it was built from.
   bool installed = false;
@@ -179,6 +172,26 @@ void PluginRegistry::load_directories(const std::vector<std::string>& dirs) {
   }
 }
 
+namespace {
+// Why the descriptor a plugin's entry point returned cannot be used, or "".
+std::string descriptor_problem(const sdk::PluginDescriptor* d) {
+  if (!d) return "entry point returned no descriptor";
+  if (d->abi_version != TPSC_SDK_ABI_VERSION)
+    return "wrong SDK ABI version " + std::to_string(d->abi_version) + " (host " +
+           std::to_string(TPSC_SDK_ABI_VERSION) + "): rebuild the plugin against this SDK";
+  const std::string mismatch = fingerprint_mismatch(d->fingerprint, sdk::kBuildFingerprint);
+  if (!mismatch.empty())
+    return "build fingerprint mismatch: " + mismatch +
+           "; rebuild the plugin with the host's toolchain and flags";
+  if (d->error) return std::string("registration threw: ") + d->error;
+  const std::string name = str(d->name);
+  if (name.empty()) return "plugin descriptor has an empty name";
+  if (str(d->version).empty()) return "plugin '" + name + "' has an empty version";
+  if (!d->registry) return "plugin '" + name + "' has no registry";
+  return {};
+}
+}  // namespace
+
 bool PluginRegistry::load_file(const std::string& path) {
   namespace bfs = boost::filesystem;
   std::lock_guard<std::mutex> lock(loader_mutex());
@@ -209,56 +222,52 @@ bool PluginRegistry::load_file(const std::string& path) {
     return impl_->refuse(path, std::string("entry point threw: ") + e.what());
   }
   loaded_libraries().push_back(std::move(lib));  // never unloaded
-  if (!d) return impl_->refuse(path, "entry point returned no descriptor");
-  if (d->abi_version != TPSC_SDK_ABI_VERSION)
-    return impl_->refuse(path, "wrong SDK ABI version " + std::to_string(d->abi_version) +
-                                   " (host " + std::to_string(TPSC_SDK_ABI_VERSION) +
-                                   "): rebuild the plugin against this SDK");
-  const std::string mismatch = fingerprint_mismatch(d->fingerprint, sdk::kBuildFingerprint);
-  if (!mismatch.empty())
-    return impl_->refuse(path, "build fingerprint mismatch: " + mismatch +
-                                   "; rebuild the plugin with the host's toolchain and flags");
-  if (d->error) return impl_->refuse(path, std::string("registration threw: ") + d->error);
+  const std::string problem_with_descriptor = descriptor_problem(d);
+  if (!problem_with_descriptor.empty()) return impl_->refuse(path, problem_with_descriptor);
   const std::string name = str(d->name), version = str(d->version);
-  if (name.empty()) return impl_->refuse(path, "plugin descriptor has an empty name");
-  if (version.empty()) return impl_->refuse(path, "plugin '" + name + "' has an empty version");
-  if (!d->registry) return impl_->refuse(path, "plugin '" + name + "' has no registry");
-
   PluginRecord rec;
   rec.path = path;
   rec.name = name;
   rec.version = version;
   rec.fingerprint = sdk::to_string(d->fingerprint);
-  std::set<std::string> own;
-  for (auto& info : d->registry->components()) {
-    if (info.type.empty()) {
-      impl_->refuse(path, "plugin '" + name + "' registers a component with an empty type");
-      continue;
-    }
-    if (!info.factory) {
-      impl_->refuse(path, "component '" + info.type + "' has no factory");
-      continue;
-    }
-    if (impl_->components.count(info.type) || own.count(info.type)) {
-      const std::string first = own.count(info.type) ? path : impl_->owner.at(info.type);
-      impl_->refuse(path, "duplicate component type '" + info.type + "': already registered by " +
-                              first + "; the first one is kept");
-      continue;
-    }
-    own.insert(info.type);
-    rec.component_types.push_back(info.type);
-  }
-  for (auto& info : d->registry->components()) {
-    if (!own.count(info.type) || impl_->components.count(info.type)) continue;
-    impl_->owner[info.type] = path;
-    impl_->components.emplace(info.type, info);
-  }
-  std::sort(rec.component_types.begin(), rec.component_types.end());
+  impl_->register_components(path, *d, rec);
   impl_->plugins.push_back(std::move(rec));
   impl_->loaded_paths.insert(canon);
   impl_->loaded_names.insert(bfs::path(path).filename().string());
   spdlog::debug("loaded plugin {} {} from {}", name, version, path);
   return true;
+}
+
+// Adds the plugin's components to the table; a type with no name or factory, or one already
+// registered, is refused (the rest of the plugin loads).
+void PluginRegistry::Impl::register_components(const std::string& path,
+                                               const sdk::PluginDescriptor& d, PluginRecord& rec) {
+  const std::string& name = rec.name;
+  std::set<std::string> own;
+  for (auto& info : d.registry->components()) {
+    if (info.type.empty()) {
+      refuse(path, "plugin '" + name + "' registers a component with an empty type");
+      continue;
+    }
+    if (!info.factory) {
+      refuse(path, "component '" + info.type + "' has no factory");
+      continue;
+    }
+    if (components.count(info.type) || own.count(info.type)) {
+      const std::string first = own.count(info.type) ? path : owner.at(info.type);
+      refuse(path, "duplicate component type '" + info.type + "': already registered by " + first +
+                       "; the first one is kept");
+      continue;
+    }
+    own.insert(info.type);
+    rec.component_types.push_back(info.type);
+  }
+  for (auto& info : d.registry->components()) {
+    if (!own.count(info.type) || components.count(info.type)) continue;
+    owner[info.type] = path;
+    components.emplace(info.type, info);
+  }
+  std::sort(rec.component_types.begin(), rec.component_types.end());
 }
 
 const std::vector<PluginRecord>& PluginRegistry::plugins() const { return impl_->plugins; }

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "internal.h"
+#include "tpsc/framework/process.h"
 
 namespace tpsc::fw {
 namespace detail {
@@ -181,6 +182,165 @@ std::string format_value(const sdk::ParamValue& v) {
   return std::visit(V{}, v);
 }
 
+namespace {
+
+// The type's kind fits where it is named: a graph node, or the kind a component parameter needs.
+void check_kind(const PluginRegistry& registry, const RawSpec& spec, const std::string& what,
+                const sdk::ComponentInfo& info, const std::string& required_kind,
+                bool must_be_node) {
+  const std::string kind = sdk::to_string(info.kind);
+  if (must_be_node && !sdk::is_node_kind(info.kind))
+    fail(spec.type_where, fmt::format("{}: '{}' is a {} component, not a pipeline node; name it in "
+                                      "a component parameter of a node instead",
+                                      what, spec.type, kind));
+  if (required_kind.empty() || lower(required_kind) == kind) return;
+  std::vector<std::string> ok;
+  for (const auto& t : registry.types())
+    if (sdk::to_string(registry.find(t)->kind) == lower(required_kind)) ok.push_back(t);
+  fail(spec.type_where,
+       fmt::format("{}: '{}' is a {} component, expected a {}{}", what, spec.type, kind,
+                   required_kind, ok.empty() ? "" : " (one of: " + join(ok) + ")"));
+}
+
+void check_unknown_keys(const RawSpec& spec, const sdk::ComponentInfo& info,
+                        const std::string& what) {
+  std::vector<std::string> keys;
+  for (const auto& ps : info.params) keys.push_back(ps.key);
+  for (const auto& [key, raw] : spec.params) {
+    if (std::find(keys.begin(), keys.end(), key) == keys.end())
+      fail(raw.key_where,
+           fmt::format("{}: unknown parameter '{}'{}; known: {}", what, key,
+                       did_you_mean(key, keys), keys.empty() ? "(none)" : join(keys)));
+  }
+}
+
+// A parameter the YAML does not set: its default (a Component's default type, resolved), or an
+// error when it is required.
+void resolve_default(const PluginRegistry& registry, const RawSpec& spec, const std::string& name,
+                     const sdk::ParamSpec& ps, Resolved& r) {
+  const std::string label = param_label(ps.key);
+  if (ps.type == sdk::ParamType::Component) {
+    std::string def;
+    if (ps.default_value) def = std::get<std::string>(*ps.default_value);
+    if (def.empty()) {
+      if (ps.required)
+        fail(spec.where, fmt::format("{}: missing required {} ({} component)", r.what, label,
+                                     ps.component_kind));
+      return;
+    }
+    RawSpec sub;
+    sub.type = def;
+    sub.type_where = spec.where;
+    sub.where = spec.where;
+    r.params.set(ps.key, def);
+    r.components.emplace_back(
+        ps.key, resolve(registry, sub, name + "." + ps.key, ps.component_kind, false));
+    return;
+  }
+  if (ps.default_value) {
+    r.params.set(ps.key, *ps.default_value);
+  } else if (ps.required) {
+    fail(spec.where,
+         fmt::format("{}: missing required {} ({}{}{})", r.what, label, sdk::to_string(ps.type),
+                     ps.description.empty() ? "" : ": ", ps.description));
+  }
+}
+
+bool to_bool(const YAML::Node& v, const Where& w, const std::string& what,
+             const std::string& label) {
+  if (!v.IsScalar()) fail(w, fmt::format("{}: {} expects bool, got {}", what, label, show(v)));
+  try {
+    return v.as<bool>();
+  } catch (const YAML::Exception&) {
+    fail(w, fmt::format("{}: {} expects bool (true/false), got {}", what, label, show(v)));
+  }
+}
+
+std::int64_t to_int(const YAML::Node& v, const Where& w, const std::string& what,
+                    const std::string& label) {
+  if (!v.IsScalar()) fail(w, fmt::format("{}: {} expects int, got {}", what, label, show(v)));
+  try {
+    return v.as<std::int64_t>();
+  } catch (const YAML::Exception&) {
+    fail(w, fmt::format("{}: {} expects int, got {}", what, label, show(v)));
+  }
+}
+
+std::string to_choice(const sdk::ParamSpec& ps, const YAML::Node& v, const Where& w,
+                      const std::string& what, const std::string& label) {
+  if (!v.IsScalar()) fail(w, fmt::format("{}: {} expects a string, got {}", what, label, show(v)));
+  const std::string s = v.Scalar();
+  if (!ps.choices.empty() && std::find(ps.choices.begin(), ps.choices.end(), s) == ps.choices.end())
+    fail(w, fmt::format("{}: {} must be one of {}, got '{}'{}", what, label, join(ps.choices), s,
+                        did_you_mean(s, ps.choices)));
+  return s;
+}
+
+std::vector<double> to_list(const sdk::ParamSpec& ps, const YAML::Node& v, const Where& w,
+                            const std::string& what, const std::string& label) {
+  if (!v.IsSequence())
+    fail(w, fmt::format("{}: {} expects a list of numbers, got {}", what, label, show(v)));
+  std::vector<double> list;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Where ew = w.override.empty() ? Where::of(w.file, v[i]) : w;
+    const std::string el = fmt::format("{} element {}", label, i);
+    const double d = to_double(v[i], ew, what, el);
+    check_range(ps, d, ew, what, el);
+    list.push_back(d);
+  }
+  if (ps.list_size >= 0 && static_cast<int>(list.size()) != ps.list_size)
+    fail(w,
+         fmt::format("{}: {} expects {} numbers, got {}", what, label, ps.list_size, list.size()));
+  return list;
+}
+
+// A parameter the YAML (or --set) sets, checked against its ParamSpec.
+void resolve_value(const PluginRegistry& registry, const std::string& name,
+                   const sdk::ParamSpec& ps, RawParam& raw, Resolved& r) {
+  const std::string label = param_label(ps.key);
+  const std::string& what = r.what;
+  const YAML::Node& v = raw.value;
+  const Where& w = raw.where;
+  if (ps.type != sdk::ParamType::Component && !raw.spec && v.IsNull())
+    fail(w, fmt::format("{}: {} has no value (expects {})", what, label, sdk::to_string(ps.type)));
+  switch (ps.type) {
+    case sdk::ParamType::Bool:
+      r.params.set(ps.key, to_bool(v, w, what, label));
+      break;
+    case sdk::ParamType::Int: {
+      const std::int64_t i = to_int(v, w, what, label);
+      check_range(ps, static_cast<double>(i), w, what, label);
+      r.params.set(ps.key, i);
+      break;
+    }
+    case sdk::ParamType::Double: {
+      const double d = to_double(v, w, what, label);
+      check_range(ps, d, w, what, label);
+      r.params.set(ps.key, d);
+      break;
+    }
+    case sdk::ParamType::String:
+      r.params.set(ps.key, to_choice(ps, v, w, what, label));
+      break;
+    case sdk::ParamType::DoubleList:
+      r.params.set(ps.key, to_list(ps, v, w, what, label));
+      break;
+    case sdk::ParamType::Component:
+      if (!raw.spec) {
+        if (v.IsNull())
+          fail(w, fmt::format("{}: {} has no value (expects a {} component type)", what, label,
+                              ps.component_kind));
+        raw.spec = parse_component_value(raw, w.file);
+      }
+      r.params.set(ps.key, raw.spec->type);
+      r.components.emplace_back(
+          ps.key, resolve(registry, *raw.spec, name + "." + ps.key, ps.component_kind, false));
+      break;
+  }
+}
+
+}  // namespace
+
 std::shared_ptr<Resolved> resolve(const PluginRegistry& registry, RawSpec& spec,
                                   const std::string& name, const std::string& required_kind,
                                   bool must_be_node) {
@@ -190,138 +350,14 @@ std::shared_ptr<Resolved> resolve(const PluginRegistry& registry, RawSpec& spec,
   r->info = info;
   r->where = spec.where;
   r->what = std::string(must_be_node ? "node '" : "component '") + name + "' (" + spec.type + ")";
-  const std::string& what = r->what;
-  const std::string kind = sdk::to_string(info->kind);
-  if (must_be_node && !sdk::is_node_kind(info->kind))
-    fail(spec.type_where, fmt::format("{}: '{}' is a {} component, not a pipeline node; name it in "
-                                      "a component parameter of a node instead",
-                                      what, spec.type, kind));
-  if (!required_kind.empty() && lower(required_kind) != kind) {
-    std::vector<std::string> ok;
-    for (const auto& t : registry.types())
-      if (sdk::to_string(registry.find(t)->kind) == lower(required_kind)) ok.push_back(t);
-    fail(spec.type_where,
-         fmt::format("{}: '{}' is a {} component, expected a {}{}", what, spec.type, kind,
-                     required_kind, ok.empty() ? "" : " (one of: " + join(ok) + ")"));
-  }
-
-  std::vector<std::string> keys;
-  for (const auto& ps : info->params) keys.push_back(ps.key);
-  for (auto& [key, raw] : spec.params) {
-    if (std::find(keys.begin(), keys.end(), key) == keys.end())
-      fail(raw.key_where,
-           fmt::format("{}: unknown parameter '{}'{}; known: {}", what, key,
-                       did_you_mean(key, keys), keys.empty() ? "(none)" : join(keys)));
-  }
-
+  check_kind(registry, spec, r->what, *info, required_kind, must_be_node);
+  check_unknown_keys(spec, *info, r->what);
   for (const auto& ps : info->params) {
     RawParam* raw = spec.find(ps.key);
-    const std::string label = param_label(ps.key);
-    if (!raw) {
-      if (ps.type == sdk::ParamType::Component) {
-        std::string def;
-        if (ps.default_value) def = std::get<std::string>(*ps.default_value);
-        if (def.empty()) {
-          if (ps.required)
-            fail(spec.where, fmt::format("{}: missing required {} ({} component)", what, label,
-                                         ps.component_kind));
-          continue;
-        }
-        RawSpec sub;
-        sub.type = def;
-        sub.type_where = spec.where;
-        sub.where = spec.where;
-        r->params.set(ps.key, def);
-        r->components.emplace_back(
-            ps.key, resolve(registry, sub, name + "." + ps.key, ps.component_kind, false));
-        continue;
-      }
-      if (ps.default_value) {
-        r->params.set(ps.key, *ps.default_value);
-      } else if (ps.required) {
-        fail(spec.where,
-             fmt::format("{}: missing required {} ({}{}{})", what, label, sdk::to_string(ps.type),
-                         ps.description.empty() ? "" : ": ", ps.description));
-      }
-      continue;
-    }
-    const YAML::Node& v = raw->value;
-    const Where& w = raw->where;
-    if (ps.type != sdk::ParamType::Component && !raw->spec && v.IsNull())
-      fail(w,
-           fmt::format("{}: {} has no value (expects {})", what, label, sdk::to_string(ps.type)));
-    switch (ps.type) {
-      case sdk::ParamType::Bool: {
-        bool b = false;
-        if (!v.IsScalar())
-          fail(w, fmt::format("{}: {} expects bool, got {}", what, label, show(v)));
-        try {
-          b = v.as<bool>();
-        } catch (const YAML::Exception&) {
-          fail(w, fmt::format("{}: {} expects bool (true/false), got {}", what, label, show(v)));
-        }
-        r->params.set(ps.key, b);
-        break;
-      }
-      case sdk::ParamType::Int: {
-        std::int64_t i = 0;
-        if (!v.IsScalar()) fail(w, fmt::format("{}: {} expects int, got {}", what, label, show(v)));
-        try {
-          i = v.as<std::int64_t>();
-        } catch (const YAML::Exception&) {
-          fail(w, fmt::format("{}: {} expects int, got {}", what, label, show(v)));
-        }
-        check_range(ps, static_cast<double>(i), w, what, label);
-        r->params.set(ps.key, i);
-        break;
-      }
-      case sdk::ParamType::Double: {
-        const double d = to_double(v, w, what, label);
-        check_range(ps, d, w, what, label);
-        r->params.set(ps.key, d);
-        break;
-      }
-      case sdk::ParamType::String: {
-        if (!v.IsScalar())
-          fail(w, fmt::format("{}: {} expects a string, got {}", what, label, show(v)));
-        const std::string s = v.Scalar();
-        if (!ps.choices.empty() &&
-            std::find(ps.choices.begin(), ps.choices.end(), s) == ps.choices.end())
-          fail(w, fmt::format("{}: {} must be one of {}, got '{}'{}", what, label, join(ps.choices),
-                              s, did_you_mean(s, ps.choices)));
-        r->params.set(ps.key, s);
-        break;
-      }
-      case sdk::ParamType::DoubleList: {
-        if (!v.IsSequence())
-          fail(w, fmt::format("{}: {} expects a list of numbers, got {}", what, label, show(v)));
-        std::vector<double> list;
-        for (std::size_t i = 0; i < v.size(); ++i) {
-          const Where ew = w.override.empty() ? Where::of(w.file, v[i]) : w;
-          const std::string el = fmt::format("{} element {}", label, i);
-          const double d = to_double(v[i], ew, what, el);
-          check_range(ps, d, ew, what, el);
-          list.push_back(d);
-        }
-        if (ps.list_size >= 0 && static_cast<int>(list.size()) != ps.list_size)
-          fail(w, fmt::format("{}: {} expects {} numbers, got {}", what, label, ps.list_size,
-                              list.size()));
-        r->params.set(ps.key, list);
-        break;
-      }
-      case sdk::ParamType::Component: {
-        if (!raw->spec) {
-          if (v.IsNull())
-            fail(w, fmt::format("{}: {} has no value (expects a {} component type)", what, label,
-                                ps.component_kind));
-          raw->spec = parse_component_value(*raw, w.file);
-        }
-        r->params.set(ps.key, raw->spec->type);
-        r->components.emplace_back(
-            ps.key, resolve(registry, *raw->spec, name + "." + ps.key, ps.component_kind, false));
-        break;
-      }
-    }
+    if (raw)
+      resolve_value(registry, name, ps, *raw, *r);
+    else
+      resolve_default(registry, spec, name, ps, *r);
   }
   run_check(*r, spec);
   return r;
@@ -407,8 +443,11 @@ std::shared_ptr<sdk::Component> create_component(const PluginRegistry& registry,
   const std::string cwd = boost::filesystem::current_path(ec).string();
   base.pipeline_dir = cwd;
   base.data_path = default_data_path(cwd);
+  base.host = &ProcessHost::instance();
   std::vector<detail::Created> created;
-  return detail::instantiate(*r, type, base, created);
+  auto component = detail::instantiate(*r, type, base, created);
+  ProcessHost::instance().apply_memory_policy(MemorySetting::Auto);
+  return component;
 }
 
 }  // namespace tpsc::fw

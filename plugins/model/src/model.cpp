@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include "tpsc/sdk/host_services.h"
+
 namespace tpsc::model {
 namespace detail {
 // Generated from models/*.yaml at configure time (builtin_models.cpp).
@@ -465,20 +467,9 @@ std::vector<std::string> search_dirs(const std::vector<std::string>& data_path) 
     dirs.push_back(d);
     dirs.push_back((fs::path(d) / "models").string());
   }
-  if (const char* env = std::getenv("TPSC_DATA_PATH")) {
-    std::string s = env;
-    std::size_t start = 0;
-    while (start <= s.size()) {
-      const std::size_t end = s.find(':', start);
-      const std::string d =
-          s.substr(start, end == std::string::npos ? std::string::npos : end - start);
-      if (!d.empty()) {
-        dirs.push_back(d);
-        dirs.push_back((fs::path(d) / "models").string());
-      }
-      if (end == std::string::npos) break;
-      start = end + 1;
-    }
+  for (const auto& d : sdk::search_path_from_env("TPSC_DATA_PATH")) {
+    dirs.push_back(d);
+    dirs.push_back((fs::path(d) / "models").string());
   }
 #ifdef TPSC_MODELS_SOURCE_DIR
   dirs.push_back(TPSC_MODELS_SOURCE_DIR);

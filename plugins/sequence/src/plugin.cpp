@@ -12,9 +12,6 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 #endif
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
 #include <optional>
 #include <stdexcept>
 #include <thread>
@@ -141,9 +138,10 @@ class SequenceSource : public sdk::Node {
                    "play the frames forth and back without end (soak runs; end it with "
                    "--frames): no jump at the turns, stamps keep rising by the recording's steps"),
         P::boolean("keep_memory", true,
-                   "keep freed multi-MB frame buffers in the heap (glibc mallopt: mmap threshold "
-                   "32 MB, trim threshold 256 MB) instead of returning them to the OS each frame; "
-                   "the page faults of fresh buffers cost more than reading a frame"),
+                   "ask the host to keep freed multi-MB frame buffers in the heap (the pipeline's "
+                   "`memory: auto` then retains them: glibc mmap threshold 32 MB, trim threshold "
+                   "256 MB, process-wide) instead of returning them to the OS each frame; the page "
+                   "faults of fresh buffers cost more than reading a frame"),
         P::real("roi_radius", 0.0,
                 "> 0 with `estimate` connected: read only the points within this radius [m] of "
                 "the previous estimate (organized binary PCD: only the rows its projection "
@@ -222,18 +220,10 @@ class SequenceSource : public sdk::Node {
       cam.world_from_camera = seq::pose_from_list(p.get_list("camera_pose"));
       o.cameras.push_back(cam);
     }
-#if defined(__GLIBC__)
-    if (p.get_bool("keep_memory")) {
-      // Process-wide, once: frames are ~5-10 MB each, and glibc would otherwise hand each freed
-      // frame back to the kernel (munmap / trim) and fault every page in again for the next one.
-      static const bool tuned = [] {
-        mallopt(M_MMAP_THRESHOLD, 32 << 20);
-        mallopt(M_TRIM_THRESHOLD, 256 << 20);
-        return true;
-      }();
-      (void)tuned;
-    }
-#endif
+    // Frames are ~5-10 MB each; the heap policy is the host's (process-wide), so the source asks
+    // and the host applies it before the first frame (host_services.h).
+    if (p.get_bool("keep_memory") && c.host)
+      c.host->request_heap_policy(sdk::HeapPolicy::Retain, c.name);
     roi_radius_ = static_cast<float>(p.get_double("roi_radius"));
     roi_from_groundtruth_ = p.get_string("roi_initial") == "groundtruth";
     read_ahead_ = static_cast<float>(p.get_double("read_ahead"));

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "tpsc/sdk/host_services.h"
 #include "tpsc/sdk/params.h"
 #include "tpsc/sdk/types.h"
 
@@ -84,6 +85,9 @@ struct Config {
   std::vector<std::string> data_path;  // where models and data are looked up, in order
   std::map<std::string, std::shared_ptr<Component>> components;  // Component params, by key
   std::function<void(LogLevel, const std::string&)> log = [](LogLevel, const std::string&) {};
+  // What the host owns for the process (host_services.h): clock, memory and thread policy, CUDA
+  // context. The host sets it before configure(); it outlives every component.
+  HostServices* host = nullptr;
 
   template <class T>
   std::shared_ptr<T> component(const std::string& key) const {
