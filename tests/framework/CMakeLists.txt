@@ -99,3 +99,8 @@ get_property(_build_plugins GLOBAL PROPERTY TPSC_BUILD_PLUGIN_TARGETS)
 add_dependencies(tpsc_conformance_tests ${_build_plugins})
 gtest_discover_tests(tpsc_conformance_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
+
+# The `tpsc` executable loads no OpenMP before main (it sets OMP_WAIT_POLICY first and then loads
+# libtpsc_cli.so, apps/tpsc/CMakeLists.txt): nothing in its ldd closure is libgomp.
+add_test(NAME framework.cli_executable_links_no_openmp
+  COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tpsc> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_openmp.cmake)

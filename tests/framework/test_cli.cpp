@@ -269,3 +269,41 @@ connections:
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(single_error_line(r.err).find(":2:"), std::string::npos) << r.err;
 }
+
+// The host sets OpenMP's wait policy before libgomp (loaded with the command line's library, PCL
+// and the plugins) reads it: libgomp's spin count is 0 (passive; its default, shown as PASSIVE
+// too, spins 300000 times) in the one process that runs, no re-exec (which would show a second
+// environment block).
+namespace {
+const char* kOpenMpPipeline = R"(nodes:
+  - {name: source, type: fixture.counter, params: {frames: 2}}
+  - {name: rec, type: fixture.recorder}
+connections:
+  - {from: source.cloud, to: rec.a}
+)";
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+}  // namespace
+
+TEST(EndToEnd, OpenMpRunsPassiveUnlessTheUserChoseAPolicy) {
+  const std::string pipe = tpsc::test::write_file("openmp.yaml", kOpenMpPipeline);
+  const auto r = tpsc::test::tpsc("run " + quote(pipe) + plugin_args() + " --frames 2",
+                                  "-u OMP_WAIT_POLICY OMP_DISPLAY_ENV=verbose");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, "OPENMP DISPLAY ENVIRONMENT BEGIN"), 1u) << r.err;
+  EXPECT_NE(r.err.find("OMP_WAIT_POLICY = 'PASSIVE'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("GOMP_SPINCOUNT = '0'"), std::string::npos) << r.err;
+}
+
+TEST(EndToEnd, OpenMpKeepsTheUsersWaitPolicy) {
+  const std::string pipe = tpsc::test::write_file("openmp.yaml", kOpenMpPipeline);
+  const auto r = tpsc::test::tpsc("run " + quote(pipe) + plugin_args() + " --frames 2",
+                                  "OMP_WAIT_POLICY=active OMP_DISPLAY_ENV=verbose");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(count_of(r.err, "OPENMP DISPLAY ENVIRONMENT BEGIN"), 1u) << r.err;
+  EXPECT_NE(r.err.find("OMP_WAIT_POLICY = 'ACTIVE'"), std::string::npos) << r.err;
+}

@@ -59,15 +59,16 @@ struct Cmd {
   std::string out, err;
 };
 
-// Runs the real `tpsc` with the given arguments (already shell-quoted where needed).
-inline Cmd tpsc(const std::string& args) {
+// Runs the real `tpsc` with the given arguments (already shell-quoted where needed), under
+// `env ENV` when `env` is not empty (e.g. "-u OMP_WAIT_POLICY OMP_DISPLAY_ENV=verbose").
+inline Cmd tpsc(const std::string& args, const std::string& env = "") {
   static int counter = 0;
   const std::string base = (boost::filesystem::path(TPSC_TEST_TMP) / "cmd").string();
   boost::filesystem::create_directories(base);
   const std::string stem =
       base + "/" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const std::string cmd = std::string("'") + TPSC_EXE + "' " + args + " >'" + stem + ".out' 2>'" +
-                          stem + ".err' </dev/null";
+  const std::string cmd = (env.empty() ? "" : "env " + env + " ") + "'" + TPSC_EXE + "' " + args +
+                          " >'" + stem + ".out' 2>'" + stem + ".err' </dev/null";
   const int status = std::system(cmd.c_str());
   Cmd c;
   c.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

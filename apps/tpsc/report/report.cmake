@@ -8,9 +8,9 @@ add_custom_command(OUTPUT ${_report_assets}
   DEPENDS ${_report_dir}/template.html ${_report_dir}/report.css ${_report_dir}/report.js
           ${_report_dir}/embed.cmake
   COMMENT "Embedding the report page's template")
-target_sources(tpsc PRIVATE ${_report_assets})
+target_sources(tpsc_cli PRIVATE ${_report_assets})
 find_package(ZLIB REQUIRED)
-target_link_libraries(tpsc PRIVATE ZLIB::ZLIB)
+target_link_libraries(tpsc_cli PRIVATE ZLIB::ZLIB)
 
 option(TPSC_REPORT_NPM "Fetch three.js for the report's 3-D view with npm ci (needs the npm registry once)" ON)
 set(TPSC_THREE_JS "" CACHE FILEPATH
@@ -54,4 +54,4 @@ if(_three AND EXISTS ${_three})
 else()
   set(_three "")
 endif()
-target_compile_definitions(tpsc PRIVATE TPSC_THREE_JS_BUILD="${_three}")
+target_compile_definitions(tpsc_cli PRIVATE TPSC_THREE_JS_BUILD="${_three}")
