@@ -73,39 +73,41 @@ std::string component_example(const sdk::ComponentInfo& info) {
   return out;
 }
 
-std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
-  std::string o;
-  if (markdown) {
-    o += fmt::format("### `{}`\n\n", info.type);
-    o += fmt::format("Kind: **{}**{}. {}\n\n", sdk::to_string(info.kind),
-                     sdk::is_node_kind(info.kind)
-                         ? " (pipeline node)"
-                         : " (held by a node through a component parameter)",
-                     md_escape(info.description));
-    if (info.params.empty()) {
-      o += "Parameters: none.\n\n";
-    } else {
-      o += "| parameter | type | default | range / choices | description |\n";
-      o += "|---|---|---|---|---|\n";
-      for (const auto& p : info.params)
-        o += fmt::format("| `{}` | {} | `{}` | {} | {} |\n", p.key, type_text(p), default_text(p),
-                         md_escape(range_or_choices(p)), md_escape(p.description));
-      o += "\n";
-    }
-    auto ports = [&](const char* title, const std::vector<sdk::PortSpec>& v) {
-      if (v.empty()) return;
-      o += fmt::format("{}:\n\n| port | type | | description |\n|---|---|---|---|\n", title);
-      for (const auto& p : v)
-        o += fmt::format("| `{}` | {} | {} | {} |\n", p.name, p.type, p.optional ? "optional" : "",
-                         md_escape(p.description));
-      o += "\n";
-    };
-    ports("Inputs", info.inputs);
-    ports("Outputs", info.outputs);
-    o += "```yaml\n" + component_example(info) + "\n```\n\n";
-    return o;
+namespace {
+
+// One type's section of docs/yaml-reference.md.
+std::string describe_markdown(const sdk::ComponentInfo& info) {
+  std::string o = fmt::format("### `{}`\n\n", info.type);
+  o += fmt::format("Kind: **{}**{}. {}\n\n", sdk::to_string(info.kind),
+                   sdk::is_node_kind(info.kind) ? " (pipeline node)"
+                                                : " (held by a node through a component parameter)",
+                   md_escape(info.description));
+  if (info.params.empty()) {
+    o += "Parameters: none.\n\n";
+  } else {
+    o += "| parameter | type | default | range / choices | description |\n";
+    o += "|---|---|---|---|---|\n";
+    for (const auto& p : info.params)
+      o += fmt::format("| `{}` | {} | `{}` | {} | {} |\n", p.key, type_text(p), default_text(p),
+                       md_escape(range_or_choices(p)), md_escape(p.description));
+    o += "\n";
   }
-  o += fmt::format("{}  ({})\n", info.type, sdk::to_string(info.kind));
+  auto ports = [&](const char* title, const std::vector<sdk::PortSpec>& v) {
+    if (v.empty()) return;
+    o += fmt::format("{}:\n\n| port | type | | description |\n|---|---|---|---|\n", title);
+    for (const auto& p : v)
+      o += fmt::format("| `{}` | {} | {} | {} |\n", p.name, p.type, p.optional ? "optional" : "",
+                       md_escape(p.description));
+    o += "\n";
+  };
+  ports("Inputs", info.inputs);
+  ports("Outputs", info.outputs);
+  return o + "```yaml\n" + component_example(info) + "\n```\n\n";
+}
+
+// What `tpsc inspect TYPE` prints.
+std::string describe_text(const sdk::ComponentInfo& info) {
+  std::string o = fmt::format("{}  ({})\n", info.type, sdk::to_string(info.kind));
   if (!info.description.empty()) o += "  " + info.description + "\n";
   o += "parameters:\n";
   if (info.params.empty()) o += "  (none)\n";
@@ -127,7 +129,7 @@ std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
   ports("inputs", info.inputs);
   ports("outputs", info.outputs);
   o += "example:\n";
-  std::string ex = component_example(info);
+  const std::string ex = component_example(info);
   std::size_t start = 0;
   while (start < ex.size()) {
     std::size_t end = ex.find('\n', start);
@@ -136,6 +138,12 @@ std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
     start = end + 1;
   }
   return o;
+}
+
+}  // namespace
+
+std::string describe_component(const sdk::ComponentInfo& info, bool markdown) {
+  return markdown ? describe_markdown(info) : describe_text(info);
 }
 
 std::string yaml_reference_markdown(const PluginRegistry& registry) {
