@@ -29,7 +29,8 @@ set(_bad_plugins tpsc_fixture_a_good tpsc_fixture_dup tpsc_fixture_throws tpsc_f
 
 tpsc_add_plugin(tpsc_fixture_nodes SOURCES ${_fx}/nodes.cpp NO_INSTALL OUTPUT_DIR ${TPSC_TEST_PLUGIN_DIR})
 
-add_executable(tpsc_framework_tests test_schema.cpp test_loader.cpp test_scheduler.cpp test_cli.cpp)
+add_executable(tpsc_framework_tests test_schema.cpp test_loader.cpp test_scheduler.cpp test_cli.cpp
+  test_host_services.cpp)
 target_include_directories(tpsc_framework_tests PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 target_link_libraries(tpsc_framework_tests PRIVATE tpsc_framework tpsc_warnings GTest::gtest_main
   yaml-cpp nlohmann_json::nlohmann_json Boost::filesystem)
@@ -98,3 +99,8 @@ get_property(_build_plugins GLOBAL PROPERTY TPSC_BUILD_PLUGIN_TARGETS)
 add_dependencies(tpsc_conformance_tests ${_build_plugins})
 gtest_discover_tests(tpsc_conformance_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
+
+# The `tpsc` executable loads no OpenMP before main (it sets OMP_WAIT_POLICY first and then loads
+# libtpsc_cli.so, apps/tpsc/CMakeLists.txt): nothing in its ldd closure is libgomp.
+add_test(NAME framework.cli_executable_links_no_openmp
+  COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tpsc> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_openmp.cmake)
