@@ -44,7 +44,7 @@ timeout 150 "$BIN/tpsc_cuda_bench" --scene roi --structure field,exact --particl
 
 if [ -x "$APP/tpsc" ]; then
   # The same full-TPSC pipeline on the CPU (filter and likelihood swapped back): trajectories.
-  sed -e 's/tpsc.cuda.particle_filter/tpsc.particle_filter/' -e 's/tpsc.cuda.likelihood/tpsc.likelihood/' \
+  sed -e 's/tpsc.cuda.filter.particle/tpsc.filter.particle/' -e 's/tpsc.cuda.likelihood/tpsc.likelihood/' \
       "$ROOT/pipelines/tpsc_cuda.yaml" > /tmp/tpsc_cpu.yaml
   for p in "$ROOT/pipelines/tpsc_cuda.yaml" /tmp/tpsc_cpu.yaml; do
     n=$(basename "$p" .yaml)

@@ -1,5 +1,5 @@
 # TPSC live on ROS 2-compatible DDS streams (docs/live.md): the graph of pcd_sequence.yaml with
-# the sequence source swapped for tpsc.dds.pointcloud and the evaluation for tpsc.dds.pose.
+# the sequence source swapped for tpsc.dds.source.pointcloud and the evaluation for tpsc.dds.sink.pose.
 #   tpsc publish --sequence /tmp/seq/cameras.yaml --camera 0 &     # or a ROS 2 camera driver
 #   tpsc run pipelines/live.yaml --set source.topics=/tpsc/cam0/points \
 #       --set model.file=/tmp/seq/model.yaml --out /tmp/live      # Ctrl-C ends it cleanly
@@ -14,34 +14,34 @@ seed: 1
 live: true
 nodes:
   - name: source
-    type: tpsc.dds.pointcloud
+    type: tpsc.dds.source.pointcloud
     # the cameras' PointCloud2 topics, in camera order, with their extrinsics: either
     # `cameras: FILE` ([{name, topic, pose: [x y z qx qy qz qw]}]) or `topics` + `poses`
     params: {topics: "/tpsc/cam0/points", cameras: "", poses: [], domain: -1,
              sync_window: 0.010, sync_wait: 0.015}
   - name: model
-    type: tpsc.model
+    type: tpsc.source.model
     params: {file: ""}
   - name: fuse
-    type: tpsc.fuse
+    type: tpsc.preprocessor.fuse
   - name: crop
-    type: tpsc.crop
+    type: tpsc.preprocessor.crop
     params: {margin: 0.03, start_margin: 0.02}  # the model's sphere + 3 cm, as the source reads
   - name: voxel
-    type: tpsc.voxel_grid
+    type: tpsc.preprocessor.voxel_grid
     params: {leaf: 0.007}  # 7 mm with 18 mm normals: lower RMS than 5 / 12 mm, 1/2 the points
   - name: normals
-    type: tpsc.normals
+    type: tpsc.preprocessor.normals
     params: {radius: 0.018}
   - name: detector
-    type: tpsc.primitive_detector
+    type: tpsc.primitive_detector.ransac
     params: {margin: 0.03, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5,
              refine_iterations: 3}  # 3 plane refits: the box of test0 needs them (1: 2.8 mm RMS x)
   - name: solver
-    type: tpsc.constraint_solver
+    type: tpsc.constraint_solver.psc
     params: {max_angle_deg: 15, max_distance: 0.006}  # 6 mm: contact only once it touches
   - name: filter
-    type: tpsc.particle_filter
+    type: tpsc.filter.particle
     params:
       adapt_particles: true
       min_particles: 60   # K = 60 + 240 * free DoF / 6: 60 when the constraints fix the pose
@@ -53,7 +53,7 @@ nodes:
         # same accuracy on the real sequences (docs/real-data.md)
         params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3, field_cell: 0.0075}
   - name: sink
-    type: tpsc.dds.pose
+    type: tpsc.dds.sink.pose
     # /tpsc/pose (PoseStamped), /tpsc/status (TrackStatus), /tf; <out>/trajectory.txt (TUM,
     # the frames' own stamps); the live status line; latency p50/p99 in metrics.json
     params: {topic: /tpsc/pose, status_topic: /tpsc/status, tf_topic: /tf, frame_id: world,

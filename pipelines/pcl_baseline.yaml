@@ -1,4 +1,4 @@
-# PCL's tracker (tpsc.pcl_tracker: KLDAdaptiveParticleFilterOMPTracker, set up as PCL's tracking
+# PCL's tracker (tpsc.filter.pcl_tracker: KLDAdaptiveParticleFilterOMPTracker, set up as PCL's tracking
 # tutorial) on the same source and the same preprocessing nodes as pipelines/pcd_sequence.yaml
 # (sequence source -> fuse -> crop around the previous estimate, on frame 0 around the ground
 # truth -> voxel grid); it gets no normals, primitive detector or constraint solver, because it
@@ -16,25 +16,25 @@ description: "PCL KLDAdaptiveParticleFilterOMPTracker on a recorded PCD/PLY sequ
 seed: 1
 nodes:
   - name: source
-    type: tpsc.sequence
+    type: tpsc.source.sequence
     # the same region as pcd_sequence.yaml: the model's bounding sphere + margin around the
     # previous estimate; frame 0 around the pose the filter starts from (roi_initial); frame
     # i+1 read in the background while the pipeline works on frame i (read_ahead)
     params: {path: "", groundtruth: "", realtime: false, on_error: skip, margin: 0.03,
              start_margin: 0.02, roi_initial: groundtruth, read_ahead: 0.005}
   - name: model
-    type: tpsc.model
+    type: tpsc.source.model
     params: {file: ""}
   - name: fuse
-    type: tpsc.fuse
+    type: tpsc.preprocessor.fuse
   - name: crop
-    type: tpsc.crop
+    type: tpsc.preprocessor.crop
     params: {margin: 0.03, start_margin: 0.02}
   - name: voxel
-    type: tpsc.voxel_grid
+    type: tpsc.preprocessor.voxel_grid
     params: {leaf: 0.007}  # as in pcd_sequence.yaml
   - name: filter
-    type: tpsc.pcl_tracker
+    type: tpsc.filter.pcl_tracker
     params:
       particles: 300
       max_particles: 300
@@ -43,7 +43,7 @@ nodes:
       hsv_weight: 0.0
       threads: 2
   - name: evaluation
-    type: tpsc.evaluation
+    type: tpsc.sink.evaluation
 connections:
   - {from: source.frame, to: fuse.frame}
   - {from: filter.estimate, to: source.estimate, delay: 1}

@@ -1,6 +1,6 @@
-# PCL's tracker (tpsc.pcl_tracker, set up as PCL's tracking tutorial with pcl_baseline.yaml's
+# PCL's tracker (tpsc.filter.pcl_tracker, set up as PCL's tracking tutorial with pcl_baseline.yaml's
 # settings) on the built-in synthetic scene: pipelines/tpsc.yaml's source, fuse, crop and voxel
-# grid, with the filter swapped for tpsc.pcl_tracker as pipelines/pcl_baseline.yaml does for
+# grid, with the filter swapped for tpsc.filter.pcl_tracker as pipelines/pcl_baseline.yaml does for
 # pcd_sequence.yaml. It gets no normals, primitive detector or constraint solver, because it uses
 # none of them (use_normal: false). `tpsc eval --corpus` runs it on the corpus's synthetic entries
 # (docs/robustness.md):
@@ -11,18 +11,18 @@ seed: 1
 frames: 150
 nodes:
   - name: source
-    type: tpsc.synthetic
+    type: tpsc.source.synthetic
     params: {object: juice, cameras: 3}
   - name: fuse
-    type: tpsc.fuse
+    type: tpsc.preprocessor.fuse
   - name: crop
-    type: tpsc.crop
+    type: tpsc.preprocessor.crop
     params: {margin: 0.14, start_margin: 0.02}  # as in tpsc.yaml: both trackers get the same points
   - name: voxel
-    type: tpsc.voxel_grid
+    type: tpsc.preprocessor.voxel_grid
     params: {leaf: 0.005}
   - name: filter
-    type: tpsc.pcl_tracker
+    type: tpsc.filter.pcl_tracker
     params:
       particles: 300
       max_particles: 300
@@ -31,7 +31,7 @@ nodes:
       hsv_weight: 0.0
       threads: 2
   - name: evaluation
-    type: tpsc.evaluation
+    type: tpsc.sink.evaluation
 connections:
   - {from: source.frame, to: fuse.frame}
   - {from: fuse.cloud, to: crop.cloud}

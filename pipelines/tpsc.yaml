@@ -11,29 +11,29 @@ seed: 1
 frames: 150
 nodes:
   - name: source
-    type: tpsc.synthetic
+    type: tpsc.source.synthetic
     params: {object: juice, cameras: 3}
   - name: fuse
-    type: tpsc.fuse
+    type: tpsc.preprocessor.fuse
   - name: crop
-    type: tpsc.crop
+    type: tpsc.preprocessor.crop
     # the model's bounding sphere (juice: 0.11 m) + 14 cm, the 0.25 m of before: the table
     # around the object for the support plane (+ 6 cm only: 20 % more RMS x on tpsc.yaml)
     params: {margin: 0.14, start_margin: 0.02}
   - name: voxel
-    type: tpsc.voxel_grid
+    type: tpsc.preprocessor.voxel_grid
     params: {leaf: 0.005}
   - name: normals
-    type: tpsc.normals
+    type: tpsc.preprocessor.normals
     params: {radius: 0.015}
   - name: detector
-    type: tpsc.primitive_detector
+    type: tpsc.primitive_detector.ransac
     params: {margin: 0.09, distance_threshold: 0.004, min_inliers: 60, max_primitives: 5}
   - name: solver
-    type: tpsc.constraint_solver
+    type: tpsc.constraint_solver.psc
     params: {max_angle_deg: 15, max_distance: 0.015}
   - name: filter
-    type: tpsc.particle_filter
+    type: tpsc.filter.particle
     params:
       adapt_particles: true
       min_particles: 150
@@ -42,7 +42,7 @@ nodes:
       velocity: 0.8          # (beyond) constant-velocity drift before the projection (docs/filter.md)
       likelihood: {type: tpsc.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.1}}
   - name: evaluation
-    type: tpsc.evaluation
+    type: tpsc.sink.evaluation
 connections:
   - {from: source.frame, to: fuse.frame}
   - {from: fuse.cloud, to: crop.cloud}

@@ -1,5 +1,5 @@
 # Full TPSC (color+3D+PSC, method.md §7) with the particle filter and the likelihood on the GPU:
-# the chain of pipelines/tpsc.yaml with `tpsc.particle_filter` -> `tpsc.cuda.particle_filter`
+# the chain of pipelines/tpsc.yaml with `tpsc.filter.particle` -> `tpsc.cuda.filter.particle`
 # and `tpsc.likelihood.fused` -> `tpsc.cuda.likelihood.fused` (same parameters). Runs on the
 # built-in synthetic scene:
 #   tpsc run pipelines/tpsc_cuda.yaml --out /tmp/tpsc_cuda
@@ -14,30 +14,30 @@ seed: 1
 frames: 150
 nodes:
   - name: source
-    type: tpsc.synthetic
+    type: tpsc.source.synthetic
     # The render runs ahead in the prefetch thread beside the frame loop's OpenMP stages: leaving
     # them 4 cores (threads: -4) gave 205-208 fps against 178-191 with all cores (16-core host).
     params: {object: juice, cameras: 3, threads: -4}
   - name: fuse
-    type: tpsc.fuse
+    type: tpsc.preprocessor.fuse
   - name: crop
-    type: tpsc.crop
+    type: tpsc.preprocessor.crop
     # the model's bounding sphere (juice: 0.11 m) + 14 cm, the 0.25 m of before: the table
     # around the object for the support plane (+ 6 cm only: 20 % more RMS x on tpsc.yaml)
     params: {margin: 0.14, start_margin: 0.02}
   - name: voxel
-    type: tpsc.voxel_grid
+    type: tpsc.preprocessor.voxel_grid
     params: {leaf: 0.005}
   - name: normals
-    type: tpsc.normals
+    type: tpsc.preprocessor.normals
     params: {radius: 0.015}
   - name: detector
-    type: tpsc.primitive_detector
+    type: tpsc.primitive_detector.ransac
     params: {margin: 0.09}
   - name: solver
-    type: tpsc.constraint_solver
+    type: tpsc.constraint_solver.psc
   - name: filter
-    type: tpsc.cuda.particle_filter
+    type: tpsc.cuda.filter.particle
     params:
       particles: 500
       adapt_particles: true
@@ -46,7 +46,7 @@ nodes:
       init: groundtruth
       likelihood: {type: tpsc.cuda.likelihood.fused, params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3}}
   - name: evaluation
-    type: tpsc.evaluation
+    type: tpsc.sink.evaluation
 connections:
   - {from: source.frame, to: fuse.frame}
   - {from: fuse.cloud, to: crop.cloud}

@@ -3,8 +3,8 @@
 //              [--scene synthetic|sampled] [--scene-points N] [--model-points M]
 //              [--pipeline P | --no-pipeline] [--frames F] [--threads T] [--json]
 // Likelihood models are created from the real plugin .so files (PluginRegistry +
-// create_component), CPU (kind Likelihood) and GPU (kind CudaLikelihood) alike, so one run
-// compares them on the same scene, model and particles.
+// create_component), CPU and GPU (both kind Likelihood; a GPU model evaluates through its host
+// entry point here) alike, so one run compares them on the same scene, model and particles.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,7 +18,6 @@
 
 #include "common.h"
 #include "run_util.h"
-#include "tpsc/sdk/cuda_likelihood.h"
 #include "tpsc/sdk/geometry.h"
 #include "tpsc/sdk/random.h"
 
@@ -152,15 +151,15 @@ Workload sampled_workload(int n, int m, std::uint64_t seed) {
 using tpsc::cli::make_node;
 using tpsc::cli::run_node;
 
-// The built-in synthetic scene (tpsc.synthetic, 3 cameras) through the default preprocessing
+// The built-in synthetic scene (tpsc.source.synthetic, 3 cameras) through the default preprocessing
 // chain (fuse, crop around the true pose, voxel grid, normals), timed per stage.
 Workload synthetic_workload(const fw::PluginRegistry& reg, int model_points, int frames) {
   Workload w;
-  auto source = make_node(reg, "tpsc.synthetic", "{object: juice, cameras: 3}");
-  auto fuse = make_node(reg, "tpsc.fuse", "{}");
-  auto crop = make_node(reg, "tpsc.crop", "{radius: 0.25}");
-  auto voxel = make_node(reg, "tpsc.voxel_grid", "{leaf: 0.005}");
-  auto normals = make_node(reg, "tpsc.normals", "{radius: 0.015}");
+  auto source = make_node(reg, "tpsc.source.synthetic", "{object: juice, cameras: 3}");
+  auto fuse = make_node(reg, "tpsc.preprocessor.fuse", "{}");
+  auto crop = make_node(reg, "tpsc.preprocessor.crop", "{radius: 0.25}");
+  auto voxel = make_node(reg, "tpsc.preprocessor.voxel_grid", "{leaf: 0.005}");
+  auto normals = make_node(reg, "tpsc.preprocessor.normals", "{radius: 0.015}");
   const char* names[4] = {"fuse", "crop", "voxel_grid", "normals"};
   double sums[4] = {0, 0, 0, 0};
   std::size_t raw = 0;
@@ -170,7 +169,7 @@ Workload synthetic_workload(const fw::PluginRegistry& reg, int model_points, int
     auto src = run_node(*source, f, {});
     w.render_ms += ms_since(t0);
     if (!src.count("frame") || !src.count("groundtruth"))
-      throw fw::RuntimeError("tpsc.synthetic gave no frame");
+      throw fw::RuntimeError("tpsc.source.synthetic gave no frame");
     const auto gt = std::static_pointer_cast<const sdk::GroundTruth>(src["groundtruth"].data);
     const auto frame = std::static_pointer_cast<const sdk::RgbdFrame>(src["frame"].data);
     raw = 0;
@@ -215,7 +214,7 @@ Workload synthetic_workload(const fw::PluginRegistry& reg, int model_points, int
     w.model.surface = std::move(s);
   }
   std::ostringstream d;
-  d << "tpsc.synthetic juice, 3 cameras: " << raw << " raw points/frame -> " << w.scene.size()
+  d << "tpsc.source.synthetic juice, 3 cameras: " << raw << " raw points/frame -> " << w.scene.size()
     << " after preprocessing; model " << w.model.surface.size() << " points";
   w.description = d.str();
   return w;
@@ -252,17 +251,6 @@ struct Row {
   std::string error;
 };
 
-// Both interfaces behind one call.
-struct AnyLikelihood {
-  std::shared_ptr<sdk::LikelihoodModel> cpu;
-  std::shared_ptr<sdk::CudaLikelihood> gpu;
-  void set_model(const sdk::ObjectModel& m) { cpu ? cpu->set_model(m) : gpu->set_model(m); }
-  void prepare(const sdk::PointCloud& s) { cpu ? cpu->prepare(s) : gpu->prepare(s); }
-  void evaluate(const sdk::ParticleSet& p, sdk::LikelihoodModel::Result& r) {
-    cpu ? cpu->evaluate(p, r) : gpu->evaluate(p, r);
-  }
-};
-
 std::vector<Row> bench_likelihood(const fw::PluginRegistry& reg, const BenchArgs& a,
                                   const Workload& w) {
   std::vector<Row> rows;
@@ -287,15 +275,14 @@ std::vector<Row> bench_likelihood(const fw::PluginRegistry& reg, const BenchArgs
         add(extra);
       }
       params += "}";
-      AnyLikelihood L;
+      std::shared_ptr<sdk::LikelihoodModel> L;
       std::string error;
       try {
-        auto c = fw::create_component(reg, type, params, a.seed);
-        L.cpu = std::dynamic_pointer_cast<sdk::LikelihoodModel>(c);
-        L.gpu = std::dynamic_pointer_cast<sdk::CudaLikelihood>(c);
-        if (!L.cpu && !L.gpu) throw fw::ConfigError(type + " is not a likelihood model");
-        L.set_model(w.model);
-        L.prepare(w.scene);
+        L = std::dynamic_pointer_cast<sdk::LikelihoodModel>(
+            fw::create_component(reg, type, params, a.seed));
+        if (!L) throw fw::ConfigError(type + " is not a likelihood model");
+        L->set_model(w.model);
+        L->prepare(w.scene);
       } catch (const std::exception& e) {
         error = e.what();
       }
@@ -312,20 +299,20 @@ std::vector<Row> bench_likelihood(const fw::PluginRegistry& reg, const BenchArgs
         try {
           // prepare() once more untimed (first-touch page faults of a fresh structure), then
           // the mean of 5 timed calls (the structure is rebuilt every frame).
-          L.prepare(w.scene);
+          L->prepare(w.scene);
           auto t0 = Clock::now();
-          for (int k = 0; k < 5; ++k) L.prepare(w.scene);
+          for (int k = 0; k < 5; ++k) L->prepare(w.scene);
           r.prepare_ms = ms_since(t0) / 5;
           const sdk::ParticleSet ps = make_particles(w.pose, n, a.seed);
           sdk::LikelihoodModel::Result res;
-          L.evaluate(ps, res);  // warm-up
+          L->evaluate(ps, res);  // warm-up
           int reps = 0;
           std::uint64_t evals = 0;
           t0 = Clock::now();
           const double c0 = cpu_ms();
           double el = 0;
           do {
-            L.evaluate(ps, res);
+            L->evaluate(ps, res);
             evals += res.point_evaluations;
             ++reps;
             el = ms_since(t0);
@@ -358,8 +345,8 @@ struct PipelineRow {
 };
 
 bool is_preprocess(const std::string& type) {
-  return type == "tpsc.fuse" || type == "tpsc.crop" || type == "tpsc.voxel_grid" ||
-         type == "tpsc.normals" || type == "tpsc.mls";
+  return type == "tpsc.preprocessor.fuse" || type == "tpsc.preprocessor.crop" || type == "tpsc.preprocessor.voxel_grid" ||
+         type == "tpsc.preprocessor.normals" || type == "tpsc.preprocessor.mls";
 }
 
 std::vector<PipelineRow> bench_pipeline(const fw::PluginRegistry& reg, const BenchArgs& a) {
@@ -426,7 +413,7 @@ int run_bench(const BenchArgs& a_in) {
   Workload w;
   std::string scene = a.scene;
   if (a.scene_points > 0 && scene == "auto") scene = "sampled";
-  if (scene == "auto") scene = reg.find("tpsc.synthetic") ? "synthetic" : "sampled";
+  if (scene == "auto") scene = reg.find("tpsc.source.synthetic") ? "synthetic" : "sampled";
   if (scene == "synthetic") {
     w = synthetic_workload(reg, a.model_points, 5);
   } else if (scene == "sampled") {
@@ -561,7 +548,7 @@ tpsc::cli::CommandRegistrar reg("bench", [](CLI::App& app, int& rc) {
                   "(e.g. dense,hash)")
       ->delimiter(',');
   sub->add_option("--scene", a->scene,
-                  "synthetic (tpsc.synthetic + preprocessing) | sampled (box on a table, see "
+                  "synthetic (tpsc.source.synthetic + preprocessing) | sampled (box on a table, see "
                   "--scene-points). Default: synthetic when the plugin is there");
   sub->add_option("--scene-points", a->scene_points,
                   "Sampled scene with N points (e.g. 300000 for the GPU case)");

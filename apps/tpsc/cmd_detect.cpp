@@ -1,6 +1,6 @@
 // `tpsc detect FRAME --model MODEL.yaml [--top K]`: the global pose detector of a filter
 // (docs/detection.md) on one frame, through the real plugins: the frame is read as the sequence
-// source reads it, placed in the world by the camera pose (tpsc.fuse), voxelized and given normals
+// source reads it, placed in the world by the camera pose (tpsc.preprocessor.fuse), voxelized and given normals
 // as pipelines/pcd_sequence.yaml does, then the detector's hypotheses are printed with their scores
 // and the time taken (and, with --groundtruth, each one's error against the truth).
 #include <fmt/format.h>
@@ -58,7 +58,7 @@ sdk::Pose camera_pose(const DetectArgs& a) {
   return cams.front().world_from_camera;
 }
 
-// The frame as one camera's view (its own frame), for tpsc.fuse to place in the world.
+// The frame as one camera's view (its own frame), for tpsc.preprocessor.fuse to place in the world.
 sdk::RgbdFrame camera_frame(const DetectArgs& a, const sdk::Pose& world_from_camera) {
   seq::LoadedCloud loaded;
   std::string error;
@@ -109,17 +109,17 @@ int run_detect(const DetectArgs& a) {
   const sdk::Pose wfc = camera_pose(a);
   const std::optional<sdk::Pose> gt = truth(a);
 
-  auto model_node = tpsc::cli::make_node(reg, "tpsc.model", "{file: \"" + a.model + "\"}");
+  auto model_node = tpsc::cli::make_node(reg, "tpsc.source.model", "{file: \"" + a.model + "\"}");
   auto model_out = tpsc::cli::run_node(*model_node, 0, {});
   auto model = std::static_pointer_cast<const sdk::ObjectModel>(model_out.at("model").data);
 
   auto c0 = Clock::now();
   auto frame = std::make_shared<const sdk::RgbdFrame>(camera_frame(a, wfc));
   const double read_ms = ms_since(c0);
-  auto fuse = tpsc::cli::make_node(reg, "tpsc.fuse", "{}");
-  auto voxel = tpsc::cli::make_node(reg, "tpsc.voxel_grid", fmt::format("{{leaf: {}}}", a.leaf));
+  auto fuse = tpsc::cli::make_node(reg, "tpsc.preprocessor.fuse", "{}");
+  auto voxel = tpsc::cli::make_node(reg, "tpsc.preprocessor.voxel_grid", fmt::format("{{leaf: {}}}", a.leaf));
   auto normals =
-      tpsc::cli::make_node(reg, "tpsc.normals", fmt::format("{{radius: {}}}", a.normal_radius));
+      tpsc::cli::make_node(reg, "tpsc.preprocessor.normals", fmt::format("{{radius: {}}}", a.normal_radius));
   c0 = Clock::now();
   auto fused =
       tpsc::cli::run_node(*fuse, 0, {{"frame", {sdk::PortType<sdk::RgbdFrame>::name, frame}}});

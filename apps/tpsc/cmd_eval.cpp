@@ -186,7 +186,7 @@ std::string rms_summary(const RunRow& row) {
          ";";
 }
 
-// Runs one pipeline on one object, seed and K; appends a row per tpsc.evaluation node (or one
+// Runs one pipeline on one object, seed and K; appends a row per tpsc.sink.evaluation node (or one
 // with the error). False when the run failed.
 bool run_one(const EvalArgs& a, const EvalPlan& plan, const std::string& p, const std::string& obj,
              int k, std::uint64_t seed, std::vector<RunRow>& rows) {
@@ -210,7 +210,7 @@ bool run_one(const EvalArgs& a, const EvalPlan& plan, const std::string& p, cons
   }
   std::vector<std::string> evals;
   for (auto it = m["stages"].begin(); it != m["stages"].end(); ++it)
-    if (it.value().value("type", "") == "tpsc.evaluation") evals.push_back(it.key());
+    if (it.value().value("type", "") == "tpsc.sink.evaluation") evals.push_back(it.key());
   const std::string pname = m.value("pipeline", "").empty() ? stem(p) : m.value("pipeline", "");
   std::string summary;
   for (const auto& e : evals) {
@@ -219,7 +219,7 @@ bool run_one(const EvalArgs& a, const EvalPlan& plan, const std::string& p, cons
     summary += rms_summary(row);
     rows.push_back(std::move(row));
   }
-  if (evals.empty()) summary = " (no tpsc.evaluation node: nothing to score)";
+  if (evals.empty()) summary = " (no tpsc.sink.evaluation node: nothing to score)";
   std::fprintf(stderr, "%.1f fps%s\n", num(m, "fps"), summary.c_str());
   return true;
 }

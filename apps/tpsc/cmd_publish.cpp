@@ -50,7 +50,7 @@ int publish(const PublishArgs& a) {
     std::string p = "{object: " + yaml_quote(a.object) + ", cameras: 3";
     if (a.frames > 0) p += ", frames: " + std::to_string(a.frames);
     if (a.rate > 0) p += ", rate_hz: " + std::to_string(a.rate);
-    src = tpsc::cli::make_node(reg, "tpsc.synthetic", p + "}");
+    src = tpsc::cli::make_node(reg, "tpsc.source.synthetic", p + "}");
   } else {
     const fs::path path = a.sequence;
     if (!fs::exists(path)) throw tpsc::fw::ConfigError("--sequence " + a.sequence + ": not found");
@@ -70,7 +70,7 @@ int publish(const PublishArgs& a) {
       params = "{path: " + yaml_quote(c.path) + ", camera_name: " + yaml_quote(c.name) + "}";
       selected = true;
     }
-    src = tpsc::cli::make_node(reg, "tpsc.sequence", params);
+    src = tpsc::cli::make_node(reg, "tpsc.source.sequence", params);
   }
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> gt(nullptr, std::fclose);
   if (!a.fmt_groundtruth.empty()) {
@@ -158,7 +158,7 @@ tpsc::cli::CommandRegistrar reg("publish", [](CLI::App& app, int& rc) {
       "Cyclone DDS, in real time with the frames' own stamps (docs/live.md)");
   auto* seq = sub->add_option("--sequence", a->sequence,
                               "Recording: a directory or list file of PCD/PLY frames, or a "
-                              "cameras YAML file of several (tpsc.sequence's `cameras`)");
+                              "cameras YAML file of several (tpsc.source.sequence's `cameras`)");
   auto* syn = sub->add_flag("--synthetic", a->synthetic, "The built-in synthetic scene");
   seq->excludes(syn);
   sub->add_option("--camera", a->camera, "Which camera (0-based)")->check(CLI::NonNegativeNumber);

@@ -255,10 +255,10 @@ std::vector<CorpusEntry> select_entries(const seq::CorpusSpec& spec, const Corpu
 // Why the cuda tracker cannot run here ("" when it can): no plugin, or the plugin finds no
 // device when its filter is configured.
 std::string cuda_unavailable_reason() {
-  if (!registry().find("tpsc.cuda.particle_filter"))
-    return "no plugin provides tpsc.cuda.particle_filter (built without CUDA)";
+  if (!registry().find("tpsc.cuda.filter.particle"))
+    return "no plugin provides tpsc.cuda.filter.particle (built without CUDA)";
   try {
-    fw::create_component(registry(), "tpsc.cuda.particle_filter",
+    fw::create_component(registry(), "tpsc.cuda.filter.particle",
                          "{likelihood: {type: tpsc.cuda.likelihood.fused}}");
   } catch (const std::exception& e) {
     return e.what();

@@ -221,7 +221,7 @@ ReportResult write_report(const std::string& run_dir, const std::string& out,
   if (!metrics.contains("stages")) res.notes.push_back("no per-stage timing in metrics.json");
 
   // Evaluation sinks: errors per frame and the two trajectories.
-  std::vector<std::string> evals = nodes_of_type(metrics, "tpsc.evaluation");
+  std::vector<std::string> evals = nodes_of_type(metrics, "tpsc.sink.evaluation");
   json ev = json::array();
   for (const auto& name : evals) {
     json e;
@@ -240,12 +240,12 @@ ReportResult write_report(const std::string& run_dir, const std::string& out,
   if (evals.empty())
     res.notes.push_back(
         "no evaluation sink in this run: no error plots and no trajectories (add a "
-        "tpsc.evaluation node)");
+        "tpsc.sink.evaluation node)");
   data["evaluations"] = ev;
 
-  // The scene record (tpsc.scene_recorder, `tpsc run --record-scene`).
+  // The scene record (tpsc.sink.scene_recorder, `tpsc run --record-scene`).
   data["scene"] = nullptr;
-  const std::vector<std::string> recorders = nodes_of_type(metrics, "tpsc.scene_recorder");
+  const std::vector<std::string> recorders = nodes_of_type(metrics, "tpsc.sink.scene_recorder");
   std::string three_path;
   if (recorders.empty()) {
     res.notes.push_back(
@@ -332,7 +332,7 @@ fw::Pipeline load_with_scene_recorder(const std::string& pipeline, const fw::Run
     for (const auto& p : info->outputs) {
       const std::string from = name + "." + p.name;
       if (p.type == "PointCloud" && cloud.empty()) cloud = from;
-      if (p.type == "PointCloud" && type == "tpsc.fuse" && fused.empty()) fused = from;
+      if (p.type == "PointCloud" && type == "tpsc.preprocessor.fuse" && fused.empty()) fused = from;
       if (p.type == "ObjectModel" && model.empty()) model = from;
       if (p.type == "Estimate" && estimate.empty()) estimate = from;
       if (p.type == "GroundTruth" && groundtruth.empty()) groundtruth = from;
@@ -341,7 +341,7 @@ fw::Pipeline load_with_scene_recorder(const std::string& pipeline, const fw::Run
   // What the (first) evaluation sink scores is what the page plots: the same estimate.
   std::string eval_node;
   for (const auto& n : root["nodes"])
-    if (eval_node.empty() && n["type"].as<std::string>() == "tpsc.evaluation")
+    if (eval_node.empty() && n["type"].as<std::string>() == "tpsc.sink.evaluation")
       eval_node = n["name"].as<std::string>();
   if (root["connections"])
     for (const auto& c : root["connections"]) {
@@ -351,7 +351,7 @@ fw::Pipeline load_with_scene_recorder(const std::string& pipeline, const fw::Run
     }
   YAML::Node node;
   node["name"] = rec;
-  node["type"] = "tpsc.scene_recorder";
+  node["type"] = "tpsc.sink.scene_recorder";
   root["nodes"].push_back(node);
   auto connect = [&](const std::string& from, const std::string& port) {
     if (from.empty()) return;

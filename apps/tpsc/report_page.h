@@ -23,7 +23,7 @@ struct ReportResult {
 ReportResult write_report(const std::string& run_dir, const std::string& out = "",
                           const std::string& three_js = "");
 
-// Loads `pipeline` (with opt's overrides) as `tpsc run` would, but with a tpsc.scene_recorder
+// Loads `pipeline` (with opt's overrides) as `tpsc run` would, but with a tpsc.sink.scene_recorder
 // node added (named "scene", or "scene_2"... if taken) whose inputs are the pipeline's scene cloud
 // (the fused cloud, else the first cloud output), model, and the estimate and ground truth of its
 // first evaluation sink (else the first of each). Errors of the pipeline itself are reported

@@ -5,7 +5,7 @@ seed: 3
 frames: 5
 nodes:
   - name: source
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud
     params: {points: 500}
   - name: stats
     type: example.cloud_stats

@@ -3,7 +3,7 @@
 // centre is where their normal lines pass closest) in a region around the predicted position,
 // refines it by algebraic least squares on the inliers, and appends it (kind Sphere, with
 // inliers, fit_rms, radius) to the optional input `primitives`, so that it chains after
-// tpsc.primitive_detector: the core stage finds the support plane, this one adds the ball.
+// tpsc.primitive_detector.ransac: the core stage finds the support plane, this one adds the ball.
 // Only the installed SDK is needed (no PCL, no Eigen).
 #include <algorithm>
 #include <array>
@@ -63,7 +63,7 @@ class SphereDetector : public Node {
     i.kind = ComponentKind::PrimitiveDetector;
     i.description =
         "fits one sphere (normal-aided RANSAC + least-squares refinement) around the predicted "
-        "position and appends it to the input primitives (chain after tpsc.primitive_detector)";
+        "position and appends it to the input primitives (chain after tpsc.primitive_detector.ransac)";
     i.params = {
         ParamSpec::real("radius", 0.15, "region around the predicted position [m] (0 = all)")
             .range(0.0, 100.0),
@@ -120,7 +120,7 @@ class SphereDetector : public Node {
     if (cloud && !cloud->has_normals()) {
       if (!warned_)
         log_(LogLevel::Warn, "frame " + std::to_string(io.index) +
-                                 ": input cloud has no normals (add tpsc.normals)");
+                                 ": input cloud has no normals (add tpsc.preprocessor.normals)");
       warned_ = true;
     } else if (cloud) {
       const bool centred = est && est->state != TrackState::Lost && region_ > 0;

@@ -87,7 +87,7 @@ std::string closest(const std::string& word, const std::vector<std::string>& can
   std::size_t best_d = allowed + 1;
   for (const auto& c : candidates) {
     std::size_t d = edit_distance(word, c);
-    // "voxel_grid" for "tpsc.voxel_grid": a missing namespace counts as close.
+    // "voxel_grid" for "tpsc.preprocessor.voxel_grid": a missing namespace counts as close.
     if (c.size() > n && n > 0 && c.compare(c.size() - n, n, word) == 0 &&
         c[c.size() - n - 1] == '.')
       d = std::min<std::size_t>(d, 1);

@@ -1,5 +1,6 @@
 // Pipelines, configuration: the YAML file (top-level keys, nodes) and the --set overrides.
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <boost/filesystem.hpp>
@@ -303,6 +304,17 @@ void check_has_source(const PipelineDef& m) {
          "the pipeline has no source node and no 'frames:' limit; it would never end");
 }
 
+// A node written with a type's old name runs under the new one; the user is told once per node.
+void warn_renamed_type(RawSpec& spec) {
+  const std::string now = PluginRegistry::renamed_type(spec.type);
+  if (now.empty()) return;
+  spdlog::warn(
+      "{}type '{}' is now named '{}' (the old name still works; docs/plugin-guide.md, "
+      "\"Type names\")",
+      spec.type_where.prefix(), spec.type, now);
+  spec.type = now;
+}
+
 }  // namespace
 
 int PipelineDef::index_of(const std::string& n) const {
@@ -359,9 +371,11 @@ PipelineDef load_pipeline(const std::string& path, const PluginRegistry& registr
   apply_run_options(m, options);
   parse_nodes(m, root["nodes"]);
   // Unknown types are reported before overrides that would need their schema.
-  for (auto& d : m.nodes)
+  for (auto& d : m.nodes) {
     if (!registry.find(d.spec.type))
       fail(d.spec.type_where, unknown_type_message(registry, d.spec.type));
+    warn_renamed_type(d.spec);
+  }
   for (const auto& o : options.overrides) apply_override(m, o, registry);
   for (auto& d : m.nodes) d.resolved = resolve(registry, d.spec, d.name, "", true);
   parse_connections(m, root["connections"]);

@@ -373,7 +373,7 @@ Step Executor::run_node(int i, int frame, Packets& out, const std::vector<Packet
 }
 
 // Prefetch: Sources with no input at all (nothing of the frame loop, no feedback, reaches them),
-// and every node all of whose inputs come from those over undelayed edges (e.g. tpsc.fuse after
+// and every node all of whose inputs come from those over undelayed edges (e.g. tpsc.preprocessor.fuse after
 // the source), run up to `depth` frames ahead in their own thread, in execution order, with the
 // same frame indices and inputs as without it, so their outputs (and the run) are the same. A
 // node with a delayed input (feedback) stays in the loop, and so does every node after a Source

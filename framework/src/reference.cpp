@@ -159,7 +159,7 @@ std::string yaml_reference_markdown(const PluginRegistry& registry) {
       "frames: 10               # optional; --frames overrides; sources may end the run earlier\n"
       "nodes:                   # required, executed in topological order\n"
       "  - name: source         # unique; letters, digits, '_' and '-'\n"
-      "    type: tpsc.test_cloud\n"
+      "    type: tpsc.source.test_cloud\n"
       "    params: {points: 1000}\n"
       "connections:            # output port -> input port; types must match\n"
       "  - {from: source.cloud, to: crop.cloud}\n"

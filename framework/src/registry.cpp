@@ -11,6 +11,7 @@
 #include <boost/filesystem.hpp>
 #include <cerrno>
 #include <cstring>
+#include <map>
 #include <mutex>
 #include <set>
 
@@ -275,7 +276,40 @@ const std::vector<PluginLoadError>& PluginRegistry::errors() const { return impl
 
 const sdk::ComponentInfo* PluginRegistry::find(const std::string& type) const {
   auto it = impl_->components.find(type);
+  if (it == impl_->components.end()) {
+    const std::string now = renamed_type(type);
+    if (!now.empty()) it = impl_->components.find(now);
+  }
   return it == impl_->components.end() ? nullptr : &it->second;
+}
+
+std::string PluginRegistry::renamed_type(const std::string& type) {
+  // The built-in types' names before the scheme tpsc[.<backend>].<kind>.<name>; pipelines that
+  // use them keep working (with a warning at load).
+  static const std::map<std::string, std::string> renamed = {
+      {"tpsc.voxel_grid", "tpsc.preprocessor.voxel_grid"},
+      {"tpsc.crop", "tpsc.preprocessor.crop"},
+      {"tpsc.normals", "tpsc.preprocessor.normals"},
+      {"tpsc.mls", "tpsc.preprocessor.mls"},
+      {"tpsc.fuse", "tpsc.preprocessor.fuse"},
+      {"tpsc.passthrough", "tpsc.preprocessor.passthrough"},
+      {"tpsc.sequence", "tpsc.source.sequence"},
+      {"tpsc.synthetic", "tpsc.source.synthetic"},
+      {"tpsc.test_cloud", "tpsc.source.test_cloud"},
+      {"tpsc.model", "tpsc.source.model"},
+      {"tpsc.primitive_detector", "tpsc.primitive_detector.ransac"},
+      {"tpsc.constraint_solver", "tpsc.constraint_solver.psc"},
+      {"tpsc.particle_filter", "tpsc.filter.particle"},
+      {"tpsc.cuda.particle_filter", "tpsc.cuda.filter.particle"},
+      {"tpsc.pcl_tracker", "tpsc.filter.pcl_tracker"},
+      {"tpsc.evaluation", "tpsc.sink.evaluation"},
+      {"tpsc.cloud_writer", "tpsc.sink.cloud_writer"},
+      {"tpsc.scene_recorder", "tpsc.sink.scene_recorder"},
+      {"tpsc.dds.pointcloud", "tpsc.dds.source.pointcloud"},
+      {"tpsc.dds.pose", "tpsc.dds.sink.pose"},
+  };
+  auto it = renamed.find(type);
+  return it == renamed.end() ? std::string() : it->second;
 }
 
 std::vector<std::string> PluginRegistry::types() const {

@@ -66,7 +66,7 @@ sdk::PointCloud make_test_cloud(std::uint64_t seed, int frame, int points, doubl
 
 sdk::ComponentInfo TestCloud::info() {
   sdk::ComponentInfo i;
-  i.type = "tpsc.test_cloud";
+  i.type = "tpsc.source.test_cloud";
   i.kind = sdk::ComponentKind::Source;
   i.description =
       "Deterministic synthetic cloud (seeded): a sphere moving on a circle plus uniform clutter";
@@ -118,7 +118,7 @@ sdk::PointCloud passthrough(const sdk::PointCloud& in, const std::vector<double>
 
 sdk::ComponentInfo PassThrough::info() {
   sdk::ComponentInfo i;
-  i.type = "tpsc.passthrough";
+  i.type = "tpsc.preprocessor.passthrough";
   i.kind = sdk::ComponentKind::Preprocessor;
   i.description = "Keeps the points inside an axis-aligned box [min, max]";
   i.params = {ParamSpec::list("min", {-1.0, -1.0, -1.0}, "box minimum corner x y z [m]").size(3),
@@ -153,7 +153,7 @@ bool PassThrough::process(sdk::FrameIO& io) {
 
 sdk::ComponentInfo CloudWriter::info() {
   sdk::ComponentInfo i;
-  i.type = "tpsc.cloud_writer";
+  i.type = "tpsc.sink.cloud_writer";
   i.kind = sdk::ComponentKind::Sink;
   i.description =
       "Writes every received cloud to <out>/<node>/cloud_%05d.pcd (nothing without --out)";

@@ -1,5 +1,5 @@
 # tpsc_dds: ROS 2-compatible live streams over Cyclone DDS (docs/live.md): the source
-# tpsc.dds.pointcloud, the sink tpsc.dds.pose, and the publishers of `tpsc publish`. Skipped,
+# tpsc.dds.source.pointcloud, the sink tpsc.dds.sink.pose, and the publishers of `tpsc publish`. Skipped,
 # with a message, where Cyclone DDS (cyclonedds-dev, idlc) is not installed.
 find_package(CycloneDDS QUIET)
 if(NOT CycloneDDS_FOUND OR NOT COMMAND idlc_generate)

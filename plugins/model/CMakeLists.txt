@@ -1,5 +1,5 @@
 # Object models: tpsc_model_core (parsing, primitives, sampling, symmetry; others link it) and the
-# tpsc_model plugin (node tpsc.model).
+# tpsc_model plugin (node tpsc.source.model).
 
 # The built-in models are embedded in the library as a fallback for when no models/ directory is
 # found at run time. Regenerated when models/*.yaml change (configure dependencies).

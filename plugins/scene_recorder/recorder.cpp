@@ -118,7 +118,7 @@ std::vector<std::uint8_t> decimate(const sdk::PointCloud& cloud, const Decimatio
 std::string frames_json(const std::vector<FrameRecord>& frames, const std::string& model_name,
                         std::size_t model_points, double model_radius) {
   nlohmann::ordered_json j;
-  j["format"] = "tpsc.scene_recorder/1";
+  j["format"] = "tpsc.sink.scene_recorder/1";
   j["point_bytes"] = kPointBytes;
   j["model"] = {{"name", model_name}, {"points", model_points}, {"radius", model_radius}};
   j["frames"] = nlohmann::ordered_json::array();
@@ -142,7 +142,7 @@ std::string frames_json(const std::vector<FrameRecord>& frames, const std::strin
 
 sdk::ComponentInfo SceneRecorder::info() {
   sdk::ComponentInfo i;
-  i.type = "tpsc.scene_recorder";
+  i.type = "tpsc.sink.scene_recorder";
   i.kind = sdk::ComponentKind::Sink;
   i.description =
       "Keeps a small decimated scene cloud per frame, the model's points, the estimated and true "

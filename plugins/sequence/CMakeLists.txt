@@ -1,4 +1,4 @@
-# tpsc.sequence: recorded PCD/PLY frames as a source. The core (file reading, timestamps, ground
+# tpsc.source.sequence: recorded PCD/PLY frames as a source. The core (file reading, timestamps, ground
 # truth, the real-data sequence builder, the robustness corpus spec) is a static library shared with `tpsc model fit`,
 # `tpsc make-sequence`, `tpsc compare` and the real-data tests.
 add_library(tpsc_sequence_core STATIC

@@ -1,4 +1,4 @@
-# tpsc.synthetic: the built-in tabletop scene. The core (ray casting, noise, trajectory, scene,
+# tpsc.source.synthetic: the built-in tabletop scene. The core (ray casting, noise, trajectory, scene,
 # writer) is a static library that the tests and other tools link.
 add_library(tpsc_synthetic_core STATIC
   src/render.cpp

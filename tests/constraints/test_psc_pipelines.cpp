@@ -24,9 +24,9 @@ const fw::PluginRegistry& registry() {
 
 bool have_chain() {
   for (const char* t :
-       {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid", "tpsc.normals",
-        "tpsc.likelihood.point", "tpsc.likelihood.fused", "tpsc.particle_filter", "tpsc.evaluation",
-        "tpsc.primitive_detector", "tpsc.constraint_solver"})
+       {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid", "tpsc.preprocessor.normals",
+        "tpsc.likelihood.point", "tpsc.likelihood.fused", "tpsc.filter.particle", "tpsc.sink.evaluation",
+        "tpsc.primitive_detector.ransac", "tpsc.constraint_solver.psc"})
     if (!registry().find(t)) return false;
   return true;
 }
@@ -65,8 +65,8 @@ void expect_rms_below(const nlohmann::json& e, double x, double y, double z, dou
 }  // namespace
 
 TEST(PscPlugins, DetectorAndSolverAreRegisteredWithTheirPorts) {
-  const auto* det = registry().find("tpsc.primitive_detector");
-  const auto* sol = registry().find("tpsc.constraint_solver");
+  const auto* det = registry().find("tpsc.primitive_detector.ransac");
+  const auto* sol = registry().find("tpsc.constraint_solver.psc");
   if (!det || !sol) GTEST_SKIP() << "tpsc_primitives / tpsc_constraints not built";
   EXPECT_EQ(det->kind, sdk::ComponentKind::PrimitiveDetector);
   EXPECT_EQ(sol->kind, sdk::ComponentKind::ConstraintSolver);
@@ -80,9 +80,9 @@ TEST(PscPlugins, DetectorAndSolverAreRegisteredWithTheirPorts) {
 // A model face whose name holds quotes, a backslash and control characters: the solver's
 // active_frames entry is valid JSON and names the constraint as it was labelled.
 TEST(PscPlugins, SolverActiveFramesKeepAFaceNameWithQuotesBackslashesAndControlCharacters) {
-  if (!registry().find("tpsc.constraint_solver")) GTEST_SKIP() << "tpsc_constraints not built";
+  if (!registry().find("tpsc.constraint_solver.psc")) GTEST_SKIP() << "tpsc_constraints not built";
   auto node = std::dynamic_pointer_cast<sdk::Node>(
-      fw::create_component(registry(), "tpsc.constraint_solver", "{}"));
+      fw::create_component(registry(), "tpsc.constraint_solver.psc", "{}"));
   ASSERT_TRUE(node);
   const std::string face = "bottom \"under\" \\ \x01\t\n";
   auto model = std::make_shared<sdk::ObjectModel>();

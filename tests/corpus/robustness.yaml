@@ -87,7 +87,7 @@ entries:
      variant: gap, mm: 10, deg: 2, rate: 30, hold: 6, jumps: ["50:12:20"],
      drop: "20,21,22,23,24,25,26,27,28,29,30,31,32,33,34,35,36,37,38,39,40,41,42,43,44,45,46,47,48,49"}
 
-# The built-in scene (tpsc.synthetic): nothing to build; `source.speed` per entry. Its path moves
+# The built-in scene (tpsc.source.synthetic): nothing to build; `source.speed` per entry. Its path moves
 # about 5.7 mm a frame at speed 1 (30 Hz): 0.35, 1.75 and 3.5 are the real entries' 2, 10, 20 mm.
 synthetic:
   - {objects: [box, juice, milk, kinectbox], speeds: [0.35, 1.75, 3.5], split: tune}

@@ -32,8 +32,8 @@ TEST(CorpusPipelines, CudaSequencePipelineIsPcdSequenceWithTheGpuFilterAndLikeli
     YAML::Node c = YAML::Clone(cpu["nodes"][i]);
     const YAML::Node g = gpu["nodes"][i];
     if (c["name"].as<std::string>() == "filter") {
-      EXPECT_EQ(c["type"].as<std::string>(), "tpsc.particle_filter");
-      c["type"] = "tpsc.cuda.particle_filter";
+      EXPECT_EQ(c["type"].as<std::string>(), "tpsc.filter.particle");
+      c["type"] = "tpsc.cuda.filter.particle";
       EXPECT_EQ(c["params"]["likelihood"]["type"].as<std::string>(), "tpsc.likelihood.fused");
       c["params"]["likelihood"]["type"] = "tpsc.cuda.likelihood.fused";
     }

@@ -46,7 +46,7 @@ struct Work {
 // points, 5 % of them on the box (about 2 mm spacing). room: a 1.2 m table (45 %) in a 3 m room
 // (floor and two walls, 50 %): the field's bounding box would exceed its 64 MB cap, so both the
 // CPU and the GPU use the exact grid. roi: the frame cropped to the region of interest, a 0.6 m
-// table patch holding the other 95 % (what tpsc.crop passes on; ~1.5 mm spacing). Model: m
+// table patch holding the other 95 % (what tpsc.preprocessor.crop passes on; ~1.5 mm spacing). Model: m
 // points on the box surface.
 Work make_work(int n, int m, std::uint64_t seed, bool roi) {
   Work w;

@@ -1,5 +1,5 @@
 // The plugin tpsc_cuda through the framework (real .so, no mocks): registration, one-line
-// switching (same parameters as tpsc.particle_filter), either filter with either kind of
+// switching (same parameters as tpsc.filter.particle), either filter with either kind of
 // likelihood, and the graceful fallback. Most run on CI without a GPU too: there, configure must
 // fail with "no CUDA device", or run on the CPU with `fallback: cpu`; the rest skip.
 #include <gtest/gtest.h>
@@ -31,8 +31,8 @@ const fw::PluginRegistry& registry() {
 }
 
 TEST(CudaPlugin, RegistersTheGpuComponentsWithTheCpuFilterParameters) {
-  const auto* gpu = registry().find("tpsc.cuda.particle_filter");
-  const auto* cpu = registry().find("tpsc.particle_filter");
+  const auto* gpu = registry().find("tpsc.cuda.filter.particle");
+  const auto* cpu = registry().find("tpsc.filter.particle");
   ASSERT_NE(gpu, nullptr) << "tpsc_cuda plugin not found on the plugin path";
   ASSERT_NE(cpu, nullptr) << "tpsc_filter plugin not found on the plugin path";
   EXPECT_EQ(gpu->kind, sdk::ComponentKind::Filter);
@@ -73,10 +73,10 @@ TEST(CudaPlugin, WithoutGpuConfigureFailsClearlyElseRunsOnTheGpu) {
   const bool gpu = cuda::device_available(&why);
   const std::string params = "{particles: 200, likelihood: tpsc.cuda.likelihood.point}";
   if (gpu) {
-    EXPECT_NO_THROW(fw::create_component(registry(), "tpsc.cuda.particle_filter", params));
+    EXPECT_NO_THROW(fw::create_component(registry(), "tpsc.cuda.filter.particle", params));
   } else {
     try {
-      fw::create_component(registry(), "tpsc.cuda.particle_filter", params);
+      fw::create_component(registry(), "tpsc.cuda.filter.particle", params);
       FAIL() << "configure must fail without a GPU";
     } catch (const fw::ConfigError& e) {  // exit code 2
       EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
@@ -130,7 +130,7 @@ std::string report_value(sdk::Node& node, const std::string& key) {
 }
 
 TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
-  auto node = make_node("tpsc.cuda.particle_filter",
+  auto node = make_node("tpsc.cuda.filter.particle",
                         "{particles: 300, fallback: cpu, "
                         "likelihood: {type: tpsc.cuda.likelihood.fused, params: {alpha_c: 0.2}}}");
   ASSERT_TRUE(node);
@@ -140,8 +140,8 @@ TEST(CudaPlugin, FallbackCpuTracksWithOrWithoutGpu) {
 
 TEST(CudaPlugin, CpuFilterTakesAGpuLikelihoodAndConfiguresWithoutTouchingTheDevice) {
   const std::string params = "{particles: 200, likelihood: tpsc.cuda.likelihood.point}";
-  EXPECT_NO_THROW(fw::check_component(registry(), "tpsc.particle_filter", params));
-  auto node = make_node("tpsc.particle_filter", params);
+  EXPECT_NO_THROW(fw::check_component(registry(), "tpsc.filter.particle", params));
+  auto node = make_node("tpsc.filter.particle", params);
   ASSERT_TRUE(node);
   std::string why;
   if (cuda::device_available(&why)) return;  // CpuFilterTracksWithAGpuLikelihood runs it
@@ -156,7 +156,7 @@ TEST(CudaPlugin, CpuFilterTakesAGpuLikelihoodAndConfiguresWithoutTouchingTheDevi
 
 TEST(CudaPlugin, CpuFilterTracksWithAGpuLikelihood) {
   TPSC_REQUIRE_GPU();
-  auto node = make_node("tpsc.particle_filter",
+  auto node = make_node("tpsc.filter.particle",
                         "{particles: 300, likelihood: {type: tpsc.cuda.likelihood.fused, "
                         "params: {alpha_c: 0.2}}}");
   ASSERT_TRUE(node);
@@ -165,19 +165,19 @@ TEST(CudaPlugin, CpuFilterTracksWithAGpuLikelihood) {
 
 TEST(CudaPlugin, GpuFilterTakesACpuLikelihoodAndWithoutGpuFailsOrFallsBack) {
   const std::string lik = "likelihood: {type: tpsc.likelihood.fused, params: {alpha_c: 0.2}}";
-  EXPECT_NO_THROW(fw::check_component(registry(), "tpsc.cuda.particle_filter",
+  EXPECT_NO_THROW(fw::check_component(registry(), "tpsc.cuda.filter.particle",
                                       "{particles: 300, " + lik + "}"));
   std::string why;
   if (cuda::device_available(&why)) return;  // GpuFilterTracksWithACpuLikelihoodOnTheHost
   try {
-    make_node("tpsc.cuda.particle_filter", "{particles: 300, " + lik + "}");
+    make_node("tpsc.cuda.filter.particle", "{particles: 300, " + lik + "}");
     FAIL() << "configure must fail without a GPU";
   } catch (const fw::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
   }
   // fallback: cpu runs the CPU filter with the CPU likelihood as given.
   auto node =
-      make_node("tpsc.cuda.particle_filter", "{particles: 300, fallback: cpu, " + lik + "}");
+      make_node("tpsc.cuda.filter.particle", "{particles: 300, fallback: cpu, " + lik + "}");
   ASSERT_TRUE(node);
   EXPECT_LT(track_box(*node), 0.01);
   EXPECT_EQ(report_value(*node, "device").rfind("\"cpu (fallback", 0), 0u);
@@ -185,7 +185,7 @@ TEST(CudaPlugin, GpuFilterTakesACpuLikelihoodAndWithoutGpuFailsOrFallsBack) {
 
 TEST(CudaPlugin, GpuFilterTracksWithACpuLikelihoodOnTheHost) {
   TPSC_REQUIRE_GPU();
-  auto node = make_node("tpsc.cuda.particle_filter",
+  auto node = make_node("tpsc.cuda.filter.particle",
                         "{particles: 300, likelihood: {type: tpsc.likelihood.fused, "
                         "params: {alpha_c: 0.2}}}");
   ASSERT_TRUE(node);
@@ -195,7 +195,7 @@ TEST(CudaPlugin, GpuFilterTracksWithACpuLikelihoodOnTheHost) {
 }
 
 TEST(CudaPlugin, FiltersRefuseAHeldComponentThatIsNotALikelihood) {
-  for (const char* filter : {"tpsc.particle_filter", "tpsc.cuda.particle_filter"}) {
+  for (const char* filter : {"tpsc.filter.particle", "tpsc.cuda.filter.particle"}) {
     try {
       fw::check_component(registry(), filter, "{likelihood: tpsc.pose_detector.primitives}");
       ADD_FAILURE() << filter << " took a pose detector as its likelihood";

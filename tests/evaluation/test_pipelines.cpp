@@ -138,9 +138,9 @@ void expect_rms_below(const nlohmann::json& e, double x, double y, double z, dou
 }
 
 bool have_chain() {
-  for (const char* t : {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
-                        "tpsc.normals", "tpsc.likelihood.point", "tpsc.likelihood.fused",
-                        "tpsc.particle_filter", "tpsc.evaluation"})
+  for (const char* t : {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
+                        "tpsc.preprocessor.normals", "tpsc.likelihood.point", "tpsc.likelihood.fused",
+                        "tpsc.filter.particle", "tpsc.sink.evaluation"})
     if (!have(t)) return false;
   return true;
 }
@@ -203,14 +203,14 @@ TEST(EvaluationSink, FilesAreWrittenAndFlushedWhenALaterNodeThrows) {
   const std::string file = out + "/throws.yaml";
   std::ofstream(file) << R"(name: throws
 nodes:
-  - {name: source, type: tpsc.synthetic, params: {object: box, cameras: 1, stride: 2}}
-  - {name: fuse, type: tpsc.fuse}
-  - {name: voxel, type: tpsc.voxel_grid, params: {leaf: 0.006}}
-  - {name: normals, type: tpsc.normals}
+  - {name: source, type: tpsc.source.synthetic, params: {object: box, cameras: 1, stride: 2}}
+  - {name: fuse, type: tpsc.preprocessor.fuse}
+  - {name: voxel, type: tpsc.preprocessor.voxel_grid, params: {leaf: 0.006}}
+  - {name: normals, type: tpsc.preprocessor.normals}
   - name: filter
-    type: tpsc.particle_filter
+    type: tpsc.filter.particle
     params: {particles: 100, init: groundtruth}
-  - {name: evaluation, type: tpsc.evaluation, params: {plots: false}}
+  - {name: evaluation, type: tpsc.sink.evaluation, params: {plots: false}}
   - {name: boom, type: test.throw_at, params: {frame: 6}}
 connections:
   - {from: source.frame, to: fuse.frame}
@@ -245,9 +245,9 @@ connections:
 // A constraint label with quotes, a backslash and control characters (labels are built from model
 // primitive names) is written into metrics.json as valid JSON and reads back unchanged.
 TEST(EvaluationSink, ConstraintLabelsWithQuotesBackslashesAndControlCharactersReadBack) {
-  if (!have("tpsc.evaluation")) GTEST_SKIP() << "tpsc_evaluation not built";
+  if (!have("tpsc.sink.evaluation")) GTEST_SKIP() << "tpsc_evaluation not built";
   auto node = std::dynamic_pointer_cast<sdk::Node>(
-      fw::create_component(registry(), "tpsc.evaluation", "{plots: false}"));
+      fw::create_component(registry(), "tpsc.sink.evaluation", "{plots: false}"));
   ASSERT_TRUE(node);
   const std::string odd = "lid \"top\" \\ coincident\t\x01support\n";
   for (int i = 0; i < 3; ++i) {

@@ -16,8 +16,8 @@ inline std::string only3d_with(const std::string& name, int frames,
                                const std::vector<std::pair<std::string, std::string>>& edits) {
   std::string y = read_file(std::string(TPSC_SOURCE_DIR) + "/pipelines/only3d.yaml");
   y = std::regex_replace(y, std::regex("\nframes: [0-9]+"), "\nframes: " + std::to_string(frames));
-  y = std::regex_replace(y, std::regex("type: tpsc.evaluation"),
-                         "type: tpsc.evaluation\n    params: {plots: false}");
+  y = std::regex_replace(y, std::regex("type: tpsc.sink.evaluation"),
+                         "type: tpsc.sink.evaluation\n    params: {plots: false}");
   for (const auto& [from, to] : edits) {
     const auto at = y.find(from);
     EXPECT_NE(at, std::string::npos) << "not in only3d.yaml: " << from;

@@ -106,7 +106,7 @@ TEST(CascadeDetector, AnswersFromTheFirstDetectorAloneWhenItsBestIsConvincing) {
 
 TEST(CascadeDetector, BadParametersAreConfigurationErrors) {
   for (const char* yaml : {"{accept_inlier_share: 1.5}", "{first: tpsc.no_such_detector}",
-                           "{then: tpsc.particle_filter}"})
+                           "{then: tpsc.filter.particle}"})
     EXPECT_THROW(fw::create_component(registry(), "tpsc.pose_detector.cascade", yaml),
                  fw::ConfigError)
         << yaml;

@@ -4,7 +4,7 @@ target_link_libraries(tpsc_filter_tests PRIVATE tpsc_filter_core GTest::gtest_ma
 gtest_discover_tests(tpsc_filter_tests
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${CMAKE_BINARY_DIR}/plugins")
 
-# Any registered likelihood in tpsc.particle_filter: through the host and the real plugin .so files.
+# Any registered likelihood in tpsc.filter.particle: through the host and the real plugin .so files.
 if(TARGET tpsc_framework)
   add_executable(tpsc_filter_plugin_tests test_likelihood_conformance.cpp)
   target_link_libraries(tpsc_filter_plugin_tests PRIVATE tpsc_framework tpsc_preprocess_core

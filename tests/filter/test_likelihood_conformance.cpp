@@ -1,6 +1,6 @@
 // Any likelihood model works in the CPU particle filter: every component of kind Likelihood that
 // the loaded plugins register (the CPU models, the GPU models where a GPU is) drives
-// tpsc.particle_filter, through the framework and the real .so files, along a moving box. The
+// tpsc.filter.particle, through the framework and the real .so files, along a moving box. The
 // bound is one every model that carries pose information meets, the colour-only D_c included
 // (it pins the pose loosely: 19 mm here, against 2-9 mm with the point term).
 #include <gtest/gtest.h>
@@ -105,7 +105,7 @@ TEST(LikelihoodConformance, EveryRegisteredLikelihoodTracksInTheCpuFilter) {
   for (const auto& type : types) {
     SCOPED_TRACE(type);
     auto node = std::dynamic_pointer_cast<sdk::Node>(fw::create_component(
-        registry(), "tpsc.particle_filter", "{particles: 300, likelihood: " + type + "}", 2));
+        registry(), "tpsc.filter.particle", "{particles: 300, likelihood: " + type + "}", 2));
     ASSERT_TRUE(node);
     try {
       EXPECT_LT(track(*node), 0.025);

@@ -88,7 +88,7 @@ if(NOT sframes EQUAL FRAMES OR found LESS need OR radius LESS 0.05 OR radius GRE
   message(FATAL_ERROR "sphere detector: found ${found}/${sframes} frames, radius ${radius}, "
                       "fit_rms ${srms}:\n${metrics}")
 endif()
-# The solver must tie the ball's centre to the detected sphere (tpsc.constraint_solver
+# The solver must tie the ball's centre to the detected sphere (tpsc.constraint_solver.psc
 # match_spheres) on the frames where it was found.
 if(pinned LESS need)
   message(FATAL_ERROR "the solver used the detected sphere on ${pinned}/${FRAMES} frames:\n${metrics}")

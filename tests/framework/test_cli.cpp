@@ -125,7 +125,7 @@ TEST(Cli, ValidateAcceptsEveryShippedPipeline) {
     auto r = tpsc::test::tpsc("validate " + file);
     if (r.rc != 0 && r.err.find("unknown component type 'tpsc.cuda.") != std::string::npos)
       continue;  // a build without CUDA
-    if (tpsc::test::read_file(it->path().string()).find("type: tpsc.sequence") !=
+    if (tpsc::test::read_file(it->path().string()).find("type: tpsc.source.sequence") !=
         std::string::npos) {
       EXPECT_EQ(r.rc, 2) << it->path();
       EXPECT_NE(single_error_line(r.err).find("parameter 'path': no frames given"),
@@ -161,25 +161,25 @@ TEST(Cli, PluginsListsTheBasicPlugin) {
       EXPECT_EQ(p["fingerprint"], j["host_fingerprint"]);
       bool has = false;
       for (const auto& c : p["components"])
-        if (c["type"] == "tpsc.test_cloud" && c["kind"] == "source") has = true;
+        if (c["type"] == "tpsc.source.test_cloud" && c["kind"] == "source") has = true;
       EXPECT_TRUE(has) << p.dump();
     }
   EXPECT_TRUE(found) << r.out;
   const auto text = tpsc::test::tpsc("plugins");
-  EXPECT_NE(text.out.find("tpsc.passthrough"), std::string::npos);
+  EXPECT_NE(text.out.find("tpsc.preprocessor.passthrough"), std::string::npos);
 }
 
 TEST(Cli, InspectShowsSchemaAndPorts) {
-  const auto r = tpsc::test::tpsc("inspect tpsc.passthrough");
+  const auto r = tpsc::test::tpsc("inspect tpsc.preprocessor.passthrough");
   EXPECT_EQ(r.rc, 0);
   EXPECT_NE(r.out.find("min"), std::string::npos);
   EXPECT_NE(r.out.find("PointCloud"), std::string::npos);
-  const auto md = tpsc::test::tpsc("inspect tpsc.test_cloud --markdown");
-  EXPECT_NE(md.out.find("### `tpsc.test_cloud`"), std::string::npos);
+  const auto md = tpsc::test::tpsc("inspect tpsc.source.test_cloud --markdown");
+  EXPECT_NE(md.out.find("### `tpsc.source.test_cloud`"), std::string::npos);
   EXPECT_NE(md.out.find("| `points` | int | `1000` |"), std::string::npos) << md.out;
   const auto bad = tpsc::test::tpsc("inspect tpsc.test_clod");
   EXPECT_EQ(bad.rc, 2);
-  EXPECT_NE(single_error_line(bad.err).find("did you mean 'tpsc.test_cloud'?"), std::string::npos);
+  EXPECT_NE(single_error_line(bad.err).find("did you mean 'tpsc.source.test_cloud'?"), std::string::npos);
   EXPECT_EQ(tpsc::test::tpsc("inspect").rc, 2);
 }
 
@@ -190,7 +190,7 @@ TEST(EndToEnd, BasicPipelineWritesMetricsAndPcds) {
                        " --out " + quote(out));
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("stage"), std::string::npos);  // the timing table
-  EXPECT_NE(r.out.find("tpsc.passthrough"), std::string::npos);
+  EXPECT_NE(r.out.find("tpsc.preprocessor.passthrough"), std::string::npos);
   const auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
   EXPECT_EQ(j["pipeline"], "basic");
   EXPECT_EQ(j["frames"], 20);
@@ -235,9 +235,9 @@ TEST(EndToEnd, QuietSuppressesTheTable) {
 TEST(EndToEnd, PluginExceptionExitsOneNamesTheNodeAndSinksAreFlushed) {
   const std::string out = tpsc::test::tmp_dir("e2e_fail");
   const std::string pipe = tpsc::test::write_file("e2e_fail.yaml", R"(nodes:
-  - {name: source, type: tpsc.test_cloud, params: {frames: 10, points: 100}}
+  - {name: source, type: tpsc.source.test_cloud, params: {frames: 10, points: 100}}
   - {name: boom, type: fixture.fail, params: {fail_frame: 4}}
-  - {name: writer, type: tpsc.cloud_writer, params: {buffer: 100}}
+  - {name: writer, type: tpsc.sink.cloud_writer, params: {buffer: 100}}
 connections:
   - {from: source.cloud, to: boom.cloud}
   - {from: boom.cloud, to: writer.cloud}

@@ -7,6 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
@@ -67,7 +68,7 @@ std::string example_params(const sdk::ComponentInfo& info) {
 std::shared_ptr<const sdk::ObjectModel> juice() {
   static std::shared_ptr<const sdk::ObjectModel> m = [] {
     auto node = std::dynamic_pointer_cast<sdk::Node>(
-        fw::create_component(registry(), "tpsc.model", "{object: juice}"));
+        fw::create_component(registry(), "tpsc.source.model", "{object: juice}"));
     sdk::FrameIO io;
     node->process(io);
     return std::static_pointer_cast<const sdk::ObjectModel>(io.outputs().at("model").data);
@@ -156,6 +157,30 @@ class EveryComponent : public ::testing::TestWithParam<std::string> {};
 TEST(Conformance, TheBuildRegistersItsComponentsWithoutLoadErrors) {
   EXPECT_TRUE(registry().errors().empty()) << registry().errors().front().reason;
   EXPECT_GE(types().size(), 20u);
+}
+
+// The project's types follow one scheme, tpsc[.<backend>].<kind>.<name> (docs/plugin-guide.md,
+// "Type names"), and each old name finds its component under the new one.
+TEST(Conformance, BuiltInTypeNamesFollowTheKindScheme) {
+  for (const auto& type : types()) {
+    if (type.rfind("tpsc.", 0) != 0) continue;  // fixtures and third-party examples
+    const std::string kind = sdk::to_string(info_of(type).kind);
+    std::string rest = type.substr(5);
+    for (const char* backend : {"cuda.", "dds."})
+      if (rest.rfind(backend, 0) == 0) rest = rest.substr(std::strlen(backend));
+    EXPECT_EQ(rest.rfind(kind + ".", 0), 0u) << type << " (kind " << kind << ")";
+    const std::string name = rest.substr(std::min(rest.size(), kind.size() + 1));
+    EXPECT_FALSE(name.empty()) << type;
+    EXPECT_EQ(name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_"), std::string::npos)
+        << type;
+  }
+  for (const char* old : {"tpsc.voxel_grid", "tpsc.particle_filter", "tpsc.sequence"}) {
+    const std::string now = fw::PluginRegistry::renamed_type(old);
+    ASSERT_FALSE(now.empty()) << old;
+    ASSERT_NE(registry().find(old), nullptr) << old;
+    EXPECT_EQ(registry().find(old)->type, now);
+  }
+  EXPECT_TRUE(fw::PluginRegistry::renamed_type("tpsc.likelihood.point").empty());
 }
 
 TEST_P(EveryComponent, ItsReferenceExampleValidates) {

@@ -197,9 +197,9 @@ TEST(Scheduler, StopFlagInterruptsAndFinishes) {
 }
 
 TEST(Scheduler, TestCloudIsDeterministicPerSeed) {
-  auto a = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 50}", 3);
-  auto b = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 50}", 3);
-  auto c = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 50}", 4);
+  auto a = tpsc::fw::create_component(registry(), "tpsc.source.test_cloud", "{points: 50}", 3);
+  auto b = tpsc::fw::create_component(registry(), "tpsc.source.test_cloud", "{points: 50}", 3);
+  auto c = tpsc::fw::create_component(registry(), "tpsc.source.test_cloud", "{points: 50}", 4);
   auto cloud = [](std::shared_ptr<tpsc::sdk::Component> n) {
     tpsc::sdk::FrameIO io;
     io.index = 2;

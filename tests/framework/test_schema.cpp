@@ -50,14 +50,14 @@ TEST(EditDistance, SuggestsTheClosestCandidateOnly) {
   using tpsc::fw::detail::closest;
   EXPECT_EQ(tpsc::fw::detail::edit_distance("kitten", "sitting"), 3u);
   EXPECT_EQ(closest("partcles", {"particles", "sigma", "seed"}), "particles");
-  EXPECT_EQ(closest("voxel_grid", {"tpsc.voxel_grid", "tpsc.crop"}), "tpsc.voxel_grid");
+  EXPECT_EQ(closest("voxel_grid", {"tpsc.preprocessor.voxel_grid", "tpsc.preprocessor.crop"}), "tpsc.preprocessor.voxel_grid");
   EXPECT_EQ(closest("zzzzzz", {"particles", "sigma"}), "");
   EXPECT_EQ(closest("c", {"a", "b"}), "");  // short names: no wild guesses
   EXPECT_EQ(closest("alpha", {"alpha_c", "beta"}), "alpha_c");
 }
 
 TEST(Schema, DefaultsAreFilledAndGivenValuesKept) {
-  auto c = tpsc::fw::create_component(registry(), "tpsc.test_cloud", "{points: 12}");
+  auto c = tpsc::fw::create_component(registry(), "tpsc.source.test_cloud", "{points: 12}");
   ASSERT_NE(c, nullptr);
   auto* src = dynamic_cast<tpsc::sdk::Node*>(c.get());
   ASSERT_NE(src, nullptr);
@@ -68,20 +68,20 @@ TEST(Schema, DefaultsAreFilledAndGivenValuesKept) {
 }
 
 TEST(Schema, WrongValueTypeNamesParameterAndExpectedType) {
-  const auto e = config_error("tpsc.test_cloud", "{points: many}");
+  const auto e = config_error("tpsc.source.test_cloud", "{points: many}");
   EXPECT_NE(e.find("parameter 'points' expects int, got 'many'"), std::string::npos) << e;
-  EXPECT_NE(config_error("tpsc.test_cloud", "{points: 1.5}").find("expects int"),
+  EXPECT_NE(config_error("tpsc.source.test_cloud", "{points: 1.5}").find("expects int"),
             std::string::npos);
-  EXPECT_NE(config_error("tpsc.cloud_writer", "{binary: maybe}").find("expects bool"),
+  EXPECT_NE(config_error("tpsc.sink.cloud_writer", "{binary: maybe}").find("expects bool"),
             std::string::npos);
-  EXPECT_NE(config_error("tpsc.test_cloud", "{radius: [1]}").find("expects a number, got a list"),
+  EXPECT_NE(config_error("tpsc.source.test_cloud", "{radius: [1]}").find("expects a number, got a list"),
             std::string::npos);
 }
 
 TEST(Schema, OutOfRangeReportsTheRange) {
-  const auto e = config_error("tpsc.test_cloud", "{clutter: 1.5}");
+  const auto e = config_error("tpsc.source.test_cloud", "{clutter: 1.5}");
   EXPECT_NE(e.find("parameter 'clutter' 1.5 is out of range [0, 1]"), std::string::npos) << e;
-  EXPECT_NE(config_error("tpsc.test_cloud", "{points: 0}").find("out of range"), std::string::npos);
+  EXPECT_NE(config_error("tpsc.source.test_cloud", "{points: 0}").find("out of range"), std::string::npos);
   EXPECT_NE(config_error("fixture.counter", "{frames: -1}").find(">= 0"), std::string::npos);
 }
 
@@ -93,11 +93,11 @@ TEST(Schema, ChoicesAreEnforcedWithSuggestion) {
 }
 
 TEST(Schema, ListSizeAndElementsAreChecked) {
-  EXPECT_NE(config_error("tpsc.passthrough", "{min: [0, 0]}").find("expects 3 numbers, got 2"),
+  EXPECT_NE(config_error("tpsc.preprocessor.passthrough", "{min: [0, 0]}").find("expects 3 numbers, got 2"),
             std::string::npos);
-  EXPECT_NE(config_error("tpsc.passthrough", "{min: [0, x, 0]}").find("element 1"),
+  EXPECT_NE(config_error("tpsc.preprocessor.passthrough", "{min: [0, x, 0]}").find("element 1"),
             std::string::npos);
-  EXPECT_NE(config_error("tpsc.passthrough", "{min: 3}").find("expects a list of numbers"),
+  EXPECT_NE(config_error("tpsc.preprocessor.passthrough", "{min: 3}").find("expects a list of numbers"),
             std::string::npos);
 }
 
@@ -107,19 +107,19 @@ TEST(Schema, MissingRequiredParameterIsAnError) {
 }
 
 TEST(Schema, UnknownParameterSuggestsAndListsKnownKeys) {
-  const auto e = config_error("tpsc.test_cloud", "{pionts: 3}");
+  const auto e = config_error("tpsc.source.test_cloud", "{pionts: 3}");
   EXPECT_NE(e.find("unknown parameter 'pionts' (did you mean 'points'?)"), std::string::npos) << e;
   EXPECT_NE(e.find("known: frames, points, radius, clutter"), std::string::npos) << e;
 }
 
 TEST(Schema, UnknownTypeSuggestsAndPointsToPluginsCommand) {
   const auto e = config_error("tpsc.test_clod", "{}");
-  EXPECT_NE(e.find("did you mean 'tpsc.test_cloud'?"), std::string::npos) << e;
+  EXPECT_NE(e.find("did you mean 'tpsc.source.test_cloud'?"), std::string::npos) << e;
   EXPECT_NE(e.find("tpsc plugins"), std::string::npos) << e;
 }
 
 TEST(Schema, InvalidArgumentFromConfigureIsAConfigError) {
-  const auto e = config_error("tpsc.passthrough", "{min: [2, 0, 0], max: [1, 1, 1]}");
+  const auto e = config_error("tpsc.preprocessor.passthrough", "{min: [2, 0, 0], max: [1, 1, 1]}");
   EXPECT_NE(e.find("min[0]"), std::string::npos) << e;
   EXPECT_THROW(
       tpsc::fw::create_component(registry(), "fixture.fail", "{fail_frame: 0, fail_in: configure}"),
@@ -146,8 +146,8 @@ TEST(Schema, ComponentParameterAcceptsTypeNameOrMap) {
 }
 
 TEST(Schema, ComponentParameterChecksTheComponentKind) {
-  const auto e = config_error("fixture.filter", "{likelihood: tpsc.passthrough}");
-  EXPECT_NE(e.find("'tpsc.passthrough' is a preprocessor component, expected a likelihood"),
+  const auto e = config_error("fixture.filter", "{likelihood: tpsc.preprocessor.passthrough}");
+  EXPECT_NE(e.find("'tpsc.preprocessor.passthrough' is a preprocessor component, expected a likelihood"),
             std::string::npos)
       << e;
   EXPECT_NE(e.find("fixture.likelihood"), std::string::npos) << e;  // lists what fits
@@ -199,7 +199,7 @@ TEST(PipelineLoad, NestedComponentOverride) {
   EXPECT_NE(e.find("out of range [0, 1]"), std::string::npos) << e;
   EXPECT_NE(load_error("nested3.yaml", kGood, {"source.frames.x=1"}).find("not a component"),
             std::string::npos);
-  EXPECT_NE(load_error("nested4.yaml", kGood, {"filter.likelihood=tpsc.passthrough"})
+  EXPECT_NE(load_error("nested4.yaml", kGood, {"filter.likelihood=tpsc.preprocessor.passthrough"})
                 .find("expected a likelihood"),
             std::string::npos);
 }

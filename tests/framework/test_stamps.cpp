@@ -112,7 +112,7 @@ std::string ten_hz_sequence(std::vector<double>& stamps) {
 }  // namespace
 
 TEST(Stamps, TenHzSequenceStampsReachTheEstimateAndTrajectoryWithAndWithoutPrefetch) {
-  if (!registry().find("tpsc.sequence") || !registry().find("tpsc.particle_filter"))
+  if (!registry().find("tpsc.source.sequence") || !registry().find("tpsc.filter.particle"))
     GTEST_SKIP() << "tpsc_sequence / tpsc_filter not built";
   std::vector<double> stamps;
   const std::string seq = ten_hz_sequence(stamps);
@@ -123,7 +123,7 @@ TEST(Stamps, TenHzSequenceStampsReachTheEstimateAndTrajectoryWithAndWithoutPrefe
 }
 
 TEST(Stamps, SyntheticSourceAtTenHzStampsFrameIAtIOverTen) {
-  if (!registry().find("tpsc.synthetic") || !registry().find("tpsc.particle_filter"))
+  if (!registry().find("tpsc.source.synthetic") || !registry().find("tpsc.filter.particle"))
     GTEST_SKIP() << "tpsc_synthetic / tpsc_filter not built";
   const std::vector<double> want = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5};
   for (int prefetch : {0, 2})

@@ -1,7 +1,7 @@
 // Fuzz target: the PCD / PLY frame reader of the sequence plugin, tpsc::seq::load_cloud()
 // (plugins/sequence/src/cloud_io.cpp: its own PCD header and body parsers, PCL's reader for
 // padded binary_compressed PCD only, the model plugin's PLY parser), read whole and then
-// region-limited as the `tpsc.sequence` source reads frames after the first: a Roi from roi_for_sphere() with the intrinsics fitted to the whole read
+// region-limited as the `tpsc.source.sequence` source reads frames after the first: a Roi from roi_for_sphere() with the intrinsics fitted to the whole read
 // (organized clouds), else a pixel rectangle with per-row spans chosen by the input's hash.
 //
 // Input: the file's bytes; it is written as .ply when it starts with "ply", else as .pcd.

@@ -1,5 +1,5 @@
 // Fuzz target: the model file parser of the model plugin, tpsc::model::parse_model() (the text
-// loader behind load_model_file and the `tpsc.model` node; plugins/model/src/model.cpp), which
+// loader behind load_model_file and the `tpsc.source.model` node; plugins/model/src/model.cpp), which
 // also finalizes the model (surface sample, symmetry). Every failure must be a ModelError with a
 // one-line message; any other exception is a finding.
 //

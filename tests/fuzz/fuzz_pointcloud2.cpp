@@ -1,5 +1,5 @@
 // Fuzz target: the PointCloud2 decoding of the live source, tpsc::dds::check_cloud() and
-// read_cloud() (plugins/dds/src/cloud.cpp): what tpsc.dds.pointcloud does with every message a
+// read_cloud() (plugins/dds/src/cloud.cpp): what tpsc.dds.source.pointcloud does with every message a
 // camera driver publishes, before any point reaches the pipeline.
 //
 // Input: a little-endian header, then the message's data bytes:

@@ -393,7 +393,7 @@ TEST(FieldOnly, BuildIsIdenticalForAnyThreadCount) {
 }
 
 TEST(FieldOnly, PointDistanceRanksPosesLikeTheExactGrid) {
-  // A voxel-grid-like scene (5 mm samples, as after tpsc.voxel_grid) and 60 poses around the
+  // A voxel-grid-like scene (5 mm samples, as after tpsc.preprocessor.voxel_grid) and 60 poses around the
   // true one: field's D_p must order them (almost) as dense does and pick the same best pose.
   const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
   const auto scene_model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);

@@ -28,7 +28,7 @@ TEST(LikelihoodPlugin, DeclaresThreeLikelihoodComponents) {
     ASSERT_NE(info, nullptr) << t;
     EXPECT_EQ(info->kind, sdk::ComponentKind::Likelihood);
   }
-  for (const char* t : {"tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid", "tpsc.normals", "tpsc.mls"})
+  for (const char* t : {"tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid", "tpsc.preprocessor.normals", "tpsc.preprocessor.mls"})
     ASSERT_NE(registry().find(t), nullptr) << t;
 }
 

@@ -1,6 +1,6 @@
 // Loopback transport of PointCloud2 between two processes (docs/live.md, "Numbers"): a child
 // publishes `cameras` topics of N-point clouds at `rate`, this process receives them through the
-// real tpsc.dds.pointcloud and prints the write -> taken-and-converted times and lost frames.
+// real tpsc.dds.source.pointcloud and prints the write -> taken-and-converted times and lost frames.
 //   tpsc_live_bench POINTS [FRAMES] [RATE] [CAMERAS]   (run it in `unshare -rn` or alone)
 #include <sys/wait.h>
 #include <unistd.h>
@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   }
   // Cyclone's threads do not survive fork(): each process starts its own after it.
   auto src = std::dynamic_pointer_cast<sdk::Node>(fw::create_component(
-      reg, "tpsc.dds.pointcloud", "{topics: '" + topics + "', type_check: 0, idle: 0.5}"));
+      reg, "tpsc.dds.source.pointcloud", "{topics: '" + topics + "', type_check: 0, idle: 0.5}"));
   int got = 0;
   sdk::FrameIO io;
   const double end = start + frames / rate + 1.0;

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Turns the synthetic scene's recording (tests/live/record_synthetic.yaml) into a rig that
-tpsc.sequence, `tpsc publish` and tpsc.dds.pointcloud all read: one list file per camera
+tpsc.source.sequence, `tpsc publish` and tpsc.dds.source.pointcloud all read: one list file per camera
 ('stamp file', the ground truth's stamps) and rig.yaml [{name, topic, pose, path}]."""
 import os
 import sys

@@ -3,5 +3,5 @@
 name: record_synthetic
 nodes:
   - name: source
-    type: tpsc.synthetic
+    type: tpsc.source.synthetic
     params: {object: juice, cameras: 3, frames: 150, write: true}

@@ -32,7 +32,7 @@ class Dds : public ::testing::Test {
   }
   static std::shared_ptr<sdk::Node> source(const std::string& params) {
     return std::dynamic_pointer_cast<sdk::Node>(
-        fw::create_component(*registry_, "tpsc.dds.pointcloud", params));
+        fw::create_component(*registry_, "tpsc.dds.source.pointcloud", params));
   }
   // process() until the source delivers a frame (it returns empty-handed while idle).
   static bool next(sdk::Node& src, sdk::FrameIO& io, double timeout_s = 5.0) {

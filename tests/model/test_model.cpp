@@ -1,5 +1,5 @@
 // Object models: YAML parsing and its errors, shorthands, surface sampling, symmetry analysis,
-// built-in lookup and the tpsc.model node.
+// built-in lookup and the tpsc.source.model node.
 #include <dlfcn.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -606,7 +606,7 @@ TEST(ModelNode, EmitsTheSameModelPointerEveryFrameAndIsNeverExhausted) {
   ASSERT_EQ(l.desc->error, nullptr);
   const sdk::ComponentInfo* info = nullptr;
   for (const auto& c : l.desc->registry->components())
-    if (c.type == "tpsc.model") info = &c;
+    if (c.type == "tpsc.source.model") info = &c;
   ASSERT_NE(info, nullptr);
   EXPECT_EQ(info->kind, sdk::ComponentKind::Source);
   auto comp = info->factory();

@@ -3,7 +3,7 @@ target_link_libraries(tpsc_preprocess_tests PRIVATE tpsc_preprocess_core tpsc_wa
   GTest::gtest_main)
 gtest_discover_tests(tpsc_preprocess_tests TEST_PREFIX "preprocess." DISCOVERY_TIMEOUT 60)
 
-# The nodes through the host and the real plugin .so files (tpsc.crop's centre per frame, a
+# The nodes through the host and the real plugin .so files (tpsc.preprocessor.crop's centre per frame, a
 # shipped pipeline's frame 0).
 if(TARGET tpsc_framework)
   add_executable(tpsc_preprocess_plugin_tests test_plugin.cpp)

@@ -1,5 +1,5 @@
 // The preprocessing nodes through the real plugin .so (tpsc_preprocess) and the host: which crop
-// centre tpsc.crop uses on each frame (estimate > ground truth before the first estimate >
+// centre tpsc.preprocessor.crop uses on each frame (estimate > ground truth before the first estimate >
 // `center` > everything).
 #include <gtest/gtest.h>
 
@@ -79,13 +79,13 @@ int cluster_of(const sdk::PointCloud& c) {
 }
 
 std::shared_ptr<sdk::Node> make_crop(const std::string& params) {
-  if (!registry().find("tpsc.crop")) return nullptr;
+  if (!registry().find("tpsc.preprocessor.crop")) return nullptr;
   return std::dynamic_pointer_cast<sdk::Node>(
-      fw::create_component(registry(), "tpsc.crop", params));
+      fw::create_component(registry(), "tpsc.preprocessor.crop", params));
 }
 
 TEST(CropPlugin, DeclaresAnOptionalGroundTruthInput) {
-  const sdk::ComponentInfo* info = registry().find("tpsc.crop");
+  const sdk::ComponentInfo* info = registry().find("tpsc.preprocessor.crop");
   if (!info) GTEST_SKIP() << "tpsc_preprocess plugin not built";
   bool found = false;
   for (const auto& p : info->inputs)
@@ -172,8 +172,8 @@ TEST(CropPlugin, PassesTheInputOnWhenNothingIsDropped) {
 TEST(CropPlugin, ShippedPipelineCropsFrameZeroAroundTheGroundTruth) {
   // pipelines/only3d.yaml, frame 0 only: no estimate yet, so the crop keeps a small part of the
   // fused frame only if the ground truth reaches it (without it, it passes everything on).
-  for (const char* t : {"tpsc.synthetic", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
-                        "tpsc.normals", "tpsc.particle_filter", "tpsc.evaluation"})
+  for (const char* t : {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
+                        "tpsc.preprocessor.normals", "tpsc.filter.particle", "tpsc.sink.evaluation"})
     if (!registry().find(t)) GTEST_SKIP() << t << " not built";
   fw::RunOptions o;
   o.frames = 1;

@@ -1,4 +1,4 @@
-// tpsc.primitive_detector through the real plugin .so: with `model` connected its region is the
+// tpsc.primitive_detector.ransac through the real plugin .so: with `model` connected its region is the
 // model's bounding sphere placed by the previous estimate, moved on by the estimate's motion to
 // this frame's stamp, radius bounding radius + margin + search radius; an explicit `radius`
 // is the old absolute sphere around the estimate's origin.
@@ -58,7 +58,7 @@ double region_points(const std::string& params, std::shared_ptr<const sdk::Objec
                      std::shared_ptr<const sdk::PointCloud> cloud,
                      std::shared_ptr<const sdk::Estimate> est, double stamp) {
   auto node = std::dynamic_pointer_cast<sdk::Node>(
-      fw::create_component(registry(), "tpsc.primitive_detector", params));
+      fw::create_component(registry(), "tpsc.primitive_detector.ransac", params));
   sdk::FrameIO io;
   io.stamp = stamp;
   io.inputs()["cloud"] = {"PointCloud", cloud};
@@ -75,7 +75,7 @@ double region_points(const std::string& params, std::shared_ptr<const sdk::Objec
 }  // namespace
 
 TEST(DetectorPlugin, RegionFollowsTheModelSphereAndTheEstimatesMotion) {
-  if (!registry().find("tpsc.primitive_detector")) GTEST_SKIP() << "tpsc_primitives not built";
+  if (!registry().find("tpsc.primitive_detector.ransac")) GTEST_SKIP() << "tpsc_primitives not built";
   const auto m = carton();
   const sdk::Vec3 at{0.3, -0.2, 0.8};
   const auto cloud = scene(*m, at);

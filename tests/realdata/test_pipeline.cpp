@@ -1,5 +1,5 @@
-// The real-data plugins through the host (the real .so files): tpsc.sequence as a node, on_error
-// skip/stop, the fitted model file loading in tpsc.model, and TPSC and PCL's tracker on a built
+// The real-data plugins through the host (the real .so files): tpsc.source.sequence as a node, on_error
+// skip/stop, the fitted model file loading in tpsc.source.model, and TPSC and PCL's tracker on a built
 // real-object sequence (pipelines/pcd_sequence.yaml and pipelines/pcl_baseline.yaml).
 #include <gtest/gtest.h>
 
@@ -43,8 +43,8 @@ double at(const nlohmann::json& j, std::initializer_list<const char*> path) {
 TEST(RealSequencePlugin, GrabberSequenceRunsThroughTheSourceNode) {
   const std::string dir = realdata::dir() + "/pcl/grabber_sequence";
   if (!fs::exists(dir)) GTEST_SKIP() << "real data not found at " << dir;
-  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
-  auto node = make("tpsc.sequence", "{path: '" + dir + "', require_color: true, on_error: stop}");
+  if (!plugins().find("tpsc.source.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  auto node = make("tpsc.source.sequence", "{path: '" + dir + "', require_color: true, on_error: stop}");
   ASSERT_TRUE(node);
   std::vector<double> stamps;
   for (int i = 0; i < 5; ++i) {
@@ -66,13 +66,13 @@ TEST(RealSequencePlugin, BadFrameIsSkippedOrStopsTheRunByConfiguration) {
   const std::string src =
       realdata::dir() + "/pcl/grabber_sequence/frame_20121214T142255.814212.pcd";
   if (!fs::exists(src)) GTEST_SKIP() << "real data not found at " << src;
-  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  if (!plugins().find("tpsc.source.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
   realdata::TempDir tmp("plugin_errors");
   fs::copy_file(src, tmp.path / "cloud0000.pcd");
   realdata::copy_prefix(src, tmp.path / "cloud0001.pcd", 1000);  // truncated
   fs::copy_file(src, tmp.path / "cloud0002.pcd");
   {
-    auto node = make("tpsc.sequence", "{path: '" + tmp.path.string() + "', on_error: skip}");
+    auto node = make("tpsc.source.sequence", "{path: '" + tmp.path.string() + "', on_error: skip}");
     int delivered = 0;
     for (int i = 0; i < 5; ++i) {
       sdk::FrameIO io;
@@ -89,7 +89,7 @@ TEST(RealSequencePlugin, BadFrameIsSkippedOrStopsTheRunByConfiguration) {
     EXPECT_TRUE(named);
   }
   {
-    auto node = make("tpsc.sequence", "{path: '" + tmp.path.string() + "', on_error: stop}");
+    auto node = make("tpsc.source.sequence", "{path: '" + tmp.path.string() + "', on_error: stop}");
     sdk::FrameIO io0;
     EXPECT_TRUE(node->process(io0));
     sdk::FrameIO io1;
@@ -104,7 +104,7 @@ TEST(RealSequencePlugin, BadFrameIsSkippedOrStopsTheRunByConfiguration) {
   // An empty directory fails at configuration, naming it.
   realdata::TempDir empty("plugin_empty");
   try {
-    make("tpsc.sequence", "{path: '" + empty.path.string() + "'}");
+    make("tpsc.source.sequence", "{path: '" + empty.path.string() + "'}");
     ADD_FAILURE() << "empty directory accepted";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("empty directory"), std::string::npos) << e.what();
@@ -147,12 +147,12 @@ TEST(RealTracking, FittedModelFileLoadsInTheModelLibrary) {
 // intrinsics fitted on that first frame then give later frames their pixel rectangle.
 TEST(RealSequencePlugin, FirstFrameIsReadAroundTheGroundTruthWithRoiInitial) {
   if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
-  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  if (!plugins().find("tpsc.source.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
   const fs::path& d = built_sequence();
   const std::string common = "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
                              (d / "groundtruth.txt").string() + "', roi_radius: 0.15, ";
   auto first_frame = [&](const std::string& initial, sdk::GroundTruth* gt) {
-    auto node = make("tpsc.sequence", common + "roi_initial: " + initial + "}");
+    auto node = make("tpsc.source.sequence", common + "roi_initial: " + initial + "}");
     sdk::FrameIO io;
     io.index = 0;
     EXPECT_TRUE(node->process(io));
@@ -193,13 +193,13 @@ TEST(RealSequencePlugin, FirstFrameIsReadAroundTheGroundTruthWithRoiInitial) {
 // track is lost (read whole).
 TEST(RealSequencePlugin, ReadAheadDeliversTheSamePointsAsADirectRead) {
   if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
-  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  if (!plugins().find("tpsc.source.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
   const fs::path& d = built_sequence();
   const std::string common = "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
                              (d / "groundtruth.txt").string() +
                              "', roi_radius: 0.15, roi_initial: groundtruth, ";
-  auto direct = make("tpsc.sequence", common + "read_ahead: 0}");
-  auto ahead = make("tpsc.sequence", common + "read_ahead: 0.01}");
+  auto direct = make("tpsc.source.sequence", common + "read_ahead: 0}");
+  auto ahead = make("tpsc.source.sequence", common + "read_ahead: 0.01}");
   std::shared_ptr<const sdk::GroundTruth> last_gt;
   int frames = 0;
   for (int i = 0;; ++i) {
@@ -251,7 +251,7 @@ TEST(RealSequencePlugin, ReadAheadDeliversTheSamePointsAsADirectRead) {
 // exactly the whole frame's points within that sphere, and with read_ahead the same points.
 TEST(RealSequencePlugin, ModelRegionReadsExactlyTheModelSphereAlsoWithReadAhead) {
   if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
-  if (!plugins().find("tpsc.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
+  if (!plugins().find("tpsc.source.sequence")) GTEST_SKIP() << "tpsc_sequence plugin not built";
   const fs::path& d = built_sequence();
   auto model = std::make_shared<const sdk::ObjectModel>(
       model::load_model_file((d / "model.yaml").string()).object);
@@ -260,10 +260,10 @@ TEST(RealSequencePlugin, ModelRegionReadsExactlyTheModelSphereAlsoWithReadAhead)
                              (d / "groundtruth.txt").string() +
                              "', margin: 0.01, start_margin: 0.02, roi_initial: groundtruth, ";
   auto whole =
-      make("tpsc.sequence", "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
+      make("tpsc.source.sequence", "{cameras: '" + (d / "cameras.yaml").string() + "', groundtruth: '" +
                                 (d / "groundtruth.txt").string() + "'}");
-  auto direct = make("tpsc.sequence", common + "read_ahead: 0}");
-  auto ahead = make("tpsc.sequence", common + "read_ahead: 0.01}");
+  auto direct = make("tpsc.source.sequence", common + "read_ahead: 0}");
+  auto ahead = make("tpsc.source.sequence", common + "read_ahead: 0.01}");
   std::shared_ptr<const sdk::GroundTruth> gt1, gt2;  // of frames i-1 and i-2
   double stamp1 = 0, stamp2 = 0;
   int frames = 0;
@@ -361,9 +361,9 @@ bool have(std::initializer_list<const char*> types) {
 
 TEST(RealTracking, TpscTracksAMovedRealBoxWithinMillimetres) {
   if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
-  if (!have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
-             "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
-             "tpsc.particle_filter", "tpsc.evaluation"}))
+  if (!have({"tpsc.source.sequence", "tpsc.source.model", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
+             "tpsc.preprocessor.normals", "tpsc.primitive_detector.ransac", "tpsc.constraint_solver.psc",
+             "tpsc.filter.particle", "tpsc.sink.evaluation"}))
     GTEST_SKIP() << "pipeline plugins not built";
   realdata::TempDir out("tpsc_run");
   const auto j = run_pipeline("pcd_sequence.yaml", {}, out.path);
@@ -381,9 +381,9 @@ TEST(RealTracking, TpscTracksAMovedRealBoxWithinMillimetres) {
 
 TEST(RealTracking, PclBaselineRunsOnTheSameSequence) {
   if (!fs::exists(realdata::dir() + "/mosd/test0.pcd")) GTEST_SKIP() << "real data not found";
-  if (!have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
-             "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
-             "tpsc.pcl_tracker", "tpsc.evaluation"}))
+  if (!have({"tpsc.source.sequence", "tpsc.source.model", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
+             "tpsc.preprocessor.normals", "tpsc.primitive_detector.ransac", "tpsc.constraint_solver.psc",
+             "tpsc.filter.pcl_tracker", "tpsc.sink.evaluation"}))
     GTEST_SKIP() << "pipeline plugins not built";
   realdata::TempDir out("pcl_run");
   const auto j = run_pipeline("pcl_baseline.yaml",
@@ -404,10 +404,10 @@ TEST(RealTracking, PclBaselineRunsOnTheSameSequence) {
 
 namespace {
 bool have_tpsc_pipeline() {
-  return have({"tpsc.sequence", "tpsc.model", "tpsc.fuse", "tpsc.crop", "tpsc.voxel_grid",
-               "tpsc.normals", "tpsc.primitive_detector", "tpsc.constraint_solver",
-               "tpsc.particle_filter", "tpsc.pose_detector.cascade", "tpsc.pose_detector.primitives",
-               "tpsc.pose_detector.features", "tpsc.evaluation"});
+  return have({"tpsc.source.sequence", "tpsc.source.model", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
+               "tpsc.preprocessor.normals", "tpsc.primitive_detector.ransac", "tpsc.constraint_solver.psc",
+               "tpsc.filter.particle", "tpsc.pose_detector.cascade", "tpsc.pose_detector.primitives",
+               "tpsc.pose_detector.features", "tpsc.sink.evaluation"});
 }
 // Frame index -> (error mm, error deg) of a run's errors.csv.
 std::map<int, std::pair<double, double>> frame_errors(const fs::path& out) {

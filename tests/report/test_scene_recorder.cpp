@@ -118,7 +118,7 @@ TEST(SceneRecorder, FramesJsonHoldsPosesStatesAndPointRanges) {
   b.groundtruth = tpsc::sdk::Pose{};
   b.groundtruth->q = {0, 0, 0.6, 0.8};
   const auto j = nlohmann::json::parse(sr::frames_json({a, b}, "juice", 7, 0.11));
-  EXPECT_EQ(j["format"], "tpsc.scene_recorder/1");
+  EXPECT_EQ(j["format"], "tpsc.sink.scene_recorder/1");
   EXPECT_EQ(j["point_bytes"], sr::kPointBytes);
   EXPECT_EQ(j["model"], nlohmann::json::parse(R"({"name": "juice", "points": 7, "radius": 0.11})"));
   ASSERT_EQ(j["frames"].size(), 2u);

@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   const std::clock_t cpu0 = std::clock();
   for (int f = 0; f < frames; ++f) {
     const auto t0 = std::chrono::steady_clock::now();
-    scene.render_frame(f, opt, 1, fr);  // buffers reused, as the tpsc.synthetic node does
+    scene.render_frame(f, opt, 1, fr);  // buffers reused, as the tpsc.source.synthetic node does
     ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     for (const auto& v : fr.views) points += static_cast<double>(v.size());

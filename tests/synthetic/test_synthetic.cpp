@@ -568,7 +568,7 @@ const sdk::ComponentInfo* synthetic_info(void*& handle) {
   auto fn = reinterpret_cast<Fn>(dlsym(handle, TPSC_PLUGIN_ENTRY_SYMBOL));
   if (!fn || fn()->error) return nullptr;
   for (const auto& c : fn()->registry->components())
-    if (c.type == "tpsc.synthetic") return &c;
+    if (c.type == "tpsc.source.synthetic") return &c;
   return nullptr;
 }
 sdk::Params defaults(const sdk::ComponentInfo& info) {

@@ -300,7 +300,7 @@
     const stream = new Blob([u8]).stream().pipeThrough(new DecompressionStream('deflate'));
     return new Uint8Array(await new Response(stream).arrayBuffer());
   }
-  // Points as tpsc.scene_recorder writes them: int16 mm x y z (little endian), then r g b.
+  // Points as tpsc.sink.scene_recorder writes them: int16 mm x y z (little endian), then r g b.
   function decode(u8) {
     const n = Math.floor(u8.length / 9);
     const pos = new Float32Array(3 * n), col = new Uint8Array(3 * n);

@@ -1,4 +1,4 @@
-// Plugin tpsc_constraints: node tpsc.constraint_solver (association + exact solver).
+// Plugin tpsc_constraints: node tpsc.constraint_solver.psc (association + exact solver).
 #include "tpsc/sdk/plugin.h"
 
 #include <algorithm>
@@ -100,7 +100,7 @@ class ConstraintSolverNode final : public tpsc::sdk::Node {
 
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.constraint_solver";
+    i.type = "tpsc.constraint_solver.psc";
     i.kind = ComponentKind::ConstraintSolver;
     i.description =
         "associates the model's primitives (moved by the previous estimate) with the scene's and "

@@ -1,6 +1,6 @@
 // Plugin `tpsc_cuda`: the GPU likelihoods (kind Likelihood, with the device facet
-// sdk::CudaLikelihood) and the GPU particle filter node `tpsc.cuda.particle_filter`, with the
-// ports and parameters of `tpsc.particle_filter` (plus `fallback`), so that switching a pipeline
+// sdk::CudaLikelihood) and the GPU particle filter node `tpsc.cuda.filter.particle`, with the
+// ports and parameters of `tpsc.filter.particle` (plus `fallback`), so that switching a pipeline
 // to the GPU is one line of YAML. Either filter takes either kind of likelihood.
 #include <functional>
 #include <memory>
@@ -122,7 +122,7 @@ class CudaFilterNode : public sdk::Node {
   double grid_ms_ = 0, estimate_ms_ = 0, step_ms_ = 0;
 };
 
-// The parameters of tpsc.particle_filter (plugins/filter), with a GPU likelihood by default, plus
+// The parameters of tpsc.filter.particle (plugins/filter), with a GPU likelihood by default, plus
 // fallback.
 std::vector<ParamSpec> filter_params() {
   filter::FilterSchemaOptions schema;
@@ -169,10 +169,10 @@ TPSC_PLUGIN("tpsc_cuda", "0.1.0", registry) {
   registry.add(likelihood_info("tpsc.cuda.likelihood.fused", Variant::Fused,
                                "GPU fused D_f = (1 - alpha_c) D_p + alpha_c D_c"));
   sdk::ComponentInfo info;
-  info.type = "tpsc.cuda.particle_filter";
+  info.type = "tpsc.cuda.filter.particle";
   info.kind = sdk::ComponentKind::Filter;
   info.description =
-      "tpsc.particle_filter on the GPU: particles and the scene grid stay on the device; one "
+      "tpsc.filter.particle on the GPU: particles and the scene grid stay on the device; one "
       "cloud upload and one estimate download per frame";
   info.params = filter_params();
   info.inputs = filter::filter_inputs();

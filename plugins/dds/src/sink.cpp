@@ -1,4 +1,4 @@
-// tpsc.dds.pose: the filter's estimate as geometry_msgs/PoseStamped, tf2_msgs/TFMessage and
+// tpsc.dds.sink.pose: the filter's estimate as geometry_msgs/PoseStamped, tf2_msgs/TFMessage and
 // tpsc_msgs/TrackStatus (ROS 2 default QoS), the live status line, end-to-end latency, and the
 // TUM trajectory stamped with the frames' own stamps (docs/live.md).
 #include <algorithm>
@@ -35,7 +35,7 @@ class DdsPoseSink : public sdk::Node {
   static sdk::ComponentInfo info() {
     using P = sdk::ParamSpec;
     sdk::ComponentInfo i;
-    i.type = "tpsc.dds.pose";
+    i.type = "tpsc.dds.sink.pose";
     i.kind = sdk::ComponentKind::Sink;
     i.description =
         "Publishes the estimate over Cyclone DDS for ROS 2 (geometry_msgs/PoseStamped, "

@@ -1,4 +1,4 @@
-// tpsc.dds.pointcloud: one or several cameras' sensor_msgs/PointCloud2 topics as a live source,
+// tpsc.dds.source.pointcloud: one or several cameras' sensor_msgs/PointCloud2 topics as a live source,
 // synchronised by their header stamps (approximate time), newest frame first (docs/live.md).
 #include <yaml-cpp/yaml.h>
 
@@ -111,7 +111,7 @@ class DdsCloudSource : public sdk::Node {
   static sdk::ComponentInfo info() {
     using P = sdk::ParamSpec;
     sdk::ComponentInfo i;
-    i.type = "tpsc.dds.pointcloud";
+    i.type = "tpsc.dds.source.pointcloud";
     i.kind = sdk::ComponentKind::Source;
     i.description =
         "Live sensor_msgs/PointCloud2 from ROS 2 camera drivers or `tpsc publish` over Cyclone "

@@ -1,4 +1,4 @@
-// Plugin `tpsc_evaluation`: sink `tpsc.evaluation` (method.md §9). Writes the estimated and true
+// Plugin `tpsc_evaluation`: sink `tpsc.sink.evaluation` (method.md §9). Writes the estimated and true
 // trajectories (TUM), per-frame errors and plots under <out>/<node name>/, and reports the metrics.
 #include <sys/stat.h>
 
@@ -300,7 +300,7 @@ class EvaluationNode : public sdk::Node {
 
 TPSC_PLUGIN("tpsc_evaluation", "0.1.0", registry) {
   sdk::ComponentInfo info;
-  info.type = "tpsc.evaluation";
+  info.type = "tpsc.sink.evaluation";
   info.kind = sdk::ComponentKind::Sink;
   info.description =
       "Scores estimates against ground truth (RMS per axis, tracked fraction, symmetry-aware), "

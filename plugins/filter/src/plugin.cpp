@@ -1,4 +1,4 @@
-// Plugin `tpsc_filter`: node `tpsc.particle_filter`, a thin wrapper around ParticleFilter.
+// Plugin `tpsc_filter`: node `tpsc.filter.particle`, a thin wrapper around ParticleFilter.
 #include <memory>
 #include <optional>
 #include <string>
@@ -61,7 +61,7 @@ class ParticleFilterNode : public sdk::Node {
 
 TPSC_PLUGIN("tpsc_filter", "0.1.0", registry) {
   sdk::ComponentInfo info;
-  info.type = "tpsc.particle_filter";
+  info.type = "tpsc.filter.particle";
   info.kind = sdk::ComponentKind::Filter;
   info.description =
       "Adaptive particle filter (method.md §5): projected Brownian prediction, log-space "

@@ -1,4 +1,4 @@
-// Plugin tpsc_model: node `tpsc.model` emits an object model every frame.
+// Plugin tpsc_model: node `tpsc.source.model` emits an object model every frame.
 #include <memory>
 
 #include "tpsc/model/model.h"
@@ -12,7 +12,7 @@ class ModelNode : public sdk::Node {
  public:
   static sdk::ComponentInfo info() {
     sdk::ComponentInfo i;
-    i.type = "tpsc.model";
+    i.type = "tpsc.source.model";
     i.kind = sdk::ComponentKind::Source;
     i.description =
         "Object model (primitives, surface sample, symmetry, environment constraints) from a "

@@ -1,5 +1,5 @@
-// tpsc.pcl_tracker: PCL's KLD-adaptive particle filter tracker as a drop-in for
-// tpsc.particle_filter (same ports), for side-by-side comparisons on the same source.
+// tpsc.filter.pcl_tracker: PCL's KLD-adaptive particle filter tracker as a drop-in for
+// tpsc.filter.particle (same ports), for side-by-side comparisons on the same source.
 #include "tpsc/sdk/plugin.h"
 
 #include <algorithm>
@@ -28,11 +28,11 @@ class PclTrackerNode : public sdk::Node {
     const pcltrack::Options d;
     const double s2 = 0.015 * 0.015;
     sdk::ComponentInfo i;
-    i.type = "tpsc.pcl_tracker";
+    i.type = "tpsc.filter.pcl_tracker";
     i.kind = sdk::ComponentKind::Filter;
     i.description =
         "PCL's KLDAdaptiveParticleFilterOMPTracker (ParticleXYZRPY, tutorial coherences) with the "
-        "ports of tpsc.particle_filter, as the comparison peer";
+        "ports of tpsc.filter.particle, as the comparison peer";
     i.params = {
         P::integer("particles", d.particles, "initial particle count (setParticleNum)").at_least(1),
         P::integer("max_particles", d.max_particles, "KLD maximum (setMaximumParticleNum)")

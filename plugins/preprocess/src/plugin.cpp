@@ -84,7 +84,7 @@ class Fuse final : public Counting {
   }
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.fuse";
+    i.type = "tpsc.preprocessor.fuse";
     i.kind = ComponentKind::Preprocessor;
     i.description =
         "fuses the cameras' clouds into one world-frame cloud (per-point sensor, viewpoints)";
@@ -167,7 +167,7 @@ class Crop final : public Counting {
   }
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.crop";
+    i.type = "tpsc.preprocessor.crop";
     i.kind = ComponentKind::Preprocessor;
     i.description =
         "keeps the finite points within a sphere around the predicted object: with `model`, the "
@@ -283,7 +283,7 @@ class Voxel final : public Counting {
   }
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.voxel_grid";
+    i.type = "tpsc.preprocessor.voxel_grid";
     i.kind = ComponentKind::Preprocessor;
     i.description = "voxel-grid downsampling: the mean point (xyz, rgb, normal) per voxel";
     i.params = {ParamSpec::real("leaf", 0.005, "leaf size [m]").range(1e-4, 1.0),
@@ -329,7 +329,7 @@ class Normals final : public Counting {
   }
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.normals";
+    i.type = "tpsc.preprocessor.normals";
     i.kind = ComponentKind::Preprocessor;
     i.description =
         "normals by PCA of the neighbourhood, oriented towards the sensor that saw each point; "
@@ -372,7 +372,7 @@ class Mls final : public Counting {
   }
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.mls";
+    i.type = "tpsc.preprocessor.mls";
     i.kind = ComponentKind::Preprocessor;
     i.description = "moving-least-squares smoothing (pcl::MovingLeastSquares) with normals";
     i.params = {ParamSpec::real("radius", 0.02, "search radius [m]").range(1e-4, 1.0),

@@ -1,4 +1,4 @@
-// Plugin tpsc_primitives: node tpsc.primitive_detector (planes, cylinders, cached support).
+// Plugin tpsc_primitives: node tpsc.primitive_detector.ransac (planes, cylinders, cached support).
 #include "tpsc/sdk/plugin.h"
 
 #include <algorithm>
@@ -76,7 +76,7 @@ class DetectorNode final : public tpsc::sdk::Node {
         warned_normals_ = true;
         log_(tpsc::sdk::LogLevel::Warn,
              "frame " + std::to_string(io.index) +
-                 ": input cloud has no normals; only planes are detected (add tpsc.normals)");
+                 ": input cloud has no normals; only planes are detected (add tpsc.preprocessor.normals)");
       }
       std::array<double, 3> c{};
       const std::array<double, 3>* centre = nullptr;
@@ -123,7 +123,7 @@ class DetectorNode final : public tpsc::sdk::Node {
 
   static ComponentInfo info() {
     ComponentInfo i;
-    i.type = "tpsc.primitive_detector";
+    i.type = "tpsc.primitive_detector.ransac";
     i.kind = ComponentKind::PrimitiveDetector;
     i.description =
         "detects planes and cylinders (PCL sample consensus with normals, iterative extraction) "

@@ -389,7 +389,7 @@ bool corpus_entry_built(const CorpusEntry& e, const std::string& dir) {
 
 bool build_corpus_entry(const CorpusEntry& e, const std::string& dir, std::string& error) {
   if (e.kind != "real") {
-    error = e.name + ": kind '" + e.kind + "' is not built (synthetic entries run tpsc.synthetic)";
+    error = e.name + ": kind '" + e.kind + "' is not built (synthetic entries run tpsc.source.synthetic)";
     return false;
   }
   BuildOptions o = e.build;

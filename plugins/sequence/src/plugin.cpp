@@ -1,4 +1,4 @@
-// tpsc.sequence: recorded PCD / PLY frames as a pipeline source.
+// tpsc.source.sequence: recorded PCD / PLY frames as a pipeline source.
 #include "tpsc/sdk/plugin.h"
 
 #include <chrono>
@@ -101,7 +101,7 @@ class SequenceSource : public sdk::Node {
   static sdk::ComponentInfo info() {
     using P = sdk::ParamSpec;
     sdk::ComponentInfo i;
-    i.type = "tpsc.sequence";
+    i.type = "tpsc.source.sequence";
     i.kind = sdk::ComponentKind::Source;
     i.description =
         "Recorded point cloud frames (a directory or list file of PCD/PLY), with timestamps, "

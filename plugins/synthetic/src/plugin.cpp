@@ -1,4 +1,4 @@
-// Plugin tpsc_synthetic: node `tpsc.synthetic`, the built-in default scene (docs/synthetic.md).
+// Plugin tpsc_synthetic: node `tpsc.source.synthetic`, the built-in default scene (docs/synthetic.md).
 #include <omp.h>
 
 #include <algorithm>
@@ -21,7 +21,7 @@ class SyntheticNode : public sdk::Node {
   static sdk::ComponentInfo info() {
     using P = sdk::ParamSpec;
     sdk::ComponentInfo i;
-    i.type = "tpsc.synthetic";
+    i.type = "tpsc.source.synthetic";
     i.kind = sdk::ComponentKind::Source;
     i.description =
         "Built-in synthetic tabletop scene: 1-3 Kinect-v2-like depth cameras, analytic ray casting "

@@ -3,6 +3,6 @@
 # Only one side written: the error lands on it, the other is the default.
 nodes:
   - name: filter
-    type: tpsc.particle_filter
+    type: tpsc.filter.particle
     params:
       min_particles: 900

@@ -3,4 +3,4 @@
 # args: --set filter.search_t=0.5
 nodes:
   - name: filter
-    type: tpsc.particle_filter
+    type: tpsc.filter.particle

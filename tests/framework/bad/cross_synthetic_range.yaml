@@ -1,8 +1,8 @@
 # expect-line: 7
-# expect: node 'source' (tpsc.synthetic): parameter 'max_range': max_range must be > min_range
+# expect: node 'source' (tpsc.source.synthetic): parameter 'max_range': max_range must be > min_range
 nodes:
   - name: source
-    type: tpsc.synthetic
+    type: tpsc.source.synthetic
     params:
       max_range: 0.4
       min_range: 0.5

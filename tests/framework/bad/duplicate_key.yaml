@@ -4,4 +4,4 @@ nodes:
   - name: source
     type: fixture.counter
     params: {frames: 2}
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud

@@ -4,4 +4,4 @@ nodes:
   - name: source
     type: fixture.counter
   - name: source
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud

@@ -2,5 +2,5 @@
 # expect: parameter 'clutter' 1.5 is out of range [0, 1]
 nodes:
   - name: source
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud
     params: {clutter: 1.5}

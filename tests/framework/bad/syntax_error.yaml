@@ -2,5 +2,5 @@
 # expect: YAML syntax error
 nodes:
   - name: source
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud
     params: {frames: [1, 2}

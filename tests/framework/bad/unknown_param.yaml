@@ -1,6 +1,6 @@
 # expect-line: 6
-# expect: node 'source' (tpsc.test_cloud): unknown parameter 'pionts' (did you mean 'points'?)
+# expect: node 'source' (tpsc.source.test_cloud): unknown parameter 'pionts' (did you mean 'points'?)
 nodes:
   - name: source
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud
     params: {frames: 3, pionts: 100}

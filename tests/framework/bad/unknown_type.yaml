@@ -1,5 +1,5 @@
 # expect-line: 5
-# expect: unknown component type 'tpsc.test_clod' (did you mean 'tpsc.test_cloud'?); run `tpsc plugins`
+# expect: unknown component type 'tpsc.test_clod' (did you mean 'tpsc.source.test_cloud'?); run `tpsc plugins`
 nodes:
   - name: source
     type: tpsc.test_clod

@@ -2,6 +2,6 @@
 # expect: parameter 'points' expects int, got 'lots'
 nodes:
   - name: source
-    type: tpsc.test_cloud
+    type: tpsc.source.test_cloud
     params:
       points: lots

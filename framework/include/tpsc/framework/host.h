@@ -66,9 +66,14 @@ class PluginRegistry {
 
   const std::vector<PluginRecord>& plugins() const;
   const std::vector<PluginLoadError>& errors() const;
-  const sdk::ComponentInfo* find(const std::string& type) const;  // nullptr if unknown
-  std::vector<std::string> types() const;                         // sorted
-  std::string plugin_of(const std::string& type) const;           // path of the .so
+  // nullptr if unknown; a type's name before the naming scheme of docs/plugin-guide.md
+  // ("Type names") finds the component under its new name (renamed_type).
+  const sdk::ComponentInfo* find(const std::string& type) const;
+  std::vector<std::string> types() const;                // sorted
+  std::string plugin_of(const std::string& type) const;  // path of the .so
+  // The current name of a built-in type that was renamed (e.g. "tpsc.voxel_grid" ->
+  // "tpsc.preprocessor.voxel_grid"); empty for any other name.
+  static std::string renamed_type(const std::string& type);
 
  private:
   struct Impl;

@@ -11,7 +11,7 @@
 namespace tpsc::fw {
 
 // The pipeline's `memory:` key: auto retains freed frame buffers when a component asks for it
-// (tpsc.sequence does, with keep_memory: true), retain always, release never.
+// (tpsc.source.sequence does, with keep_memory: true), retain always, release never.
 enum class MemorySetting { Auto, Retain, Release };
 MemorySetting parse_memory_setting(const std::string& text);  // throws std::invalid_argument
 const char* to_string(MemorySetting s);

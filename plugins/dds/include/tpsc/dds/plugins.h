@@ -7,8 +7,8 @@
 
 namespace tpsc::dds {
 
-sdk::ComponentInfo cloud_source_info();  // tpsc.dds.pointcloud
-sdk::ComponentInfo pose_sink_info();     // tpsc.dds.pose
+sdk::ComponentInfo cloud_source_info();  // tpsc.dds.source.pointcloud
+sdk::ComponentInfo pose_sink_info();     // tpsc.dds.sink.pose
 
 // The topic `tpsc publish` and the source use for a camera without one: rt/tpsc/<name>/points.
 std::string default_camera_topic(const std::string& camera);

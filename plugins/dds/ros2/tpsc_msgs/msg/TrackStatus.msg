@@ -1,4 +1,4 @@
-# tpsc's tracking status, published by tpsc.dds.pose (docs/live.md). Must stay field for field
+# tpsc's tracking status, published by tpsc.dds.sink.pose (docs/live.md). Must stay field for field
 # equal to tpsc_msgs::msg::dds_::TrackStatus_ in plugins/dds/idl/ros2_msgs.idl.
 std_msgs/Header header
 string state                  # tracking | degraded | lost

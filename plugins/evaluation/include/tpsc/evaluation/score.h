@@ -1,4 +1,4 @@
-// Scoring math of method.md §9, shared by the `tpsc.evaluation` sink and `tpsc score`.
+// Scoring math of method.md §9, shared by the `tpsc.sink.evaluation` sink and `tpsc score`.
 #pragma once
 
 #include <cstdio>

@@ -1,4 +1,4 @@
-// What every particle-filter node with the parameters of `tpsc.particle_filter` shares (the CPU
+// What every particle-filter node with the parameters of `tpsc.filter.particle` shares (the CPU
 // node in plugins/filter and the CUDA node in plugins/cuda): the schema, reading it into
 // FilterOptions, the start pose, and the statistics reported at the end of a run.
 #pragma once
@@ -23,7 +23,7 @@ struct FilterSchemaOptions {
   std::string kld_note;        // appended to the kld parameter's description
 };
 
-// The parameters of tpsc.particle_filter (defaults from FilterOptions).
+// The parameters of tpsc.filter.particle (defaults from FilterOptions).
 std::vector<sdk::ParamSpec> filter_params(const FilterSchemaOptions& schema = {});
 // Its ports: cloud, model, optional constraints, primitives and groundtruth in; estimate out.
 std::vector<sdk::PortSpec> filter_inputs();

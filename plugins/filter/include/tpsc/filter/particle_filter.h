@@ -1,5 +1,5 @@
 // The adaptive particle filter of method.md §5 (Algorithm 1), without any framework dependency:
-// the plugin `tpsc.particle_filter` is a thin wrapper, and tests drive this class directly with a
+// the plugin `tpsc.filter.particle` is a thin wrapper, and tests drive this class directly with a
 // real likelihood component or an analytic one.
 #pragma once
 

@@ -1,6 +1,6 @@
 // Object models (method.md §2): primitives in the object frame, per-face appearance, a surface
 // sample, symmetry analysis and environment constraints, read from a YAML model file
-// (docs/models.md). Used by the `tpsc.model` node, the synthetic scene and anyone who needs a
+// (docs/models.md). Used by the `tpsc.source.model` node, the synthetic scene and anyone who needs a
 // model without a pipeline (link `tpsc_model_core`).
 //
 // Conventions beyond sdk/types.h:

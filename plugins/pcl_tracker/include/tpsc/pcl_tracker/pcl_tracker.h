@@ -1,6 +1,6 @@
 // PCL's KLD-adaptive particle filter tracker (pcl::tracking::KLDAdaptiveParticleFilterOMPTracker
 // over ParticleXYZRPY, set up as in PCL's tracking tutorial) behind a PCL-free interface: the peer
-// that `tpsc.pcl_tracker` puts in place of `tpsc.particle_filter` for side-by-side comparisons.
+// that `tpsc.filter.pcl_tracker` puts in place of `tpsc.filter.particle` for side-by-side comparisons.
 #pragma once
 
 #include <array>

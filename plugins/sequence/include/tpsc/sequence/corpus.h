@@ -23,7 +23,7 @@ struct CorpusEntry {
   std::string variant;  // "plain" | "liftoff" | "jump" | "occlusion" (| "drops" ...)
   BuildOptions build;   // kind real: everything build_sequence needs (scene path resolved)
   std::string object;   // kind synthetic: the built-in object (box, juice, milk, kinectbox)
-  double synthetic_speed = 1.0;  // kind synthetic: `source.speed` of tpsc.synthetic
+  double synthetic_speed = 1.0;  // kind synthetic: `source.speed` of tpsc.source.synthetic
 };
 
 struct CorpusSpec {

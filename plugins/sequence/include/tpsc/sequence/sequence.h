@@ -1,5 +1,5 @@
 // A recorded sequence of point cloud frames (PCD / PLY) with timestamps, optional camera poses and
-// optional ground truth: the core of the `tpsc.sequence` source node.
+// optional ground truth: the core of the `tpsc.source.sequence` source node.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
 // The built-in synthetic scene (docs/synthetic.md): a table and a floor, 1-3 Kinect-v2-like depth
 // cameras around the table, analytic ray casting of primitive bodies with per-face appearance, a
-// depth noise model and the paper's two-segment trajectory. Core of the `tpsc.synthetic` node.
+// depth noise model and the paper's two-segment trajectory. Core of the `tpsc.source.synthetic` node.
 #pragma once
 
 #include <array>
