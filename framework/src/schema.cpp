@@ -396,8 +396,16 @@ std::shared_ptr<sdk::Component> instantiate(const Resolved& r, const std::string
 }  // namespace detail
 
 std::string unknown_type_message(const PluginRegistry& registry, const std::string& type) {
-  std::string msg =
-      "unknown component type '" + type + "'" + detail::did_you_mean(type, registry.types());
+  // The suggestion is a loaded type, also when the typo is nearest to one's old name.
+  std::vector<std::string> names = registry.types();
+  for (const auto& t : registry.types())
+    if (const auto dot = t.rfind('.'); dot != std::string::npos)
+      names.push_back("tpsc" + t.substr(dot));
+  std::string hint = detail::closest(type, names);
+  if (!hint.empty() && !registry.find(hint)) hint.clear();
+  if (!hint.empty()) hint = registry.find(hint)->type;
+  std::string msg = "unknown component type '" + type + "'" +
+                    (hint.empty() ? std::string() : " (did you mean '" + hint + "'?)");
   msg += "; run `tpsc plugins` to list the loaded types";
   if (!registry.errors().empty())
     msg += fmt::format(" ({} plugin file(s) failed to load, see the warnings)",
