@@ -15,6 +15,13 @@ cuda_tests() {
   timeout 60 "$D/bin/tpsc_cuda_plugin_tests" --gtest_color=no > "$OUT/plugin_tests.log" 2>&1
   echo "plugin tests rc=$?" | tee -a "$S"
   grep -E "^\[ *(OK|PASSED|FAILED) " "$OUT/plugin_tests.log" | tee -a "$S"
+  # Every registered likelihood, the GPU ones included, in the CPU filter.
+  for t in tpsc_filter_plugin_tests; do
+    [ -x "$D/bin/$t" ] || continue
+    timeout 120 "$D/bin/$t" --gtest_color=no --gtest_filter="*cuda*:*Cuda*" > "$OUT/$t.log" 2>&1
+    echo "$t rc=$?" | tee -a "$S"
+    grep -E "^\[ *(PASSED|FAILED) |cuda" "$OUT/$t.log" | grep -vE "^\[ *OK" | tail -20 | tee -a "$S"
+  done
 }
 # The date, the GPU and the CPU topology (whether cores 0 and 1 are two physical cores or two
 # hyperthreads of one), for the 2-core pinned measurements.

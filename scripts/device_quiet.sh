@@ -2,8 +2,9 @@
 # Figures that need a quiet machine, taken on the GPU machine's idle cores (the device tool, with
 # .devcarry from cuda/device_pack.sh): each job pinned to two cores of its own, as on the 2-core
 # development machine, the three at once on separate cores:
-#   - soak drift: scripts/soak.py on the synthetic scene (SOAK_SYNTH frames, default 4000) and on
-#     a real sequence played in a loop (SOAK_REAL, default 6000): RSS slope and ms/frame drift;
+#   - soak drift: scripts/soak.py on the synthetic scene played in a loop (SOAK_SYNTH frames,
+#     default 10000; fitted after 1500, once the loop has shown all its content) and on a real
+#     sequence played in a loop (SOAK_REAL, default 100000): RSS slope and ms/frame drift;
 #   - detection time per detector (`tpsc detect --repeat 20` on a real frame);
 # then the CUDA tests. Everything under $OUT (default ./device_out).
 #   device: bash scripts/device_quiet.sh
@@ -15,10 +16,10 @@ SEQ=/tmp/quiet-seq0
 real=(--set source.cameras=$SEQ/cameras.yaml --set source.groundtruth=$SEQ/groundtruth.txt
   --set model.file=$SEQ/model.yaml --set source.loop=true)
 log "soaks (cores 0-1 synthetic, 2-3 real) and detection timing (cores 4-5)"
-taskset -c 0,1 python3 "$ROOT/scripts/soak.py" --tpsc "$T" --frames "${SOAK_SYNTH:-4000}" \
-  --out "$OUT/soak_synth" --no-goals --every 2 "$ROOT/pipelines/tpsc.yaml" \
+taskset -c 0,1 python3 "$ROOT/scripts/soak.py" --tpsc "$T" --frames "${SOAK_SYNTH:-10000}" \
+  --out "$OUT/soak_synth" --no-goals --every 2 --warmup 1500 "$ROOT/pipelines/tpsc.yaml" \
   --set source.loop=true >"$OUT/soak_synth.log" 2>&1 &
-taskset -c 2,3 python3 "$ROOT/scripts/soak.py" --tpsc "$T" --frames "${SOAK_REAL:-6000}" \
+taskset -c 2,3 python3 "$ROOT/scripts/soak.py" --tpsc "$T" --frames "${SOAK_REAL:-100000}" \
   --out "$OUT/soak_real" --no-goals --every 1 "$ROOT/pipelines/pcd_sequence.yaml" "${real[@]}" \
   >"$OUT/soak_real.log" 2>&1 &
 for d in primitives features cascade; do

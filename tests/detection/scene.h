@@ -1,4 +1,4 @@
-// The detection tests' synthetic scene: pre::testing's box on a table seen by three cameras, fused
+// The detection tests' synthetic scene: test_scene's box on a table seen by three cameras, fused
 // into the world frame, voxelized at 7 mm with 18 mm normals (as pipelines/pcd_sequence.yaml).
 #pragma once
 
@@ -8,8 +8,8 @@
 
 #include "tpsc/model/model.h"
 #include "tpsc/preprocess/preprocess.h"
-#include "tpsc/preprocess/test_scene.h"
 #include "tpsc/sdk/types.h"
+#include "tpsc/testing/box_scene.h"
 
 namespace dettest {
 
@@ -24,15 +24,15 @@ inline tpsc::sdk::PointCloud preprocess(const tpsc::sdk::PointCloud& fused, floa
   return v;
 }
 
-inline tpsc::sdk::PointCloud box_scene_cloud(const tpsc::pre::testing::BoxScene& s) {
+inline tpsc::sdk::PointCloud box_scene_cloud(const tpsc::test_scene::BoxScene& s) {
   tpsc::sdk::PointCloud fused;
-  tpsc::pre::fuse(tpsc::pre::testing::render(s), fused);
+  tpsc::pre::fuse(tpsc::test_scene::render(s), fused);
   return preprocess(fused);
 }
 
 // The test box's model: its surface sample, its six faces, resting on the support.
 inline tpsc::sdk::ObjectModel box_object(const std::array<double, 3>& size) {
-  tpsc::sdk::ObjectModel m = tpsc::pre::testing::box_model(size, 0.005);
+  tpsc::sdk::ObjectModel m = tpsc::test_scene::box_model(size, 0.005);
   m.primitives = tpsc::model::box_faces({size[0], size[1], size[2]});
   m.environment.push_back({"bottom", "support", "coincident", 0.0});
   return m;

@@ -35,7 +35,7 @@ TEST(DetectionPlugin, FindsTheBoxThroughThePluginAndThrowsWithoutAModel) {
                                 "{yaw_steps: 12, min_score: 0.5}");
   auto d = std::dynamic_pointer_cast<sdk::PoseDetector>(c);
   ASSERT_TRUE(d);
-  tpsc::pre::testing::BoxScene s;
+  tpsc::test_scene::BoxScene s;
   s.world_from_box = dettest::yawed(-0.03, 0.05, 0.035, 50 * kDeg);
   const auto scene = dettest::box_scene_cloud(s);
   EXPECT_THROW(d->detect(scene, nullptr, 1), std::runtime_error);

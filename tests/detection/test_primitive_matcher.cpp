@@ -17,7 +17,7 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 TEST(PrimitiveMatcher, FindsTheSyntheticBoxWithin5mmAnd5Degrees) {
   for (double yaw : {0.0, 30.0, 75.0, 140.0, -100.0}) {
-    tpsc::pre::testing::BoxScene s;
+    tpsc::test_scene::BoxScene s;
     s.world_from_box = dettest::yawed(0.06, -0.04, 0.035, yaw * kDeg);
     const auto scene = dettest::box_scene_cloud(s);
     PrimitiveMatcher m;
@@ -39,7 +39,7 @@ TEST(PrimitiveMatcher, FindsTheSyntheticBoxWithin5mmAnd5Degrees) {
 }
 
 TEST(PrimitiveMatcher, AFrameWithoutTheObjectGivesNoHypothesis) {
-  tpsc::pre::testing::BoxScene s;
+  tpsc::test_scene::BoxScene s;
   s.world_from_box = dettest::yawed(0.06, -0.04, 0.035, 0.5);
   auto scene = dettest::box_scene_cloud(s);
   // The box's points removed: only the table is left.
@@ -62,7 +62,7 @@ TEST(PrimitiveMatcher, AFrameWithoutTheObjectGivesNoHypothesis) {
 
 TEST(PrimitiveMatcher, DetectBeforeSetModelThrows) {
   PrimitiveMatcher m;
-  tpsc::pre::testing::BoxScene s;
+  tpsc::test_scene::BoxScene s;
   EXPECT_THROW(m.detect(dettest::box_scene_cloud(s), nullptr, 1), std::runtime_error);
 }
 
@@ -79,7 +79,7 @@ TEST(PrimitiveMatcher, RejectsBadOptions) {
 }
 
 TEST(PrimitiveMatcher, AModelWithoutPrimitivesFallsBackToTheYawSweep) {
-  tpsc::pre::testing::BoxScene s;
+  tpsc::test_scene::BoxScene s;
   s.world_from_box = dettest::yawed(-0.05, 0.02, 0.035, 20 * kDeg);
   auto model = dettest::box_object(s.box_size);
   model.primitives.clear();

@@ -13,7 +13,7 @@ using tpsc::detection::Verifier;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 struct Fixture : ::testing::Test {
-  tpsc::pre::testing::BoxScene s;
+  tpsc::test_scene::BoxScene s;
   tpsc::sdk::PointCloud scene;
   tpsc::sdk::ObjectModel model;
   Verifier v;

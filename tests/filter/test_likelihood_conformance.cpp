@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "tpsc/framework/host.h"
-#include "tpsc/preprocess/test_scene.h"
 #include "tpsc/sdk/component.h"
 #include "tpsc/sdk/geometry.h"
+#include "tpsc/testing/box_scene.h"
 
 namespace {
 
@@ -51,7 +51,7 @@ sdk::PointCloud observe(const sdk::ObjectModel& model, const sdk::Pose& pose) {
     }
     c.rgb.insert(c.rgb.end(), s.rgb.begin() + 3 * i, s.rgb.begin() + 3 * i + 3);
   }
-  const auto table = tpsc::pre::testing::table_color();
+  const auto table = tpsc::test_scene::table_color();
   for (int ix = -30; ix <= 30; ++ix)
     for (int iy = -30; iy <= 30; ++iy) {
       c.xyz.insert(c.xyz.end(), {0.01f * ix, 0.01f * iy, 0.0f});
@@ -66,8 +66,8 @@ sdk::PointCloud observe(const sdk::ObjectModel& model, const sdk::Pose& pose) {
 // 3 mm and 1 degree per frame (28 mm in all), started from the ground truth; a lost state
 // counts as failure.
 double track(sdk::Node& node) {
-  auto model = std::make_shared<const sdk::ObjectModel>(
-      tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01));
+  auto model =
+      std::make_shared<const sdk::ObjectModel>(tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.01));
   double worst = 0.0;
   for (int f = 0; f < 10; ++f) {
     sdk::Pose pose;

@@ -13,9 +13,9 @@
 
 #include "tpsc/likelihood/likelihood.h"
 #include "tpsc/likelihood/neighbours.h"
-#include "tpsc/preprocess/test_scene.h"
 #include "tpsc/sdk/color.h"
 #include "tpsc/sdk/geometry.h"
+#include "tpsc/testing/box_scene.h"
 
 namespace {
 
@@ -218,7 +218,7 @@ tpsc::lik::ParticleDetail reference(const sdk::ObjectModel& model, const sdk::Po
 
 // Both kernels: 4 lanes (SSE2) and, where the CPU has AVX2, 8 lanes.
 TEST(FieldIdentity, EvaluationMatchesAOnePassReferenceBitForBit) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   // Scene: the model moved, with noise, a few recoloured points, two cameras (back faces
   // invisible for some particles).
   std::mt19937 rng(3);

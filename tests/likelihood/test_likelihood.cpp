@@ -9,7 +9,7 @@
 
 #include "tpsc/likelihood/likelihood.h"
 #include "tpsc/likelihood/neighbours.h"
-#include "tpsc/preprocess/test_scene.h"
+#include "tpsc/testing/box_scene.h"
 
 namespace {
 
@@ -70,7 +70,7 @@ class EveryStructure : public ::testing::TestWithParam<Structure> {
 
 TEST_P(EveryStructure, PointDistanceIsZeroForModelOnMatchingNoiseFreeScene) {
   if (GetParam() == Structure::Field) GTEST_SKIP() << "field is approximate (see FieldOnly tests)";
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   Likelihood L(Variant::Point, settings());
   L.set_model(model);
   L.prepare(scene_from(model, kQ, kT));
@@ -81,8 +81,8 @@ TEST_P(EveryStructure, PointDistanceIsZeroForModelOnMatchingNoiseFreeScene) {
 }
 
 TEST_P(EveryStructure, PointDistanceRanksPosesByTranslationAndRotationError) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
-  const auto dense = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.001);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto dense = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.001);
   Likelihood L(Variant::Point, settings());
   L.set_model(model);
   L.prepare(scene_from(dense, kQ, kT));
@@ -106,7 +106,7 @@ TEST_P(EveryStructure, PointDistanceRanksPosesByTranslationAndRotationError) {
 }
 
 TEST_P(EveryStructure, EmptySceneGivesDistanceOneForEveryParticle) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.01);
   for (Variant v : {Variant::Point, Variant::Color, Variant::Fused}) {
     Likelihood L(v, settings());
     L.set_model(model);
@@ -122,7 +122,7 @@ TEST_P(EveryStructure, EmptySceneGivesDistanceOneForEveryParticle) {
 }
 
 TEST_P(EveryStructure, AllNaNSceneAndNaNParticleDoNotCrash) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.01);
   Likelihood L(Variant::Fused, settings());
   L.set_model(model);
   sdk::PointCloud s;
@@ -139,7 +139,7 @@ TEST_P(EveryStructure, AllNaNSceneAndNaNParticleDoNotCrash) {
 }
 
 TEST_P(EveryStructure, VisibilityDropsBackFacingModelPoints) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.01);
   std::size_t top = 0;
   for (std::size_t i = 0; i < model.surface.size(); ++i)
     top += model.surface.normal[3 * i + 2] > 0.5f;
@@ -160,7 +160,7 @@ TEST_P(EveryStructure, VisibilityDropsBackFacingModelPoints) {
 }
 
 TEST_P(EveryStructure, ColorDistanceIsZeroForIdenticalColoursAndLargerWhenRecoloured) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   Likelihood L(Variant::Color, settings());
   L.set_model(model);
   sdk::PointCloud scene = scene_from(model, kQ, kT);
@@ -186,7 +186,7 @@ TEST_P(EveryStructure, ColorDistanceIsZeroForIdenticalColoursAndLargerWhenRecolo
 }
 
 TEST_P(EveryStructure, FusedInterpolatesBetweenPointAndColourTerms) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   sdk::PointCloud scene = scene_from(model, kQ, kT);
   for (std::size_t i = 0; i < scene.size(); i += 3) scene.rgb[3 * i] = 0;  // some colour error
   const Eigen::Vector3d off = kT + Eigen::Vector3d(0.003, 0.002, 0.0);
@@ -211,7 +211,7 @@ TEST_P(EveryStructure, FusedInterpolatesBetweenPointAndColourTerms) {
 }
 
 TEST_P(EveryStructure, EvaluateIsDeterministicWhateverTheThreadCount) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   const sdk::PointCloud scene = scene_from(model, kQ, kT);
   sdk::ParticleSet ps;
   ps.resize(300);
@@ -393,10 +393,11 @@ TEST(FieldOnly, BuildIsIdenticalForAnyThreadCount) {
 }
 
 TEST(FieldOnly, PointDistanceRanksPosesLikeTheExactGrid) {
-  // A voxel-grid-like scene (5 mm samples, as after tpsc.preprocessor.voxel_grid) and 60 poses around the
-  // true one: field's D_p must order them (almost) as dense does and pick the same best pose.
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
-  const auto scene_model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  // A voxel-grid-like scene (5 mm samples, as after tpsc.preprocessor.voxel_grid) and 60 poses
+  // around the true one: field's D_p must order them (almost) as dense does and pick the same best
+  // pose.
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto scene_model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   Eigen::Quaterniond qs(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitX()));
   const sdk::PointCloud scene =
       scene_from(scene_model, kQ * qs, kT + Eigen::Vector3d(0.0013, 0, 0));
@@ -444,7 +445,7 @@ TEST(FieldOnly, PointDistanceRanksPosesLikeTheExactGrid) {
 }
 
 TEST(FieldOnly, FallsBackToTheExactGridForAFrameWhoseFieldWouldBeTooLarge) {
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.005);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.005);
   sdk::PointCloud scene = scene_from(model, kQ, kT);
   Settings sd, sf;
   sf.structure = Structure::Field;

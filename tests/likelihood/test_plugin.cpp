@@ -4,8 +4,8 @@
 #include <memory>
 
 #include "tpsc/framework/host.h"
-#include "tpsc/preprocess/test_scene.h"
 #include "tpsc/sdk/component.h"
+#include "tpsc/testing/box_scene.h"
 
 namespace {
 
@@ -28,7 +28,9 @@ TEST(LikelihoodPlugin, DeclaresThreeLikelihoodComponents) {
     ASSERT_NE(info, nullptr) << t;
     EXPECT_EQ(info->kind, sdk::ComponentKind::Likelihood);
   }
-  for (const char* t : {"tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid", "tpsc.preprocessor.normals", "tpsc.preprocessor.mls"})
+  for (const char* t :
+       {"tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
+        "tpsc.preprocessor.normals", "tpsc.preprocessor.mls"})
     ASSERT_NE(registry().find(t), nullptr) << t;
 }
 
@@ -40,7 +42,7 @@ TEST(LikelihoodPlugin, FusedModelFromThePluginHonoursAlphaAndSetColorWeight) {
   EXPECT_DOUBLE_EQ(L->color_weight(), 0.4);
   L->set_color_weight(0.7);
   EXPECT_DOUBLE_EQ(L->color_weight(), 0.7);
-  const auto model = tpsc::pre::testing::box_model({0.2, 0.1, 0.07}, 0.01);
+  const auto model = tpsc::test_scene::box_model({0.2, 0.1, 0.07}, 0.01);
   L->set_model(model);
   sdk::PointCloud scene = model.surface;
   scene.viewpoints = {{0.f, 0.f, 1.f}};

@@ -11,12 +11,13 @@
 #include <vector>
 
 #include "tpsc/preprocess/preprocess.h"
-#include "tpsc/preprocess/test_scene.h"
+#include "tpsc/testing/box_scene.h"
 
 namespace {
 
 namespace sdk = tpsc::sdk;
 namespace pre = tpsc::pre;
+namespace test_scene = tpsc::test_scene;
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 sdk::Camera camera_at(const Eigen::Vector3d& eye, const Eigen::Quaterniond& q) {
@@ -106,8 +107,8 @@ TEST(Fuse, PutsAPointSeenByTwoCamerasAtTheSameWorldPosition) {
 }
 
 TEST(Fuse, ReusedOutputBufferAndThreadCountGiveTheSameCloudAsAFreshOne) {
-  pre::testing::BoxScene sc;
-  const sdk::RgbdFrame f = pre::testing::render(sc);
+  test_scene::BoxScene sc;
+  const sdk::RgbdFrame f = test_scene::render(sc);
   sdk::PointCloud fresh;
   pre::fuse(f, fresh);
   ASSERT_GT(fresh.size(), 100000u);
@@ -128,9 +129,9 @@ TEST(Fuse, ReusedOutputBufferAndThreadCountGiveTheSameCloudAsAFreshOne) {
 }
 
 TEST(Fuse, AllFiniteChunksGiveTheSameBitsAsChunksWithInvalidPoints) {
-  pre::testing::BoxScene sc;
+  test_scene::BoxScene sc;
   sc.cameras = 2;
-  const sdk::RgbdFrame f = pre::testing::render(sc);
+  const sdk::RgbdFrame f = test_scene::render(sc);
   // dense: only the finite points (every chunk takes the all-finite path); holes: the same
   // points with a NaN point after every 5000 (every chunk takes the per-point path).
   sdk::RgbdFrame dense = f, holes = f;
@@ -360,11 +361,11 @@ TEST(Normals, IsolatedPointsWithoutNeighboursAreDropped) {
 
 // ... and for both scans of the candidates (4 lanes, and 8 where the CPU has AVX2).
 TEST(Normals, GridNormalsAreTheSameBitsForAnyThreadCountAndBothNeighbourModes) {
-  tpsc::pre::testing::BoxScene sc;
+  tpsc::test_scene::BoxScene sc;
   sc.width = 256;
   sc.height = 212;
   sc.noise = 0.002;
-  const sdk::RgbdFrame f = tpsc::pre::testing::render(sc);
+  const sdk::RgbdFrame f = tpsc::test_scene::render(sc);
   sdk::PointCloud fused, crop, vox;
   pre::fuse(f, fused);
   const float c[3] = {0.f, 0.f, 0.035f};
@@ -424,11 +425,11 @@ TEST(Preprocessing, EmptyAndAllNaNCloudsDoNotCrash) {
 }
 
 TEST(Preprocessing, ChainOnTheTestSceneGivesOrientedNormalsAroundTheObject) {
-  tpsc::pre::testing::BoxScene sc;
+  tpsc::test_scene::BoxScene sc;
   sc.width = 256;
   sc.height = 212;
   sc.cameras = 3;
-  const sdk::RgbdFrame f = tpsc::pre::testing::render(sc);
+  const sdk::RgbdFrame f = tpsc::test_scene::render(sc);
   sdk::PointCloud fused, crop, vox;
   pre::fuse(f, fused);
   EXPECT_GT(fused.size(), 50000u);
@@ -454,11 +455,11 @@ TEST(Preprocessing, ChainOnTheTestSceneGivesOrientedNormalsAroundTheObject) {
 // (noisy, voxelised) scene: same neighbours, same normal up to 1e-6 in angle, every point kept
 // that has enough neighbours.
 TEST(Preprocessing, GridNormalsMatchBruteForcePcaWithTheIterativeEigenSolver) {
-  tpsc::pre::testing::BoxScene sc;
+  tpsc::test_scene::BoxScene sc;
   sc.width = 256;
   sc.height = 212;
   sc.cameras = 3;
-  const sdk::RgbdFrame f = tpsc::pre::testing::render(sc);
+  const sdk::RgbdFrame f = tpsc::test_scene::render(sc);
   sdk::PointCloud fused, crop, vox;
   pre::fuse(f, fused);
   const float c[3] = {0.f, 0.f, 0.035f};

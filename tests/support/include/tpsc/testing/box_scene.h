@@ -1,4 +1,4 @@
-// A small analytic RGB-D scene for tests and `tpsc bench`: a table top (z = 0, 1.6 m x 1.2 m)
+// A small analytic RGB-D scene for tests: a table top (z = 0, 1.6 m x 1.2 m)
 // with a coloured box on it, seen by N cameras (Kinect-v2-like 512x424) placed around the table.
 // Not the project's synthetic sensor (plugins/synthetic); this one exists so that preprocessing
 // and likelihood can be tested and measured on their own.
@@ -9,7 +9,7 @@
 
 #include "tpsc/sdk/types.h"
 
-namespace tpsc::pre::testing {
+namespace tpsc::test_scene {
 
 struct BoxScene {
   int cameras = 3;
@@ -34,4 +34,4 @@ sdk::ObjectModel box_model(const std::array<double, 3>& size, double spacing);
 std::array<std::uint8_t, 3> face_color(int face);
 std::array<std::uint8_t, 3> table_color();
 
-}  // namespace tpsc::pre::testing
+}  // namespace tpsc::test_scene

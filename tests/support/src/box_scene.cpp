@@ -1,4 +1,4 @@
-#include "tpsc/preprocess/test_scene.h"
+#include "tpsc/testing/box_scene.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -7,7 +7,7 @@
 #include <random>
 #include <string>
 
-namespace tpsc::pre::testing {
+namespace tpsc::test_scene {
 
 std::array<std::uint8_t, 3> face_color(int face) {
   static const std::array<std::uint8_t, 3> c[6] = {{{220, 40, 40}},  {{40, 200, 60}},
@@ -157,4 +157,4 @@ sdk::ObjectModel box_model(const std::array<double, 3>& size, double spacing) {
   return m;
 }
 
-}  // namespace tpsc::pre::testing
+}  // namespace tpsc::test_scene
