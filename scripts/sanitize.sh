@@ -38,7 +38,7 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$supp/ubsan
 # The detectors' plugins hold PCL sample-consensus models the same way (DetectionPlugin,
 # FeaturesPlugin: the primitives core's SAC models released in ~PrimitiveDetector; CascadeDetector:
 # the features detector behind the primitive matcher).
-PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|FeaturesPlugin|CascadeDetector'}
+PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|FeaturesPlugin|CascadeDetector|LikelihoodConformance'}
 # Left out of this build, for time only (each over 60 s under the sanitizers; the same code runs
 # in the other tests at fewer frames): the full 150-frame tracking runs on the synthetic scene,
 # and the corpus slice evaluation (both trackers over every CI entry: over 300 s). Also the live

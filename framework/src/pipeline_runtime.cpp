@@ -64,14 +64,6 @@ void set_nested(nlohmann::json& obj, const std::string& dotted, nlohmann::json v
   }
 }
 
-bool finite_pose(const sdk::Pose& p) {
-  for (double v : p.t)
-    if (!std::isfinite(v)) return false;
-  for (double v : p.q)
-    if (!std::isfinite(v)) return false;
-  return true;
-}
-
 // The frame's stamp (docs/architecture.md, "Stamps"): the first Source in execution order that
 // sets FrameIO::stamp to another value than the one it was handed sets it for every node after
 // it in that order; before that (and when no source sets one) it is the host's fallback stamp.
@@ -303,7 +295,7 @@ void Executor::drop_nonfinite(int i, int frame, sdk::FrameIO& io, FrameStamp& st
   for (auto it = io.outputs().begin(); it != io.outputs().end();) {
     const auto& pkt = it->second;
     if (!pkt.data || pkt.type != estimate_type_ ||
-        finite_pose(static_cast<const sdk::Estimate*>(pkt.data.get())->world_from_object)) {
+        sdk::is_finite(static_cast<const sdk::Estimate*>(pkt.data.get())->world_from_object)) {
       ++it;
       continue;
     }

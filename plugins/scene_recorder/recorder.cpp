@@ -49,14 +49,6 @@ std::uint64_t voxel_key(const float* p, double leaf, bool fine) {
 
 nlohmann::ordered_json pose_json(const sdk::Pose& p) { return {{"t", p.t}, {"q", p.q}}; }
 
-bool finite_pose(const sdk::Pose& p) {
-  for (double v : p.t)
-    if (!std::isfinite(v)) return false;
-  for (double v : p.q)
-    if (!std::isfinite(v)) return false;
-  return true;
-}
-
 }  // namespace
 
 void encode_point(const float xyz[3], const std::uint8_t rgb[3], std::uint8_t out[kPointBytes]) {
@@ -188,7 +180,7 @@ bool SceneRecorder::process(sdk::FrameIO& io) {
   rec.index = io.index;
   rec.stamp = io.stamp;
   auto est = io.input<sdk::Estimate>("estimate");
-  if (est && finite_pose(est->world_from_object)) rec.estimate = *est;
+  if (est && sdk::is_finite(est->world_from_object)) rec.estimate = *est;
   auto gt = io.input<sdk::GroundTruth>("groundtruth");
   if (gt && gt->valid) rec.groundtruth = gt->world_from_object;
   if (rec.estimate) rec.estimate->constraints.clear();  // not recorded: keeps the copy small

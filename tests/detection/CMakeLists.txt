@@ -19,7 +19,7 @@ gtest_discover_tests(tpsc_detection_realdata_tests TEST_PREFIX "detection." DISC
 # Through the host and the real plugin .so.
 if(TARGET tpsc_framework)
   add_executable(tpsc_detection_plugin_tests test_plugin.cpp)
-  target_link_libraries(tpsc_detection_plugin_tests PRIVATE tpsc_test_support)  # box_scene.h
+  target_link_libraries(tpsc_detection_plugin_tests PRIVATE tpsc_test_support)  # box_scene.h, plugins.h
   target_link_libraries(tpsc_detection_plugin_tests PRIVATE tpsc_framework tpsc_detection_core
     tpsc_preprocess_core tpsc_model_core Eigen3::Eigen tpsc_warnings GTest::gtest_main)
   add_dependencies(tpsc_detection_plugin_tests tpsc_detection)

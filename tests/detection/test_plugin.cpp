@@ -8,6 +8,7 @@
 #include "tpsc/detection/verify.h"
 #include "tpsc/framework/host.h"
 #include "tpsc/sdk/pose_detector.h"
+#include "tpsc/testing/plugins.h"
 
 namespace {
 
@@ -15,14 +16,7 @@ namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-const fw::PluginRegistry& registry() {
-  static fw::PluginRegistry* reg = [] {
-    auto* r = new fw::PluginRegistry;
-    r->load_directories(fw::PluginRegistry::default_search_path({}));
-    return r;
-  }();
-  return *reg;
-}
+using tpsc::test_plugins::registry;
 
 TEST(DetectionPlugin, DeclaresThePrimitivesPoseDetector) {
   const sdk::ComponentInfo* info = registry().find("tpsc.pose_detector.primitives");

@@ -18,6 +18,7 @@ gtest_discover_tests(tpsc_features_real_tests TEST_PREFIX "features." DISCOVERY_
 # Through the host and the real plugin .so files.
 if(TARGET tpsc_framework AND TARGET tpsc_features)
   add_executable(tpsc_features_plugin_tests test_plugin.cpp)
+  target_link_libraries(tpsc_features_plugin_tests PRIVATE tpsc_test_support)  # plugins.h
   target_link_libraries(tpsc_features_plugin_tests PRIVATE tpsc_framework tpsc_preprocess_core
     tpsc_synthetic_core tpsc_model_core
     tpsc_warnings GTest::gtest_main)

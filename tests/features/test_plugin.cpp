@@ -7,20 +7,14 @@
 #include "tpsc/framework/host.h"
 #include "tpsc/preprocess/preprocess.h"
 #include "tpsc/sdk/pose_detector.h"
+#include "tpsc/testing/plugins.h"
 
 namespace {
 
 namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 
-const fw::PluginRegistry& registry() {
-  static fw::PluginRegistry* reg = [] {
-    auto* r = new fw::PluginRegistry;
-    r->load_directories(fw::PluginRegistry::default_search_path({}));
-    return r;
-  }();
-  return *reg;
-}
+using tpsc::test_plugins::registry;
 
 TEST(FeaturesPlugin, DeclaresAPoseDetectorComponent) {
   const sdk::ComponentInfo* info = registry().find("tpsc.pose_detector.features");

@@ -7,7 +7,7 @@ gtest_discover_tests(tpsc_filter_tests
 # Any registered likelihood in tpsc.filter.particle: through the host and the real plugin .so files.
 if(TARGET tpsc_framework)
   add_executable(tpsc_filter_plugin_tests test_likelihood_conformance.cpp)
-  target_link_libraries(tpsc_filter_plugin_tests PRIVATE tpsc_test_support)  # box_scene.h
+  target_link_libraries(tpsc_filter_plugin_tests PRIVATE tpsc_test_support)  # box_scene.h, plugins.h
   target_link_libraries(tpsc_filter_plugin_tests PRIVATE tpsc_framework tpsc_preprocess_core
     tpsc_warnings GTest::gtest_main)
   add_dependencies(tpsc_filter_plugin_tests tpsc_filter tpsc_likelihood)

@@ -15,6 +15,7 @@
 #include "tpsc/sdk/component.h"
 #include "tpsc/sdk/geometry.h"
 #include "tpsc/testing/box_scene.h"
+#include "tpsc/testing/plugins.h"
 
 namespace {
 
@@ -22,14 +23,7 @@ namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 namespace geom = tpsc::sdk::geom;
 
-const fw::PluginRegistry& registry() {
-  static fw::PluginRegistry* reg = [] {
-    auto* r = new fw::PluginRegistry;
-    r->load_directories(fw::PluginRegistry::default_search_path({}));
-    return r;
-  }();
-  return *reg;
-}
+using tpsc::test_plugins::registry;
 
 // The model's surface at `pose` (normals and colours kept), seen from one viewpoint above the
 // table, plus a table plane of points that no pose of the box explains.

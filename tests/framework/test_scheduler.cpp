@@ -366,3 +366,15 @@ connections:
   EXPECT_THROW(p.run(), tpsc::fw::RuntimeError);
   t.join();
 }
+
+// A component's string results land in metrics.json as JSON strings: quotes, backslashes and
+// control characters (a tab, a CR, \x01) escaped, so the file stays valid and reads back whole.
+TEST(Scheduler, ReportedStringsWithControlCharactersAreValidJson) {
+  const std::string text = "tab\there \"quoted\" back\\slash cr\r nl\n one\x01 end";
+  tpsc::sdk::Report r;
+  r.set("note", text);
+  ASSERT_EQ(r.entries().size(), 1u);
+  const auto parsed = nlohmann::json::parse(r.entries()[0].second);
+  ASSERT_TRUE(parsed.is_string());
+  EXPECT_EQ(parsed.get<std::string>(), text);
+}

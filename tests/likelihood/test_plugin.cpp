@@ -6,20 +6,14 @@
 #include "tpsc/framework/host.h"
 #include "tpsc/sdk/component.h"
 #include "tpsc/testing/box_scene.h"
+#include "tpsc/testing/plugins.h"
 
 namespace {
 
 namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 
-const fw::PluginRegistry& registry() {
-  static fw::PluginRegistry* reg = [] {
-    auto* r = new fw::PluginRegistry;
-    r->load_directories(fw::PluginRegistry::default_search_path({}));
-    return r;
-  }();
-  return *reg;
-}
+using tpsc::test_plugins::registry;
 
 TEST(LikelihoodPlugin, DeclaresThreeLikelihoodComponents) {
   for (const char* t :

@@ -8,6 +8,7 @@ gtest_discover_tests(tpsc_preprocess_tests TEST_PREFIX "preprocess." DISCOVERY_T
 # shipped pipeline's frame 0).
 if(TARGET tpsc_framework)
   add_executable(tpsc_preprocess_plugin_tests test_plugin.cpp)
+  target_link_libraries(tpsc_preprocess_plugin_tests PRIVATE tpsc_test_support)  # plugins.h
   target_link_libraries(tpsc_preprocess_plugin_tests PRIVATE tpsc_framework tpsc_warnings
     GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(tpsc_preprocess_plugin_tests PRIVATE

@@ -1,6 +1,6 @@
 // The preprocessing nodes through the real plugin .so (tpsc_preprocess) and the host: which crop
-// centre tpsc.preprocessor.crop uses on each frame (estimate > ground truth before the first estimate >
-// `center` > everything).
+// centre tpsc.preprocessor.crop uses on each frame (estimate > ground truth before the first
+// estimate > `center` > everything).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,20 +11,14 @@
 #include "tpsc/framework/host.h"
 #include "tpsc/sdk/component.h"
 #include "tpsc/sdk/region.h"
+#include "tpsc/testing/plugins.h"
 
 namespace {
 
 namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 
-const fw::PluginRegistry& registry() {
-  static fw::PluginRegistry* reg = [] {
-    auto* r = new fw::PluginRegistry;
-    r->load_directories(fw::PluginRegistry::default_search_path({}));
-    return r;
-  }();
-  return *reg;
-}
+using tpsc::test_plugins::registry;
 
 // Three clusters of 10 points each (within 1 cm of their centre) at x = 0, 1 and 2 m.
 std::shared_ptr<const sdk::PointCloud> three_clusters() {
@@ -172,8 +166,9 @@ TEST(CropPlugin, PassesTheInputOnWhenNothingIsDropped) {
 TEST(CropPlugin, ShippedPipelineCropsFrameZeroAroundTheGroundTruth) {
   // pipelines/only3d.yaml, frame 0 only: no estimate yet, so the crop keeps a small part of the
   // fused frame only if the ground truth reaches it (without it, it passes everything on).
-  for (const char* t : {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
-                        "tpsc.preprocessor.normals", "tpsc.filter.particle", "tpsc.sink.evaluation"})
+  for (const char* t : {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop",
+                        "tpsc.preprocessor.voxel_grid", "tpsc.preprocessor.normals",
+                        "tpsc.filter.particle", "tpsc.sink.evaluation"})
     if (!registry().find(t)) GTEST_SKIP() << t << " not built";
   fw::RunOptions o;
   o.frames = 1;

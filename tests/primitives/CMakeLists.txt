@@ -11,6 +11,7 @@ gtest_discover_tests(tpsc_primitives_tests DISCOVERY_TIMEOUT 60
 # The node through the host and the real plugin .so (its region from the model's sphere).
 if(TARGET tpsc_framework)
   add_executable(tpsc_primitives_plugin_tests test_detector_plugin.cpp)
+  target_link_libraries(tpsc_primitives_plugin_tests PRIVATE tpsc_test_support)  # plugins.h
   target_link_libraries(tpsc_primitives_plugin_tests PRIVATE tpsc_framework tpsc_warnings
     GTest::gtest_main)
   add_dependencies(tpsc_primitives_plugin_tests tpsc_primitives)

@@ -1,5 +1,5 @@
-// tpsc.primitive_detector.ransac through the real plugin .so: with `model` connected its region is the
-// model's bounding sphere placed by the previous estimate, moved on by the estimate's motion to
+// tpsc.primitive_detector.ransac through the real plugin .so: with `model` connected its region is
+// the model's bounding sphere placed by the previous estimate, moved on by the estimate's motion to
 // this frame's stamp, radius bounding radius + margin + search radius; an explicit `radius`
 // is the old absolute sphere around the estimate's origin.
 #include <gtest/gtest.h>
@@ -10,20 +10,14 @@
 
 #include "tpsc/framework/host.h"
 #include "tpsc/sdk/component.h"
+#include "tpsc/testing/plugins.h"
 
 namespace {
 
 namespace sdk = tpsc::sdk;
 namespace fw = tpsc::fw;
 
-const fw::PluginRegistry& registry() {
-  static fw::PluginRegistry* reg = [] {
-    auto* r = new fw::PluginRegistry;
-    r->load_directories(fw::PluginRegistry::default_search_path({}));
-    return r;
-  }();
-  return *reg;
-}
+using tpsc::test_plugins::registry;
 
 // A 0.06 x 0.10 x 0.20 m carton, object origin at the centre of its bottom face: its four side
 // faces' points every 5 mm.
@@ -75,7 +69,8 @@ double region_points(const std::string& params, std::shared_ptr<const sdk::Objec
 }  // namespace
 
 TEST(DetectorPlugin, RegionFollowsTheModelSphereAndTheEstimatesMotion) {
-  if (!registry().find("tpsc.primitive_detector.ransac")) GTEST_SKIP() << "tpsc_primitives not built";
+  if (!registry().find("tpsc.primitive_detector.ransac"))
+    GTEST_SKIP() << "tpsc_primitives not built";
   const auto m = carton();
   const sdk::Vec3 at{0.3, -0.2, 0.8};
   const auto cloud = scene(*m, at);

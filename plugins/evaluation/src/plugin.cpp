@@ -52,14 +52,6 @@ Eigen::Vector3d rpy(const sdk::Pose& p) {
                          std::atan2(R(1, 0), R(0, 0)));
 }
 
-bool finite(const sdk::Pose& p) {
-  for (double v : p.t)
-    if (!std::isfinite(v)) return false;
-  for (double v : p.q)
-    if (!std::isfinite(v)) return false;
-  return true;
-}
-
 double unwrap(double prev, double v) {
   while (v - prev > M_PI) v -= 2 * M_PI;
   while (v - prev < -M_PI) v += 2 * M_PI;
@@ -103,7 +95,7 @@ class EvaluationNode : public sdk::Node {
     auto est = io.input<sdk::Estimate>("estimate");
     // A pose with NaN/inf is no pose: never written to trajectory.txt nor scored (the host drops
     // such estimates already; this keeps the sink safe in any other host). Counted.
-    if (est && !finite(est->world_from_object)) {
+    if (est && !sdk::is_finite(est->world_from_object)) {
       ++nonfinite_;
       est.reset();
     }

@@ -113,15 +113,21 @@ class Report {
     std::snprintf(buf, sizeof buf, "%.10g", v);
     return buf;
   }
+  // A JSON string: quotes, backslashes and every control character escaped (a tab or a CR in a
+  // value must not make metrics.json invalid).
   static std::string quote(const std::string& s) {
     std::string o = "\"";
     for (char c : s) {
-      if (c == '"' || c == '\\') o += '\\';
-      if (c == '\n') {
-        o += "\\n";
-        continue;
+      if (c == '"' || c == '\\') {
+        o += '\\';
+        o += c;
+      } else if (static_cast<unsigned char>(c) < 0x20) {
+        char esc[8];
+        std::snprintf(esc, sizeof esc, "\\u%04x", static_cast<unsigned>(c));
+        o += esc;
+      } else {
+        o += c;
       }
-      o += c;
     }
     return o + "\"";
   }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -18,6 +19,15 @@ struct Pose {
   Vec3 t{0.0, 0.0, 0.0};
   std::array<double, 4> q{0.0, 0.0, 0.0, 1.0};  // x y z w, unit
 };
+
+// Every component of the pose is finite (no NaN or inf; says nothing of the quaternion's norm).
+inline bool is_finite(const Pose& p) {
+  for (double v : p.t)
+    if (!std::isfinite(v)) return false;
+  for (double v : p.q)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
 
 // A point cloud as structure of arrays. xyz is always present; normal, rgb and sensor are either
 // empty or hold one entry (3 floats / 3 bytes / 1 byte) per point.
