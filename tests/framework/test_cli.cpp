@@ -112,6 +112,25 @@ TEST(Cli, ValidatePrintsCounts) {
   EXPECT_EQ(r.out, "ok: 3 nodes, 2 connections\n");
 }
 
+// A pipeline written with a type's name from before the naming scheme still validates and runs
+// under the new name; the user is told where, once per node.
+TEST(Cli, OldTypeNamesStillLoadWithOneWarningNamingTheLine) {
+  const std::string path =
+      tpsc::test::write_file("old_names.yaml",
+                             "name: old\nnodes:\n  - name: source\n    type: tpsc.test_cloud\n"
+                             "  - name: crop\n    type: tpsc.passthrough\nconnections:\n"
+                             "  - {from: source.cloud, to: crop.cloud}\n");
+  const auto r = tpsc::test::tpsc("validate " + quote(path));
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("old_names.yaml:4:11: type 'tpsc.test_cloud' is now named "
+                       "'tpsc.source.test_cloud'"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("type 'tpsc.passthrough' is now named 'tpsc.preprocessor.passthrough'"),
+            std::string::npos)
+      << r.err;
+}
+
 // The components' checks between parameters reject nothing that ships. The recorded-sequence
 // pipelines need the frames' location (--set source.path=DIR, as their headers say); without it
 // validate says so, as run would.
@@ -179,7 +198,8 @@ TEST(Cli, InspectShowsSchemaAndPorts) {
   EXPECT_NE(md.out.find("| `points` | int | `1000` |"), std::string::npos) << md.out;
   const auto bad = tpsc::test::tpsc("inspect tpsc.test_clod");
   EXPECT_EQ(bad.rc, 2);
-  EXPECT_NE(single_error_line(bad.err).find("did you mean 'tpsc.source.test_cloud'?"), std::string::npos);
+  EXPECT_NE(single_error_line(bad.err).find("did you mean 'tpsc.source.test_cloud'?"),
+            std::string::npos);
   EXPECT_EQ(tpsc::test::tpsc("inspect").rc, 2);
 }
 
