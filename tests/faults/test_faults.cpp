@@ -79,12 +79,13 @@ TEST(Faults, NodePastItsDeadlineSkipsTheFrameAndIsCounted) {
 }
 
 TEST(Faults, PipelineDeadlineWithOnDeadlineFailStopsWithExit1NamingTheNode) {
-  // The pipeline's deadline holds for every node; generous, so that only the stall misses it.
+  // The pipeline's deadline holds for every node; generous, so that only the stall misses it
+  // (an ASan build renders a synthetic frame in up to ~1.5 s on 2 loaded cores).
   const std::string p =
       only3d_with("stall_fail", 20,
-                  {{"\nnodes:", "\ndeadline_ms: 1500\non_deadline: fail\nnodes:"},
+                  {{"\nnodes:", "\ndeadline_ms: 5000\non_deadline: fail\nnodes:"},
                    node_before_evaluation("  - name: stall\n    type: fault.stall\n"
-                                          "    params: {frames: [8], sleep_ms: 2000}\n"),
+                                          "    params: {frames: [8], sleep_ms: 6000}\n"),
                    cloud_through("stall")});
   const std::string out = tmp_dir("stall_fail");
   const Cmd c = tpsc_cmd(fault_args() + "run " + quote(p) + " --out " + quote(out) + " -q");
@@ -93,7 +94,7 @@ TEST(Faults, PipelineDeadlineWithOnDeadlineFailStopsWithExit1NamingTheNode) {
   EXPECT_NE(err.find("node 'stall' (type fault.stall) missed its deadline on frame 8"),
             std::string::npos)
       << err;
-  EXPECT_NE(err.find("deadline_ms 1500 (on_deadline: fail)"), std::string::npos) << err;
+  EXPECT_NE(err.find("deadline_ms 5000 (on_deadline: fail)"), std::string::npos) << err;
   EXPECT_EQ(tum_rows(out + "/evaluation/trajectory.txt").size(), 8u);  // frames 0-7, complete
   const auto m = metrics(out);
   EXPECT_EQ(m["status"], "failed");
@@ -104,11 +105,11 @@ TEST(Faults, DeadlineOnTheCommandLineOverridesThePipeline) {
   const std::string p =
       only3d_with("stall_set", 12,
                   {node_before_evaluation("  - name: stall\n    type: fault.stall\n"
-                                          "    params: {frames: [5], sleep_ms: 2000}\n"),
+                                          "    params: {frames: [5], sleep_ms: 6000}\n"),
                    cloud_through("stall")});
   const std::string out = tmp_dir("stall_set");
   const Cmd c = tpsc_cmd(fault_args() + "run " + quote(p) + " --out " + quote(out) +
-                         " -q --set deadline_ms=1500 --set on_deadline=fail");
+                         " -q --set deadline_ms=5000 --set on_deadline=fail");
   EXPECT_EQ(c.rc, 1) << c.err;
   EXPECT_NE(single_error_line(c.err).find("node 'stall'"), std::string::npos);
 }
