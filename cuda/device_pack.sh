@@ -18,6 +18,8 @@ cmake -S "$ROOT" -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTPSC_WITH_CUDA=ON
 targets="tpsc_cuda_tests tpsc_cuda_plugin_tests tpsc_cuda_bench tpsc_cuda tpsc_filter tpsc_likelihood"
 # The suite that runs every registered likelihood in the CPU filter, the GPU ones too.
 [ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc_filter_plugin_tests"
+# The loopback transport bench of docs/live.md, for a figure on idle cores.
+[ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc_live_bench tpsc_dds"
 [ "${WITH_PIPELINE:-1}" = 1 ] && targets="$targets tpsc tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation tpsc_sequence tpsc_pcl_tracker tpsc_model tpsc_detection tpsc_features"
 cmake --build "$B" -j"$JOBS" --target $targets
 exclude=$(git -C "$ROOT" rev-parse --git-path info/exclude)  # a worktree's .git is a file
@@ -30,11 +32,12 @@ if [ -x "$B/apps/tpsc/tpsc" ] && [ "${WITH_PIPELINE:-1}" = 1 ]; then
   # the thin executable loads the command line from libtpsc_cli.so beside it
   cp "$B/apps/tpsc/tpsc" "$B/apps/tpsc/libtpsc_cli.so" "$D/bin/"
   cp "$B/tests/filter/tpsc_filter_plugin_tests" "$D/bin/"
+  cp "$B/tests/live/tpsc_live_bench" "$D/bin/"
 fi
 for p in tpsc_cuda tpsc_filter tpsc_likelihood; do cp "$B/plugins/$p.so" "$D/plugins/"; done
 if [ "${WITH_PIPELINE:-1}" = 1 ]; then
   for p in tpsc_synthetic tpsc_preprocess tpsc_primitives tpsc_constraints tpsc_evaluation \
-           tpsc_sequence tpsc_pcl_tracker tpsc_model tpsc_detection tpsc_features; do
+           tpsc_sequence tpsc_pcl_tracker tpsc_model tpsc_detection tpsc_features tpsc_dds; do
     [ -f "$B/plugins/$p.so" ] && cp "$B/plugins/$p.so" "$D/plugins/"
   done
 fi

@@ -6,7 +6,7 @@
 #     default 10000; fitted after 1500, once the loop has shown all its content) and on a real
 #     sequence played in a loop (SOAK_REAL, default 100000): RSS slope and ms/frame drift;
 #   - detection time per detector (`tpsc detect --repeat 20` on a real frame);
-# then the CUDA tests. Everything under $OUT (default ./device_out).
+# then the CUDA tests (QUIET_CUDA=0: not). Everything under $OUT (default ./device_out).
 #   device: bash scripts/device_quiet.sh
 set -u
 source "$(dirname "$0")/../cuda/device_env.sh"
@@ -29,4 +29,5 @@ for d in primitives features cascade; do
 done
 wait
 for f in soak_synth soak_real; do log "$f"; tail -12 "$OUT/$f.log" | tee -a "$S"; done
-cuda_tests "^\[ *(OK|FAILED|PASSED) "
+# QUIET_CUDA=0 leaves the CUDA tests out (when cuda/device_check.sh ran them in the same visit).
+[ "${QUIET_CUDA:-1}" = 1 ] && cuda_tests "^\[ *(OK|FAILED|PASSED) "

@@ -13,6 +13,7 @@
 
 #include "tpsc/dds/dds.h"
 #include "tpsc/framework/host.h"
+#include "tpsc/sdk/host_services.h"
 
 using namespace tpsc;
 
@@ -29,7 +30,10 @@ int main(int argc, char** argv) {
   std::string topics;
   for (int k = 0; k < cameras; ++k) topics += "/bench/cam" + std::to_string(k) + "/points,";
   fw::PluginRegistry reg;
-  reg.load_directories({TPSC_BUILD_PLUGIN_DIR});
+  // TPSC_PLUGIN_PATH first, so the bench also runs from a copied build (the GPU machine's pack).
+  std::vector<std::string> dirs = sdk::search_path_from_env("TPSC_PLUGIN_PATH");
+  if (dirs.empty()) dirs.push_back(TPSC_BUILD_PLUGIN_DIR);
+  reg.load_directories(dirs);
   const double start = dds::wall_now() + 2.0;
   const pid_t child = fork();
   if (child == 0) {
