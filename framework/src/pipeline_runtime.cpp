@@ -14,11 +14,11 @@
 #include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <numeric>
 #include <set>
 #include <thread>
 
 #include "pipeline_def.h"
+#include "tpsc/sdk/stream_stats.h"
 
 namespace tpsc::fw::detail {
 
@@ -33,19 +33,6 @@ double ms_since(Clock::time_point t0) {
 }
 double s_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-double median_of(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + m, v.end());
-  double hi = v[m];
-  if (v.size() % 2) return hi;
-  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + m));
-}
-
-double mean_of(const std::vector<double>& v) {
-  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
 
 void set_nested(nlohmann::json& obj, const std::string& dotted, nlohmann::json value) {
@@ -183,8 +170,8 @@ class Executor {
   std::vector<std::set<std::string>> delayed_ports_;
   std::vector<double> deadline_;
   std::vector<char> deadline_fails_;
-  std::vector<int> calls_;  // process() calls per node (each node runs on one thread)
-  std::vector<std::vector<double>> times_;
+  std::vector<int> calls_;               // process() calls per node (each node runs on one thread)
+  std::vector<sdk::StreamStats> times_;  // per node; bounded, so a run of days holds no more
   std::vector<Packets> cur_, prev_;
   Faults faults_;
   const std::string estimate_type_ = sdk::PortType<sdk::Estimate>::name;
@@ -193,7 +180,7 @@ class Executor {
   std::vector<int> ahead_;
   std::vector<char> is_ahead_;
   std::vector<std::string> ahead_names_;
-  std::vector<double> waits_;  // how long the frame loop waited for each prefetched frame
+  sdk::StreamStats waits_;  // how long the frame loop waited for each prefetched frame
   // The frame loop.
   bool tty_ = false, printed_progress_ = false;
   Clock::time_point last_progress_;
@@ -365,11 +352,12 @@ Step Executor::run_node(int i, int frame, Packets& out, const std::vector<Packet
 }
 
 // Prefetch: Sources with no input at all (nothing of the frame loop, no feedback, reaches them),
-// and every node all of whose inputs come from those over undelayed edges (e.g. tpsc.preprocessor.fuse after
-// the source), run up to `depth` frames ahead in their own thread, in execution order, with the
-// same frame indices and inputs as without it, so their outputs (and the run) are the same. A
-// node with a delayed input (feedback) stays in the loop, and so does every node after a Source
-// that stays in it: such a source may set the frame's stamp, which the nodes after it must see.
+// and every node all of whose inputs come from those over undelayed edges (e.g.
+// tpsc.preprocessor.fuse after the source), run up to `depth` frames ahead in their own thread, in
+// execution order, with the same frame indices and inputs as without it, so their outputs (and the
+// run) are the same. A node with a delayed input (feedback) stays in the loop, and so does every
+// node after a Source that stays in it: such a source may set the frame's stamp, which the nodes
+// after it must see.
 void Executor::plan_prefetch() {
   depth_ = m_.live ? 0 : opt_.prefetch ? *opt_.prefetch : m_.prefetch.value_or(kDefaultPrefetch);
   if (depth_ <= 0) return;
@@ -438,13 +426,13 @@ bool Executor::take_prefetched(Prefetcher& pf, int frame, FrameStamp& stamp, boo
                                bool& stamp_checked) {
   const auto w0 = Clock::now();
   Fetched f = pf.pop();
-  waits_.push_back(ms_since(w0));
+  waits_.add(ms_since(w0));
   if (f.error) std::rethrow_exception(f.error);
   if (f.interrupted) throw RuntimeError(fmt::format("interrupted on frame {}", frame));
   if (f.exhausted) return false;
   for (std::size_t k = 0; k < f.ran; ++k) {
     cur_[ahead_[k]] = std::move(f.outputs[ahead_[k]]);
-    times_[ahead_[k]].push_back(f.ms[k]);
+    times_[ahead_[k]].add(f.ms[k]);
   }
   stamp = f.stamp;
   skip = f.skipped || !stamp_ok(stamp, frame, stamp_checked);
@@ -509,7 +497,7 @@ void Executor::frame_loop() {
       double ms = 0;
       st = run_node(i, frame, cur_[i], &cur_, ms, stamp);
       if (st == Step::Exhausted || st == Step::Idle) break;
-      times_[i].push_back(ms);
+      times_[i].add(ms);
       skip = st == Step::Skip || !stamp_ok(stamp, frame, stamp_checked);
     }
     if (st == Step::Exhausted) break;
@@ -583,16 +571,14 @@ nlohmann::json Executor::faults_json() {
   return f;
 }
 
-StageTiming stage_timing(const NodeDef& d, const std::vector<double>& v) {
+StageTiming stage_timing(const NodeDef& d, const sdk::StreamStats& v) {
   StageTiming st;
   st.node = d.name;
   st.type = d.spec.type;
-  for (double t : v) {
-    st.total_ms += t;
-    st.max_ms = std::max(st.max_ms, t);
-  }
-  st.mean_ms = v.empty() ? 0 : st.total_ms / static_cast<double>(v.size());
-  st.median_ms = median_of(v);
+  st.total_ms = v.total();
+  st.max_ms = v.max();
+  st.mean_ms = v.mean();
+  st.median_ms = v.median();
   return st;
 }
 
@@ -617,7 +603,7 @@ nlohmann::json Executor::metrics_json(RunResult& result) {
   j["prefetch"] = depth_used_;
   if (depth_used_ > 0) {
     j["prefetch_nodes"] = ahead_names_;
-    j["prefetch_wait_ms"] = {{"median", median_of(waits_)}, {"mean", mean_of(waits_)}};
+    j["prefetch_wait_ms"] = {{"median", waits_.median()}, {"mean", waits_.mean()}};
   }
   if (failure_) j["error"] = error_text_;
   j["faults"] = faults_json();
@@ -628,7 +614,7 @@ nlohmann::json Executor::metrics_json(RunResult& result) {
     result.stages.push_back(st);
     auto& js = j["stages"][st.node];
     js = {{"type", st.type},           {"total_ms", st.total_ms}, {"mean_ms", st.mean_ms},
-          {"median_ms", st.median_ms}, {"max_ms", st.max_ms},     {"calls", times_[i].size()}};
+          {"median_ms", st.median_ms}, {"max_ms", st.max_ms},     {"calls", times_[i].count()}};
     if (deadline_[i] > 0) {
       js["deadline_ms"] = deadline_[i];
       js["deadline_missed"] = faults_.deadline_missed[i];
@@ -670,7 +656,7 @@ void Executor::print_table(const RunResult& result) const {
         "prefetch {}: {} ran ahead in a thread of their own; the frame loop waited {:.3f} "
         "ms/frame "
         "(median) for it\n",
-        depth_used_, join(ahead_names_), median_of(waits_));
+        depth_used_, join(ahead_names_), waits_.median());
   t += fmt::format("{} frames in {:.3f} s: {:.1f} fps (throughput of the whole run)", frames_done_,
                    loop_s_, loop_s_ > 0 ? frames_done_ / loop_s_ : 0.0);
   if (frames_done_ > 1)

@@ -150,12 +150,6 @@ TEST(Score, MalformedTumLineIsAnErrorNamingFileAndLine) {
   EXPECT_THROW(eval::read_tum(tmp_path("does_not_exist.txt")), std::runtime_error);
 }
 
-TEST(Score, MedianOfEvenAndOddCounts) {
-  EXPECT_DOUBLE_EQ(eval::median({3, 1, 2}), 2.0);
-  EXPECT_DOUBLE_EQ(eval::median({4, 1, 3, 2}), 2.5);
-  EXPECT_DOUBLE_EQ(eval::median({}), 0.0);
-}
-
 // `tpsc score --json` prints this object: every field by its key, full precision, and null for a
 // value that is not a number.
 TEST(Score, SummaryJsonHoldsEveryFieldAndNullForANonFiniteValue) {

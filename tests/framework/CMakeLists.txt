@@ -30,7 +30,7 @@ set(_bad_plugins tpsc_fixture_a_good tpsc_fixture_dup tpsc_fixture_throws tpsc_f
 tpsc_add_plugin(tpsc_fixture_nodes SOURCES ${_fx}/nodes.cpp NO_INSTALL OUTPUT_DIR ${TPSC_TEST_PLUGIN_DIR})
 
 add_executable(tpsc_framework_tests test_schema.cpp test_loader.cpp test_scheduler.cpp test_cli.cpp
-  test_host_services.cpp)
+  test_host_services.cpp test_stream_stats.cpp)
 target_include_directories(tpsc_framework_tests PRIVATE ${PROJECT_SOURCE_DIR}/framework/src)
 target_link_libraries(tpsc_framework_tests PRIVATE tpsc_framework tpsc_warnings GTest::gtest_main
   yaml-cpp nlohmann_json::nlohmann_json Boost::filesystem)

@@ -1,5 +1,6 @@
-// Plugin `tpsc_evaluation`: sink `tpsc.sink.evaluation` (method.md §9). Writes the estimated and true
-// trajectories (TUM), per-frame errors and plots under <out>/<node name>/, and reports the metrics.
+// Plugin `tpsc_evaluation`: sink `tpsc.sink.evaluation` (method.md §9). Writes the estimated and
+// true trajectories (TUM), per-frame errors and plots under <out>/<node name>/, and reports the
+// metrics.
 #include <sys/stat.h>
 
 #include <Eigen/Geometry>
@@ -17,6 +18,7 @@
 #include "tpsc/evaluation/plot.h"
 #include "tpsc/evaluation/score.h"
 #include "tpsc/sdk/sdk.h"
+#include "tpsc/sdk/stream_stats.h"
 
 namespace {
 
@@ -71,6 +73,14 @@ class EvaluationNode : public sdk::Node {
     gtf_.reset(std::fopen((dir_ + "/groundtruth.txt").c_str(), "w"));
     csv_.reset(std::fopen((dir_ + "/errors.csv").c_str(), "w"));
     if (!traj_ || !gtf_ || !csv_) throw std::runtime_error(name_ + ": cannot write in " + dir_);
+    if (plots_) {
+      plot_file_.reset(std::fopen(plot_data_path().c_str(), "w"));
+      if (plot_file_)
+        std::fputs(
+            "# t est_x est_y est_z gt_x gt_y gt_z est_roll est_pitch est_yaw gt_roll "
+            "gt_pitch gt_yaw err_mm err_deg\n",
+            plot_file_.get());
+    }
     std::fputs("# t tx ty tz qx qy qz qw (estimate, world_from_object)\n", traj_.get());
     std::fputs("# t tx ty tz qx qy qz qw (ground truth, world_from_object)\n", gtf_.get());
     std::fputs(
@@ -81,8 +91,7 @@ class EvaluationNode : public sdk::Node {
 
   bool process(sdk::FrameIO& io) override {
     const auto now = Clock::now();
-    if (have_last_)
-      frame_ms_.push_back(std::chrono::duration<double, std::milli>(now - last_).count());
+    if (have_last_) frame_ms_.add(std::chrono::duration<double, std::milli>(now - last_).count());
     last_ = now;
     have_last_ = true;
 
@@ -120,22 +129,22 @@ class EvaluationNode : public sdk::Node {
     if (est && gt_ok) {
       const eval::FrameError fe =
           eval::frame_error(gt->world_from_object, est->world_from_object, sym_, est->stamp);
-      errors_.push_back(fe);
+      summary_.add(fe);
       PlotRow row;
       row.stamp = est->stamp;
       row.est_t = est->world_from_object.t;
       row.gt_t = gt->world_from_object.t;
       row.est_r = rpy(est->world_from_object);
       row.gt_r = rpy(gt->world_from_object);
-      if (!rows_.empty()) {
+      if (have_last_row_) {
         for (int k = 0; k < 3; ++k) {
-          row.est_r[k] = unwrap(rows_.back().est_r[k], row.est_r[k]);
-          row.gt_r[k] = unwrap(rows_.back().gt_r[k], row.gt_r[k]);
+          row.est_r[k] = unwrap(last_row_.est_r[k], row.est_r[k]);
+          row.gt_r[k] = unwrap(last_row_.gt_r[k], row.gt_r[k]);
         }
       }
       row.et_mm = fe.t_norm * 1e3;
       row.er_deg = fe.r_angle * 180 / M_PI;
-      rows_.push_back(row);
+      write_plot_row(row);
       if (csv_) {
         const double d = 180 / M_PI;
         std::fprintf(csv_.get(),
@@ -160,7 +169,8 @@ class EvaluationNode : public sdk::Node {
     traj_.reset();
     gtf_.reset();
     csv_.reset();
-    const eval::Summary s = eval::summarize(errors_);
+    plot_file_.reset();
+    const eval::Summary s = summary_.summary();
     r.set("frames", s.frames);
     r.set("estimates", estimates_);
     r.set("rms_mm.x", s.rms_mm[0]);
@@ -189,10 +199,8 @@ class EvaluationNode : public sdk::Node {
     r.set("states.tracking", states_[0]);
     r.set("states.degraded", states_[1]);
     r.set("states.lost", states_[2]);
-    r.set("ms_per_frame.median", eval::median(frame_ms_));
-    double mean = 0;
-    for (double v : frame_ms_) mean += v;
-    r.set("ms_per_frame.mean", frame_ms_.empty() ? 0.0 : mean / frame_ms_.size());
+    r.set("ms_per_frame.median", frame_ms_.median());
+    r.set("ms_per_frame.mean", frame_ms_.mean());
     nlohmann::ordered_json constraints;
     constraints["constrained_frames"] = constrained_frames_;
     constraints["frames_active"] = nlohmann::ordered_json::object();
@@ -202,7 +210,7 @@ class EvaluationNode : public sdk::Node {
                constraints.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     if (no_gt_ > 0) r.set("frames_without_groundtruth", no_gt_);
     if (nonfinite_ > 0) r.set("nonfinite_estimates", nonfinite_);
-    if (!dir_.empty() && plots_ && !rows_.empty()) plot();
+    if (plot_rows_ > 0) plot();
     if (s.frames > 0) {
       char line[200];
       std::snprintf(line, sizeof line,
@@ -222,24 +230,24 @@ class EvaluationNode : public sdk::Node {
     double et_mm, er_deg;
   };
 
+  // The plot's rows go to plot_data.txt as they come (a run of any length holds only the last
+  // one, for unwrapping the angles); finish() draws them.
+  void write_plot_row(const PlotRow& w) {
+    last_row_ = w;
+    have_last_row_ = true;
+    if (!plot_file_) return;
+    ++plot_rows_;
+    const double d = 180 / M_PI;
+    std::fprintf(plot_file_.get(),
+                 "%.6f %.6f %.6f %.6f %.6f %.6f %.6f %.4f %.4f %.4f %.4f %.4f %.4f %.4f %.4f\n",
+                 w.stamp, w.est_t[0], w.est_t[1], w.est_t[2], w.gt_t[0], w.gt_t[1], w.gt_t[2],
+                 w.est_r[0] * d, w.est_r[1] * d, w.est_r[2] * d, w.gt_r[0] * d, w.gt_r[1] * d,
+                 w.gt_r[2] * d, w.et_mm, w.er_deg);
+  }
+  std::string plot_data_path() const { return dir_ + "/plot_data.txt"; }
+
   void plot() {
-    const std::string data = dir_ + "/plot_data.txt";
-    {
-      File f(std::fopen(data.c_str(), "w"));
-      if (!f) return;
-      std::fputs(
-          "# t est_x est_y est_z gt_x gt_y gt_z est_roll est_pitch est_yaw gt_roll "
-          "gt_pitch gt_yaw err_mm err_deg\n",
-          f.get());
-      const double d = 180 / M_PI;
-      for (const auto& w : rows_)
-        std::fprintf(f.get(),
-                     "%.6f %.6f %.6f %.6f %.6f %.6f %.6f %.4f %.4f %.4f %.4f %.4f %.4f "
-                     "%.4f %.4f\n",
-                     w.stamp, w.est_t[0], w.est_t[1], w.est_t[2], w.gt_t[0], w.gt_t[1], w.gt_t[2],
-                     w.est_r[0] * d, w.est_r[1] * d, w.est_r[2] * d, w.gt_r[0] * d, w.gt_r[1] * d,
-                     w.gt_r[2] * d, w.et_mm, w.er_deg);
-    }
+    const std::string data = plot_data_path();
     const std::string q = eval::gp_quote(data);
     std::string s = "set terminal pngcairo size 1500,800 font ',10'\nset output " +
                     eval::gp_quote(dir_ + "/trajectory.png") + "\nset multiplot layout 2,3 title " +
@@ -272,9 +280,12 @@ class EvaluationNode : public sdk::Node {
   File traj_, gtf_, csv_;
   const sdk::ObjectModel* model_seen_ = nullptr;
   eval::Symmetry sym_;
-  std::vector<eval::FrameError> errors_;
-  std::vector<PlotRow> rows_;
-  std::vector<double> frame_ms_;
+  eval::SummaryAccumulator summary_;
+  PlotRow last_row_{};
+  bool have_last_row_ = false;
+  long plot_rows_ = 0;  // rows in plot_data.txt
+  File plot_file_;
+  sdk::StreamStats frame_ms_;
   Clock::time_point last_;
   bool have_last_ = false;
   int estimates_ = 0, no_gt_ = 0, nonfinite_ = 0;

@@ -172,36 +172,44 @@ FrameError frame_error(const sdk::Pose& gt, const sdk::Pose& est, const Symmetry
   return fe;
 }
 
-Summary summarize(const std::vector<FrameError>& errors) {
-  Summary s;
-  s.frames = static_cast<int>(errors.size());
-  if (errors.empty()) return s;
-  double st[3] = {0, 0, 0}, sr[3] = {0, 0, 0}, ssr = 0, sst = 0;
-  int tracked = 0;
-  for (const auto& e : errors) {
-    for (int k = 0; k < 3; ++k) {
-      st[k] += e.t[k] * e.t[k];
-      sr[k] += e.r[k] * e.r[k];
-    }
-    ssr += e.sym_r * e.sym_r;
-    sst += e.sym_t * e.sym_t;
-    s.mean_t_mm += e.t_norm * 1e3;
-    s.mean_r_deg += e.r_angle * kRadToDeg;
-    s.max_t_mm = std::max(s.max_t_mm, e.t_norm * 1e3);
-    s.max_r_deg = std::max(s.max_r_deg, e.r_angle * kRadToDeg);
-    tracked += e.tracked ? 1 : 0;
-  }
-  const double n = static_cast<double>(errors.size());
+void SummaryAccumulator::add(const FrameError& e) {
   for (int k = 0; k < 3; ++k) {
-    s.rms_mm[k] = std::sqrt(st[k] / n) * 1e3;
-    s.rms_deg[k] = std::sqrt(sr[k] / n) * kRadToDeg;
+    st_[k] += e.t[k] * e.t[k];
+    sr_[k] += e.r[k] * e.r[k];
   }
-  s.rms_deg_symmetry = std::sqrt(ssr / n) * kRadToDeg;
-  s.rms_mm_symmetry = std::sqrt(sst / n) * 1e3;
-  s.mean_t_mm /= n;
-  s.mean_r_deg /= n;
-  s.tracked_fraction = tracked / n;
+  ssr_ += e.sym_r * e.sym_r;
+  sst_ += e.sym_t * e.sym_t;
+  sum_t_mm_ += e.t_norm * 1e3;
+  sum_r_deg_ += e.r_angle * kRadToDeg;
+  max_t_mm_ = std::max(max_t_mm_, e.t_norm * 1e3);
+  max_r_deg_ = std::max(max_r_deg_, e.r_angle * kRadToDeg);
+  tracked_ += e.tracked ? 1 : 0;
+  ++frames_;
+}
+
+Summary SummaryAccumulator::summary() const {
+  Summary s;
+  s.frames = frames_;
+  if (frames_ == 0) return s;
+  const double n = static_cast<double>(frames_);
+  for (int k = 0; k < 3; ++k) {
+    s.rms_mm[k] = std::sqrt(st_[k] / n) * 1e3;
+    s.rms_deg[k] = std::sqrt(sr_[k] / n) * kRadToDeg;
+  }
+  s.rms_deg_symmetry = std::sqrt(ssr_ / n) * kRadToDeg;
+  s.rms_mm_symmetry = std::sqrt(sst_ / n) * 1e3;
+  s.mean_t_mm = sum_t_mm_ / n;
+  s.mean_r_deg = sum_r_deg_ / n;
+  s.max_t_mm = max_t_mm_;
+  s.max_r_deg = max_r_deg_;
+  s.tracked_fraction = tracked_ / n;
   return s;
+}
+
+Summary summarize(const std::vector<FrameError>& errors) {
+  SummaryAccumulator acc;
+  for (const auto& e : errors) acc.add(e);
+  return acc.summary();
 }
 
 ScoreResult score(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
@@ -244,16 +252,6 @@ std::string summary_text(const Summary& s) {
                 s.rms_deg[2], s.rms_deg_symmetry, s.rms_mm_symmetry, s.mean_t_mm, s.max_t_mm,
                 s.mean_r_deg, s.max_r_deg, s.tracked_fraction);
   return b;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + m, v.end());
-  double hi = v[m];
-  if (v.size() % 2) return hi;
-  const double lo = *std::max_element(v.begin(), v.begin() + m);
-  return 0.5 * (lo + hi);
 }
 
 }  // namespace tpsc::eval

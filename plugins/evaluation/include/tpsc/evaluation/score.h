@@ -65,6 +65,18 @@ struct Summary {
 };
 Summary summarize(const std::vector<FrameError>& errors);
 
+// The summary of frames added one at a time, in constant memory (a sink of a run of any length).
+class SummaryAccumulator {
+ public:
+  void add(const FrameError& e);
+  Summary summary() const;
+
+ private:
+  int frames_ = 0, tracked_ = 0;
+  double st_[3] = {0, 0, 0}, sr_[3] = {0, 0, 0}, ssr_ = 0, sst_ = 0;
+  double sum_t_mm_ = 0, sum_r_deg_ = 0, max_t_mm_ = 0, max_r_deg_ = 0;
+};
+
 // Scores two trajectories: association, per-frame errors, summary.
 struct ScoreResult {
   std::vector<FrameError> errors;
@@ -78,8 +90,5 @@ ScoreResult score(const std::vector<StampedPose>& gt, const std::vector<StampedP
 std::string summary_json(const Summary& s);
 // Human-readable multi-line text.
 std::string summary_text(const Summary& s);
-
-// Median of a copy.
-double median(std::vector<double> v);
 
 }  // namespace tpsc::eval
