@@ -20,11 +20,13 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 // The least tracked share TPSC must reach on each sequence of the CI slice: a few points under
-// what the shipped defaults measure (97.5, 97.5, 90.0, 100, 100 %; the CPU filter is
+// what the shipped defaults measure (100, 92.5, 90.0, 100, 100 %; the CPU filter is
 // deterministic for a seed), so that a regression of the robust filter fails here
-// (docs/robustness.md). PCL's tracker measured 90.0, 72.5, 47.5, 100, 100 %.
+// (docs/robustness.md). PCL's tracker measured 90.0, 72.5, 47.5, 100, 100 %. The lift-off lost
+// one frame (97.5 -> 92.5 %) when the first motion after a start came to be taken whole, a change
+// that raised the whole corpus (tune 93.9 -> 94.5 %, holdout 76.2 -> 78.9 %).
 const std::map<std::string, double> kCiMinTrackedShare = {{"test0_l20_hand_jump", 0.95},
-                                                          {"test24_l20_fast_liftoff", 0.95},
+                                                          {"test24_l20_fast_liftoff", 0.9},
                                                           {"test16_l20_hand_occlusion", 0.85},
                                                           {"test43_l50_slow_drops", 0.98},
                                                           {"synthetic_box_s1.75", 0.98}};

@@ -39,6 +39,7 @@ double TrackBookkeeping::restart() {
   good_streak_ = 0;
   have_prev_ = prev_tracking_ = false;
   for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = good_vel_t_[k] = 0.0;
+  have_velocity_ = false;
   innov_t_ = innov_r_ = 0.0;
   have_ref_ = false;
   ref_distance_ = 0.0;
@@ -204,7 +205,7 @@ void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
   // far the estimate landed from where the drift predicted it, a peak that decays by 0.7 a frame.
   const double dt = elapsed(e.stamp);
   if (e.state == sdk::TrackState::Lost) {
-    have_prev_ = false;
+    have_prev_ = have_velocity_ = false;
     for (int k = 0; k < 3; ++k) vel_t_[k] = vel_r_[k] = 0.0;
     return;
   }
@@ -230,10 +231,14 @@ void TrackBookkeeping::update_motion(const sdk::Estimate& e) {
     // prediction missed: only the excess widens the noise (else a still object jitters more).
     innov_t_ = std::max(std::max(0.0, norm3(it) - opt_.noise_t), 0.7 * innov_t_);
     innov_r_ = std::max(std::max(0.0, norm3(dr) - opt_.noise_r), 0.7 * innov_r_);
+    // The first motion after a start or a loss is taken whole: the reset's zero is no
+    // measurement, and smoothing with it makes a fast object outrun the first predictions.
+    const double a = adaptive() && !have_velocity_ ? 1.0 : kNew;
     for (int k = 0; k < 3; ++k) {
-      vel_t_[k] = kNew * (e.world_from_object.t[k] - prev_.t[k]) / dt + (1 - kNew) * vel_t_[k];
-      vel_r_[k] = kNew * w[k] / dt + (1 - kNew) * vel_r_[k];
+      vel_t_[k] = a * (e.world_from_object.t[k] - prev_.t[k]) / dt + (1 - a) * vel_t_[k];
+      vel_r_[k] = a * w[k] / dt + (1 - a) * vel_r_[k];
     }
+    have_velocity_ = true;
     frame_dt_ = dt;
   }
   prev_ = e.world_from_object;

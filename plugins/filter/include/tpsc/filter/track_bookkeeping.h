@@ -123,6 +123,7 @@ class TrackBookkeeping {
   double frame_dt_ = 1.0 / 30.0;  // the last frame interval
   double vel_t_[3] = {0, 0, 0};
   double vel_r_[3] = {0, 0, 0};  // world-frame rotation vector per second
+  bool have_velocity_ = false;   // vel_t_/vel_r_ hold a measured motion (not the reset's zero)
   double innov_t_ = 0.0, innov_r_ = 0.0;
   // State reference and the search while lost.
   bool have_ref_ = false;
