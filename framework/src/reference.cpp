@@ -23,7 +23,8 @@ std::string range_or_choices(const sdk::ParamSpec& p) {
     for (const auto& s : p.choices) c += (c.empty() ? "" : " | ") + s;
     out += (out.empty() ? "" : ", ") + c;
   }
-  if (p.type == sdk::ParamType::DoubleList && p.list_size >= 0)
+  if ((p.type == sdk::ParamType::DoubleList || p.type == sdk::ParamType::StringList) &&
+      p.list_size >= 0)
     out += (out.empty() ? "" : ", ") + fmt::format("{} values", p.list_size);
   if (p.type == sdk::ParamType::Component)
     out += (out.empty() ? "" : ", ") + std::string("a ") + p.component_kind + " component";

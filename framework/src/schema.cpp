@@ -178,6 +178,16 @@ std::string format_value(const sdk::ParamValue& v) {
       for (std::size_t i = 0; i < l.size(); ++i) out += (i ? ", " : "") + fmt::format("{:g}", l[i]);
       return out + "]";
     }
+    // Quoted where a YAML flow list would read the element otherwise (empty, ',', ':', ...).
+    std::string operator()(const std::vector<std::string>& l) const {
+      std::string out = "[";
+      for (std::size_t i = 0; i < l.size(); ++i) {
+        const std::string& e = l[i];
+        const bool quote = e.empty() || e.find_first_of(":{}[],#&*!|>'\"%@` ") != std::string::npos;
+        out += (i ? ", " : "") + (quote ? "'" + e + "'" : e);
+      }
+      return out + "]";
+    }
   };
   return std::visit(V{}, v);
 }
@@ -294,6 +304,21 @@ std::vector<double> to_list(const sdk::ParamSpec& ps, const YAML::Node& v, const
   return list;
 }
 
+std::vector<std::string> to_strings(const sdk::ParamSpec& ps, const YAML::Node& v, const Where& w,
+                                    const std::string& what, const std::string& label) {
+  if (!v.IsSequence())
+    fail(w, fmt::format("{}: {} expects a list of strings, got {}", what, label, show(v)));
+  std::vector<std::string> list;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Where ew = w.override.empty() ? Where::of(w.file, v[i]) : w;
+    list.push_back(to_choice(ps, v[i], ew, what, fmt::format("{} element {}", label, i)));
+  }
+  if (ps.list_size >= 0 && static_cast<int>(list.size()) != ps.list_size)
+    fail(w,
+         fmt::format("{}: {} expects {} strings, got {}", what, label, ps.list_size, list.size()));
+  return list;
+}
+
 // A parameter the YAML (or --set) sets, checked against its ParamSpec.
 void resolve_value(const PluginRegistry& registry, const std::string& name,
                    const sdk::ParamSpec& ps, RawParam& raw, Resolved& r) {
@@ -324,6 +349,9 @@ void resolve_value(const PluginRegistry& registry, const std::string& name,
       break;
     case sdk::ParamType::DoubleList:
       r.params.set(ps.key, to_list(ps, v, w, what, label));
+      break;
+    case sdk::ParamType::StringList:
+      r.params.set(ps.key, to_strings(ps, v, w, what, label));
       break;
     case sdk::ParamType::Component:
       if (!raw.spec) {

@@ -327,3 +327,32 @@ TEST(EndToEnd, OpenMpKeepsTheUsersWaitPolicy) {
   EXPECT_EQ(count_of(r.err, "OPENMP DISPLAY ENVIRONMENT BEGIN"), 1u) << r.err;
   EXPECT_NE(r.err.find("OMP_WAIT_POLICY = 'ACTIVE'"), std::string::npos) << r.err;
 }
+
+// A list of strings reaches the component as written in the YAML, or as `--set` replaces it; the
+// schema shows its type and default.
+TEST(EndToEnd, StringListFromYamlAndSetReachesTheComponent) {
+  const std::string pipe = tpsc::test::write_file("tags.yaml", R"(nodes:
+  - {name: source, type: fixture.counter, params: {frames: 1, tags: [/cam0/points, 'b c']}}
+  - {name: rec, type: fixture.recorder}
+connections:
+  - {from: source.cloud, to: rec.a}
+)");
+  const std::string out = tpsc::test::tmp_dir("tags_yaml");
+  auto r = tpsc::test::tpsc("run " + quote(pipe) + plugin_args() + " --out " + quote(out));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+  EXPECT_EQ(j["nodes"]["source"]["tags"], "/cam0/points|b c") << j["nodes"]["source"].dump();
+  r = tpsc::test::tpsc("run " + quote(pipe) + plugin_args() + " --out " + quote(out) +
+                       " --set 'source.tags=[/x, /y, /z]'");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+  EXPECT_EQ(j["nodes"]["source"]["tags"], "/x|/y|/z");
+  r = tpsc::test::tpsc("run " + quote(pipe) + plugin_args() + " --set source.tags=3");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(single_error_line(r.err).find("parameter 'tags' expects a list of strings, got '3'"),
+            std::string::npos)
+      << r.err;
+  const auto inspect = tpsc::test::tpsc("inspect fixture.counter --markdown" + plugin_args());
+  EXPECT_NE(inspect.out.find("| `tags` | list of string | `[x, 'a b']` |"), std::string::npos)
+      << inspect.out;
+}

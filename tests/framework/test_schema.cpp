@@ -210,3 +210,79 @@ TEST(PipelineLoad, NoSourceAndNoFrameLimitIsAnError) {
 )");
   EXPECT_NE(e.find("required input 'cloud'"), std::string::npos) << e;
 }
+
+namespace {
+
+// fixture.counter's `tags` (a StringList) as the schema resolves it from a YAML params map.
+std::vector<std::string> resolved_tags(const std::string& params_yaml) {
+  tpsc::fw::detail::RawSpec spec;
+  spec.type = "fixture.counter";
+  tpsc::fw::detail::parse_params_map(YAML::Load(params_yaml), "tags.yaml", spec);
+  return tpsc::fw::detail::resolve(registry(), spec, "source", "", true)
+      ->params.get_strings("tags");
+}
+
+const char* kTagsPipeline = R"(nodes:
+  - name: source
+    type: fixture.counter
+    params:
+      tags: [a, 3]
+)";
+
+}  // namespace
+
+TEST(StringList, YamlListsAndTheDefaultResolve) {
+  EXPECT_EQ(resolved_tags("{tags: [/cam0/points, /cam1/points]}"),
+            (std::vector<std::string>{"/cam0/points", "/cam1/points"}));
+  EXPECT_EQ(resolved_tags("{tags: [a, 'b, c', 3]}"), (std::vector<std::string>{"a", "b, c", "3"}));
+  EXPECT_EQ(resolved_tags("{tags: []}"), std::vector<std::string>{});
+  EXPECT_EQ(resolved_tags("{frames: 2}"), (std::vector<std::string>{"x", "a b"}));
+}
+
+TEST(StringList, FormattedAsAFlowListThatReadsBack) {
+  using tpsc::fw::detail::format_value;
+  const std::vector<std::string> v{"a", "b c", "", "x,y"};
+  EXPECT_EQ(format_value(v), "[a, 'b c', '', 'x,y']");
+  EXPECT_EQ(resolved_tags("{tags: " + format_value(v) + "}"), v);
+}
+
+TEST(StringList, BadValuesNameFileLineAndKey) {
+  auto e = load_error("tags_scalar.yaml", R"(nodes:
+  - name: source
+    type: fixture.counter
+    params: {tags: 3}
+)");
+  EXPECT_NE(e.find("tags_scalar.yaml:4:20: node 'source' (fixture.counter): parameter 'tags' "
+                   "expects a list of strings, got '3'"),
+            std::string::npos)
+      << e;
+  EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  e = load_error("tags_nested.yaml", R"(nodes:
+  - name: source
+    type: fixture.counter
+    params:
+      tags: [a, [b]]
+)");
+  EXPECT_NE(e.find("tags_nested.yaml:5:17: node 'source' (fixture.counter): parameter 'tags' "
+                   "element 1 expects a string, got a list"),
+            std::string::npos)
+      << e;
+  e = load_error("tags_map.yaml", R"(nodes:
+  - name: source
+    type: fixture.counter
+    params: {tags: {a: 1}}
+)");
+  EXPECT_NE(e.find("expects a list of strings, got a map"), std::string::npos) << e;
+}
+
+TEST(StringList, SetOverridesTakeAFlowList) {
+  EXPECT_EQ(load_error("tags_set1.yaml", kTagsPipeline, {"source.tags=[/a/points,/b/points]"}), "");
+  EXPECT_EQ(load_error("tags_set2.yaml", kTagsPipeline, {"source.tags=[]"}), "");
+  auto e = load_error("tags_set3.yaml", kTagsPipeline, {"source.tags=3"});
+  EXPECT_EQ(e,
+            "--set 'source.tags=3': node 'source' (fixture.counter): parameter 'tags' expects "
+            "a list of strings, got '3'");
+  e = load_error("tags_set4.yaml", kTagsPipeline, {"source.tags=[a,{b: 1}]"});
+  EXPECT_NE(e.find("--set 'source.tags=[a,{b: 1}]': "), std::string::npos) << e;
+  EXPECT_NE(e.find("element 1 expects a string, got a map"), std::string::npos) << e;
+}

@@ -13,7 +13,7 @@
 
 namespace tpsc::sdk {
 
-enum class ParamType { Bool, Int, Double, String, DoubleList, Component };
+enum class ParamType { Bool, Int, Double, String, DoubleList, Component, StringList };
 
 inline const char* to_string(ParamType t) {
   switch (t) {
@@ -29,21 +29,25 @@ inline const char* to_string(ParamType t) {
       return "list of double";
     case ParamType::Component:
       return "component";
+    case ParamType::StringList:
+      return "list of string";
   }
   return "?";
 }
 
-using ParamValue = std::variant<bool, std::int64_t, double, std::string, std::vector<double>>;
+using ParamValue = std::variant<bool, std::int64_t, double, std::string, std::vector<double>,
+                                std::vector<std::string>>;
 
 struct ParamSpec {
   std::string key;
   ParamType type = ParamType::Double;
   std::optional<ParamValue> default_value;  // none: required, or optional without default
   bool required = false;
-  std::optional<double> min, max;    // Int, Double, and each element of DoubleList
-  std::vector<std::string> choices;  // String: allowed values (empty = any)
-  int list_size = -1;                // DoubleList: exact length, -1 = any
-  std::string component_kind;        // Component: the ComponentKind name it must have
+  std::optional<double> min, max;  // Int, Double, and each element of DoubleList
+  std::vector<std::string>
+      choices;                 // String, each element of StringList: allowed values (empty = any)
+  int list_size = -1;          // DoubleList, StringList: exact length, -1 = any
+  std::string component_kind;  // Component: the ComponentKind name it must have
   std::string description;
 
   // Fluent constructors, e.g. ParamSpec::real("leaf", 0.005, "leaf size [m]").range(1e-4, 1)
@@ -61,6 +65,10 @@ struct ParamSpec {
   }
   static ParamSpec list(std::string k, std::vector<double> def, std::string desc) {
     return make(std::move(k), ParamType::DoubleList, ParamValue{std::move(def)}, std::move(desc));
+  }
+  // YAML `[a, b]` (a single string is not a list: `[a]`).
+  static ParamSpec strings(std::string k, std::vector<std::string> def, std::string desc) {
+    return make(std::move(k), ParamType::StringList, ParamValue{std::move(def)}, std::move(desc));
   }
   // A reference to another component (e.g. the filter's likelihood model), given in YAML as a type
   // name or as {type: ..., params: {...}}.
@@ -142,6 +150,9 @@ class Params {
   }
   const std::vector<double>& get_list(const std::string& key) const {
     return std::get<std::vector<double>>(at(key));
+  }
+  const std::vector<std::string>& get_strings(const std::string& key) const {
+    return std::get<std::vector<std::string>>(at(key));
   }
 
  private:
