@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstring>
@@ -648,4 +649,91 @@ TEST(InitialParticles, SeveralSeedsShareTheParticlesRoundRobinAndOneSeedIsThePos
   }
   EXPECT_THROW(filter::spread_initial_particles(o, std::vector<sdk::Pose>{}, both),
                std::invalid_argument);
+}
+
+// ---- pose covariance --------------------------------------------------------------------------
+namespace {
+void add_particle(sdk::ParticleSet& p, Eigen::Vector3d t, const Eigen::Quaterniond& q) {
+  for (int k = 0; k < 3; ++k) p.t.push_back(static_cast<float>(t[k]));
+  for (double v : {q.x(), q.y(), q.z(), q.w()}) p.q.push_back(static_cast<float>(v));
+}
+Eigen::Quaterniond about(const Eigen::Vector3d& axis, double rad) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(rad, axis));
+}
+Eigen::Matrix<double, 6, 6> as_matrix(const std::array<double, 36>& c) {
+  return Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(c.data());
+}
+double translation_trace(const std::array<double, 36>& c) { return c[0] + c[7] + c[14]; }
+double rotation_trace(const std::array<double, 36>& c) { return c[21] + c[28] + c[35]; }
+}  // namespace
+
+TEST(PoseCovariance, MatchesAHandComputedValueOnThreeParticles) {
+  sdk::ParticleSet p;
+  add_particle(p, {0.01, 0, 0}, Eigen::Quaterniond::Identity());
+  add_particle(p, {-0.01, 0.02, 0}, about(Eigen::Vector3d::UnitZ(), 0.1));
+  add_particle(p, {0, 0, 0.03}, about(Eigen::Vector3d::UnitX(), -0.2));
+  const std::vector<double> w{0.5, 0.25, 0.25};
+  const auto c = filter::pose_covariance(p, w, sdk::Pose{});
+  // Order x y z rx ry rz; d = (0.01,0,0,0,0,0), (-0.01,0.02,0,0,0,0.1), (0,0,0.03,-0.2,0,0).
+  Eigen::Matrix<double, 6, 6> want = Eigen::Matrix<double, 6, 6>::Zero();
+  want(0, 0) = 0.5 * 1e-4 + 0.25 * 1e-4;
+  want(0, 1) = want(1, 0) = 0.25 * -0.01 * 0.02;
+  want(1, 1) = 0.25 * 4e-4;
+  want(2, 2) = 0.25 * 9e-4;
+  want(3, 3) = 0.25 * 0.04;
+  want(5, 5) = 0.25 * 0.01;
+  want(0, 5) = want(5, 0) = 0.25 * -0.01 * 0.1;
+  want(1, 5) = want(5, 1) = 0.25 * 0.02 * 0.1;
+  want(2, 3) = want(3, 2) = 0.25 * 0.03 * -0.2;
+  const auto got = as_matrix(c);
+  for (int r = 0; r < 6; ++r)
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(got(r, k), want(r, k), 1e-9) << r << "," << k;
+}
+
+TEST(PoseCovariance, RotationDeviationsAreWorldFrameAndTakeTheShortWayAcross180Degrees) {
+  // Estimate yawed 170 deg and tilted; a particle at yaw -170 deg (of the same tilt, applied
+  // after) is 20 deg further about world z, not 340 deg back; its quaternion sign is irrelevant.
+  const Eigen::Quaterniond tilt = about(Eigen::Vector3d::UnitX(), 0.3);
+  const Eigen::Quaterniond qe = yaw_q(170) * tilt;
+  sdk::Pose e;
+  e.t = {1, 2, 3};
+  e.q = {qe.x(), qe.y(), qe.z(), qe.w()};
+  sdk::ParticleSet p;
+  Eigen::Quaterniond qi = yaw_q(-170) * tilt;
+  qi.coeffs() = -qi.coeffs();
+  add_particle(p, {1, 2, 3}, qi);
+  const auto c = filter::pose_covariance(p, {1.0}, e);
+  const double d = 20 * M_PI / 180;
+  EXPECT_NEAR(c[35], d * d, 1e-6);         // rz rz
+  EXPECT_NEAR(c[21] + c[28], 0.0, 1e-10);  // no rx, ry
+  EXPECT_NEAR(translation_trace(c), 0.0, 1e-12);
+}
+
+TEST(PoseCovariance, OfATrackingFilterIsSymmetricPsdAndShrinksAsTheParticlesConcentrate) {
+  // Two filters from the same start: a broad and a narrow likelihood; the narrow one's set
+  // concentrates, and its covariance is smaller in translation and in rotation.
+  auto run = [](double s_t, double s_r) {
+    auto lik = std::make_shared<AnalyticLikelihood>();
+    lik->s_t = s_t;
+    lik->s_r = s_r;
+    FilterOptions o;
+    o.particles = 400;
+    ParticleFilter f(o, lik);
+    f.initialize(pose_at(0, 0, 0.4));
+    const auto cloud = cloud_at(0.0, 0.0, 0.4);
+    sdk::Estimate e;
+    for (int i = 0; i < 15; ++i) e = f.step(i, i / 30.0, &cloud, nullptr);
+    return e.covariance;
+  };
+  const auto broad = run(0.02, 0.3), narrow = run(0.002, 0.03);
+  for (const auto& c : {broad, narrow}) {
+    const auto m = as_matrix(c);
+    EXPECT_LT((m - m.transpose()).cwiseAbs().maxCoeff(), 1e-15);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(m);
+    EXPECT_GE(es.eigenvalues().minCoeff(), -1e-12 * es.eigenvalues().maxCoeff());
+    EXPECT_GT(translation_trace(c), 0.0);
+    EXPECT_GT(rotation_trace(c), 0.0);
+  }
+  EXPECT_LT(translation_trace(narrow), 0.5 * translation_trace(broad));
+  EXPECT_LT(rotation_trace(narrow), 0.5 * rotation_trace(broad));
 }

@@ -88,6 +88,31 @@ Eigen::Quaterniond average_quaternions(const float* q, const std::vector<double>
   return out;
 }
 
+std::array<double, 36> pose_covariance(const sdk::ParticleSet& particles,
+                                       const std::vector<double>& w, const sdk::Pose& estimate) {
+  std::array<double, 36> c{};
+  const Eigen::Vector3d te(estimate.t[0], estimate.t[1], estimate.t[2]);
+  const Eigen::Quaterniond qe_inv =
+      Eigen::Quaterniond(estimate.q[3], estimate.q[0], estimate.q[1], estimate.q[2])
+          .normalized()
+          .conjugate();
+  const std::size_t n = std::min(particles.size(), w.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (w[i] == 0.0) continue;
+    const float* t = &particles.t[3 * i];
+    const float* q = &particles.q[4 * i];
+    Eigen::Quaterniond dq = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized() * qe_inv;
+    if (dq.w() < 0) dq.coeffs() = -dq.coeffs();  // the shortest of the two rotations
+    const Eigen::AngleAxisd aa(dq);
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = Eigen::Vector3d(t[0], t[1], t[2]) - te;
+    d.tail<3>() = aa.angle() * aa.axis();
+    for (int r = 0; r < 6; ++r)
+      for (int k = 0; k < 6; ++k) c[static_cast<std::size_t>(6 * r + k)] += w[i] * d[r] * d[k];
+  }
+  return c;
+}
+
 double normal_quantile(double p) {
   if (!(p > 0.0)) return -std::numeric_limits<double>::infinity();
   if (!(p < 1.0)) return std::numeric_limits<double>::infinity();
@@ -370,10 +395,13 @@ sdk::Estimate ParticleFilter::step(int frame, double stamp, const sdk::PointClou
   // 4.-6. Estimate, state, velocity and the adaptation for the next frame.
   m.mean = mean_pose();
   m.effective_sample_size = effective_sample_size(weights_);
-  return book_.conclude(frame, stamp, m, free_dof, constraints, [this](double alpha_c) {
+  sdk::Estimate e = book_.conclude(frame, stamp, m, free_dof, constraints, [this](double alpha_c) {
     likelihood_->set_color_weight(alpha_c);
     return likelihood_->color_weight();
   });
+  // About the estimate as concluded (a lost track's anchor included), from the last weighting.
+  e.covariance = pose_covariance(particles_, weights_, e.world_from_object);
+  return e;
 }
 
 }  // namespace tpsc::filter

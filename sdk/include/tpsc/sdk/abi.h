@@ -8,7 +8,8 @@
 #include <string>
 
 // Bump when any type in sdk/include changes layout or any virtual interface changes.
-#define TPSC_SDK_ABI_VERSION 6  // 6: ParamValue holds a list of strings (ParamType::StringList)
+#define TPSC_SDK_ABI_VERSION \
+  7  // 7: Estimate::covariance; 6: ParamValue holds a list of strings (ParamType::StringList)
 
 #define TPSC_SDK_STR2(x) #x
 #define TPSC_SDK_STR(x) TPSC_SDK_STR2(x)

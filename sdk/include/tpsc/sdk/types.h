@@ -226,6 +226,11 @@ struct Estimate {
   Vec3 velocity{0.0, 0.0, 0.0};          // m/s
   Vec3 angular_velocity{0.0, 0.0, 0.0};  // rad/s, world-frame rotation vector
   double search_radius = 0.0;            // m, around the estimate moved by velocity
+  // Uncertainty of world_from_object, ROS's PoseWithCovariance convention: 6x6 row-major over
+  // (x, y, z, rotation about world x, y, z), i.e. translation and rotation-vector deviations of
+  // the particles from the estimate (docs/filter.md "Covariance"); m^2, m rad, rad^2. All zeros:
+  // not computed (a filter that does not fill it).
+  std::array<double, 36> covariance{};
 };
 
 // Port type names. A third-party data type gets its own specialization with a unique name.

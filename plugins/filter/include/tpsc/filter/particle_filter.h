@@ -37,6 +37,16 @@ void systematic_resample(const std::vector<double>& w, double u, std::size_t n,
 // Insensitive to the sign of each q_i, hence to yaw wrap-around. Returned with w >= 0.
 Eigen::Quaterniond average_quaternions(const float* q, const std::vector<double>& w);
 
+// The 6x6 covariance of the weighted particle set about `estimate` (row-major; ROS's
+// PoseWithCovariance order x, y, z, rotation about world x, y, z):
+//   C = sum_i w_i d_i d_i^T,  d_i = (t_i - t_e, log(q_i q_e^-1)),
+// with `w` normalized, t_e/q_e the estimate, and log the rotation vector of the shortest rotation
+// (world frame, |angle| <= pi). The deviations are taken about the estimate, not about the
+// particles' own mean, so a biased set (the lost search around an anchor) reads as wide. Reads
+// the particles and weights only: no draws, nothing the estimate depends on.
+std::array<double, 36> pose_covariance(const sdk::ParticleSet& particles,
+                                       const std::vector<double>& w, const sdk::Pose& estimate);
+
 // Inverse of the standard normal CDF (Acklam's rational approximation refined by one Halley
 // step on erfc; |error| < 1e-12 on (0, 1)). normal_quantile(0.99) = 2.3263478740...
 double normal_quantile(double p);
