@@ -1,7 +1,7 @@
 # TPSC live on ROS 2-compatible DDS streams (docs/live.md): the graph of pcd_sequence.yaml with
 # the sequence source swapped for tpsc.dds.source.pointcloud and the evaluation for tpsc.dds.sink.pose.
 #   tpsc publish --sequence /tmp/seq/cameras.yaml --camera 0 &     # or a ROS 2 camera driver
-#   tpsc run pipelines/live.yaml --set source.topics=/tpsc/cam0/points \
+#   tpsc run pipelines/live.yaml --set source.topics=[/tpsc/cam0/points] \
 #       --set model.file=/tmp/seq/model.yaml --out /tmp/live      # Ctrl-C ends it cleanly
 # Several cameras: --set source.cameras=cameras.yaml ([{name, topic, pose}]). The filter starts
 # from the detector on the first frame (docs/detection.md), or give a pose:
@@ -16,9 +16,10 @@ nodes:
   - name: source
     type: tpsc.dds.source.pointcloud
     # the cameras' PointCloud2 topics, in camera order, with their extrinsics: either
-    # `cameras: FILE` ([{name, topic, pose: [x y z qx qy qz qw]}]) or `topics` + `poses`
-    params: {topics: "/tpsc/cam0/points", cameras: "", poses: [], domain: -1,
-             sync_window: 0.010, sync_wait: 0.015}
+    # `cameras: FILE` ([{name, topic, pose: [x y z qx qy qz qw]}]) or `topics` + `poses`, or
+    # `extrinsics: tf`: world_frame -> each cloud's header frame_id from /tf_static
+    params: {topics: [/tpsc/cam0/points], cameras: "", poses: [], extrinsics: yaml,
+             world_frame: world, domain: -1, sync_window: 0.010, sync_wait: 0.015}
   - name: model
     type: tpsc.source.model
     params: {file: ""}
@@ -54,9 +55,11 @@ nodes:
         params: {radius: 0.01, sigma: 0.01, alpha_c: 0.3, field_cell: 0.0075}
   - name: sink
     type: tpsc.dds.sink.pose
-    # /tpsc/pose (PoseStamped), /tpsc/status (TrackStatus), /tf; <out>/trajectory.txt (TUM,
+    # /tpsc/pose (PoseStamped), /tpsc/pose_with_covariance (PoseWithCovarianceStamped: the
+    # filter's 6x6 covariance), /tpsc/status (TrackStatus), /tf; <out>/trajectory.txt (TUM,
     # the frames' own stamps); the live status line; latency p50/p99 in metrics.json
-    params: {topic: /tpsc/pose, status_topic: /tpsc/status, tf_topic: /tf, frame_id: world,
+    params: {topic: /tpsc/pose, covariance_topic: /tpsc/pose_with_covariance,
+             status_topic: /tpsc/status, tf_topic: /tf, frame_id: world,
              child_frame_id: tpsc_object, domain: -1}
 connections:
   - {from: source.frame, to: fuse.frame}

@@ -10,7 +10,8 @@ endif()
 # The ROS 2 messages as C types; `final`, as rosidl's types are (plain XCDR1 on the wire).
 idlc_generate(TARGET tpsc_ros2_msgs FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/ros2_msgs.idl
   DEFAULT_EXTENSIBILITY final)
-add_library(tpsc_dds_core STATIC src/common.cpp src/cloud.cpp src/source.cpp src/sink.cpp)
+add_library(tpsc_dds_core STATIC src/common.cpp src/cloud.cpp src/source.cpp src/sink.cpp
+  src/tf.cpp)
 target_include_directories(tpsc_dds_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tpsc_dds_core PUBLIC tpsc_sdk PRIVATE tpsc_ros2_msgs CycloneDDS::ddsc

@@ -5,7 +5,7 @@
 set(_fuzz_dir ${CMAKE_CURRENT_SOURCE_DIR})
 set(TPSC_FUZZ_TARGETS pipeline model cloud groundtruth mesh)
 if(TARGET tpsc_dds_core)  # the live source's PointCloud2 decoding (built with Cyclone DDS only)
-  list(APPEND TPSC_FUZZ_TARGETS pointcloud2)
+  list(APPEND TPSC_FUZZ_TARGETS pointcloud2 pointcloud2_cdr)
 endif()
 
 # Every plugin module, so that the pipeline target validates against the real schemas.
@@ -37,7 +37,7 @@ function(_tpsc_fuzz_links target name)
     target_link_libraries(${target} PRIVATE tpsc_model_core yaml-cpp)
   elseif(name STREQUAL "mesh")
     target_link_libraries(${target} PRIVATE tpsc_model_core)
-  elseif(name STREQUAL "pointcloud2")
+  elseif(name MATCHES "^pointcloud2")
     target_link_libraries(${target} PRIVATE tpsc_dds_core)
   else()
     target_link_libraries(${target} PRIVATE tpsc_sequence_core)

@@ -8,8 +8,11 @@ endif()
 set(_live_tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 file(MAKE_DIRECTORY ${_live_tmp})
 add_executable(tpsc_live_tests test_dds.cpp)
-target_link_libraries(tpsc_live_tests PRIVATE tpsc_dds_core tpsc_framework tpsc_warnings
-  GTest::gtest_main)
+# tpsc_ros2_msgs and ddsc: the tests' own readers and writers (plain Cyclone C API); the imported
+# target is scoped to the directory that finds the package.
+find_package(CycloneDDS REQUIRED)
+target_link_libraries(tpsc_live_tests PRIVATE tpsc_dds_core tpsc_ros2_msgs CycloneDDS::ddsc
+  tpsc_framework tpsc_warnings GTest::gtest_main)
 target_compile_definitions(tpsc_live_tests PRIVATE
   TPSC_EXE="$<TARGET_FILE:tpsc>"
   TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,7 +1,11 @@
 // Loopback transport of PointCloud2 between two processes (docs/live.md, "Numbers"): a child
 // publishes `cameras` topics of N-point clouds at `rate`, this process receives them through the
-// real tpsc.dds.source.pointcloud and prints the write -> taken-and-converted times and lost frames.
+// real tpsc.dds.source.pointcloud and prints the write -> taken-and-converted times and lost
+// frames.
 //   tpsc_live_bench POINTS [FRAMES] [RATE] [CAMERAS]   (run it in `unshare -rn` or alone)
+// $TPSC_BENCH_PLUGIN_DIR: load tpsc_dds.so from there instead of the build tree (to compare two
+// builds of the source on the same machine, one run after the other); $TPSC_BENCH_PARAMS: more
+// source parameters ("in_place: false").
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,6 +20,13 @@
 
 using namespace tpsc;
 
+namespace {
+std::string extra_params() {
+  const char* p = std::getenv("TPSC_BENCH_PARAMS");
+  return p && *p ? std::string(", ") + p : std::string();
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr, "usage: %s POINTS [FRAMES] [RATE] [CAMERAS]\n", argv[0]);
@@ -27,9 +38,11 @@ int main(int argc, char** argv) {
   const int cameras = argc > 4 ? std::atoi(argv[4]) : 1;
   const int domain = dds::resolve_domain(-1);
   std::string topics;
-  for (int k = 0; k < cameras; ++k) topics += "/bench/cam" + std::to_string(k) + "/points,";
+  for (int k = 0; k < cameras; ++k)
+    topics += (k ? ", " : "") + std::string("/bench/cam") + std::to_string(k) + "/points";
   fw::PluginRegistry reg;
-  reg.load_directories({TPSC_BUILD_PLUGIN_DIR});
+  const char* dir = std::getenv("TPSC_BENCH_PLUGIN_DIR");
+  reg.load_directories({dir && *dir ? dir : TPSC_BUILD_PLUGIN_DIR});
   const double start = dds::wall_now() + 2.0;
   const pid_t child = fork();
   if (child == 0) {
@@ -51,7 +64,8 @@ int main(int argc, char** argv) {
   }
   // Cyclone's threads do not survive fork(): each process starts its own after it.
   auto src = std::dynamic_pointer_cast<sdk::Node>(fw::create_component(
-      reg, "tpsc.dds.source.pointcloud", "{topics: '" + topics + "', type_check: 0, idle: 0.5}"));
+      reg, "tpsc.dds.source.pointcloud",
+      "{topics: [" + topics + "], type_check: 0, idle: 0.5" + extra_params() + "}"));
   int got = 0;
   sdk::FrameIO io;
   const double end = start + frames / rate + 1.0;
@@ -64,7 +78,7 @@ int main(int argc, char** argv) {
   waitpid(child, nullptr, 0);
   sdk::Report r;
   src->finish(r);
-  std::string p50, p99, mx, dropped, degraded, conv;
+  std::string p50, p99, mx, dropped, degraded, conv, conv99 = "?", r50 = "?", r99 = "?";
   for (const auto& [k, v] : r.entries()) {
     if (k == "transport_ms.p50") p50 = v;
     if (k == "transport_ms.p99") p99 = v;
@@ -72,11 +86,15 @@ int main(int argc, char** argv) {
     if (k == "dropped") dropped = v;
     if (k == "degraded") degraded = v;
     if (k == "cameras.cam0.convert_ms.p50") conv = v;
+    if (k == "cameras.cam0.convert_ms.p99") conv99 = v;
+    if (k == "received_ms.p50") r50 = v;
+    if (k == "received_ms.p99") r99 = v;
   }
   std::printf(
       "%zu points x %d camera(s) @ %.0f Hz: %d/%d frames, dropped %s, degraded %s; "
-      "transport p50 %s ms, p99 %s ms, max %s ms; convert p50 %s ms\n",
+      "transport p50 %s ms, p99 %s ms, max %s ms; convert p50 %s ms, p99 %s ms; write to "
+      "converted p50 %s ms, p99 %s ms\n",
       points, cameras, rate, got, frames, dropped.c_str(), degraded.c_str(), p50.c_str(),
-      p99.c_str(), mx.c_str(), conv.c_str());
+      p99.c_str(), mx.c_str(), conv.c_str(), conv99.c_str(), r50.c_str(), r99.c_str());
   return 0;
 }

@@ -70,42 +70,149 @@ std::string check_cloud(const CloudMessage& m) {
   return "";
 }
 
-bool read_cloud(const CloudMessage& m, sdk::PointCloud& out, std::string& why) {
-  why = check_cloud(m);
-  if (!why.empty()) return false;
-  const std::uint32_t ox = find_field(m, "x")->offset, oy = find_field(m, "y")->offset,
-                      oz = find_field(m, "z")->offset;
-  const auto* cf = color_field(m);
-  out.frame_id = m.frame_id;
-  out.stamp = m.stamp;
-  out.xyz.clear();
-  out.rgb.clear();
-  out.normal.clear();
-  out.sensor.clear();
-  const std::size_t n = static_cast<std::size_t>(m.width) * m.height;
-  out.xyz.reserve(3 * n);
-  if (cf) out.rgb.reserve(3 * n);
+namespace {
+// A little-endian XCDR1 reader over one buffer; alignment is relative to the data after the
+// 4-byte encapsulation header. Every read checks the bounds; the first failure sticks.
+class CdrReader {
+ public:
+  CdrReader(const std::uint8_t* data, std::size_t size) : p_(data), n_(size) {}
+  bool ok() const { return ok_; }
+  std::uint32_t u32() {
+    align(4);
+    std::uint32_t v = 0;
+    if (take(4)) std::memcpy(&v, p_ + pos_ - 4, 4);
+    return v;
+  }
+  std::int32_t i32() { return static_cast<std::int32_t>(u32()); }
+  std::uint8_t u8() { return take(1) ? p_[pos_ - 1] : 0; }
+  std::string str() {  // length including the terminating NUL, then the bytes
+    const std::uint32_t len = u32();
+    if (!take(len)) return {};
+    const char* c = reinterpret_cast<const char*>(p_ + pos_ - len);
+    return std::string(c, len > 0 && c[len - 1] == '\0' ? len - 1 : len);
+  }
+  const std::uint8_t* bytes(std::uint32_t& len) {
+    len = u32();
+    return take(len) ? p_ + pos_ - len : nullptr;
+  }
+  std::size_t left() const { return ok_ ? n_ - pos_ : 0; }
+
+ private:
+  void align(std::size_t a) {
+    const std::size_t aligned = (pos_ + a - 1) / a * a;
+    if (aligned > n_) ok_ = false;
+    if (ok_) pos_ = aligned;
+  }
+  bool take(std::size_t k) {
+    if (!ok_ || k > n_ - pos_) ok_ = false;
+    if (ok_) pos_ += k;
+    return ok_;
+  }
+  const std::uint8_t* p_;
+  std::size_t n_, pos_ = 0;
+  bool ok_ = true;
+};
+
+bool host_is_little_endian() {
+  const std::uint16_t one = 1;
+  std::uint8_t b;
+  std::memcpy(&b, &one, 1);
+  return b == 1;
+}
+
+// x, y, z (and the packed colour) of each point with finite coordinates, written through raw
+// pointers into arrays sized for every point, then cut to the points kept: one pass, no per-point
+// capacity check. Returns the number kept.
+std::size_t copy_points(const CloudMessage& m, std::uint32_t ox, std::uint32_t oy, std::uint32_t oz,
+                        const CloudMessage::Field* cf, float* xyz, std::uint8_t* rgb) {
+  std::size_t k = 0;
   // No points in a row: no rows to walk either (a width-0 message may claim 4 G empty rows).
   const std::uint32_t rows = m.width == 0 ? 0 : m.height;
+  const bool packed_xyz = ox == 0 && oy == 4 && oz == 8;  // the usual layout: one 12-byte copy
   for (std::uint32_t r = 0; r < rows; ++r) {
-    const std::uint8_t* row = m.data + static_cast<std::size_t>(r) * m.row_step;
-    for (std::uint32_t c = 0; c < m.width; ++c) {
-      const std::uint8_t* p = row + static_cast<std::size_t>(c) * m.point_step;
-      float x, y, z;
-      std::memcpy(&x, p + ox, 4);
-      std::memcpy(&y, p + oy, 4);
-      std::memcpy(&z, p + oz, 4);
-      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
-      out.xyz.insert(out.xyz.end(), {x, y, z});
+    const std::uint8_t* p = m.data + static_cast<std::size_t>(r) * m.row_step;
+    for (std::uint32_t c = 0; c < m.width; ++c, p += m.point_step) {
+      float* out = xyz + 3 * k;
+      if (packed_xyz) {
+        std::memcpy(out, p, 12);
+      } else {
+        std::memcpy(out, p + ox, 4);
+        std::memcpy(out + 1, p + oy, 4);
+        std::memcpy(out + 2, p + oz, 4);
+      }
+      if (!std::isfinite(out[0]) || !std::isfinite(out[1]) || !std::isfinite(out[2])) continue;
       if (cf) {
         std::uint32_t v;  // packed 0x00RRGGBB, as a float's bits or as a uint32
         std::memcpy(&v, p + cf->offset, 4);
-        out.rgb.insert(out.rgb.end(), {static_cast<std::uint8_t>((v >> 16) & 0xff),
-                                       static_cast<std::uint8_t>((v >> 8) & 0xff),
-                                       static_cast<std::uint8_t>(v & 0xff)});
+        rgb[3 * k] = static_cast<std::uint8_t>((v >> 16) & 0xff);
+        rgb[3 * k + 1] = static_cast<std::uint8_t>((v >> 8) & 0xff);
+        rgb[3 * k + 2] = static_cast<std::uint8_t>(v & 0xff);
       }
+      ++k;
     }
   }
+  return k;
+}
+}  // namespace
+
+bool cloud_from_cdr(const std::uint8_t* cdr, std::size_t size, CloudMessage& m, std::string& why) {
+  // Encapsulation identifier 0x0001: CDR little endian (XCDR1); options follow, ignored.
+  if (size < 4 || cdr[0] != 0x00 || cdr[1] != 0x01 || !host_is_little_endian()) {
+    why = "not little-endian XCDR1";
+    return false;
+  }
+  CdrReader r(cdr + 4, size - 4);
+  const std::int32_t sec = r.i32();
+  const std::uint32_t nanosec = r.u32();
+  m.stamp = static_cast<double>(sec) + 1e-9 * static_cast<double>(nanosec);
+  m.frame_id = r.str();
+  m.height = r.u32();
+  m.width = r.u32();
+  const std::uint32_t nfields = r.u32();
+  if (nfields > r.left() / 13) {  // a PointField takes at least 13 bytes
+    why = "PointCloud2 CDR: " + std::to_string(nfields) + " fields in " + std::to_string(r.left()) +
+          " bytes";
+    return false;
+  }
+  m.fields.clear();
+  for (std::uint32_t f = 0; f < nfields && r.ok(); ++f) {
+    CloudMessage::Field pf;
+    pf.name = r.str();
+    pf.offset = r.u32();
+    pf.datatype = r.u8();
+    pf.count = r.u32();
+    m.fields.push_back(std::move(pf));
+  }
+  m.is_bigendian = r.u8() != 0;
+  m.point_step = r.u32();
+  m.row_step = r.u32();
+  std::uint32_t len = 0;
+  m.data = r.bytes(len);
+  m.data_size = len;
+  m.is_dense = r.u8() != 0;
+  if (!r.ok()) {
+    why = "PointCloud2 CDR ends early (" + std::to_string(size) + " bytes)";
+    return false;
+  }
+  return true;
+}
+
+bool read_cloud(const CloudMessage& m, sdk::PointCloud& out, std::string& why) {
+  why = check_cloud(m);
+  if (!why.empty()) return false;
+  const auto* cf = color_field(m);
+  out.frame_id = m.frame_id;
+  out.stamp = m.stamp;
+  out.normal.clear();
+  out.sensor.clear();
+  const std::size_t n = m.width == 0 ? 0 : static_cast<std::size_t>(m.width) * m.height;
+  out.xyz.resize(3 * n);
+  out.rgb.resize(cf ? 3 * n : 0);
+  const std::size_t kept =
+      copy_points(m, find_field(m, "x")->offset, find_field(m, "y")->offset,
+                  find_field(m, "z")->offset, cf, out.xyz.data(), cf ? out.rgb.data() : nullptr);
+  out.xyz.resize(3 * kept);
+  if (cf) out.rgb.resize(3 * kept);
   out.viewpoints = {{0.f, 0.f, 0.f}};
   return true;
 }

@@ -88,6 +88,14 @@ dds_qos_t* default_qos() {
   return q;
 }
 
+dds_qos_t* static_tf_qos() {
+  dds_qos_t* q = dds_create_qos();
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 100);
+  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
+  return q;
+}
+
 builtin_interfaces_msg_dds__Time_ to_time(double stamp) {
   builtin_interfaces_msg_dds__Time_ t{};
   double sec = std::floor(stamp);

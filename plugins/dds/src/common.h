@@ -17,6 +17,9 @@ dds_entity_t make_participant(int domain, const std::string& config);
 // ROS 2's QoS profiles (rmw_qos_profile_sensor_data / rmw_qos_profile_default).
 dds_qos_t* sensor_qos();   // best effort, keep last 5, volatile
 dds_qos_t* default_qos();  // reliable, keep last 10, volatile
+// tf2's static listener: reliable, transient local (the static broadcaster's latched transforms
+// reach a reader that starts later), keep last 100.
+dds_qos_t* static_tf_qos();
 
 // Owns a DDS entity (participant, reader, writer...): deleted with its children.
 class Entity {

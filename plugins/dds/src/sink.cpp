@@ -1,6 +1,8 @@
-// tpsc.dds.sink.pose: the filter's estimate as geometry_msgs/PoseStamped, tf2_msgs/TFMessage and
-// tpsc_msgs/TrackStatus (ROS 2 default QoS), the live status line, end-to-end latency, and the
-// TUM trajectory stamped with the frames' own stamps (docs/live.md).
+// tpsc.dds.sink.pose: the filter's estimate as geometry_msgs/PoseStamped,
+// geometry_msgs/PoseWithCovarianceStamped, tf2_msgs/TFMessage and tpsc_msgs/TrackStatus (ROS 2
+// default QoS), the live status line, end-to-end latency, and the TUM trajectory stamped with the
+// frames' own stamps (docs/live.md).
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,6 +25,17 @@ double pct(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5))];
 }
+// sqrt of the largest eigenvalue of the 3x3 block at (first, first) of a row-major 6x6 covariance:
+// the standard deviation along the worst direction (0 for an all-zero, i.e. absent, covariance).
+double largest_std(const std::array<double, 36>& c, int first) {
+  Eigen::Matrix3d b;
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) b(r, k) = c[static_cast<std::size_t>(6 * (first + r) + first + k)];
+  const double top = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(b, Eigen::EigenvaluesOnly)
+                         .eigenvalues()
+                         .maxCoeff();
+  return std::sqrt(std::max(0.0, top));
+}
 struct FileCloser {
   void operator()(std::FILE* f) const {
     if (f) std::fclose(f);
@@ -39,7 +52,8 @@ class DdsPoseSink : public sdk::Node {
     i.kind = sdk::ComponentKind::Sink;
     i.description =
         "Publishes the estimate over Cyclone DDS for ROS 2 (geometry_msgs/PoseStamped, "
-        "tf2_msgs/TFMessage, tpsc_msgs/TrackStatus; default QoS), prints the live status line, "
+        "geometry_msgs/PoseWithCovarianceStamped, tf2_msgs/TFMessage, tpsc_msgs/TrackStatus; "
+        "default QoS), prints the live status line, "
         "measures end-to-end latency (camera stamp to estimate published) and writes "
         "<out>/trajectory.txt with the frames' own stamps";
     i.params = {
@@ -48,6 +62,9 @@ class DdsPoseSink : public sdk::Node {
                   "Cyclone DDS configuration (XML or file:// URI), applied after tpsc's "
                   "defaults and $CYCLONEDDS_URI"),
         P::string("topic", "/tpsc/pose", "PoseStamped topic (ROS 2 name; '' = off)"),
+        P::string("covariance_topic", "/tpsc/pose_with_covariance",
+                  "PoseWithCovarianceStamped topic: the pose and the filter's 6x6 covariance "
+                  "(x y z, rotation about x y z; ROS 2 name; '' = off)"),
         P::string("status_topic", "/tpsc/status", "TrackStatus topic (ROS 2 name; '' = off)"),
         P::string("tf_topic", "/tf", "TFMessage topic: frame_id -> child_frame_id ('' = off)"),
         P::string("frame_id", "world", "the pose's parent frame (RViz's fixed frame)"),
@@ -84,6 +101,8 @@ class DdsPoseSink : public sdk::Node {
       topics_ += (topics_.empty() ? "" : ", ") + t;
     };
     make(p.get_string("topic"), &geometry_msgs_msg_dds__PoseStamped__desc, pose_topic_, pose_w_);
+    make(p.get_string("covariance_topic"), &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc,
+         cov_topic_, cov_w_);
     make(p.get_string("status_topic"), &tpsc_msgs_msg_dds__TrackStatus__desc, status_topic_,
          status_w_);
     make(p.get_string("tf_topic"), &tf2_msgs_msg_dds__TFMessage__desc, tf_topic_, tf_w_);
@@ -115,6 +134,15 @@ class DdsPoseSink : public sdk::Node {
       m.pose.orientation = {P.q[0], P.q[1], P.q[2], P.q[3]};
       check(dds_write(pose_w_.get(), &m), name_ + ": cannot write the pose");
     }
+    if (cov_w_.get() && (!lost || publish_lost_)) {
+      geometry_msgs_msg_dds__PoseWithCovarianceStamped_ m{};
+      m.header.stamp = stamp;
+      m.header.frame_id = frame_id.data();
+      m.pose.pose.position = {P.t[0], P.t[1], P.t[2]};
+      m.pose.pose.orientation = {P.q[0], P.q[1], P.q[2], P.q[3]};
+      std::copy(est->covariance.begin(), est->covariance.end(), m.pose.covariance);
+      check(dds_write(cov_w_.get(), &m), name_ + ": cannot write the pose with covariance");
+    }
     if (tf_w_.get() && (!lost || publish_lost_)) {
       geometry_msgs_msg_dds__TransformStamped_ t{};
       t.header.stamp = stamp;
@@ -145,6 +173,8 @@ class DdsPoseSink : public sdk::Node {
       m.missing_cameras._length = m.missing_cameras._maximum =
           static_cast<std::uint32_t>(names.size());
       m.missing_cameras._release = false;
+      m.position_std = largest_std(est->covariance, 0);
+      m.rotation_std = largest_std(est->covariance, 3);
       check(dds_write(status_w_.get(), &m), name_ + ": cannot write the status");
     }
     const double now = wall_now();
@@ -214,7 +244,8 @@ class DdsPoseSink : public sdk::Node {
 
   std::string name_, frame_id_, child_, topics_, traj_path_;
   bool publish_lost_ = false, status_line_ = true;
-  Entity participant_, pose_topic_, pose_w_, status_topic_, status_w_, tf_topic_, tf_w_;
+  Entity participant_, pose_topic_, pose_w_, cov_topic_, cov_w_, status_topic_, status_w_,
+      tf_topic_, tf_w_;
   std::unique_ptr<std::FILE, FileCloser> traj_;
   std::vector<double> latency_ms_;
   std::size_t published_ = 0, window_start_ = 0, states_[3] = {0, 0, 0};

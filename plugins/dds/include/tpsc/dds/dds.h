@@ -3,7 +3,9 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,9 +41,35 @@ struct CloudMessage {  // the PointCloud2 fields that matter, without DDS types
   std::size_t data_size = 0;
 };
 std::string check_cloud(const CloudMessage& m);
+// The PointCloud2 of a serialized sample as Cyclone keeps it (4-byte encapsulation header, then
+// XCDR1 little-endian, as rosidl's final types are written), read in place: `m.data` points into
+// `cdr`, which must outlive `m`. False (with `why`) for another encoding (the caller deserializes
+// those the ordinary way) or a buffer that ends early or has impossible lengths.
+bool cloud_from_cdr(const std::uint8_t* cdr, std::size_t size, CloudMessage& m, std::string& why);
 // Points with finite x, y, z (and their rgb/rgba when the message has one) into `out`, in the
 // message's frame; false (with `why`) when check_cloud() refuses it.
 bool read_cloud(const CloudMessage& m, sdk::PointCloud& out, std::string& why);
+
+// The transforms of tf2_msgs/TFMessage (/tf_static) as a tree: each child frame has one parent
+// (a later transform of the same child replaces it, as tf2 does); lookups chain them.
+class TfTree {
+ public:
+  // parent_from_child (TransformStamped: header.frame_id = parent, child_frame_id = child).
+  // False, and nothing stored, for an empty or self-referencing name or a non-finite or zero
+  // rotation.
+  bool set(const std::string& parent, const std::string& child, const sdk::Pose& parent_from_child);
+  // world_from_frame through the chain frame -> parent -> ... -> world; none while a link is
+  // missing (or the chain loops). lookup(w, w) is the identity.
+  std::optional<sdk::Pose> lookup(const std::string& world, const std::string& frame) const;
+  std::size_t size() const { return edges_.size(); }
+
+ private:
+  struct Edge {
+    std::string parent;
+    sdk::Pose parent_from_child;
+  };
+  std::map<std::string, Edge> edges_;  // by child frame
+};
 
 // Publishes one camera's clouds as sensor_msgs/PointCloud2 (x y z rgb FLOAT32, point_step 16,
 // height 1) with ROS 2's sensor-data QoS. Throws std::runtime_error naming the topic.

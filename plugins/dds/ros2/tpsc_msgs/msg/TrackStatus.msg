@@ -8,3 +8,5 @@ float64 likelihood            # exp(-D_f^2/sigma) of the best particle, [0, 1]
 float64 effective_sample_size
 uint32 frames_dropped         # by the source since the start: the tracker was behind
 string[] missing_cameras      # cameras not in this frame (late or gone)
+float64 position_std          # m: sqrt of the largest eigenvalue of the pose covariance's xyz block
+float64 rotation_std          # rad: the same of its rotation block (0, 0: not computed)
