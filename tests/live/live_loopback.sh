@@ -98,6 +98,11 @@ FR=$(jq '.nodes.source.frames' "$M")
 echo "live: $FR frames, dropped $(jq '.nodes.source.dropped' "$M"), degraded $(jq '.nodes.source.degraded' "$M"), latency p50 $(jq '.nodes.sink.latency_ms.p50' "$M") ms p99 $(jq '.nodes.sink.latency_ms.p99' "$M") ms, transport p99 $(jq '.nodes.source.transport_ms.p99' "$M") ms"
 echo "live RMS mm: $LX $LY $LZ, tracked $LT"
 [ "$(jq '.nodes.sink.latency_ms.samples' "$M")" -gt 0 ] || fail "no latency measured"
+# The filter's covariance reached the sink: a deviation of a tracked object, not zero, not metres.
+jq -e '.nodes.sink.position_std_mm.p50 > 0.01 and .nodes.sink.position_std_mm.p50 < 20
+       and .nodes.sink.rotation_std_deg.p50 > 0.001 and .nodes.sink.rotation_std_deg.p50 < 20' "$M" \
+  > /dev/null || fail "covariance deviations implausible: $(jq -c '.nodes.sink | {position_std_mm, rotation_std_deg}' "$M")"
+echo "covariance: position std p50 $(jq '.nodes.sink.position_std_mm.p50' "$M") mm, rotation std p50 $(jq '.nodes.sink.rotation_std_deg.p50' "$M") deg"
 python3 -c "import sys; sys.exit(0 if $FR >= 0.5 * $FRAMES else 1)" || fail "only $FR of $FRAMES frames tracked live"
 
 if [ "$MODE" = accuracy ]; then

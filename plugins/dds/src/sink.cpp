@@ -157,6 +157,12 @@ class DdsPoseSink : public sdk::Node {
       check(dds_write(tf_w_.get(), &m), name_ + ": cannot write the TF");
     }
     std::string state = sdk::to_string(est->state);
+    const double position_std = largest_std(est->covariance, 0);
+    const double rotation_std = largest_std(est->covariance, 3);
+    if (!lost && position_std_mm_.size() < 1000000) {
+      position_std_mm_.push_back(1e3 * position_std);
+      rotation_std_deg_.push_back(rotation_std * 180.0 / M_PI);
+    }
     if (status_w_.get()) {
       std::vector<char*> names;
       for (auto& s : missing) names.push_back(s.data());
@@ -173,8 +179,8 @@ class DdsPoseSink : public sdk::Node {
       m.missing_cameras._length = m.missing_cameras._maximum =
           static_cast<std::uint32_t>(names.size());
       m.missing_cameras._release = false;
-      m.position_std = largest_std(est->covariance, 0);
-      m.rotation_std = largest_std(est->covariance, 3);
+      m.position_std = position_std;
+      m.rotation_std = rotation_std;
       check(dds_write(status_w_.get(), &m), name_ + ": cannot write the status");
     }
     const double now = wall_now();
@@ -211,6 +217,11 @@ class DdsPoseSink : public sdk::Node {
     r.set("latency_ms.p99", pct(latency_ms_, 0.99));
     r.set("latency_ms.max", pct(latency_ms_, 1.0));
     r.set("latency_ms.samples", static_cast<double>(latency_ms_.size()));
+    // The published covariance's worst-direction deviations over the frames not lost.
+    r.set("position_std_mm.p50", pct(position_std_mm_, 0.5));
+    r.set("position_std_mm.p99", pct(position_std_mm_, 0.99));
+    r.set("rotation_std_deg.p50", pct(rotation_std_deg_, 0.5));
+    r.set("rotation_std_deg.p99", pct(rotation_std_deg_, 0.99));
     r.set("topics", topics_);
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -247,7 +258,7 @@ class DdsPoseSink : public sdk::Node {
   Entity participant_, pose_topic_, pose_w_, cov_topic_, cov_w_, status_topic_, status_w_,
       tf_topic_, tf_w_;
   std::unique_ptr<std::FILE, FileCloser> traj_;
-  std::vector<double> latency_ms_;
+  std::vector<double> latency_ms_, position_std_mm_, rotation_std_deg_;
   std::size_t published_ = 0, window_start_ = 0, states_[3] = {0, 0, 0};
   std::chrono::steady_clock::time_point t0_, last_line_;
 };
