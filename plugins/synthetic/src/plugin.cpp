@@ -1,9 +1,12 @@
-// Plugin tpsc_synthetic: node `tpsc.source.synthetic`, the built-in default scene (docs/synthetic.md).
+// Plugin tpsc_synthetic: node `tpsc.source.synthetic`, the built-in default scene
+// (docs/synthetic.md).
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -15,6 +18,65 @@
 namespace {
 
 using namespace tpsc;
+
+// Ports for this many tracked objects; object k (0-based, in `objects` order) leaves on
+// `model`/`groundtruth` for k = 0, on `model<k>`/`groundtruth<k>` after.
+constexpr std::size_t kMaxObjects = 6;
+
+std::string object_port(const char* base, std::size_t k) {
+  return k == 0 ? std::string(base) : base + std::to_string(k);
+}
+
+// The entries of `objects`: names or paths separated by commas and/or spaces ("box, soda_can").
+// An empty entry (",,") is kept as "" so that check() can refuse it.
+std::vector<std::string> split_objects(const std::string& text) {
+  std::vector<std::string> out;
+  std::string cur;
+  bool comma_pending = false;
+  auto flush = [&] {
+    if (!cur.empty()) out.push_back(cur);
+    cur.clear();
+  };
+  for (char c : text) {
+    if (c == ',') {
+      if (cur.empty() && (comma_pending || out.empty())) out.push_back("");
+      flush();
+      comma_pending = true;
+    } else if (c == ' ' || c == '\t') {
+      flush();
+    } else {
+      cur += c;
+      comma_pending = false;
+    }
+  }
+  if (comma_pending && cur.empty()) out.push_back("");
+  flush();
+  return out;
+}
+
+// The tracked objects' names: `objects` when set, else `object`.
+std::vector<std::string> object_names(const sdk::Params& p) {
+  const std::string& objects = p.get_string("objects");
+  if (objects.find_first_not_of(" \t") == std::string::npos) return {p.get_string("object")};
+  return split_objects(objects);
+}
+
+void check_objects(const sdk::Params& p) {
+  const std::vector<std::string> names = object_names(p);
+  for (const auto& n : names)
+    if (n.empty())
+      throw sdk::ParamError({"objects"}, "objects: an empty entry in '" + p.get_string("objects") +
+                                             "'; give names or model paths separated by commas");
+  if (names.size() > kMaxObjects)
+    throw sdk::ParamError({"objects"}, "objects: " + std::to_string(names.size()) +
+                                           " objects, the source has ports for at most " +
+                                           std::to_string(kMaxObjects));
+  if (p.has("offsets") && p.get_list("offsets").size() != 2 * names.size())
+    throw sdk::ParamError({"offsets", "objects"},
+                          "offsets: " + std::to_string(p.get_list("offsets").size()) +
+                              " values for " + std::to_string(names.size()) +
+                              " object(s); give one x, y pair per object");
+}
 
 class SyntheticNode : public sdk::Node {
  public:
@@ -31,6 +93,16 @@ class SyntheticNode : public sdk::Node {
         P::string("object", "juice",
                   "built-in model (box, juice, milk, kinectbox, soda_can, ball, woodbox) or a "
                   "model .yaml path"),
+        P::string("objects", "",
+                  "several tracked objects, names or model paths separated by commas "
+                  "(\"box, soda_can, juice\", at most 6); set, it replaces `object`. Object k "
+                  "leaves on model/groundtruth (k = 0) and model<k>/groundtruth<k> "
+                  "(docs/multi-object.md)"),
+        P::list("offsets", {},
+                "x, y shift [m] of each object's path on the table, one pair per object in "
+                "`objects` order (unset: side by side along x, 4 cm apart beyond their reach; "
+                "one object: 0, 0, the paper's path)")
+            .no_default(),
         P::integer("cameras", 3, "number of cameras (1-3)").range(1, 3),
         P::integer("frames", 150,
                    "sequence length at speed 1 (the path's length); the source is exhausted "
@@ -80,14 +152,25 @@ class SyntheticNode : public sdk::Node {
     i.outputs = {
         sdk::port<sdk::RgbdFrame>(
             "frame", "one cloud per camera, in its camera frame, with rgb, no normals"),
-        sdk::port<sdk::GroundTruth>("groundtruth", "world_from_object of the tracked object"),
-        sdk::port<sdk::ObjectModel>("model",
-                                    "the tracked object's model, same pointer every frame"),
+        sdk::port<sdk::GroundTruth>("groundtruth",
+                                    "world_from_object of the tracked object (the first one)"),
+        sdk::port<sdk::ObjectModel>(
+            "model", "the tracked object's model (the first one), same pointer every frame"),
     };
+    for (std::size_t k = 1; k < kMaxObjects; ++k) {
+      const std::string n = std::to_string(k);
+      i.outputs.push_back(sdk::port<sdk::GroundTruth>(
+          object_port("groundtruth", k), "world_from_object of object " + n + " of `objects`"));
+      i.outputs.push_back(sdk::port<sdk::ObjectModel>(object_port("model", k),
+                                                      "the model of object " + n +
+                                                          " of `objects` (from 0), same pointer "
+                                                          "every frame"));
+    }
     i.factory = sdk::make_component<SyntheticNode>;
     i.check = [](const sdk::Params& p) {
       if (!(p.get_double("max_range") > p.get_double("min_range")))
         throw sdk::ParamError({"max_range", "min_range"}, "max_range must be > min_range");
+      check_objects(p);
     };
     return i;
   }
@@ -95,21 +178,11 @@ class SyntheticNode : public sdk::Node {
   void configure(const sdk::Config& config) override {
     const sdk::Params& p = config.params;
     name_ = config.name;
-    model::Model m;
-    try {
-      std::string obj = p.get_string("object");
-      const bool is_path = obj.find('/') != std::string::npos ||
-                           (obj.size() > 5 && obj.compare(obj.size() - 5, 5, ".yaml") == 0);
-      if (is_path && obj[0] != '/' && !config.pipeline_dir.empty() && !std::filesystem::exists(obj))
-        obj = config.pipeline_dir + "/" + obj;
-      m = model::load_model(obj, config.data_path);
-    } catch (const model::ModelError& e) {
-      throw std::runtime_error(config.name + ": " + e.what());
-    }
-    if (m.object.primitives.empty())
-      throw std::invalid_argument(
-          config.name + ": model '" + m.object.name + "' (" + m.source +
-          ") has no primitives; the synthetic scene renders primitives only");
+    const std::vector<std::string> names = object_names(p);
+    const bool listed =
+        names.size() > 1 || p.get_string("objects").find_first_not_of(" \t") != std::string::npos;
+    std::vector<model::Model> models;
+    for (const auto& n : names) models.push_back(load_object(config, n, listed));
     synthetic::SceneOptions so;
     so.cameras = static_cast<int>(p.get_int("cameras"));
     so.frames = static_cast<int>(p.get_int("frames"));
@@ -124,10 +197,9 @@ class SyntheticNode : public sdk::Node {
     so.occluder = p.get_bool("occluder");
     so.camera_distance = p.get_double("camera_distance");
     so.camera_height = p.get_double("camera_height");
-    const double ext = std::max({m.object.half_extent[0], m.object.half_extent[1]});
-    if (2 * ext + 0.3 > std::min(so.table_size[0], so.table_size[1]) + 0.5)
-      config.log(sdk::LogLevel::Warn, config.name + ": object '" + m.object.name +
-                                          "' is large for the table; it may slide off the edge");
+    const auto offsets = object_offsets(p, models);
+    for (std::size_t k = 0; k < models.size(); ++k)
+      warn_off_table(config, so, models[k], offsets[k]);
     opt_.noise.scale = p.get_double("noise");
     opt_.noise.axial = p.get_double("axial_noise");
     opt_.noise.lateral_px = p.get_double("lateral_noise_px");
@@ -142,8 +214,13 @@ class SyntheticNode : public sdk::Node {
     opt_.threads = threads >= 0 ? threads : std::max(1, omp_get_num_procs() + threads);
     const std::int64_t s = p.get_int("seed");
     seed_ = s >= 0 ? static_cast<std::uint64_t>(s) : config.seed;
-    model_ = std::make_shared<const sdk::ObjectModel>(m.object);
-    scene_ = std::make_unique<synthetic::Scene>(std::move(m), so);
+    std::vector<synthetic::SceneObject> objects;
+    for (std::size_t k = 0; k < models.size(); ++k) {
+      models_.push_back(std::make_shared<const sdk::ObjectModel>(models[k].object));
+      objects.push_back({std::move(models[k]), offsets[k]});
+    }
+    model_ = models_.front();
+    scene_ = std::make_unique<synthetic::Scene>(std::move(objects), so);
     loop_ = p.get_bool("loop");
     write_ = p.get_bool("write");
     if (write_) {
@@ -188,20 +265,22 @@ class SyntheticNode : public sdk::Node {
     std::size_t pts = 0;
     for (const auto& v : frame->views) pts += v.size();
     points_ += static_cast<double>(pts);
-    sdk::GroundTruth gt;
-    gt.index = io.index;
-    gt.stamp = frame->stamp;
-    gt.valid = true;
-    gt.object = model_->name;
-    gt.world_from_object = scene_->object_pose(f);
     if (write_) {
       synthetic::write_frame_pcd(dir_, *frame);
-      gt_ << synthetic::tum_line(gt.stamp, gt.world_from_object) << "\n";
+      gt_ << synthetic::tum_line(frame->stamp, scene_->object_pose(f)) << "\n";
     }
     io.stamp = frame->stamp;
     io.output<sdk::RgbdFrame>("frame", std::shared_ptr<const sdk::RgbdFrame>(frame));
-    io.output<sdk::GroundTruth>("groundtruth", std::move(gt));
-    io.output<sdk::ObjectModel>("model", model_);
+    for (std::size_t k = 0; k < models_.size(); ++k) {
+      sdk::GroundTruth gt;
+      gt.index = io.index;
+      gt.stamp = frame->stamp;
+      gt.valid = true;
+      gt.object = models_[k]->name;
+      gt.world_from_object = scene_->object_pose(f, k);
+      io.output<sdk::GroundTruth>(object_port("groundtruth", k), std::move(gt));
+      io.output<sdk::ObjectModel>(object_port("model", k), models_[k]);
+    }
     return true;
   }
 
@@ -209,6 +288,11 @@ class SyntheticNode : public sdk::Node {
     if (gt_.is_open()) gt_.flush();
     if (!scene_) return;
     report.set("object", model_->name);
+    if (models_.size() > 1) {
+      std::string all;
+      for (const auto& m : models_) all += (all.empty() ? "" : ", ") + m->name;
+      report.set("objects", all);
+    }
     report.set("cameras", static_cast<double>(scene_->cameras().size()));
     report.set("frames", static_cast<double>(render_ms_.size()));
     if (render_ms_.empty()) return;
@@ -239,11 +323,57 @@ class SyntheticNode : public sdk::Node {
     for (auto& v : frame.views) v.stamp = frame.stamp;
   }
 
+  // One tracked object's model: `objects` entries are refused as bad configuration (exit 2),
+  // naming the key; a bad `object` stays a run-time failure, as it always was.
+  static model::Model load_object(const sdk::Config& config, std::string obj, bool listed) {
+    model::Model m;
+    const std::string key = listed ? "objects" : "object";
+    try {
+      const bool is_path = obj.find('/') != std::string::npos ||
+                           (obj.size() > 5 && obj.compare(obj.size() - 5, 5, ".yaml") == 0);
+      if (is_path && obj[0] != '/' && !config.pipeline_dir.empty() && !std::filesystem::exists(obj))
+        obj = config.pipeline_dir + "/" + obj;
+      m = model::load_model(obj, config.data_path);
+    } catch (const model::ModelError& e) {
+      if (listed) throw std::invalid_argument(config.name + ": " + key + ": " + e.what());
+      throw std::runtime_error(config.name + ": " + e.what());
+    }
+    if (m.object.primitives.empty())
+      throw std::invalid_argument(
+          config.name + ": " + key + ": model '" + m.object.name + "' (" + m.source +
+          ") has no primitives; the synthetic scene renders primitives only");
+    return m;
+  }
+
+  // `offsets` as pairs, else the side-by-side layout.
+  static std::vector<std::array<double, 2>> object_offsets(
+      const sdk::Params& p, const std::vector<model::Model>& models) {
+    if (!p.has("offsets")) return synthetic::side_by_side(models);
+    const auto& v = p.get_list("offsets");
+    std::vector<std::array<double, 2>> out;
+    for (std::size_t k = 0; k < models.size(); ++k) out.push_back({v.at(2 * k), v.at(2 * k + 1)});
+    return out;
+  }
+
+  // The path spans about 0.15 m around its offset; an object beyond the table's edge falls.
+  static void warn_off_table(const sdk::Config& config, const synthetic::SceneOptions& so,
+                             const model::Model& m, const std::array<double, 2>& offset) {
+    const double ext = std::max({m.object.half_extent[0], m.object.half_extent[1]});
+    bool off = 2 * ext + 0.3 > std::min(so.table_size[0], so.table_size[1]) + 0.5;
+    for (int k = 0; k < 2; ++k)
+      off = off || std::fabs(offset[k]) + ext + 0.15 > 0.5 * so.table_size[k];
+    if (off)
+      config.log(sdk::LogLevel::Warn, config.name + ": object '" + m.object.name +
+                                          "' is large for the table or near its edge; it may "
+                                          "slide off the edge");
+  }
+
   std::string name_, dir_;
   synthetic::RenderOptions opt_;
   std::uint64_t seed_ = 0;
   std::unique_ptr<synthetic::Scene> scene_;
-  std::shared_ptr<const sdk::ObjectModel> model_;
+  std::shared_ptr<const sdk::ObjectModel> model_;  // the first object's, models_.front()
+  std::vector<std::shared_ptr<const sdk::ObjectModel>> models_;
   bool loop_ = false;
   bool write_ = false;
   std::ofstream gt_;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tpsc/sdk/region.h"
 #include "tpsc/synthetic/synthetic.h"
 
 namespace tpsc::synthetic {
@@ -18,6 +19,8 @@ double quintic(double t) {
   t = std::clamp(t, 0.0, 1.0);
   return t * t * t * (10.0 + t * (-15.0 + 6.0 * t));
 }
+
+Vector3d ev(const sdk::Vec3& v) { return Vector3d(v[0], v[1], v[2]); }
 
 sdk::Pose make_pose(const Vector3d& t, const Quaterniond& q0) {
   const Quaterniond q = q0.normalized();
@@ -110,10 +113,36 @@ sdk::Pose Trajectory::pose(double frame) const {
   return make_pose(p, rz(yaw) * rest);
 }
 
+double object_reach(const model::Model& model) {
+  const sdk::ObjectModel& m = model.object;
+  double r = 0;
+  for (std::size_t i = 0; i + 2 < m.surface.xyz.size(); i += 3)
+    r = std::max(r, Vector3d(m.surface.xyz[i], m.surface.xyz[i + 1], m.surface.xyz[i + 2]).norm());
+  // The surface is a sample: the bounding sphere of the primitives bounds the rest.
+  const sdk::Sphere s = sdk::bounding_sphere(m);
+  return std::max(r, ev(s.centre).norm() + s.radius);
+}
+
+std::vector<std::array<double, 2>> side_by_side(const std::vector<model::Model>& models,
+                                                double gap) {
+  std::vector<std::array<double, 2>> out(models.size(), {0.0, 0.0});
+  if (models.size() < 2) return out;
+  std::vector<double> x(models.size(), 0.0);
+  for (std::size_t k = 1; k < models.size(); ++k)
+    x[k] = x[k - 1] + object_reach(models[k - 1]) + object_reach(models[k]) + gap;
+  const double centre = 0.5 * (x.front() + x.back());
+  for (std::size_t k = 0; k < models.size(); ++k) out[k] = {x[k] - centre, 0.0};
+  return out;
+}
+
 Scene::Scene(model::Model object, SceneOptions options)
-    : object_(std::move(object)),
-      opt_(options),
-      trajectory_(object_, options.table_height, options.frames) {
+    : Scene(std::vector<SceneObject>{SceneObject{std::move(object), {0.0, 0.0}}}, options) {}
+
+Scene::Scene(std::vector<SceneObject> objects, SceneOptions options)
+    : objects_(std::move(objects)), opt_(options) {
+  if (objects_.empty()) throw std::invalid_argument("a scene needs at least one object");
+  for (const auto& o : objects_)
+    trajectories_.emplace_back(o.model, options.table_height, options.frames);
   if (opt_.cameras < 1 || opt_.cameras > 3)
     throw std::invalid_argument("cameras must be 1, 2 or 3, got " + std::to_string(opt_.cameras));
   if (!(opt_.rate_hz > 0)) throw std::invalid_argument("rate_hz must be > 0");
@@ -178,6 +207,17 @@ Scene::Scene(model::Model object, SceneOptions options)
   }
 }
 
+sdk::Pose Scene::object_pose(int frame, std::size_t k) const {
+  sdk::Pose p = trajectories_.at(k).pose(path_frame(frame));
+  const auto& d = objects_[k].offset;
+  // Only a real shift touches the pose: the paper's path stays bit for bit what it was.
+  if (d[0] != 0.0 || d[1] != 0.0) {
+    p.t[0] += d[0];
+    p.t[1] += d[1];
+  }
+  return p;
+}
+
 int Scene::frame_count() const {
   const int n = std::max(1, opt_.frames);
   if (opt_.speed == 1.0) return n;
@@ -188,13 +228,15 @@ int Scene::frame_count() const {
 
 std::vector<Body> Scene::bodies(int frame) const {
   std::vector<Body> out;
-  out.reserve(statics_.size() + 2);
-  Body obj;
-  obj.name = object_.object.name;
-  obj.primitives = object_.object.primitives;
-  obj.appearance = object_.appearance;
-  obj.world_from_body = object_pose(frame);
-  out.push_back(std::move(obj));
+  out.reserve(statics_.size() + objects_.size() + 1);
+  for (std::size_t k = 0; k < objects_.size(); ++k) {
+    Body obj;
+    obj.name = objects_[k].model.object.name;
+    obj.primitives = objects_[k].model.object.primitives;
+    obj.appearance = objects_[k].model.appearance;
+    obj.world_from_body = object_pose(frame, k);
+    out.push_back(std::move(obj));
+  }
   for (const auto& b : statics_) out.push_back(b);
   if (opt_.occluder) {
     const int n = std::max(1, opt_.frames);

@@ -1,6 +1,7 @@
 // The built-in synthetic scene (docs/synthetic.md): a table and a floor, 1-3 Kinect-v2-like depth
 // cameras around the table, analytic ray casting of primitive bodies with per-face appearance, a
-// depth noise model and the paper's two-segment trajectory. Core of the `tpsc.source.synthetic` node.
+// depth noise model and the paper's two-segment trajectory. Core of the `tpsc.source.synthetic`
+// node.
 #pragma once
 
 #include <array>
@@ -94,19 +95,42 @@ class Trajectory {
   std::array<double, 4> rest_q_{0, 0, 0, 1};
 };
 
+// One tracked object of a scene: its model and where its path runs, the paper's trajectory
+// shifted by `offset` (x, y) on the table. Objects share the path's timing, so two objects are
+// always `offset` apart: their paths cannot collide once the offsets exceed the sum of their
+// reaches (object_reach).
+struct SceneObject {
+  model::Model model;
+  std::array<double, 2> offset{0.0, 0.0};
+};
+
+// The farthest the object reaches from its origin [m] (surface and primitives): two objects whose
+// origins are farther apart than the sum of their reaches cannot touch, whatever their rotation.
+double object_reach(const model::Model& model);
+
+// Offsets for objects side by side along x, centred on the table: neighbours `gap` apart beyond
+// their reaches. One object: (0, 0), the paper's path.
+std::vector<std::array<double, 2>> side_by_side(const std::vector<model::Model>& models,
+                                                double gap = 0.04);
+
 class Scene {
  public:
   Scene(model::Model object, SceneOptions options);
+  // Several tracked objects (at least one); each moves on its own shifted copy of the path.
+  Scene(std::vector<SceneObject> objects, SceneOptions options);
   const SceneOptions& options() const { return opt_; }
-  const model::Model& object() const { return object_; }
+  std::size_t object_count() const { return objects_.size(); }
+  const model::Model& object(std::size_t k = 0) const { return objects_.at(k).model; }
+  const std::array<double, 2>& offset(std::size_t k) const { return objects_.at(k).offset; }
   const std::vector<sdk::Camera>& cameras() const { return cameras_; }
-  const Trajectory& trajectory() const { return trajectory_; }
+  const Trajectory& trajectory(std::size_t k = 0) const { return trajectories_.at(k); }
   // Frame i shows the path at speed * i; the sequence ends where the path does.
   double path_frame(int frame) const { return frame * opt_.speed; }
   int frame_count() const;
-  sdk::Pose object_pose(int frame) const { return trajectory_.pose(path_frame(frame)); }
+  // World pose of tracked object k at a frame.
+  sdk::Pose object_pose(int frame, std::size_t k = 0) const;
   double stamp(int frame) const { return frame / opt_.rate_hz; }
-  // Bodies at a frame; body 0 is the tracked object.
+  // Bodies at a frame; bodies 0 .. object_count() - 1 are the tracked objects.
   std::vector<Body> bodies(int frame) const;
   // Renders one frame (index, stamp, cameras, views).
   sdk::RgbdFrame render_frame(int frame, const RenderOptions& options, std::uint64_t seed,
@@ -117,10 +141,10 @@ class Scene {
                     std::vector<std::vector<std::int32_t>>* labels = nullptr) const;
 
  private:
-  model::Model object_;
+  std::vector<SceneObject> objects_;
   SceneOptions opt_;
   std::vector<sdk::Camera> cameras_;
-  Trajectory trajectory_;
+  std::vector<Trajectory> trajectories_;
   std::vector<Body> statics_;
 };
 
