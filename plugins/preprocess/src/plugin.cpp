@@ -126,9 +126,12 @@ class ModelSphere {
   tpsc::sdk::Sphere sphere_;
 };
 
-class Crop final : public Counting {
+// Where one object's crop sphere lies on a frame: the model's bounding sphere placed by the
+// previous estimate, by the ground truth before the first estimate, or around `center`; the
+// rules of tpsc.preprocessor.crop, shared with tpsc.preprocessor.crop_objects.
+class ObjectRegion {
  public:
-  void configure(const tpsc::sdk::Config& c) override {
+  void configure(const tpsc::sdk::Config& c) {
     if (c.params.has("radius")) radius_ = c.params.get_double("radius");
     margin_ = c.params.get_double("margin");
     start_margin_ = c.params.get_double("start_margin");
@@ -139,27 +142,109 @@ class Crop final : public Counting {
       center_ = tpsc::sdk::Vec3{v.at(0), v.at(1), v.at(2)};
     }
   }
-  bool process(FrameIO& io) override {
-    auto in = io.input<PointCloud>("cloud");
-    auto est = io.input<tpsc::sdk::Estimate>("estimate");
+
+  // The sphere to keep this frame, or none (keep every finite point). Order: estimate (not
+  // lost) > ground truth (only before the first estimate) > `center` > none. With a model the
+  // model's sphere, unless `radius` is set: then that radius around the pose's origin.
+  std::optional<tpsc::sdk::Sphere> next(
+      double stamp, const std::shared_ptr<const tpsc::sdk::Estimate>& est,
+      std::shared_ptr<const tpsc::sdk::GroundTruth> gt,
+      const std::shared_ptr<const tpsc::sdk::ObjectModel>& model) {
+    using tpsc::sdk::Sphere;
     // The ground truth stands in for the estimate only until the first estimate arrives (frame 0
     // of a delayed feedback edge); after that a lost track never falls back to it.
     if (est) seen_estimate_ = true;
+    if (!use_groundtruth_) gt.reset();
+    const bool lost = !est || est->state == tpsc::sdk::TrackState::Lost;
+    std::optional<Sphere> s;
+    if (model && !radius_) {
+      const Sphere& ms = model_sphere_.of(model, log_);
+      const double start = margin_ + start_margin_;
+      if (!lost)
+        s = tpsc::sdk::predicted_region(ms, *est, stamp, margin_);
+      else if (!seen_estimate_ && gt && gt->valid)
+        s = tpsc::sdk::placed_region(ms, gt->world_from_object, start);
+      else if (center_)
+        s = Sphere{*center_, ms.radius + start};
+    } else {
+      const double r = radius_.value_or(kDefaultRadius);
+      if (!lost)
+        s = Sphere{est->world_from_object.t, r};
+      else if (!seen_estimate_ && gt && gt->valid)
+        s = Sphere{gt->world_from_object.t, r};
+      else if (center_)
+        s = Sphere{*center_, r};
+    }
+    return s;
+  }
+
+  static constexpr double kDefaultRadius = 0.25;
+
+ private:
+  std::optional<double> radius_;
+  double margin_ = 0.02, start_margin_ = 0.02;
+  std::optional<tpsc::sdk::Vec3> center_;
+  bool seen_estimate_ = false;   // an estimate input was present on some earlier or this frame
+  bool use_groundtruth_ = true;  // roi_initial: groundtruth
+  ModelSphere model_sphere_;
+  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_;
+};
+
+// The parameters of a crop region (crop and crop_objects alike).
+std::vector<ParamSpec> region_params() {
+  return {ParamSpec::real("radius", ObjectRegion::kDefaultRadius,
+                          "crop sphere radius [m] around the pose's origin; set, it wins over the "
+                          "model's sphere (the model is then not used); unset and no model: 0.25")
+              .range(1e-3, 100.0)
+              .no_default(),
+          ParamSpec::real("margin", 0.02,
+                          "with `model`: added to the model's bounding radius (and the filter's "
+                          "search radius) [m]")
+              .range(0.0, 10.0),
+          ParamSpec::real("start_margin", 0.02,
+                          "with `model`: added to margin while there is no estimate (ground truth "
+                          "or `center`) [m]")
+              .range(0.0, 10.0),
+          ParamSpec::list("center", {},
+                          "crop centre [m] while no usable estimate (none yet, or lost) "
+                          "nor ground truth is available (unset: pass everything through)")
+              .size(3)
+              .no_default(),
+          ParamSpec::string("roi_initial", "groundtruth",
+                            "before the first estimate: 'groundtruth' = around the ground truth "
+                            "when connected and valid, 'whole' = never look at it (a filter that "
+                            "starts from its detector, init: detect)")
+              .one_of({"groundtruth", "whole"})};
+}
+
+// Outputs `in` itself when every point is kept, else the kept points into a pooled buffer.
+void output_kept(FrameIO& io, const std::shared_ptr<const PointCloud>& in,
+                 const std::vector<std::uint32_t>& keep, std::size_t m, CloudPool& pool) {
+  if (m == in->size()) {  // nothing to drop (the source read only the sphere): no copy
+    io.output<PointCloud>("cloud", in);
+    return;
+  }
+  std::shared_ptr<PointCloud> buf = pool.take();
+  tpsc::pre::gather_points(*in, keep.data(), m, *buf);
+  io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(std::move(buf)));
+}
+
+class Crop final : public Counting {
+ public:
+  void configure(const tpsc::sdk::Config& c) override { region_.configure(c); }
+  bool process(FrameIO& io) override {
+    auto in = io.input<PointCloud>("cloud");
+    const auto where = region_.next(io.stamp, io.input<tpsc::sdk::Estimate>("estimate"),
+                                    io.input<tpsc::sdk::GroundTruth>("groundtruth"),
+                                    io.input<tpsc::sdk::ObjectModel>("model"));
     if (in) {
-      const auto where = region(io, est);
       float c[3];
       if (where)
         for (int k = 0; k < 3; ++k) c[k] = static_cast<float>(where->centre[k]);
       const float r = where ? static_cast<float>(where->radius) : 0.0f;
       const std::size_t m = tpsc::pre::crop_indices(*in, where ? c : nullptr, r, keep_);
       count(in->size(), m);
-      if (m == in->size()) {  // nothing to drop (the source read only the sphere): no copy
-        io.output<PointCloud>("cloud", in);
-        return true;
-      }
-      std::shared_ptr<PointCloud> buf = pool_.take();
-      tpsc::pre::gather_points(*in, keep_.data(), m, *buf);
-      io.output<PointCloud>("cloud", std::shared_ptr<const PointCloud>(std::move(buf)));
+      output_kept(io, in, keep_, m, pool_);
     } else {
       io.output<PointCloud>("cloud", PointCloud{});
     }
@@ -176,30 +261,7 @@ class Crop final : public Counting {
         "`radius` around the estimate's origin. Before the first estimate (frame 0) the ground "
         "truth's pose if `groundtruth` is connected and valid (with a model: + start_margin); "
         "else `center`; else everything. An explicit `radius` wins over the model";
-    i.params = {
-        ParamSpec::real("radius", kDefaultRadius,
-                        "crop sphere radius [m] around the pose's origin; set, it wins over the "
-                        "model's sphere (the model is then not used); unset and no model: 0.25")
-            .range(1e-3, 100.0)
-            .no_default(),
-        ParamSpec::real("margin", 0.02,
-                        "with `model`: added to the model's bounding radius (and the filter's "
-                        "search radius) [m]")
-            .range(0.0, 10.0),
-        ParamSpec::real("start_margin", 0.02,
-                        "with `model`: added to margin while there is no estimate (ground truth "
-                        "or `center`) [m]")
-            .range(0.0, 10.0),
-        ParamSpec::list("center", {},
-                        "crop centre [m] while no usable estimate (none yet, or lost) "
-                        "nor ground truth is available (unset: pass everything through)")
-            .size(3)
-            .no_default(),
-        ParamSpec::string("roi_initial", "groundtruth",
-                          "before the first estimate: 'groundtruth' = around the ground truth "
-                          "when connected and valid, 'whole' = never look at it (a filter that "
-                          "starts from its detector, init: detect)")
-            .one_of({"groundtruth", "whole"})};
+    i.params = region_params();
     i.inputs = {
         port<PointCloud>("cloud", "world-frame cloud"),
         port<tpsc::sdk::Estimate>("estimate", "previous frame's estimate (connect with delay: 1)",
@@ -218,48 +280,87 @@ class Crop final : public Counting {
   }
 
  private:
-  static constexpr double kDefaultRadius = 0.25;
-
-  // The sphere to keep this frame, or none (keep every finite point). Order: estimate (not
-  // lost) > ground truth (only before the first estimate) > `center` > none. With a model the
-  // model's sphere, unless `radius` is set: then that radius around the pose's origin.
-  std::optional<tpsc::sdk::Sphere> region(const FrameIO& io,
-                                          const std::shared_ptr<const tpsc::sdk::Estimate>& est) {
-    using tpsc::sdk::Sphere;
-    auto gt = use_groundtruth_ ? io.input<tpsc::sdk::GroundTruth>("groundtruth") : nullptr;
-    auto model = io.input<tpsc::sdk::ObjectModel>("model");
-    const bool lost = !est || est->state == tpsc::sdk::TrackState::Lost;
-    std::optional<Sphere> s;
-    if (model && !radius_) {
-      const Sphere& ms = model_sphere_.of(model, log_);
-      const double start = margin_ + start_margin_;
-      if (!lost)
-        s = tpsc::sdk::predicted_region(ms, *est, io.stamp, margin_);
-      else if (!seen_estimate_ && gt && gt->valid)
-        s = tpsc::sdk::placed_region(ms, gt->world_from_object, start);
-      else if (center_)
-        s = Sphere{*center_, ms.radius + start};
-    } else {
-      const double r = radius_.value_or(kDefaultRadius);
-      if (!lost)
-        s = Sphere{est->world_from_object.t, r};
-      else if (!seen_estimate_ && gt && gt->valid)
-        s = Sphere{gt->world_from_object.t, r};
-      else if (center_)
-        s = Sphere{*center_, r};
-    }
-    return s;
-  }
-
-  std::optional<double> radius_;
-  double margin_ = 0.02, start_margin_ = 0.02;
-  std::optional<tpsc::sdk::Vec3> center_;
-  bool seen_estimate_ = false;   // an estimate input was present on some earlier or this frame
-  bool use_groundtruth_ = true;  // roi_initial: groundtruth
-  ModelSphere model_sphere_;
-  std::function<void(tpsc::sdk::LogLevel, const std::string&)> log_;
+  ObjectRegion region_;
   CloudPool pool_;
   std::vector<std::uint32_t> keep_;  // crop_sphere's index buffer, reused
+};
+
+// The union of several objects' crop regions, one pass over the cloud: the shared crop of a
+// multi-object pipeline (docs/multi-object.md), so that voxel grid and normals run once on what
+// any object may need. Object k's inputs are estimate/groundtruth/model for k = 0 and
+// estimate<k>/groundtruth<k>/model<k> after, the ports of tpsc.source.synthetic.
+class CropObjects final : public Counting {
+ public:
+  static constexpr std::size_t kSlots = 6;
+
+  static std::string slot_port(const char* base, std::size_t k) {
+    return k == 0 ? std::string(base) : base + std::to_string(k);
+  }
+
+  void configure(const tpsc::sdk::Config& c) override {
+    for (auto& r : regions_) r.configure(c);
+  }
+  bool process(FrameIO& io) override {
+    auto in = io.input<PointCloud>("cloud");
+    bool whole = false, any = false;
+    spheres_.clear();
+    for (std::size_t k = 0; k < kSlots; ++k) {
+      auto est = io.input<tpsc::sdk::Estimate>(slot_port("estimate", k));
+      auto gt = io.input<tpsc::sdk::GroundTruth>(slot_port("groundtruth", k));
+      auto model = io.input<tpsc::sdk::ObjectModel>(slot_port("model", k));
+      if (!est && !gt && !model) continue;  // an object slot nothing feeds
+      any = true;
+      const auto where = regions_[k].next(io.stamp, est, gt, model);
+      if (!where) {
+        whole = true;  // this object may be anywhere: keep everything, as crop does
+        continue;
+      }
+      tpsc::pre::CropSphere s;
+      for (int j = 0; j < 3; ++j) s.centre[j] = static_cast<float>(where->centre[j]);
+      s.radius = static_cast<float>(where->radius);
+      spheres_.push_back(s);
+    }
+    if (!in) {
+      io.output<PointCloud>("cloud", PointCloud{});
+      return true;
+    }
+    const std::size_t m = whole || !any ? tpsc::pre::crop_indices(*in, nullptr, 0.0f, keep_)
+                                        : tpsc::pre::crop_indices_any(*in, spheres_, keep_);
+    count(in->size(), m);
+    output_kept(io, in, keep_, m, pool_);
+    return true;
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.preprocessor.crop_objects";
+    i.kind = ComponentKind::Preprocessor;
+    i.description =
+        "keeps the finite points within any of up to 6 objects' crop spheres (each placed as "
+        "tpsc.preprocessor.crop places its one, same parameters for all), in one pass: the "
+        "shared crop before voxel grid and normals when several objects are tracked. Object k "
+        "reads estimate/groundtruth/model (k = 0) and estimate<k>/groundtruth<k>/model<k>; an "
+        "object with no input connected is ignored, one whose region is unknown keeps everything";
+    i.params = region_params();
+    i.inputs = {port<PointCloud>("cloud", "world-frame cloud")};
+    for (std::size_t k = 0; k < kSlots; ++k) {
+      const std::string n = "object " + std::to_string(k);
+      i.inputs.push_back(port<tpsc::sdk::Estimate>(
+          slot_port("estimate", k), n + ": previous frame's estimate (delay: 1)", true));
+      i.inputs.push_back(port<tpsc::sdk::GroundTruth>(
+          slot_port("groundtruth", k), n + ": ground truth, until its first estimate", true));
+      i.inputs.push_back(port<tpsc::sdk::ObjectModel>(
+          slot_port("model", k), n + ": the model, for its bounding sphere", true));
+    }
+    i.outputs = {port<PointCloud>("cloud", "the points of all objects' regions")};
+    i.factory = tpsc::sdk::make_component<CropObjects>;
+    return i;
+  }
+
+ private:
+  ObjectRegion regions_[kSlots];
+  std::vector<tpsc::pre::CropSphere> spheres_;
+  CloudPool pool_;
+  std::vector<std::uint32_t> keep_;
 };
 
 class Voxel final : public Counting {
@@ -393,6 +494,7 @@ class Mls final : public Counting {
 TPSC_PLUGIN("tpsc_preprocess", "1.0.0", registry) {
   registry.add(Fuse::info());
   registry.add(Crop::info());
+  registry.add(CropObjects::info());
   registry.add(Voxel::info());
   registry.add(Normals::info());
   registry.add(Mls::info());

@@ -289,6 +289,27 @@ std::size_t crop_indices(const sdk::PointCloud& in, const float* center, float r
   return m;
 }
 
+std::size_t crop_indices_any(const sdk::PointCloud& in, const std::vector<CropSphere>& spheres,
+                             std::vector<std::uint32_t>& keep) {
+  if (spheres.size() == 1) return crop_indices(in, spheres[0].centre, spheres[0].radius, keep);
+  const std::size_t n = in.size();
+  if (keep.size() < n) keep.resize(n);
+  std::uint32_t* __restrict kp = keep.data();
+  std::size_t m = 0;
+  const float* __restrict p = in.xyz.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    bool inside = false;
+    for (const CropSphere& s : spheres) {
+      const float dx = p[3 * i] - s.centre[0], dy = p[3 * i + 1] - s.centre[1],
+                  dz = p[3 * i + 2] - s.centre[2];
+      inside = inside || dx * dx + dy * dy + dz * dz <= s.radius * s.radius;  // NaN: false
+    }
+    kp[m] = static_cast<std::uint32_t>(i);
+    m += inside;
+  }
+  return m;
+}
+
 void gather_points(const sdk::PointCloud& in, const std::uint32_t* keep, std::size_t m,
                    sdk::PointCloud& out) {
   gather(in, keep, m, out);

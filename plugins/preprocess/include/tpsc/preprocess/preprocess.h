@@ -33,6 +33,14 @@ std::size_t crop_indices(const sdk::PointCloud& in, const float* center, float r
                          std::vector<std::uint32_t>& keep);
 void gather_points(const sdk::PointCloud& in, const std::uint32_t* keep, std::size_t m,
                    sdk::PointCloud& out);
+// crop_indices over a union of spheres: the increasing indices of the points inside at least one
+// (one sphere: exactly crop_indices). No sphere keeps nothing.
+struct CropSphere {
+  float centre[3];
+  float radius;
+};
+std::size_t crop_indices_any(const sdk::PointCloud& in, const std::vector<CropSphere>& spheres,
+                             std::vector<std::uint32_t>& keep);
 
 // Voxel grid with leaf size `leaf`: one point per occupied voxel, the mean of its points
 // (position, colour; normals summed and renormalised), sensor of its first point. Output order =
