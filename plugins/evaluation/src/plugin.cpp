@@ -1,9 +1,11 @@
-// Plugin `tpsc_evaluation`: sink `tpsc.sink.evaluation` (method.md §9). Writes the estimated and true
-// trajectories (TUM), per-frame errors and plots under <out>/<node name>/, and reports the metrics.
+// Plugin `tpsc_evaluation`: sink `tpsc.sink.evaluation` (method.md §9). Writes the estimated and
+// true trajectories (TUM), per-frame errors and plots under <out>/<node name>/, and reports the
+// metrics.
 #include <sys/stat.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -58,6 +60,28 @@ double unwrap(double prev, double v) {
   return v;
 }
 
+// `folder` is a relative path below --out: no absolute path, no "..", no empty or "." part, so
+// a sink never writes outside the run's directory.
+void check_folder(const sdk::Params& p) {
+  const std::string& f = p.get_string("folder");
+  if (f.empty()) return;
+  auto bad = [&](const std::string& why) {
+    throw sdk::ParamError({"folder"}, "folder '" + f + "': " + why);
+  };
+  if (f.front() == '/') bad("must be relative to --out");
+  for (char c : f)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ||
+          c == '/'))
+      bad("letters, digits, _ - . and / only");
+  std::size_t a = 0;
+  while (a <= f.size()) {
+    const std::size_t b = std::min(f.find('/', a), f.size());
+    const std::string part = f.substr(a, b - a);
+    if (part.empty() || part == "." || part == "..") bad("empty, '.' or '..' part");
+    a = b + 1;
+  }
+}
+
 class EvaluationNode : public sdk::Node {
  public:
   void configure(const sdk::Config& config) override {
@@ -65,7 +89,8 @@ class EvaluationNode : public sdk::Node {
     log_ = config.log;
     plots_ = config.params.get_bool("plots");
     if (config.out_dir.empty()) return;
-    dir_ = config.out_dir + "/" + name_;
+    const std::string& folder = config.params.get_string("folder");
+    dir_ = config.out_dir + "/" + (folder.empty() ? name_ : folder);
     if (!make_dirs(dir_)) throw std::runtime_error(name_ + ": cannot create directory " + dir_);
     traj_.reset(std::fopen((dir_ + "/trajectory.txt").c_str(), "w"));
     gtf_.reset(std::fopen((dir_ + "/groundtruth.txt").c_str(), "w"));
@@ -212,6 +237,7 @@ class EvaluationNode : public sdk::Node {
                     s.rms_deg[2], 100.0 * s.tracked_fraction);
       r.set("summary", std::string(line) + (dir_.empty() ? "" : " -> " + dir_));
     }
+    if (!dir_.empty()) write_metrics(r);
   }
 
  private:
@@ -221,6 +247,28 @@ class EvaluationNode : public sdk::Node {
     Eigen::Vector3d est_r, gt_r;
     double et_mm, er_deg;
   };
+
+  // The sink's own entries as <dir>/metrics.json (dotted keys nested, as in the run's
+  // metrics.json), so that each object of a multi-object run has its numbers beside its files.
+  void write_metrics(const sdk::Report& r) const {
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    for (const auto& [key, raw] : r.entries()) {
+      nlohmann::ordered_json* node = &j;
+      std::size_t a = 0, dot;
+      while ((dot = key.find('.', a)) != std::string::npos) {
+        node = &(*node)[key.substr(a, dot - a)];
+        a = dot + 1;
+      }
+      (*node)[key.substr(a)] = nlohmann::ordered_json::parse(raw, nullptr, false);
+    }
+    File f(std::fopen((dir_ + "/metrics.json").c_str(), "w"));
+    if (!f) {
+      log_(sdk::LogLevel::Warn, name_ + ": cannot write " + dir_ + "/metrics.json");
+      return;
+    }
+    const std::string text = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+    std::fputs(text.c_str(), f.get());
+  }
 
   void plot() {
     const std::string data = dir_ + "/plot_data.txt";
@@ -296,10 +344,15 @@ TPSC_PLUGIN("tpsc_evaluation", "0.1.0", registry) {
   info.kind = sdk::ComponentKind::Sink;
   info.description =
       "Scores estimates against ground truth (RMS per axis, tracked fraction, symmetry-aware), "
-      "writes TUM trajectories, errors.csv and gnuplot plots under <out>/<node name>/";
+      "writes TUM trajectories, errors.csv and gnuplot plots under <out>/<folder>/ (default: "
+      "the node's name)";
   info.params = {
       sdk::ParamSpec::boolean("plots", true, "draw trajectory.png and error.png with gnuplot"),
+      sdk::ParamSpec::string("folder", "",
+                             "where the files go, relative to --out (e.g. evaluation/box for "
+                             "one object of several); empty: the node's name"),
   };
+  info.check = check_folder;
   info.inputs = {
       sdk::port<sdk::Estimate>("estimate", "filter output"),
       sdk::port<sdk::GroundTruth>("groundtruth", "true pose of the frame"),
