@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -335,4 +336,66 @@ TEST(CropPlugin, MarginSearchRadiusAndVelocityWidenAndMoveTheRegion) {
   moving->velocity = {0.3, 0, 0};
   EXPECT_EQ(crop_count(*crop, 1.1, probe, carton, moving), 1u);
   EXPECT_EQ(crop_count(*crop, 1.0, probe, carton, moving), 0u);  // dt = 0: not moved
+}
+
+// ---- tpsc.preprocessor.crop_objects: the union of several objects' regions ---------------------
+
+namespace {
+
+std::shared_ptr<sdk::Node> make_crop_objects(const std::string& params) {
+  if (!registry().find("tpsc.preprocessor.crop_objects")) return nullptr;
+  return std::dynamic_pointer_cast<sdk::Node>(
+      fw::create_component(registry(), "tpsc.preprocessor.crop_objects", params));
+}
+
+// Which of the three clusters the output holds, as a bit mask (cluster k: bit k).
+int clusters_in(const sdk::PointCloud& c) {
+  int mask = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) mask |= 1 << std::lround(c.xyz[3 * i]);
+  return mask;
+}
+
+// One frame through crop_objects with per-object inputs: `ports` maps a port name to a packet.
+sdk::PointCloud crop_objects_frame(sdk::Node& node,
+                                   const std::map<std::string, sdk::FrameIO::Packet>& ports) {
+  sdk::FrameIO io;
+  io.inputs()["cloud"] = {"PointCloud", three_clusters()};
+  for (const auto& [name, packet] : ports) io.inputs()[name] = packet;
+  node.process(io);
+  return *std::static_pointer_cast<const sdk::PointCloud>(io.outputs().at("cloud").data);
+}
+
+}  // namespace
+
+TEST(CropObjectsPlugin, KeepsTheUnionOfEveryFedObjectsRegionInCloudOrder) {
+  auto crop = make_crop_objects("{radius: 0.1}");
+  if (!crop) GTEST_SKIP() << "tpsc_preprocess plugin not built";
+  // Object 0 by its estimate at x = 0, object 2 by its ground truth at x = 2; object 1 unfed.
+  const sdk::PointCloud out = crop_objects_frame(
+      *crop, {{"estimate", {"Estimate", estimate_at(0.0, sdk::TrackState::Tracking)}},
+              {"groundtruth2", {"GroundTruth", truth_at(2.0)}}});
+  EXPECT_EQ(clusters_in(out), 0b101);
+  ASSERT_EQ(out.size(), 20u);
+  for (std::size_t i = 1; i < out.size(); ++i) EXPECT_LT(out.xyz[3 * (i - 1)], out.xyz[3 * i]);
+}
+
+TEST(CropObjectsPlugin, OneFedObjectCropsExactlyAsCropDoes) {
+  auto objects = make_crop_objects("{radius: 0.1}");
+  auto single = make_crop("{radius: 0.1}");
+  if (!objects || !single) GTEST_SKIP() << "tpsc_preprocess plugin not built";
+  const auto est = estimate_at(1.0, sdk::TrackState::Tracking);
+  const sdk::PointCloud a = crop_objects_frame(*objects, {{"estimate3", {"Estimate", est}}});
+  const sdk::PointCloud b = crop_frame(*single, 1, est, nullptr);
+  EXPECT_EQ(clusters_in(a), 0b010);
+  EXPECT_EQ(a.xyz, b.xyz);
+}
+
+TEST(CropObjectsPlugin, AnObjectWhoseRegionIsUnknownKeepsEverything) {
+  auto crop = make_crop_objects("{radius: 0.1}");
+  if (!crop) GTEST_SKIP() << "tpsc_preprocess plugin not built";
+  // Object 1 is lost and has no ground truth nor centre: it may be anywhere.
+  const sdk::PointCloud out = crop_objects_frame(
+      *crop, {{"estimate", {"Estimate", estimate_at(0.0, sdk::TrackState::Tracking)}},
+              {"estimate1", {"Estimate", estimate_at(1.0, sdk::TrackState::Lost)}}});
+  EXPECT_EQ(clusters_in(out), 0b111);
 }
