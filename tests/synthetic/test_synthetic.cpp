@@ -750,3 +750,96 @@ TEST(SyntheticScene, FractionalSpeedSamplesTheSamePath) {
   for (int k = 0; k < 3; ++k)
     EXPECT_LE(std::abs(mid.t[k] - 0.5 * (a.t[k] + b.t[k])), 0.5 * std::abs(a.t[k] - b.t[k]) + 1e-4);
 }
+
+// ---- several tracked objects ------------------------------------------------------------------
+
+namespace {
+
+std::vector<synthetic::SceneObject> three_objects() {
+  std::vector<model::Model> models;
+  for (const char* name : {"box", "soda_can", "juice"}) models.push_back(model::load_model(name));
+  const auto offsets = synthetic::side_by_side(models);
+  std::vector<synthetic::SceneObject> objects;
+  for (std::size_t k = 0; k < models.size(); ++k) objects.push_back({models[k], offsets[k]});
+  return objects;
+}
+
+}  // namespace
+
+TEST(SyntheticSceneObjects, EachObjectMovesOnThePaperPathShiftedByItsOffset) {
+  const auto objects = three_objects();
+  const synthetic::Scene multi(objects, scene_options());
+  ASSERT_EQ(multi.object_count(), 3u);
+  for (std::size_t k = 0; k < objects.size(); ++k) {
+    const synthetic::Scene alone(objects[k].model, scene_options());
+    for (int f : {0, 37, 74, 75, 120, 149}) {
+      const sdk::Pose a = alone.object_pose(f), m = multi.object_pose(f, k);
+      EXPECT_DOUBLE_EQ(m.t[0], a.t[0] + objects[k].offset[0]) << k << " frame " << f;
+      EXPECT_DOUBLE_EQ(m.t[1], a.t[1] + objects[k].offset[1]) << k << " frame " << f;
+      EXPECT_EQ(m.t[2], a.t[2]);
+      EXPECT_EQ(m.q, a.q);
+    }
+  }
+}
+
+TEST(SyntheticSceneObjects, SideBySideObjectsNeverComeWithinTheirReachesAndStayOnTheTable) {
+  const auto objects = three_objects();
+  const synthetic::Scene scene(objects, scene_options());
+  for (int f = 0; f < 150; ++f)
+    for (std::size_t k = 0; k + 1 < objects.size(); ++k) {
+      const sdk::Pose a = scene.object_pose(f, k), b = scene.object_pose(f, k + 1);
+      const double d = (ev(a.t) - ev(b.t)).norm();
+      EXPECT_GT(d, synthetic::object_reach(objects[k].model) +
+                       synthetic::object_reach(objects[k + 1].model))
+          << "objects " << k << ", " << k + 1 << " frame " << f;
+    }
+  // The row is centred: its ends are as far from the table's centre line.
+  EXPECT_NEAR(objects.front().offset[0], -objects.back().offset[0], 1e-12);
+  EXPECT_LT(objects.back().offset[0] + 0.08 + synthetic::object_reach(objects.back().model),
+            0.5 * scene.options().table_size[0]);
+}
+
+TEST(SyntheticSceneObjects, EveryObjectIsRenderedWithItsOwnLabelOnItsOwnSurface) {
+  const synthetic::Scene scene(three_objects(), scene_options());
+  for (int f : {0, 74, 149}) {
+    std::vector<std::vector<std::int32_t>> labels;
+    const sdk::RgbdFrame fr = scene.render_frame(f, noise_off(), 1, &labels);
+    std::size_t seen[3] = {0, 0, 0};
+    for (std::size_t c = 0; c < fr.views.size(); ++c) {
+      const sdk::Pose& cam = fr.cameras[c].world_from_camera;
+      for (std::size_t i = 0; i < fr.views[c].size(); ++i) {
+        const int k = labels[c][i];
+        if (k < 0 || k > 2) continue;
+        const Vector3d o = apply_inv(scene.object_pose(f, k), apply(cam, point(fr.views[c], i)));
+        double d = 1e9;
+        for (const auto& pr : scene.object(k).object.primitives)
+          d = std::min(d, distance_to(pr, o));
+        ASSERT_LT(d, 2e-5) << "object " << k << " frame " << f << " camera " << c;
+        ++seen[k];
+      }
+    }
+    for (int k = 0; k < 3; ++k) EXPECT_GT(seen[k], 300u) << "object " << k << " frame " << f;
+  }
+}
+
+TEST(SyntheticSceneObjects, OneObjectAtNoOffsetRendersTheSameBitsAsTheSingleObjectScene) {
+  const model::Model juice = model::load_model("juice");
+  const synthetic::Scene single(juice, scene_options());
+  const synthetic::Scene listed(std::vector<synthetic::SceneObject>{{juice, {0.0, 0.0}}},
+                                scene_options());
+  synthetic::RenderOptions o;
+  o.stride = 2;
+  for (int f : {0, 90}) {
+    const sdk::RgbdFrame a = single.render_frame(f, o, 3), b = listed.render_frame(f, o, 3);
+    ASSERT_EQ(a.views.size(), b.views.size());
+    for (std::size_t c = 0; c < a.views.size(); ++c) {
+      EXPECT_EQ(a.views[c].xyz, b.views[c].xyz);
+      EXPECT_EQ(a.views[c].rgb, b.views[c].rgb);
+    }
+  }
+}
+
+TEST(SyntheticSceneObjects, AnEmptyObjectListIsRefused) {
+  EXPECT_THROW(synthetic::Scene(std::vector<synthetic::SceneObject>{}, scene_options()),
+               std::invalid_argument);
+}
