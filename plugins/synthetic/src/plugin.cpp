@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -292,6 +293,14 @@ class SyntheticNode : public sdk::Node {
       std::string all;
       for (const auto& m : models_) all += (all.empty() ? "" : ", ") + m->name;
       report.set("objects", all);
+      std::string xy;
+      for (std::size_t k = 0; k < scene_->object_count(); ++k) {
+        char pair[64];
+        std::snprintf(pair, sizeof pair, "%s[%.4f, %.4f]", k ? ", " : "", scene_->offset(k)[0],
+                      scene_->offset(k)[1]);
+        xy += pair;
+      }
+      report.set_json("offsets", "[" + xy + "]");
     }
     report.set("cameras", static_cast<double>(scene_->cameras().size()));
     report.set("frames", static_cast<double>(render_ms_.size()));
