@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -191,6 +192,36 @@ TEST(Crop, KeepsPointsWithinTheRadiusAndDropsTheRestAndNonFinite) {
   // No centre: every finite point passes.
   pre::crop_sphere(c, nullptr, 0.25f, out);
   EXPECT_EQ(out.size(), 4u);
+}
+
+TEST(Crop, SeveralSpheresKeepTheirUnionInOrderAndOneSphereIsCropIndices) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  sdk::PointCloud c;
+  for (int i = 0; i < 5000; ++i) push(c, u(rng), u(rng), u(rng), 0);
+  push(c, kNaN, 0.f, 0.f, 0);
+  const std::vector<pre::CropSphere> spheres = {
+      {{-0.5f, 0.f, 0.f}, 0.3f}, {{-0.3f, 0.1f, 0.f}, 0.25f}, {{0.6f, -0.4f, 0.2f}, 0.2f}};
+  std::vector<std::uint32_t> keep;
+  const std::size_t m = pre::crop_indices_any(c, spheres, keep);
+  std::vector<std::uint32_t> expected;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    for (const auto& s : spheres) {
+      const float dx = c.xyz[3 * i] - s.centre[0], dy = c.xyz[3 * i + 1] - s.centre[1],
+                  dz = c.xyz[3 * i + 2] - s.centre[2];
+      if (dx * dx + dy * dy + dz * dz <= s.radius * s.radius) {
+        expected.push_back(static_cast<std::uint32_t>(i));
+        break;
+      }
+    }
+  ASSERT_GT(expected.size(), 50u);
+  ASSERT_EQ(m, expected.size());
+  EXPECT_TRUE(std::equal(expected.begin(), expected.end(), keep.begin()));
+  std::vector<std::uint32_t> one;
+  const std::size_t m1 = pre::crop_indices(c, spheres[2].centre, spheres[2].radius, one);
+  ASSERT_EQ(pre::crop_indices_any(c, {spheres[2]}, keep), m1);
+  EXPECT_TRUE(std::equal(one.begin(), one.begin() + m1, keep.begin()));
+  EXPECT_EQ(pre::crop_indices_any(c, {}, keep), 0u);
 }
 
 TEST(Crop, ReusedOutputAndIndexBufferGiveTheSameCloudAsAFreshOne) {

@@ -297,14 +297,25 @@ std::size_t crop_indices_any(const sdk::PointCloud& in, const std::vector<CropSp
   std::uint32_t* __restrict kp = keep.data();
   std::size_t m = 0;
   const float* __restrict p = in.xyz.data();
+  // Most points of a scene lie outside every sphere: one test against the spheres' common box
+  // first, then each sphere without a branch.
+  float lo[3] = {HUGE_VALF, HUGE_VALF, HUGE_VALF}, hi[3] = {-HUGE_VALF, -HUGE_VALF, -HUGE_VALF};
+  for (const CropSphere& s : spheres)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], s.centre[k] - s.radius);
+      hi[k] = std::max(hi[k], s.centre[k] + s.radius);
+    }
   for (std::size_t i = 0; i < n; ++i) {
+    const float x = p[3 * i], y = p[3 * i + 1], z = p[3 * i + 2];
+    kp[m] = static_cast<std::uint32_t>(i);
+    // NaN compares false: dropped.
+    if (!(x >= lo[0] && x <= hi[0] && y >= lo[1] && y <= hi[1] && z >= lo[2] && z <= hi[2]))
+      continue;
     bool inside = false;
     for (const CropSphere& s : spheres) {
-      const float dx = p[3 * i] - s.centre[0], dy = p[3 * i + 1] - s.centre[1],
-                  dz = p[3 * i + 2] - s.centre[2];
-      inside = inside || dx * dx + dy * dy + dz * dz <= s.radius * s.radius;  // NaN: false
+      const float dx = x - s.centre[0], dy = y - s.centre[1], dz = z - s.centre[2];
+      inside |= dx * dx + dy * dy + dz * dz <= s.radius * s.radius;
     }
-    kp[m] = static_cast<std::uint32_t>(i);
     m += inside;
   }
   return m;
