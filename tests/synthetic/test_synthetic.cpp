@@ -758,7 +758,7 @@ namespace {
 std::vector<synthetic::SceneObject> three_objects() {
   std::vector<model::Model> models;
   for (const char* name : {"box", "soda_can", "juice"}) models.push_back(model::load_model(name));
-  const auto offsets = synthetic::side_by_side(models);
+  const auto offsets = synthetic::side_by_side(models, scene_options().table_size);
   std::vector<synthetic::SceneObject> objects;
   for (std::size_t k = 0; k < models.size(); ++k) objects.push_back({models[k], offsets[k]});
   return objects;
@@ -842,4 +842,27 @@ TEST(SyntheticSceneObjects, OneObjectAtNoOffsetRendersTheSameBitsAsTheSingleObje
 TEST(SyntheticSceneObjects, AnEmptyObjectListIsRefused) {
   EXPECT_THROW(synthetic::Scene(std::vector<synthetic::SceneObject>{}, scene_options()),
                std::invalid_argument);
+}
+
+TEST(SyntheticSceneObjects, TooManyForOneRowGoInRowsWhosePathsStayOnTheTableAndApart) {
+  std::vector<model::Model> models;
+  for (const char* name : {"box", "soda_can", "juice", "milk", "ball"})
+    models.push_back(model::load_model(name));
+  const synthetic::SceneOptions so = scene_options();
+  const auto offsets = synthetic::side_by_side(models, so.table_size);
+  EXPECT_NE(offsets.front()[1], offsets.back()[1]) << "one row of five leaves the 1.4 m table";
+  std::vector<synthetic::SceneObject> objects;
+  for (std::size_t k = 0; k < models.size(); ++k) objects.push_back({models[k], offsets[k]});
+  const synthetic::Scene scene(objects, so);
+  for (int f = 0; f < 150; ++f)
+    for (std::size_t a = 0; a < objects.size(); ++a) {
+      const sdk::Pose pa = scene.object_pose(f, a);
+      const double ra = synthetic::object_reach(models[a]);
+      for (int k = 0; k < 2; ++k)
+        EXPECT_LE(std::fabs(pa.t[k]) + ra, 0.5 * so.table_size[k]) << a << " frame " << f;
+      for (std::size_t b = a + 1; b < objects.size(); ++b)
+        EXPECT_GT((ev(pa.t) - ev(scene.object_pose(f, b).t)).norm(),
+                  ra + synthetic::object_reach(models[b]))
+            << a << ", " << b << " frame " << f;
+    }
 }

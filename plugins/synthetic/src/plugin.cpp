@@ -101,8 +101,8 @@ class SyntheticNode : public sdk::Node {
                   "(docs/multi-object.md)"),
         P::list("offsets", {},
                 "x, y shift [m] of each object's path on the table, one pair per object in "
-                "`objects` order (unset: side by side along x, 4 cm apart beyond their reach; "
-                "one object: 0, 0, the paper's path)")
+                "`objects` order (unset: side by side along x, 4 cm apart beyond their reach, in "
+                "more rows when one leaves the table; one object: 0, 0, the paper's path)")
             .no_default(),
         P::integer("cameras", 3, "number of cameras (1-3)").range(1, 3),
         P::integer("frames", 150,
@@ -357,24 +357,31 @@ class SyntheticNode : public sdk::Node {
   // `offsets` as pairs, else the side-by-side layout.
   static std::vector<std::array<double, 2>> object_offsets(
       const sdk::Params& p, const std::vector<model::Model>& models) {
-    if (!p.has("offsets")) return synthetic::side_by_side(models);
+    if (!p.has("offsets")) {
+      const auto& ts = p.get_list("table_size");
+      return synthetic::side_by_side(models, {ts.at(0), ts.at(1)});
+    }
     const auto& v = p.get_list("offsets");
     std::vector<std::array<double, 2>> out;
     for (std::size_t k = 0; k < models.size(); ++k) out.push_back({v.at(2 * k), v.at(2 * k + 1)});
     return out;
   }
 
-  // The path spans about 0.15 m around its offset; an object beyond the table's edge falls.
+  // An object whose path leaves the table would hang beyond its edge.
   static void warn_off_table(const sdk::Config& config, const synthetic::SceneOptions& so,
                              const model::Model& m, const std::array<double, 2>& offset) {
     const double ext = std::max({m.object.half_extent[0], m.object.half_extent[1]});
+    const double r = synthetic::object_reach(m);
+    const double lo[2] = {synthetic::kPathMinX, synthetic::kPathMinY};
+    const double hi[2] = {synthetic::kPathMaxX, synthetic::kPathMaxY};
     bool off = 2 * ext + 0.3 > std::min(so.table_size[0], so.table_size[1]) + 0.5;
     for (int k = 0; k < 2; ++k)
-      off = off || std::fabs(offset[k]) + ext + 0.15 > 0.5 * so.table_size[k];
+      off = off || offset[k] + lo[k] - r < -0.5 * so.table_size[k] ||
+            offset[k] + hi[k] + r > 0.5 * so.table_size[k];
     if (off)
       config.log(sdk::LogLevel::Warn, config.name + ": object '" + m.object.name +
-                                          "' is large for the table or near its edge; it may "
-                                          "slide off the edge");
+                                          "' is large for the table or its path comes near the "
+                                          "edge; it may hang beyond the edge");
   }
 
   std::string name_, dir_;

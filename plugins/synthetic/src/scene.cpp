@@ -123,15 +123,54 @@ double object_reach(const model::Model& model) {
   return std::max(r, ev(s.centre).norm() + s.radius);
 }
 
-std::vector<std::array<double, 2>> side_by_side(const std::vector<model::Model>& models,
-                                                double gap) {
-  std::vector<std::array<double, 2>> out(models.size(), {0.0, 0.0});
-  if (models.size() < 2) return out;
-  std::vector<double> x(models.size(), 0.0);
-  for (std::size_t k = 1; k < models.size(); ++k)
-    x[k] = x[k - 1] + object_reach(models[k - 1]) + object_reach(models[k]) + gap;
+namespace {
+
+// x offsets of objects [first, last) in one row, centred; whether their paths stay on the table.
+bool layout_row(const std::vector<model::Model>& models, std::size_t first, std::size_t last,
+                double half_length, double gap, std::vector<std::array<double, 2>>& out) {
+  std::vector<double> x(last - first, 0.0);
+  for (std::size_t k = 1; k < x.size(); ++k)
+    x[k] = x[k - 1] + object_reach(models[first + k - 1]) + object_reach(models[first + k]) + gap;
   const double centre = 0.5 * (x.front() + x.back());
-  for (std::size_t k = 0; k < models.size(); ++k) out[k] = {x[k] - centre, 0.0};
+  bool fits = true;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    out[first + k][0] = x[k] - centre;
+    const double r = object_reach(models[first + k]);
+    fits = fits && x[k] - centre + kPathMinX - r >= -half_length &&
+           x[k] - centre + kPathMaxX + r <= half_length;
+  }
+  return fits;
+}
+
+}  // namespace
+
+std::vector<std::array<double, 2>> side_by_side(const std::vector<model::Model>& models,
+                                                const std::array<double, 2>& table_size,
+                                                double gap) {
+  const std::size_t n = models.size();
+  std::vector<std::array<double, 2>> out(n, {0.0, 0.0});
+  if (n < 2) return out;
+  // The fewest rows whose every row fits (a single object per row always "fits": the table
+  // warning of the source tells the rest).
+  for (std::size_t rows = 1; rows <= n; ++rows) {
+    const std::size_t per_row = (n + rows - 1) / rows;
+    bool fits = true;
+    std::vector<double> row_reach;
+    for (std::size_t first = 0; first < n; first += per_row) {
+      const std::size_t last = std::min(n, first + per_row);
+      fits = layout_row(models, first, last, 0.5 * table_size[0], gap, out) && fits;
+      double r = 0;
+      for (std::size_t k = first; k < last; ++k) r = std::max(r, object_reach(models[k]));
+      row_reach.push_back(r);
+    }
+    if (!fits && rows < n) continue;
+    std::vector<double> y(row_reach.size(), 0.0);
+    for (std::size_t i = 1; i < y.size(); ++i)
+      y[i] = y[i - 1] + row_reach[i - 1] + row_reach[i] + gap;
+    const double centre = 0.5 * (y.front() + y.back());
+    for (std::size_t k = 0; k < n; ++k) out[k][1] = y[k / per_row] - centre;
+    break;
+  }
   return out;
 }
 

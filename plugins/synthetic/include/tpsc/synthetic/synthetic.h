@@ -108,9 +108,16 @@ struct SceneObject {
 // origins are farther apart than the sum of their reaches cannot touch, whatever their rotation.
 double object_reach(const model::Model& model);
 
-// Offsets for objects side by side along x, centred on the table: neighbours `gap` apart beyond
-// their reaches. One object: (0, 0), the paper's path.
+// The extent of the paper's path around its start offset, x and y [m] (Trajectory::pose):
+// x in [-0.15, 0.08], y in [-0.05, 0.15], up to a few mm.
+inline constexpr double kPathMinX = -0.15, kPathMaxX = 0.08, kPathMinY = -0.05, kPathMaxY = 0.15;
+
+// Offsets for objects side by side along x, neighbours `gap` apart beyond their reaches, the row
+// centred on the table; when a row's paths would leave a table of `table_size` (x, y), the
+// objects go in two or more rows (in order, the first rows fuller), rows as far apart as their
+// largest reaches plus `gap`, centred too. One object: (0, 0), the paper's path.
 std::vector<std::array<double, 2>> side_by_side(const std::vector<model::Model>& models,
+                                                const std::array<double, 2>& table_size,
                                                 double gap = 0.04);
 
 class Scene {
