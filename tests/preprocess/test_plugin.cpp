@@ -399,3 +399,72 @@ TEST(CropObjectsPlugin, AnObjectWhoseRegionIsUnknownKeepsEverything) {
               {"estimate1", {"Estimate", estimate_at(1.0, sdk::TrackState::Lost)}}});
   EXPECT_EQ(clusters_in(out), 0b111);
 }
+
+// ---- tpsc.preprocessor.visible_models: mutual occlusion ----------------------------------------
+
+namespace {
+
+// A 10 cm cube sampled on its six faces (centres and a few points each), outward normals.
+std::shared_ptr<const sdk::ObjectModel> cube_model() {
+  auto m = std::make_shared<sdk::ObjectModel>();
+  m->name = "cube";
+  for (int axis = 0; axis < 3; ++axis)
+    for (int sgn = -1; sgn <= 1; sgn += 2)
+      for (float a : {-0.03f, 0.f, 0.03f})
+        for (float b : {-0.03f, 0.f, 0.03f}) {
+          float p[3], n[3] = {0, 0, 0};
+          p[axis] = 0.05f * static_cast<float>(sgn);
+          p[(axis + 1) % 3] = a;
+          p[(axis + 2) % 3] = b;
+          n[axis] = static_cast<float>(sgn);
+          m->surface.xyz.insert(m->surface.xyz.end(), p, p + 3);
+          m->surface.normal.insert(m->surface.normal.end(), n, n + 3);
+        }
+  return m;
+}
+
+std::shared_ptr<const sdk::Estimate> at(double x, double y) {
+  auto e = std::make_shared<sdk::Estimate>();
+  e->world_from_object.t = {x, y, 0.0};
+  return e;
+}
+
+// Two cubes: object 0 at the origin, object 1 at (0.5, y); one camera at x = 1.
+std::map<std::string, std::shared_ptr<const sdk::ObjectModel>> visible_frame(
+    sdk::Node& node, const std::shared_ptr<const sdk::ObjectModel>& m, double y) {
+  auto cloud = std::make_shared<sdk::PointCloud>();
+  cloud->viewpoints = {{1.f, 0.f, 0.f}};
+  sdk::FrameIO io;
+  io.inputs()["cloud"] = {"PointCloud", cloud};
+  io.inputs()["model"] = {"ObjectModel", m};
+  io.inputs()["model1"] = {"ObjectModel", m};
+  io.inputs()["estimate"] = {"Estimate", at(0.0, 0.0)};
+  io.inputs()["estimate1"] = {"Estimate", at(0.5, y)};
+  node.process(io);
+  std::map<std::string, std::shared_ptr<const sdk::ObjectModel>> out;
+  for (const auto& [port, packet] : io.outputs())
+    out[port] = std::static_pointer_cast<const sdk::ObjectModel>(packet.data);
+  return out;
+}
+
+}  // namespace
+
+TEST(VisibleModelsPlugin, DropsWhatTheOtherObjectHidesAndKeepsTheModelWhenNothingIs) {
+  if (!registry().find("tpsc.preprocessor.visible_models")) GTEST_SKIP() << "not built";
+  auto node = std::dynamic_pointer_cast<sdk::Node>(
+      fw::create_component(registry(), "tpsc.preprocessor.visible_models", "{margin: 0}"));
+  const auto cube = cube_model();
+  // Object 1 stands between object 0 and the camera: object 0's +x face (9 points) is hidden;
+  // object 1 itself is seen, its model passes unchanged (the same pointer).
+  auto out = visible_frame(*node, cube, 0.0);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out["model"]->surface.size(), cube->surface.size() - 9);
+  for (std::size_t i = 0; i < out["model"]->surface.size(); ++i)
+    EXPECT_NE(out["model"]->surface.normal[3 * i], 1.f) << "a +x point survived";
+  EXPECT_EQ(out["model1"], cube);
+  // The same points hidden again: the same model object (the filter keeps its likelihood's).
+  const auto first = out["model"];
+  EXPECT_EQ(visible_frame(*node, cube, 0.0)["model"], first);
+  // Object 1 out of the way: object 0's whole model again.
+  EXPECT_EQ(visible_frame(*node, cube, 0.4)["model"], cube);
+}

@@ -224,6 +224,46 @@ TEST(Crop, SeveralSpheresKeepTheirUnionInOrderAndOneSphereIsCropIndices) {
   EXPECT_EQ(pre::crop_indices_any(c, {}, keep), 0u);
 }
 
+// A two-point model at the origin: a point facing +x and one facing -x.
+sdk::ObjectModel two_point_model() {
+  sdk::ObjectModel m;
+  m.surface.xyz = {0.01f, 0.f, 0.f, -0.01f, 0.f, 0.f};
+  m.surface.normal = {1.f, 0.f, 0.f, -1.f, 0.f, 0.f};
+  return m;
+}
+
+TEST(Occlusion, APointIsHiddenOnlyWhenEveryCameraFacingItLooksThroughAnotherObject) {
+  const sdk::ObjectModel m = two_point_model();
+  sdk::ObjectModel other;
+  other.surface.xyz = {-0.05f, -0.05f, -0.05f, 0.05f, 0.05f, 0.05f};  // a 10 cm cube
+  const pre::OccluderBox box = pre::occluder_box(other, 0.0);
+  EXPECT_NEAR(box.half[0], 0.05, 1e-6);
+  sdk::Pose here, between;
+  between.t = {0.5, 0.0, 0.0};  // between the object and a camera at x = 1
+  std::vector<std::uint8_t> hidden;
+  // Camera at +x behind the cube: the +x point is hidden, the -x point faces away (left to the
+  // likelihood's own visibility).
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {{box, between}}, hidden), 1u);
+  EXPECT_EQ(hidden, (std::vector<std::uint8_t>{1, 0}));
+  // A second camera, off to the side, still sees the +x point: not hidden.
+  EXPECT_EQ(
+      pre::hidden_points(m, here, {{1.f, 0.f, 0.f}, {1.f, 1.f, 0.f}}, {{box, between}}, hidden),
+      0u);
+  // The cube moved out of the line of sight: nothing hidden; no occluder at all: neither.
+  sdk::Pose aside = between;
+  aside.t[1] = 0.3;
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {{box, aside}}, hidden), 0u);
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {}, hidden), 0u);
+  // The cube turned by 45 degrees about z is still in the way; the object moved behind the
+  // camera's back is not.
+  sdk::Pose turned = between;
+  turned.q = {0.0, 0.0, std::sin(M_PI / 8), std::cos(M_PI / 8)};
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {{box, turned}}, hidden), 1u);
+  sdk::Pose beyond;
+  beyond.t = {2.0, 0.0, 0.0};
+  EXPECT_EQ(pre::hidden_points(m, beyond, {{1.f, 0.f, 0.f}}, {{box, between}}, hidden), 0u);
+}
+
 TEST(Crop, ReusedOutputAndIndexBufferGiveTheSameCloudAsAFreshOne) {
   std::mt19937 rng(8);
   sdk::PointCloud reused;

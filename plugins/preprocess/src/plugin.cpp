@@ -1,6 +1,7 @@
 // Plugin tpsc_preprocess: fuse, crop, voxel grid, normals, MLS as pipeline nodes.
 #include "tpsc/sdk/plugin.h"
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -363,6 +364,126 @@ class CropObjects final : public Counting {
   std::vector<std::uint32_t> keep_;
 };
 
+// Per object, its model without the surface points that the other objects' estimates hide from
+// every camera facing them (docs/multi-object.md, "Mutual occlusion"): fed to each object's
+// filter, the likelihood no longer expects to see what stands behind a neighbour. Slot k reads
+// model/estimate (k = 0) and model<k>/estimate<k>, and outputs model (k = 0) or model<k>.
+class VisibleModels final : public tpsc::sdk::Node {
+ public:
+  static constexpr std::size_t kSlots = CropObjects::kSlots;
+  using Model = tpsc::sdk::ObjectModel;
+
+  void configure(const tpsc::sdk::Config& c) override { margin_ = c.params.get_double("margin"); }
+  bool process(FrameIO& io) override {
+    auto cloud = io.input<PointCloud>("cloud");
+    const std::vector<std::array<float, 3>> none;
+    const auto& views = cloud ? cloud->viewpoints : none;
+    std::shared_ptr<const Model> models[kSlots];
+    std::shared_ptr<const tpsc::sdk::Estimate> est[kSlots];
+    for (std::size_t k = 0; k < kSlots; ++k) {
+      models[k] = io.input<Model>(CropObjects::slot_port("model", k));
+      est[k] = io.input<tpsc::sdk::Estimate>(CropObjects::slot_port("estimate", k));
+      if (est[k] && est[k]->state == tpsc::sdk::TrackState::Lost) est[k].reset();
+    }
+    for (std::size_t k = 0; k < kSlots; ++k) {
+      if (!models[k]) continue;
+      std::vector<std::pair<tpsc::pre::OccluderBox, tpsc::sdk::Pose>> others;
+      for (std::size_t j = 0; j < kSlots; ++j)
+        if (j != k && models[j] && est[j])
+          others.push_back({slots_[j].box(models[j], margin_), est[j]->world_from_object});
+      io.output<Model>(CropObjects::slot_port("model", k),
+                       slots_[k].visible(models[k], est[k], views, others));
+    }
+    return true;
+  }
+  void finish(tpsc::sdk::Report& r) override {
+    for (std::size_t k = 0; k < kSlots; ++k) {
+      if (slots_[k].frames == 0) continue;
+      const std::string key = CropObjects::slot_port("model", k);
+      r.set(key + ".hidden_points_mean", slots_[k].hidden_sum / slots_[k].frames);
+      r.set(key + ".frames_with_hidden", static_cast<double>(slots_[k].frames_hidden));
+    }
+  }
+  static ComponentInfo info() {
+    ComponentInfo i;
+    i.type = "tpsc.preprocessor.visible_models";
+    i.kind = ComponentKind::Preprocessor;
+    i.description =
+        "mutual occlusion of up to 6 tracked objects: per object, its model without the surface "
+        "points that the other objects (boxes around their models, at their previous estimates) "
+        "hide from every camera facing them; feed it to the object's filter, so that the "
+        "likelihood does not expect what a neighbour hides. Slot k: model/estimate (k = 0), "
+        "model<k>/estimate<k>; the unchanged model when nothing is hidden or an estimate is "
+        "missing";
+    i.params = {ParamSpec::real("margin", 0.005,
+                                "grown on every side of the other objects' boxes [m] (their "
+                                "estimates are a little off)")
+                    .range(0.0, 0.2)};
+    i.inputs = {port<PointCloud>("cloud", "the scene, for its viewpoints (the cameras)", true)};
+    for (std::size_t k = 0; k < kSlots; ++k) {
+      const std::string n = "object " + std::to_string(k);
+      i.inputs.push_back(port<tpsc::sdk::ObjectModel>(CropObjects::slot_port("model", k),
+                                                      n + ": its model", true));
+      i.inputs.push_back(port<tpsc::sdk::Estimate>(CropObjects::slot_port("estimate", k),
+                                                   n + ": previous frame's estimate (delay: 1)",
+                                                   true));
+      i.outputs.push_back(port<tpsc::sdk::ObjectModel>(
+          CropObjects::slot_port("model", k), n + ": its model without what the others hide"));
+    }
+    i.factory = tpsc::sdk::make_component<VisibleModels>;
+    return i;
+  }
+
+ private:
+  struct Slot {
+    std::shared_ptr<const Model> source, last;  // the model in, and the last model out
+    std::vector<std::uint8_t> hidden, last_hidden;
+    const Model* boxed = nullptr;
+    tpsc::pre::OccluderBox occluder;
+    double hidden_sum = 0;
+    std::size_t frames = 0, frames_hidden = 0;
+
+    const tpsc::pre::OccluderBox& box(const std::shared_ptr<const Model>& m, double margin) {
+      if (m.get() != boxed) {
+        boxed = m.get();
+        occluder = tpsc::pre::occluder_box(*m, margin);
+      }
+      return occluder;
+    }
+    // The model, or a copy without its hidden points; the previous output again when the same
+    // points are hidden (the filter then keeps its likelihood's model as it is).
+    std::shared_ptr<const Model> visible(
+        const std::shared_ptr<const Model>& m, const std::shared_ptr<const tpsc::sdk::Estimate>& e,
+        const std::vector<std::array<float, 3>>& views,
+        const std::vector<std::pair<tpsc::pre::OccluderBox, tpsc::sdk::Pose>>& others) {
+      ++frames;
+      std::size_t n = 0;
+      if (e && !others.empty())
+        n = tpsc::pre::hidden_points(*m, e->world_from_object, views, others, hidden);
+      hidden_sum += static_cast<double>(n);
+      if (n == 0 || n == m->surface.size()) {  // nothing hidden, or all: the whole model
+        source = last = m;
+        last_hidden.clear();
+        return m;
+      }
+      ++frames_hidden;
+      if (m == source && hidden == last_hidden && last) return last;
+      auto out = std::make_shared<Model>(*m);
+      tpsc::sdk::PointCloud& s = out->surface;
+      std::vector<std::uint32_t> keep;
+      for (std::size_t i = 0; i < hidden.size(); ++i)
+        if (!hidden[i]) keep.push_back(static_cast<std::uint32_t>(i));
+      tpsc::pre::gather_points(m->surface, keep.data(), keep.size(), s);
+      source = m;
+      last = out;
+      last_hidden = hidden;
+      return out;
+    }
+  };
+  double margin_ = 0.005;
+  Slot slots_[kSlots];
+};
+
 class Voxel final : public Counting {
  public:
   void configure(const tpsc::sdk::Config& c) override {
@@ -495,6 +616,7 @@ TPSC_PLUGIN("tpsc_preprocess", "1.0.0", registry) {
   registry.add(Fuse::info());
   registry.add(Crop::info());
   registry.add(CropObjects::info());
+  registry.add(VisibleModels::info());
   registry.add(Voxel::info());
   registry.add(Normals::info());
   registry.add(Mls::info());

@@ -3,9 +3,11 @@
 // All functions accept empty clouds and non-finite points; none of them throws on bad data.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tpsc/sdk/types.h"
@@ -92,6 +94,22 @@ void orient_normals(sdk::PointCloud& cloud);
 // pcl::MovingLeastSquares smoothing (polynomial `order`, search `radius`), with normals,
 // oriented per sensor afterwards.
 void mls(const sdk::PointCloud& in, float radius, int order, sdk::PointCloud& out);
+
+// Mutual occlusion of several tracked objects (docs/multi-object.md): another object as the box
+// around its model's surface (object frame), grown by `margin` on every side.
+struct OccluderBox {
+  double centre[3] = {0, 0, 0};
+  double half[3] = {0, 0, 0};
+};
+OccluderBox occluder_box(const sdk::ObjectModel& model, double margin);
+// Marks (hidden[i] = 1) the surface points of `model` at `pose` (world) that some viewpoint faces
+// (n · (c − p) > 0; every viewpoint when the surface has no normals) but that every viewpoint
+// facing them sees through one of the `occluders` (box, world pose): points a camera could see
+// but for another object. No viewpoints: the camera at the origin. Returns the count.
+std::size_t hidden_points(const sdk::ObjectModel& model, const sdk::Pose& pose,
+                          const std::vector<std::array<float, 3>>& viewpoints,
+                          const std::vector<std::pair<OccluderBox, sdk::Pose>>& occluders,
+                          std::vector<std::uint8_t>& hidden);
 
 // The viewpoint of point i: viewpoints[sensor[i]], else viewpoints[0], else the origin.
 void viewpoint_of(const sdk::PointCloud& c, std::size_t i, float out[3]);
