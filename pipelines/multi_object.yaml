@@ -2,7 +2,8 @@
 # built-in table, each on its own copy of the paper's path shifted along x (`offsets`, one x, y
 # pair per object; the objects keep 35 cm apart, so they never touch, and hide one another from
 # some cameras). Shared: the render, fuse, one crop covering every object's region
-# (tpsc.preprocessor.crop_objects), the voxel grid and the normals. Per object, the chain of
+# (tpsc.preprocessor.crop_objects), the voxel grid and the normals; the mutual occlusion
+# (tpsc.preprocessor.visible_models) for all objects at once. Per object, the chain of
 # pipelines/tpsc.yaml: its crop, primitive detector, constraint solver, CPU particle filter and
 # evaluation, whose files land in <out>/evaluation/<object>/. Object k of `objects` leaves the
 # source on model/groundtruth (k = 0) and model<k>/groundtruth<k>.
@@ -26,6 +27,10 @@ nodes:
   - name: normals
     type: tpsc.preprocessor.normals
     params: {radius: 0.015}
+  # Mutual occlusion: each filter gets its model without the points its neighbours (at their
+  # previous estimates) hide from every camera facing them.
+  - name: visible
+    type: tpsc.preprocessor.visible_models
   # ---- box
   - {name: crop_box, type: tpsc.preprocessor.crop, params: {margin: 0.14, start_margin: 0.02}}
   - name: detector_box
@@ -76,6 +81,7 @@ connections:
   - {from: filter_juice.estimate, to: crop.estimate2, delay: 1}
   - {from: crop.cloud, to: voxel.cloud}
   - {from: voxel.cloud, to: normals.cloud}
+  - {from: normals.cloud, to: visible.cloud}
   # ---- box: object 0 of the source (its ports model, groundtruth)
   - {from: normals.cloud, to: crop_box.cloud}
   - {from: filter_box.estimate, to: crop_box.estimate, delay: 1}
@@ -89,7 +95,9 @@ connections:
   - {from: filter_box.estimate, to: solver_box.estimate, delay: 1}
   - {from: crop_box.cloud, to: filter_box.cloud}
   - {from: solver_box.constraints, to: filter_box.constraints}
-  - {from: source.model, to: filter_box.model}
+  - {from: source.model, to: visible.model}
+  - {from: filter_box.estimate, to: visible.estimate, delay: 1}
+  - {from: visible.model, to: filter_box.model}
   - {from: source.groundtruth, to: filter_box.groundtruth}
   - {from: filter_box.estimate, to: evaluation_box.estimate}
   - {from: source.groundtruth, to: evaluation_box.groundtruth}
@@ -107,7 +115,9 @@ connections:
   - {from: filter_soda_can.estimate, to: solver_soda_can.estimate, delay: 1}
   - {from: crop_soda_can.cloud, to: filter_soda_can.cloud}
   - {from: solver_soda_can.constraints, to: filter_soda_can.constraints}
-  - {from: source.model1, to: filter_soda_can.model}
+  - {from: source.model1, to: visible.model1}
+  - {from: filter_soda_can.estimate, to: visible.estimate1, delay: 1}
+  - {from: visible.model1, to: filter_soda_can.model}
   - {from: source.groundtruth1, to: filter_soda_can.groundtruth}
   - {from: filter_soda_can.estimate, to: evaluation_soda_can.estimate}
   - {from: source.groundtruth1, to: evaluation_soda_can.groundtruth}
@@ -125,7 +135,9 @@ connections:
   - {from: filter_juice.estimate, to: solver_juice.estimate, delay: 1}
   - {from: crop_juice.cloud, to: filter_juice.cloud}
   - {from: solver_juice.constraints, to: filter_juice.constraints}
-  - {from: source.model2, to: filter_juice.model}
+  - {from: source.model2, to: visible.model2}
+  - {from: filter_juice.estimate, to: visible.estimate2, delay: 1}
+  - {from: visible.model2, to: filter_juice.model}
   - {from: source.groundtruth2, to: filter_juice.groundtruth}
   - {from: filter_juice.estimate, to: evaluation_juice.estimate}
   - {from: source.groundtruth2, to: evaluation_juice.groundtruth}

@@ -23,8 +23,9 @@ OFFSETS = [(-0.35, -0.15), (0.0, -0.15), (0.35, -0.15), (-0.175, 0.17), (0.175, 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def pipeline(objs, offsets):
-    """The multi-object pipeline text for these objects (object k: ports model<k>/groundtruth<k>)."""
+def pipeline(objs, offsets, occlusion=False):
+    """The multi-object pipeline text for these objects (object k: ports model<k>/groundtruth<k>);
+    with `occlusion`, each filter's model comes through tpsc.preprocessor.visible_models."""
     suf = lambda k: "" if k == 0 else str(k)
     off = ", ".join("%g, %g" % xy for xy in offsets)
     y = ["name: multi_object_%d" % len(objs), "seed: 1", "frames: 150", "nodes:",
@@ -34,6 +35,8 @@ def pipeline(objs, offsets):
          "  - {name: crop, type: tpsc.preprocessor.crop_objects, params: {margin: 0.14, start_margin: 0.02}}",
          "  - {name: voxel, type: tpsc.preprocessor.voxel_grid, params: {leaf: 0.005}}",
          "  - {name: normals, type: tpsc.preprocessor.normals, params: {radius: 0.015}}"]
+    if occlusion:
+        y.append("  - {name: visible, type: tpsc.preprocessor.visible_models}")
     for o in objs:
         y += ["  - {name: crop_%s, type: tpsc.preprocessor.crop, params: {margin: 0.14, start_margin: 0.02}}" % o,
               "  - {name: detector_%s, type: tpsc.primitive_detector.ransac, params: {margin: 0.09, "
@@ -55,9 +58,14 @@ def pipeline(objs, offsets):
               "source.model%s -> detector_%s.model" % (s, o), "detector_%s.primitives -> solver_%s.primitives" % (o, o),
               "source.model%s -> solver_%s.model" % (s, o), "filter_%s.estimate -> solver_%s.estimate ~" % (o, o),
               "crop_%s.cloud -> filter_%s.cloud" % (o, o), "solver_%s.constraints -> filter_%s.constraints" % (o, o),
-              "source.model%s -> filter_%s.model" % (s, o), "source.groundtruth%s -> filter_%s.groundtruth" % (s, o),
+              ("visible.model%s -> filter_%s.model" if occlusion else "source.model%s -> filter_%s.model") % (s, o),
+              "source.groundtruth%s -> filter_%s.groundtruth" % (s, o),
               "filter_%s.estimate -> evaluation_%s.estimate" % (o, o),
               "source.groundtruth%s -> evaluation_%s.groundtruth" % (s, o), "source.model%s -> evaluation_%s.model" % (s, o)]
+        if occlusion:
+            c += ["source.model%s -> visible.model%s" % (s, s), "filter_%s.estimate -> visible.estimate%s ~" % (o, s)]
+    if occlusion:
+        c.append("normals.cloud -> visible.cloud")
     y.append("connections:")
     for e in c:
         a, b = e.rstrip(" ~").split(" -> ")

@@ -243,3 +243,30 @@ TEST(MultiObjectCli, ABadObjectsValueIsOneLineNamingTheKeyWithExitCode2) {
   const std::string line = single_error_line(r.err);
   EXPECT_NE(line.find("objects: unknown object model 'boxx'"), std::string::npos) << line;
 }
+
+// With the objects 25 cm apart the box and the carton hide parts of the can from some cameras:
+// the filters fed by tpsc.preprocessor.visible_models no longer expect those points, and the can
+// is tracked better than with the whole model (0.53 against 0.61 mm on seed 1).
+TEST(MultiObject, MutualOcclusionHelpsTheCanBetweenCloseNeighbours) {
+  if (!have_chain() || !registry().find("tpsc.preprocessor.visible_models"))
+    GTEST_SKIP() << "the tracking chain's plugins are not all built";
+  const std::string shipped = read_file(kPipelines + "multi_object.yaml");
+  std::string whole = shipped;
+  for (std::size_t at; (at = whole.find("{from: visible.model")) != std::string::npos;)
+    whole.replace(at, 20, "{from: source.model");
+  ASSERT_NE(whole, shipped);
+  const std::string whole_file = tmp_dir("whole_models") + "/multi_object_whole.yaml";
+  std::ofstream(whole_file) << whole;
+  const std::vector<std::string> close = {"source.offsets=[-0.25, 0, 0, 0, 0.25, 0]"};
+  const auto with = run_pipeline(kPipelines + "multi_object.yaml", tmp_dir("occl_on"), close);
+  const auto without = run_pipeline(whole_file, tmp_dir("occl_off"), close);
+  EXPECT_GT(with["nodes"]["visible"]["model1"]["hidden_points_mean"].get<double>(), 5.0);
+  const double on = rms_mm(with["nodes"]["evaluation_soda_can"]);
+  const double off = rms_mm(without["nodes"]["evaluation_soda_can"]);
+  EXPECT_LT(on, 0.95 * off) << "with " << on << " mm, without " << off << " mm";
+  // The others lose nothing by it.
+  for (const char* o : {"box", "juice"}) {
+    const std::string key = std::string("evaluation_") + o;
+    EXPECT_LE(rms_mm(with["nodes"][key]), 1.05 * rms_mm(without["nodes"][key]) + 0.02) << o;
+  }
+}
