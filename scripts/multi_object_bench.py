@@ -5,7 +5,8 @@ number of objects, and each object's accuracy against its single-object run on t
   scripts/multi_object_bench.py --tpsc build/apps/tpsc/tpsc [--objects 1,2,3,5] [--repeats 3]
 
 For N objects it writes the pipeline of pipelines/multi_object.yaml's pattern (shared fuse,
-crop_objects, voxel grid, normals; per object crop, detector, solver, CPU filter, evaluation) for
+crop_objects, voxel grid, normals, visible_models; per object crop, detector, solver, CPU filter,
+evaluation) for
 the first N objects of a fixed 5-object layout (two rows on the table), runs it `--repeats` times
 and, per object, pipelines/tpsc.yaml with the scene holding only that object on the same path.
 """
@@ -93,6 +94,8 @@ def main():
     ap.add_argument("--tpsc", default=os.path.join(ROOT, "build/apps/tpsc/tpsc"))
     ap.add_argument("--objects", default="1,2,3,5")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-occlusion", action="store_true",
+                    help="feed each filter the whole model (no tpsc.preprocessor.visible_models)")
     a = ap.parse_args()
     work = tempfile.mkdtemp(prefix="tpsc_multi_")
     print("load average %.2f %.2f %.2f" % os.getloadavg())
@@ -106,7 +109,7 @@ def main():
         objs = OBJECTS[:n]
         path = os.path.join(work, "multi_%d.yaml" % n)
         with open(path, "w") as f:
-            f.write(pipeline(objs, OFFSETS[:n]))
+            f.write(pipeline(objs, OFFSETS[:n], occlusion=not a.no_occlusion))
         fps, cpu, runs = [], [], []
         for r in range(a.repeats):
             m, c = run(a.tpsc, [path], os.path.join(work, "multi_%d_%d" % (n, r)))
