@@ -124,6 +124,21 @@ std::vector<std::string> nodes_of_type(const json& metrics, const std::string& t
   return out;
 }
 
+// Where an evaluation sink wrote its files, below the run directory: its reported `folder`
+// (tpsc.sink.evaluation's parameter) when that is a plain relative path, else its node name.
+fs::path sink_folder(const json& metrics, const std::string& name) {
+  const json* node = nullptr;
+  if (metrics.contains("nodes") && metrics["nodes"].is_object() &&
+      metrics["nodes"].contains(name) && metrics["nodes"][name].is_object())
+    node = &metrics["nodes"][name];
+  if (!node || !node->contains("folder") || !(*node)["folder"].is_string()) return name;
+  const fs::path folder((*node)["folder"].get<std::string>());
+  if (folder.empty() || folder.is_absolute()) return name;
+  for (const auto& part : folder)
+    if (part == ".." || part == ".") return name;
+  return folder;
+}
+
 std::string find_three(const std::string& given, std::vector<std::string>& notes) {
   std::string why;
   auto usable = [](const std::string& p) {
@@ -227,9 +242,10 @@ ReportResult write_report(const std::string& run_dir, const std::string& out,
     json e;
     e["name"] = name;
     std::string t;
-    if (read_file(dir / name / "errors.csv", t)) e["errors"] = read_csv_columns(t);
-    if (read_file(dir / name / "trajectory.txt", t)) e["trajectory"] = read_tum(t);
-    if (read_file(dir / name / "groundtruth.txt", t)) e["groundtruth"] = read_tum(t);
+    const fs::path files = dir / sink_folder(metrics, name);
+    if (read_file(files / "errors.csv", t)) e["errors"] = read_csv_columns(t);
+    if (read_file(files / "trajectory.txt", t)) e["trajectory"] = read_tum(t);
+    if (read_file(files / "groundtruth.txt", t)) e["groundtruth"] = read_tum(t);
     if (!e.contains("errors"))
       res.notes.push_back(name + "/errors.csv is missing: no error plots for '" + name + "'");
     if (!e.contains("trajectory"))

@@ -190,6 +190,15 @@ TEST_F(MultiObjectRun, EachObjectsFilesAreInItsOwnEvaluationFolder) {
   EXPECT_NE(a, b);
 }
 
+TEST_F(MultiObjectRun, TheReportPageFindsEachObjectsFilesInItsFolder) {
+  EXPECT_EQ((*multi_)["nodes"]["evaluation_box"]["folder"], "evaluation/box");
+  const Cmd r = tpsc_cli("report '" + *out_ + "' --out '" + *out_ + "/report.html'");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.err.find("is missing"), std::string::npos) << r.err;
+  const std::string page = read_file(*out_ + "/report.html");
+  for (const auto& o : kObjects) EXPECT_NE(page.find("evaluation_" + o), std::string::npos) << o;
+}
+
 TEST_F(MultiObjectRun, SharedPreprocessingRunsOnceAndTheSharedCropKeepsEveryObjectsRegion) {
   const nlohmann::json& st = (*multi_)["stages"];
   for (const char* s : {"fuse", "crop", "voxel", "normals"})

@@ -90,7 +90,8 @@ class EvaluationNode : public sdk::Node {
     plots_ = config.params.get_bool("plots");
     if (config.out_dir.empty()) return;
     const std::string& folder = config.params.get_string("folder");
-    dir_ = config.out_dir + "/" + (folder.empty() ? name_ : folder);
+    folder_ = folder.empty() ? name_ : folder;
+    dir_ = config.out_dir + "/" + folder_;
     if (!make_dirs(dir_)) throw std::runtime_error(name_ + ": cannot create directory " + dir_);
     traj_.reset(std::fopen((dir_ + "/trajectory.txt").c_str(), "w"));
     gtf_.reset(std::fopen((dir_ + "/groundtruth.txt").c_str(), "w"));
@@ -237,7 +238,10 @@ class EvaluationNode : public sdk::Node {
                     s.rms_deg[2], 100.0 * s.tracked_fraction);
       r.set("summary", std::string(line) + (dir_.empty() ? "" : " -> " + dir_));
     }
-    if (!dir_.empty()) write_metrics(r);
+    if (!dir_.empty()) {
+      r.set("folder", folder_);  // where the files are, below --out (tpsc report reads them)
+      write_metrics(r);
+    }
   }
 
  private:
@@ -314,7 +318,7 @@ class EvaluationNode : public sdk::Node {
     }
   }
 
-  std::string name_, dir_;
+  std::string name_, folder_, dir_;
   std::function<void(sdk::LogLevel, const std::string&)> log_;
   bool plots_ = true;
   File traj_, gtf_, csv_;
