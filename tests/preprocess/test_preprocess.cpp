@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -191,6 +192,76 @@ TEST(Crop, KeepsPointsWithinTheRadiusAndDropsTheRestAndNonFinite) {
   // No centre: every finite point passes.
   pre::crop_sphere(c, nullptr, 0.25f, out);
   EXPECT_EQ(out.size(), 4u);
+}
+
+TEST(Crop, SeveralSpheresKeepTheirUnionInOrderAndOneSphereIsCropIndices) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  sdk::PointCloud c;
+  for (int i = 0; i < 5000; ++i) push(c, u(rng), u(rng), u(rng), 0);
+  push(c, kNaN, 0.f, 0.f, 0);
+  const std::vector<pre::CropSphere> spheres = {
+      {{-0.5f, 0.f, 0.f}, 0.3f}, {{-0.3f, 0.1f, 0.f}, 0.25f}, {{0.6f, -0.4f, 0.2f}, 0.2f}};
+  std::vector<std::uint32_t> keep;
+  const std::size_t m = pre::crop_indices_any(c, spheres, keep);
+  std::vector<std::uint32_t> expected;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    for (const auto& s : spheres) {
+      const float dx = c.xyz[3 * i] - s.centre[0], dy = c.xyz[3 * i + 1] - s.centre[1],
+                  dz = c.xyz[3 * i + 2] - s.centre[2];
+      if (dx * dx + dy * dy + dz * dz <= s.radius * s.radius) {
+        expected.push_back(static_cast<std::uint32_t>(i));
+        break;
+      }
+    }
+  ASSERT_GT(expected.size(), 50u);
+  ASSERT_EQ(m, expected.size());
+  EXPECT_TRUE(std::equal(expected.begin(), expected.end(), keep.begin()));
+  std::vector<std::uint32_t> one;
+  const std::size_t m1 = pre::crop_indices(c, spheres[2].centre, spheres[2].radius, one);
+  ASSERT_EQ(pre::crop_indices_any(c, {spheres[2]}, keep), m1);
+  EXPECT_TRUE(std::equal(one.begin(), one.begin() + m1, keep.begin()));
+  EXPECT_EQ(pre::crop_indices_any(c, {}, keep), 0u);
+}
+
+// A two-point model at the origin: a point facing +x and one facing -x.
+sdk::ObjectModel two_point_model() {
+  sdk::ObjectModel m;
+  m.surface.xyz = {0.01f, 0.f, 0.f, -0.01f, 0.f, 0.f};
+  m.surface.normal = {1.f, 0.f, 0.f, -1.f, 0.f, 0.f};
+  return m;
+}
+
+TEST(Occlusion, APointIsHiddenOnlyWhenEveryCameraFacingItLooksThroughAnotherObject) {
+  const sdk::ObjectModel m = two_point_model();
+  sdk::ObjectModel other;
+  other.surface.xyz = {-0.05f, -0.05f, -0.05f, 0.05f, 0.05f, 0.05f};  // a 10 cm cube
+  const pre::OccluderBox box = pre::occluder_box(other, 0.0);
+  EXPECT_NEAR(box.half[0], 0.05, 1e-6);
+  sdk::Pose here, between;
+  between.t = {0.5, 0.0, 0.0};  // between the object and a camera at x = 1
+  std::vector<std::uint8_t> hidden;
+  // Camera at +x behind the cube: the +x point is hidden, the -x point faces away (left to the
+  // likelihood's own visibility).
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {{box, between}}, hidden), 1u);
+  EXPECT_EQ(hidden, (std::vector<std::uint8_t>{1, 0}));
+  // A second camera, off to the side, still sees the +x point: not hidden.
+  EXPECT_EQ(
+      pre::hidden_points(m, here, {{1.f, 0.f, 0.f}, {1.f, 1.f, 0.f}}, {{box, between}}, hidden),
+      0u);
+  // The cube moved out of the line of sight: nothing hidden; no occluder at all: neither.
+  sdk::Pose aside = between;
+  aside.t[1] = 0.3;
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {{box, aside}}, hidden), 0u);
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {}, hidden), 0u);
+  // The cube turned by 45 degrees about z is still in the way; the object moved behind the
+  // camera's back is not.
+  sdk::Pose turned = between;
+  turned.q = {0.0, 0.0, std::sin(M_PI / 8), std::cos(M_PI / 8)};
+  EXPECT_EQ(pre::hidden_points(m, here, {{1.f, 0.f, 0.f}}, {{box, turned}}, hidden), 1u);
+  sdk::Pose beyond;
+  beyond.t = {2.0, 0.0, 0.0};
+  EXPECT_EQ(pre::hidden_points(m, beyond, {{1.f, 0.f, 0.f}}, {{box, between}}, hidden), 0u);
 }
 
 TEST(Crop, ReusedOutputAndIndexBufferGiveTheSameCloudAsAFreshOne) {

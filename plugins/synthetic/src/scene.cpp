@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tpsc/sdk/region.h"
 #include "tpsc/synthetic/synthetic.h"
 
 namespace tpsc::synthetic {
@@ -18,6 +19,8 @@ double quintic(double t) {
   t = std::clamp(t, 0.0, 1.0);
   return t * t * t * (10.0 + t * (-15.0 + 6.0 * t));
 }
+
+Vector3d ev(const sdk::Vec3& v) { return Vector3d(v[0], v[1], v[2]); }
 
 sdk::Pose make_pose(const Vector3d& t, const Quaterniond& q0) {
   const Quaterniond q = q0.normalized();
@@ -110,10 +113,75 @@ sdk::Pose Trajectory::pose(double frame) const {
   return make_pose(p, rz(yaw) * rest);
 }
 
+double object_reach(const model::Model& model) {
+  const sdk::ObjectModel& m = model.object;
+  double r = 0;
+  for (std::size_t i = 0; i + 2 < m.surface.xyz.size(); i += 3)
+    r = std::max(r, Vector3d(m.surface.xyz[i], m.surface.xyz[i + 1], m.surface.xyz[i + 2]).norm());
+  // The surface is a sample: the bounding sphere of the primitives bounds the rest.
+  const sdk::Sphere s = sdk::bounding_sphere(m);
+  return std::max(r, ev(s.centre).norm() + s.radius);
+}
+
+namespace {
+
+// x offsets of objects [first, last) in one row, centred; whether their paths stay on the table.
+bool layout_row(const std::vector<model::Model>& models, std::size_t first, std::size_t last,
+                double half_length, double gap, std::vector<std::array<double, 2>>& out) {
+  std::vector<double> x(last - first, 0.0);
+  for (std::size_t k = 1; k < x.size(); ++k)
+    x[k] = x[k - 1] + object_reach(models[first + k - 1]) + object_reach(models[first + k]) + gap;
+  const double centre = 0.5 * (x.front() + x.back());
+  bool fits = true;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    out[first + k][0] = x[k] - centre;
+    const double r = object_reach(models[first + k]);
+    fits = fits && x[k] - centre + kPathMinX - r >= -half_length &&
+           x[k] - centre + kPathMaxX + r <= half_length;
+  }
+  return fits;
+}
+
+}  // namespace
+
+std::vector<std::array<double, 2>> side_by_side(const std::vector<model::Model>& models,
+                                                const std::array<double, 2>& table_size,
+                                                double gap) {
+  const std::size_t n = models.size();
+  std::vector<std::array<double, 2>> out(n, {0.0, 0.0});
+  if (n < 2) return out;
+  // The fewest rows whose every row fits (a single object per row always "fits": the table
+  // warning of the source tells the rest).
+  for (std::size_t rows = 1; rows <= n; ++rows) {
+    const std::size_t per_row = (n + rows - 1) / rows;
+    bool fits = true;
+    std::vector<double> row_reach;
+    for (std::size_t first = 0; first < n; first += per_row) {
+      const std::size_t last = std::min(n, first + per_row);
+      fits = layout_row(models, first, last, 0.5 * table_size[0], gap, out) && fits;
+      double r = 0;
+      for (std::size_t k = first; k < last; ++k) r = std::max(r, object_reach(models[k]));
+      row_reach.push_back(r);
+    }
+    if (!fits && rows < n) continue;
+    std::vector<double> y(row_reach.size(), 0.0);
+    for (std::size_t i = 1; i < y.size(); ++i)
+      y[i] = y[i - 1] + row_reach[i - 1] + row_reach[i] + gap;
+    const double centre = 0.5 * (y.front() + y.back());
+    for (std::size_t k = 0; k < n; ++k) out[k][1] = y[k / per_row] - centre;
+    break;
+  }
+  return out;
+}
+
 Scene::Scene(model::Model object, SceneOptions options)
-    : object_(std::move(object)),
-      opt_(options),
-      trajectory_(object_, options.table_height, options.frames) {
+    : Scene(std::vector<SceneObject>{SceneObject{std::move(object), {0.0, 0.0}}}, options) {}
+
+Scene::Scene(std::vector<SceneObject> objects, SceneOptions options)
+    : objects_(std::move(objects)), opt_(options) {
+  if (objects_.empty()) throw std::invalid_argument("a scene needs at least one object");
+  for (const auto& o : objects_)
+    trajectories_.emplace_back(o.model, options.table_height, options.frames);
   if (opt_.cameras < 1 || opt_.cameras > 3)
     throw std::invalid_argument("cameras must be 1, 2 or 3, got " + std::to_string(opt_.cameras));
   if (!(opt_.rate_hz > 0)) throw std::invalid_argument("rate_hz must be > 0");
@@ -178,6 +246,17 @@ Scene::Scene(model::Model object, SceneOptions options)
   }
 }
 
+sdk::Pose Scene::object_pose(int frame, std::size_t k) const {
+  sdk::Pose p = trajectories_.at(k).pose(path_frame(frame));
+  const auto& d = objects_[k].offset;
+  // Only a real shift touches the pose: the paper's path stays bit for bit what it was.
+  if (d[0] != 0.0 || d[1] != 0.0) {
+    p.t[0] += d[0];
+    p.t[1] += d[1];
+  }
+  return p;
+}
+
 int Scene::frame_count() const {
   const int n = std::max(1, opt_.frames);
   if (opt_.speed == 1.0) return n;
@@ -188,13 +267,15 @@ int Scene::frame_count() const {
 
 std::vector<Body> Scene::bodies(int frame) const {
   std::vector<Body> out;
-  out.reserve(statics_.size() + 2);
-  Body obj;
-  obj.name = object_.object.name;
-  obj.primitives = object_.object.primitives;
-  obj.appearance = object_.appearance;
-  obj.world_from_body = object_pose(frame);
-  out.push_back(std::move(obj));
+  out.reserve(statics_.size() + objects_.size() + 1);
+  for (std::size_t k = 0; k < objects_.size(); ++k) {
+    Body obj;
+    obj.name = objects_[k].model.object.name;
+    obj.primitives = objects_[k].model.object.primitives;
+    obj.appearance = objects_[k].model.appearance;
+    obj.world_from_body = object_pose(frame, k);
+    out.push_back(std::move(obj));
+  }
   for (const auto& b : statics_) out.push_back(b);
   if (opt_.occluder) {
     const int n = std::max(1, opt_.frames);
