@@ -62,7 +62,9 @@ std::string component_example(const sdk::ComponentInfo& info) {
   for (const auto& p : info.params) {
     if (!p.required && !p.default_value) continue;
     std::string v = p.required ? "..." : detail::format_value(*p.default_value);
-    if (p.type == sdk::ParamType::String && !p.required &&
+    // format_value writes the empty string as "", already YAML; others that YAML would misread
+    // are quoted.
+    if (p.type == sdk::ParamType::String && !p.required && v != "\"\"" &&
         v.find_first_of(":{}[],#&*!|>'\"%@`") != std::string::npos)
       v = "'" + v + "'";
     params += (params.empty() ? "" : ", ") + p.key + ": " + v;

@@ -471,10 +471,36 @@ TEST(TrackBookkeeping, AdaptiveDriftIgnoresMotionWithinTheEstimatesJitter) {
   RecordingLikelihood lik;
   double t[3], q[4];
   b.conclude(0, 0.0, at(0.0, 0.3), 6, nullptr, lik.sink());
-  b.conclude(1, 0.1, at(0.002, 0.3), 6, nullptr, lik.sink());  // v = 0.6 * 2 mm per frame
+  // The first motion is taken whole: v = 2 mm per frame, half the floor noise.
+  b.conclude(1, 0.1, at(0.002, 0.3), 6, nullptr, lik.sink());
   drift(b, 0.1, 0.1, t, q);
-  EXPECT_DOUBLE_EQ(t[0], 0.0) << "1.2 mm a frame: jitter";
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "2 mm a frame: jitter";
   b.conclude(2, 0.2, at(0.012, 0.3), 6, nullptr, lik.sink());  // 10 mm a frame now
   drift(b, 0.2, 0.1, t, q);
-  EXPECT_NEAR(t[0], 0.6 * 0.010 + 0.4 * 0.6 * 0.002, 1e-12) << "above 4 mm a frame: all of it";
+  EXPECT_NEAR(t[0], 0.6 * 0.010 + 0.4 * 0.002, 1e-12) << "above 4 mm a frame: all of it";
+}
+
+// The reset's zero velocity is no measurement: the first motion after a start, and after a lost
+// frame, drives the next prediction whole; later ones are smoothed (0.6 new, 0.4 old).
+TEST(TrackBookkeeping, FirstMotionAfterAStartOrALossIsTakenWhole) {
+  FilterOptions o;
+  o.adapt_color = false;
+  TrackBookkeeping b(o, 0.0);
+  RecordingLikelihood lik;
+  double t[3], q[4];
+  b.conclude(0, 0.0, at(0.0, 0.3), 6, nullptr, lik.sink());
+  b.conclude(1, 0.1, at(0.02, 0.3), 6, nullptr, lik.sink());  // 20 mm a frame
+  drift(b, 0.1, 0.1, t, q);
+  EXPECT_NEAR(t[0], 0.02, 1e-12) << "the first motion, whole";
+  b.conclude(2, 0.2, at(0.03, 0.3), 6, nullptr, lik.sink());  // 10 mm a frame
+  drift(b, 0.2, 0.1, t, q);
+  EXPECT_NEAR(t[0], 0.6 * 0.01 + 0.4 * 0.02, 1e-12) << "then smoothed";
+  const sdk::Estimate lost = b.conclude(3, 0.3, at(0.5, 0.9), 6, nullptr, lik.sink());
+  ASSERT_EQ(lost.state, sdk::TrackState::Lost);
+  drift(b, 0.3, 0.1, t, q);
+  EXPECT_DOUBLE_EQ(t[0], 0.0) << "a lost frame forgets the velocity";
+  b.conclude(4, 0.4, at(0.10, 0.3), 6, nullptr, lik.sink());
+  b.conclude(5, 0.5, at(0.125, 0.3), 6, nullptr, lik.sink());  // 25 mm a frame
+  drift(b, 0.5, 0.1, t, q);
+  EXPECT_NEAR(t[0], 0.025, 1e-12) << "the first motion after the loss, whole";
 }

@@ -8,7 +8,7 @@
 # fails only on a change of the code, never on a lucky mutation (exploring is what timed runs do).
 # FUZZ_WORKERS=N runs each timed target as N libFuzzer processes at once (summed in the table).
 # Environment: FUZZ_BUILD_DIR (default build-fuzz), FUZZ_TARGETS (default: all: pipeline model
-# cloud groundtruth mesh, and pointcloud2 where the build has Cyclone DDS), JOBS
+# cloud groundtruth mesh, and pointcloud2 and pointcloud2_cdr where the build has Cyclone DDS), JOBS
 # (default 2), FUZZ_NO_BUILD=1 (use the build as is). The corpus grows in
 # $FUZZ_BUILD_DIR/fuzz-corpus/<target> across runs; crashes land in fuzz-artifacts/<target>/
 # (to be copied into tests/fuzz/regressions/<target>/ with the fix). Exit 1 if any target failed.
@@ -44,6 +44,7 @@ if [ ${#targets[@]} -eq 0 ]; then
   targets=(pipeline model cloud groundtruth mesh)
   # The live source's PointCloud2 target, where the build has Cyclone DDS.
   [ -x "$build/tests/fuzz/tpsc_fuzz_pointcloud2" ] && targets+=(pointcloud2)
+  [ -x "$build/tests/fuzz/tpsc_fuzz_pointcloud2_cdr" ] && targets+=(pointcloud2_cdr)
 fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:suppressions=$root/scripts/sanitizers/asan.supp}
@@ -70,8 +71,8 @@ seed() {
   esac
 }
 
-declare -A gate_runs=([pipeline]=20000 [model]=1000 [cloud]=40000 [groundtruth]=60000 [pointcloud2]=60000 [mesh]=40000)
-declare -A max_len=([pipeline]=8192 [model]=4096 [cloud]=16384 [groundtruth]=4096 [pointcloud2]=4096 [mesh]=8192)
+declare -A gate_runs=([pipeline]=20000 [model]=1000 [cloud]=40000 [groundtruth]=60000 [pointcloud2]=60000 [pointcloud2_cdr]=60000 [mesh]=40000)
+declare -A max_len=([pipeline]=8192 [model]=4096 [cloud]=16384 [groundtruth]=4096 [pointcloud2]=4096 [pointcloud2_cdr]=4096 [mesh]=8192)
 rows=()
 status=0
 total=0

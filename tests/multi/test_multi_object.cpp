@@ -254,9 +254,10 @@ TEST(MultiObjectCli, ABadObjectsValueIsOneLineNamingTheKeyWithExitCode2) {
 }
 
 // With the objects 25 cm apart the box and the carton hide parts of the can from some cameras:
-// the filters fed by tpsc.preprocessor.visible_models no longer expect those points, and the can
-// is tracked better than with the whole model (0.53 against 0.61 mm on seed 1).
-TEST(MultiObject, MutualOcclusionHelpsTheCanBetweenCloseNeighbours) {
+// tpsc.preprocessor.visible_models drops those points from the can's model. Over seeds 1-4 that
+// gains nothing measurable (docs/multi-object.md: can 0.595 against 0.580 mm, mean RMS), so what
+// is asserted is that it hides points and costs no object more than the 20 %.
+TEST(MultiObject, MutualOcclusionHidesPointsOfCloseNeighboursWithoutCostingAccuracy) {
   if (!have_chain() || !registry().find("tpsc.preprocessor.visible_models"))
     GTEST_SKIP() << "the tracking chain's plugins are not all built";
   const std::string shipped = read_file(kPipelines + "multi_object.yaml");
@@ -272,7 +273,7 @@ TEST(MultiObject, MutualOcclusionHelpsTheCanBetweenCloseNeighbours) {
   EXPECT_GT(with["nodes"]["visible"]["model1"]["hidden_points_mean"].get<double>(), 5.0);
   const double on = rms_mm(with["nodes"]["evaluation_soda_can"]);
   const double off = rms_mm(without["nodes"]["evaluation_soda_can"]);
-  EXPECT_LT(on, 0.95 * off) << "with " << on << " mm, without " << off << " mm";
+  EXPECT_LE(on, 1.2 * off) << "with " << on << " mm, without " << off << " mm";
   // The others lose nothing by it.
   for (const char* o : {"box", "juice"}) {
     const std::string key = std::string("evaluation_") + o;
