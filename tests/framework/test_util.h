@@ -2,6 +2,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <boost/filesystem.hpp>
 #include <cstdlib>
@@ -31,8 +32,10 @@ inline std::string tmp_dir(const std::string& name) {
   return p.string();
 }
 
+// In a folder of this process: ctest runs tests in parallel processes, which would otherwise
+// overwrite each other's files of the same name.
 inline std::string write_file(const std::string& name, const std::string& text) {
-  const auto dir = boost::filesystem::path(TPSC_TEST_TMP) / "files";
+  const auto dir = boost::filesystem::path(TPSC_TEST_TMP) / ("files_" + std::to_string(getpid()));
   boost::filesystem::create_directories(dir);
   const std::string path = (dir / name).string();
   std::ofstream(path) << text;

@@ -43,8 +43,10 @@ bool have_chain() {
   return true;
 }
 
+// One folder per process: ctest runs the tests of this file in parallel processes, and each
+// MultiObjectRun process runs the fixture's pipelines itself.
 std::string tmp_dir(const std::string& name) {
-  const auto p = bfs::path(TPSC_TEST_TMP) / name;
+  const auto p = bfs::path(TPSC_TEST_TMP) / (name + "_" + std::to_string(getpid()));
   bfs::remove_all(p);
   bfs::create_directories(p);
   return p.string();
