@@ -18,9 +18,10 @@ cuda_tests() {
   # Every registered likelihood, the GPU ones included, in the CPU filter.
   for t in tpsc_filter_plugin_tests; do
     [ -x "$D/bin/$t" ] || continue
-    timeout 120 "$D/bin/$t" --gtest_color=no --gtest_filter="*cuda*:*Cuda*" > "$OUT/$t.log" 2>&1
+    # One test over every registered likelihood type; it prints the GPU ones it had to skip.
+    timeout 120 "$D/bin/$t" --gtest_color=no --gtest_filter="LikelihoodConformance.*" > "$OUT/$t.log" 2>&1
     echo "$t rc=$?" | tee -a "$S"
-    grep -E "^\[ *(PASSED|FAILED) |cuda" "$OUT/$t.log" | grep -vE "^\[ *OK" | tail -20 | tee -a "$S"
+    grep -E "^\[ *(OK|PASSED|FAILED) |skipped" "$OUT/$t.log" | tail -20 | tee -a "$S"
   done
 }
 # The date, the GPU and the CPU topology (whether cores 0 and 1 are two physical cores or two

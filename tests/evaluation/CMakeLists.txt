@@ -10,7 +10,7 @@ if(TARGET tpsc_framework)
   tpsc_add_plugin(tpsc_test_thrower SOURCES fixtures/thrower.cpp NO_INSTALL
                   OUTPUT_DIR ${_eval_fixture_dir})
   add_executable(tpsc_pipeline_tests test_pipelines.cpp)
-  target_link_libraries(tpsc_pipeline_tests PRIVATE tpsc_filter_core tpsc_framework
+  target_link_libraries(tpsc_pipeline_tests PRIVATE tpsc_filter_core tpsc_framework tpsc_test_support
     GTest::gtest_main tpsc_warnings nlohmann_json::nlohmann_json Boost::filesystem)
   target_compile_definitions(tpsc_pipeline_tests PRIVATE
     TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

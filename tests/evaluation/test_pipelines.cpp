@@ -14,6 +14,7 @@
 
 #include "tpsc/filter/particle_filter.h"
 #include "tpsc/framework/host.h"
+#include "tpsc/testing/files.h"
 
 using namespace tpsc;
 namespace bfs = boost::filesystem;
@@ -32,27 +33,10 @@ const fw::PluginRegistry& registry() {
 bool have(const std::string& type) { return registry().find(type) != nullptr; }
 
 std::string tmp_dir(const std::string& name) {
-  const auto p = bfs::path(::testing::TempDir()) / ("tpsc_eval_" + name);
-  bfs::remove_all(p);
-  bfs::create_directories(p);
-  return p.string();
+  return tpsc::test::fresh_dir(::testing::TempDir(), "tpsc_eval_" + name);
 }
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-int count_data_lines(const std::string& path) {
-  std::ifstream in(path);
-  std::string l;
-  int n = 0;
-  while (std::getline(in, l))
-    if (!l.empty() && l[0] != '#') ++n;
-  return n;
-}
+using tpsc::test::count_data_lines;
+using tpsc::test::read_file;
 
 // A 10 x 6 x 20 cm box sampled every 5 mm on its faces, outward normals, one colour per face.
 sdk::ObjectModel box_model() {
@@ -138,9 +122,10 @@ void expect_rms_below(const nlohmann::json& e, double x, double y, double z, dou
 }
 
 bool have_chain() {
-  for (const char* t : {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop", "tpsc.preprocessor.voxel_grid",
-                        "tpsc.preprocessor.normals", "tpsc.likelihood.point", "tpsc.likelihood.fused",
-                        "tpsc.filter.particle", "tpsc.sink.evaluation"})
+  for (const char* t :
+       {"tpsc.source.synthetic", "tpsc.preprocessor.fuse", "tpsc.preprocessor.crop",
+        "tpsc.preprocessor.voxel_grid", "tpsc.preprocessor.normals", "tpsc.likelihood.point",
+        "tpsc.likelihood.fused", "tpsc.filter.particle", "tpsc.sink.evaluation"})
     if (!have(t)) return false;
   return true;
 }

@@ -2,7 +2,7 @@
 # real plugins, each object held to its single-object run, and the CLI's errors for bad objects.
 if(TARGET tpsc_framework AND TARGET tpsc)
   add_executable(tpsc_multi_object_tests test_multi_object.cpp)
-  target_link_libraries(tpsc_multi_object_tests PRIVATE tpsc_framework tpsc_warnings
+  target_link_libraries(tpsc_multi_object_tests PRIVATE tpsc_framework tpsc_test_support tpsc_warnings
     GTest::gtest_main nlohmann_json::nlohmann_json Boost::filesystem)
   target_compile_definitions(tpsc_multi_object_tests PRIVATE
     TPSC_EXE="$<TARGET_FILE:tpsc>"

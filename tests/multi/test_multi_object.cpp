@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "tpsc/framework/host.h"
+#include "tpsc/testing/files.h"
 
 using namespace tpsc;
 namespace bfs = boost::filesystem;
@@ -43,30 +44,11 @@ bool have_chain() {
   return true;
 }
 
-// One folder per process: ctest runs the tests of this file in parallel processes, and each
-// MultiObjectRun process runs the fixture's pipelines itself.
 std::string tmp_dir(const std::string& name) {
-  const auto p = bfs::path(TPSC_TEST_TMP) / (name + "_" + std::to_string(getpid()));
-  bfs::remove_all(p);
-  bfs::create_directories(p);
-  return p.string();
+  return tpsc::test::fresh_dir(TPSC_TEST_TMP, "" + name);
 }
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-int count_data_lines(const std::string& path) {
-  std::ifstream in(path);
-  std::string l;
-  int n = 0;
-  while (std::getline(in, l))
-    if (!l.empty() && l[0] != '#') ++n;
-  return n;
-}
+using tpsc::test::count_data_lines;
+using tpsc::test::read_file;
 
 nlohmann::json run_pipeline(const std::string& file, const std::string& out,
                             std::vector<std::string> overrides, int frames = -1) {
