@@ -19,7 +19,7 @@ namespace {
 
 const std::vector<std::string> kTopKeys = {"name",        "description", "seed",     "frames",
                                            "nodes",       "connections", "prefetch", "deadline_ms",
-                                           "on_deadline", "memory",      "live"};
+                                           "on_deadline", "memory",      "live",     "parallel"};
 const std::vector<std::string> kNodeKeys = {"name", "type", "params", "deadline_ms", "on_deadline"};
 const std::vector<std::string> kDeadlinePolicies = {"skip", "fail"};
 
@@ -63,6 +63,19 @@ int parse_prefetch(const YAML::Node& v, const Where& w, const std::string& what)
   if (f < 0 || f > kMaxPrefetch)
     fail(w, fmt::format("{} must be an integer in [0, {}] (0 = off)", what, kMaxPrefetch));
   return f;
+}
+
+// `parallel:`: an integer in [1, kMaxParallel] (1 = one node after the other).
+int parse_parallel(const YAML::Node& v, const Where& w, const std::string& what) {
+  int n = 0;
+  try {
+    n = v.as<int>();
+  } catch (const YAML::Exception&) {
+  }
+  if (n < 1 || n > kMaxParallel)
+    fail(w, fmt::format("{} must be an integer in [1, {}] (threads; 1 = one node after the other)",
+                        what, kMaxParallel));
+  return n;
 }
 
 bool valid_name(const std::string& s) {
@@ -122,6 +135,7 @@ void parse_run_keys(PipelineDef& m, const YAML::Node& root) {
     m.frames = f;
   }
   if (root["prefetch"]) m.prefetch = parse_prefetch(root["prefetch"], at("prefetch"), "'prefetch'");
+  if (root["parallel"]) m.parallel = parse_parallel(root["parallel"], at("parallel"), "'parallel'");
   if (root["live"]) {
     try {
       m.live = root["live"].as<bool>();
@@ -187,8 +201,8 @@ void parse_nodes(PipelineDef& m, const YAML::Node& nodes) {
 // --set for the scheduler's top-level keys (not node parameters); false for any other key.
 bool override_run_key(PipelineDef& m, const std::string& lhs, const std::string& rhs,
                       const Where& w) {
-  const bool known =
-      lhs == "prefetch" || lhs == "deadline_ms" || lhs == "on_deadline" || lhs == "memory";
+  const bool known = lhs == "prefetch" || lhs == "parallel" || lhs == "deadline_ms" ||
+                     lhs == "on_deadline" || lhs == "memory";
   if (!known) return false;
   YAML::Node v;
   try {
@@ -197,6 +211,8 @@ bool override_run_key(PipelineDef& m, const std::string& lhs, const std::string&
   }
   if (lhs == "prefetch")
     m.prefetch = parse_prefetch(v, w, "prefetch");
+  else if (lhs == "parallel")
+    m.parallel = parse_parallel(v, w, "parallel");
   else if (lhs == "deadline_ms")
     m.deadline_ms = parse_deadline(v, w);
   else if (lhs == "on_deadline")

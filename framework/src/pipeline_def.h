@@ -35,12 +35,17 @@ struct Connection {
 
 constexpr int kDefaultPrefetch = 2;
 constexpr int kMaxPrefetch = 64;
+// `parallel:` threads that run the frame loop's independent nodes of one frame; 1 = one after
+// the other.
+constexpr int kDefaultParallel = 1;
+constexpr int kMaxParallel = 64;
 
 struct PipelineDef {
   std::string path, dir, name;
   std::uint64_t seed = 1;
   std::optional<int> frames;
   std::optional<int> prefetch;        // the pipeline's `prefetch:` (or --set prefetch=N)
+  std::optional<int> parallel;        // the pipeline's `parallel:` (or --set parallel=N)
   std::optional<double> deadline_ms;  // every node's, unless its own is set
   std::string on_deadline = "skip";
   MemorySetting memory = MemorySetting::Auto;  // the pipeline's `memory:` (process.h)

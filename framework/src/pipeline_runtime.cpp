@@ -126,6 +126,41 @@ struct Faults {
   }
 };
 
+// The threads that run one frame's independent nodes (`parallel: N`): N - 1 workers beside the
+// frame loop's own thread, which works too. Per frame: `left` counts, per node, the nodes it
+// still waits for; a node whose count reaches 0 is ready. Once a node fails, misses its deadline
+// or ends the run (`stopped`), no other node of the frame starts, and the frame ends when the
+// running ones return. Destroyed on every exit path of the frame loop: joins the workers before
+// finish() runs.
+struct Branches {
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<std::thread> workers;
+  bool quit = false;
+  std::uint64_t generation = 0;  // frames handed out; a worker joins the newest
+  // The frame at hand.
+  int frame = 0;
+  std::deque<int> ready;
+  std::vector<int> left;
+  int pending = 0, running = 0;  // nodes not finished, nodes in process()
+  bool stopped = false;
+  Step step = Step::Ok;        // Exhausted/Idle when a source ended the frame
+  bool skip = false;           // a deadline missed or a stamp refused
+  bool stamp_checked = false;  // stamp_ok's, for end_frame
+  FrameStamp stamp;
+  std::exception_ptr error;  // of the failed node first in execution order
+  int error_rank = 0;
+  bool done() const { return stopped ? running == 0 : pending == 0; }
+  ~Branches() {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      quit = true;
+    }
+    cv.notify_all();
+    for (auto& t : workers) t.join();
+  }
+};
+
 class Executor {
  public:
   explicit Executor(const PipelineDef& def);
@@ -144,6 +179,15 @@ class Executor {
   void prefetch_thread(Prefetcher& pf);
   bool stamp_ok(const FrameStamp& st, int frame, bool& checked);
   void frame_loop();
+  void plan_parallel();
+  void start_branches(Branches& b);
+  void branch_worker(Branches& b);
+  void work_on_frame(Branches& b, std::unique_lock<std::mutex>& lock);
+  void node_done(Branches& b, int i, Step st, double ms, const FrameStamp& st_after);
+  void node_failed(Branches& b, int i);
+  Step run_frame_parallel(Branches& b, int frame, FrameStamp& stamp, bool& skip,
+                          bool& stamp_checked);
+  Step run_frame_sequential(int frame, FrameStamp& stamp, bool& skip, bool& stamp_checked);
   bool take_prefetched(Prefetcher& pf, int frame, FrameStamp& stamp, bool& skip,
                        bool& stamp_checked);
   void end_frame(int frame, bool stamp_checked, const FrameStamp& stamp);
@@ -170,7 +214,7 @@ class Executor {
   std::vector<std::set<std::string>> delayed_ports_;
   std::vector<double> deadline_;
   std::vector<char> deadline_fails_;
-  std::vector<int> calls_;               // process() calls per node (each node runs on one thread)
+  std::vector<int> calls_;               // process() calls per node (never two of one node at once)
   std::vector<sdk::StreamStats> times_;  // per node; bounded, so a run of days holds no more
   std::vector<Packets> cur_, prev_;
   Faults faults_;
@@ -181,6 +225,12 @@ class Executor {
   std::vector<char> is_ahead_;
   std::vector<std::string> ahead_names_;
   sdk::StreamStats waits_;  // how long the frame loop waited for each prefetched frame
+  // Parallel branches: threads (1: none), and per frame-loop node the nodes that wait for it
+  // within a frame and how many it waits for.
+  int threads_ = 1;
+  std::vector<std::vector<int>> waiting_on_;
+  std::vector<int> waits_for_;
+  std::vector<int> loop_nodes_;  // the frame loop's nodes, in execution order
   // The frame loop.
   bool tty_ = false, printed_progress_ = false;
   Clock::time_point last_progress_;
@@ -473,11 +523,183 @@ void Executor::print_progress(Clock::time_point t_loop) {
   std::fflush(stderr);
 }
 
+// Parallel branches (`parallel: N`): within a frame, a frame-loop node waits for the loop nodes
+// it reads over undelayed edges (what it reads from prefetched nodes is there before the frame
+// starts; a delayed edge reads the previous frame). A Source in the loop may set the frame's
+// stamp, which every node after it in execution order must see, or end the run: it waits for
+// every loop node before it, and every loop node after it waits for it. When the loop's nodes
+// form one chain anyway (each waits, directly or not, for the one before it), nothing could run
+// beside anything: the frame runs one node after the other, with no thread to hand work to.
+void Executor::plan_parallel() {
+  for (int i : m_.order)
+    if (!is_ahead_[i]) loop_nodes_.push_back(i);
+  threads_ = m_.parallel.value_or(kDefaultParallel);
+  if (threads_ <= 1 || loop_nodes_.size() < 2) {
+    threads_ = 1;
+    return;
+  }
+  std::vector<std::set<int>> before(n_);
+  for (const auto& c : m_.conns)
+    if (!c.delay && !is_ahead_[c.from]) before[c.to].insert(c.from);
+  for (std::size_t k = 0; k < loop_nodes_.size(); ++k) {
+    const int i = loop_nodes_[k];
+    if (m_.nodes[i].resolved->info->kind != sdk::ComponentKind::Source) continue;
+    for (std::size_t e = 0; e < loop_nodes_.size(); ++e)
+      if (e < k)
+        before[i].insert(loop_nodes_[e]);
+      else if (e > k)
+        before[loop_nodes_[e]].insert(i);
+  }
+  // Ancestors, in execution order (every node one waits for comes before it).
+  std::vector<std::vector<char>> anc(n_, std::vector<char>(n_, 0));
+  for (int i : loop_nodes_)
+    for (int j : before[i]) {
+      anc[i][j] = 1;
+      for (std::size_t x = 0; x < n_; ++x) anc[i][x] = anc[i][x] || anc[j][x];
+    }
+  bool chain = true;
+  for (std::size_t k = 1; k < loop_nodes_.size(); ++k)
+    chain = chain && anc[loop_nodes_[k]][loop_nodes_[k - 1]];
+  if (chain) {
+    threads_ = 1;
+    return;
+  }
+  waiting_on_.assign(n_, {});
+  waits_for_.assign(n_, 0);
+  for (int i : loop_nodes_) {
+    waits_for_[i] = static_cast<int>(before[i].size());
+    for (int j : before[i]) waiting_on_[j].push_back(i);  // in execution order: ready in order
+  }
+}
+
+void Executor::start_branches(Branches& b) {
+  for (int t = 1; t < threads_; ++t) b.workers.emplace_back([this, &b] { branch_worker(b); });
+}
+
+void Executor::branch_worker(Branches& b) {
+  std::unique_lock<std::mutex> lock(b.mu);
+  std::uint64_t seen = 0;
+  while (true) {
+    b.cv.wait(lock, [&] { return b.quit || b.generation != seen; });
+    if (b.quit) return;
+    seen = b.generation;
+    work_on_frame(b, lock);
+  }
+}
+
+// Runs ready nodes of the frame at hand until the frame is done. Called with b.mu held; it is
+// released around process(), so that the other threads pick their nodes meanwhile. Each node
+// works on a copy of the frame's stamp, merged back when it returns.
+void Executor::work_on_frame(Branches& b, std::unique_lock<std::mutex>& lock) {
+  while (!b.quit && !b.done()) {
+    if (b.stopped || b.ready.empty()) {
+      b.cv.wait(lock);
+      continue;
+    }
+    const int i = b.ready.front();
+    b.ready.pop_front();
+    ++b.running;
+    FrameStamp stamp = b.stamp;
+    const int frame = b.frame;
+    lock.unlock();
+    Step st = Step::Ok;
+    double ms = 0;
+    std::exception_ptr error;
+    try {
+      st = run_node(i, frame, cur_[i], &cur_, ms, stamp);
+    } catch (...) {
+      error = std::current_exception();
+    }
+    lock.lock();
+    --b.running;
+    if (error) {
+      if (!b.error || rank_[i] < b.error_rank) {
+        b.error = error;
+        b.error_rank = rank_[i];
+      }
+      b.stopped = true;
+    } else {
+      node_done(b, i, st, ms, stamp);
+    }
+    b.cv.notify_all();
+  }
+}
+
+// What one node's return means for the frame (as in run_frame_sequential); under b.mu.
+void Executor::node_done(Branches& b, int i, Step st, double ms, const FrameStamp& after) {
+  if (st == Step::Exhausted || st == Step::Idle) {
+    b.step = st;
+    b.stopped = true;
+    return;
+  }
+  times_[i].add(ms);
+  b.stamp.degraded = b.stamp.degraded || after.degraded;
+  if (after.rank < b.stamp.rank) {
+    b.stamp.value = after.value;
+    b.stamp.rank = after.rank;
+  }
+  if (st == Step::Skip || !stamp_ok(b.stamp, b.frame, b.stamp_checked)) {
+    b.skip = true;
+    b.stopped = true;
+    return;
+  }
+  --b.pending;
+  for (int j : waiting_on_[i])
+    if (--b.left[j] == 0) b.ready.push_back(j);
+}
+
+// The frame loop's nodes of one frame, spread over the branch threads (this one included).
+// After a missed deadline or a failure no other node of the frame starts; those already running
+// finish it (and their outputs are dropped with the frame). Of several failures, the one of the
+// node first in execution order is raised.
+Step Executor::run_frame_parallel(Branches& b, int frame, FrameStamp& stamp, bool& skip,
+                                  bool& stamp_checked) {
+  if (skip) return Step::Ok;
+  std::unique_lock<std::mutex> lock(b.mu);
+  b.frame = frame;
+  b.left = waits_for_;
+  b.ready.clear();
+  for (int i : loop_nodes_)
+    if (waits_for_[i] == 0) b.ready.push_back(i);
+  b.pending = static_cast<int>(loop_nodes_.size());
+  b.running = 0;
+  b.stopped = b.skip = false;
+  b.step = Step::Ok;
+  b.stamp = stamp;
+  b.stamp_checked = stamp_checked;
+  b.error = nullptr;
+  ++b.generation;
+  b.cv.notify_all();
+  work_on_frame(b, lock);
+  if (b.error) std::rethrow_exception(b.error);
+  stamp = b.stamp;
+  skip = b.skip;
+  stamp_checked = b.stamp_checked;
+  return b.step;
+}
+
+// The frame loop's nodes of one frame, one after the other in execution order.
+Step Executor::run_frame_sequential(int frame, FrameStamp& stamp, bool& skip, bool& stamp_checked) {
+  Step st = Step::Ok;
+  for (int i : loop_nodes_) {
+    if (skip) break;
+    double ms = 0;
+    st = run_node(i, frame, cur_[i], &cur_, ms, stamp);
+    if (st == Step::Exhausted || st == Step::Idle) break;
+    times_[i].add(ms);
+    skip = st == Step::Skip || !stamp_ok(stamp, frame, stamp_checked);
+  }
+  return st;
+}
+
 void Executor::frame_loop() {
   tty_ = opt_.progress && ::isatty(2);
   plan_prefetch();
+  plan_parallel();
   Prefetcher pf;
   if (!ahead_.empty()) pf.thread = std::thread([&] { prefetch_thread(pf); });
+  Branches br;
+  start_branches(br);
   const auto t_loop = Clock::now();
   last_progress_ = t_loop;
   for (int frame = 0;; ++frame) {
@@ -491,15 +713,8 @@ void Executor::frame_loop() {
     Step st = Step::Ok;
     FrameStamp stamp;
     if (!ahead_.empty() && !take_prefetched(pf, frame, stamp, skip, stamp_checked)) break;
-    for (int i : m_.order) {
-      if (skip) break;
-      if (is_ahead_[i]) continue;
-      double ms = 0;
-      st = run_node(i, frame, cur_[i], &cur_, ms, stamp);
-      if (st == Step::Exhausted || st == Step::Idle) break;
-      times_[i].add(ms);
-      skip = st == Step::Skip || !stamp_ok(stamp, frame, stamp_checked);
-    }
+    st = threads_ > 1 ? run_frame_parallel(br, frame, stamp, skip, stamp_checked)
+                      : run_frame_sequential(frame, stamp, skip, stamp_checked);
     if (st == Step::Exhausted) break;
     if (st == Step::Idle || skip) {  // live idle: the same frame index again
       if (st == Step::Idle)
@@ -601,6 +816,7 @@ nlohmann::json Executor::metrics_json(RunResult& result) {
     j["stopped"] = stopped_by_signal_ ? "signal" : "end";
   }
   j["prefetch"] = depth_used_;
+  j["parallel"] = threads_;
   if (depth_used_ > 0) {
     j["prefetch_nodes"] = ahead_names_;
     j["prefetch_wait_ms"] = {{"median", waits_.median()}, {"mean", waits_.mean()}};
@@ -657,6 +873,9 @@ void Executor::print_table(const RunResult& result) const {
         "ms/frame "
         "(median) for it\n",
         depth_used_, join(ahead_names_), waits_.median());
+  if (threads_ > 1)
+    t += fmt::format("parallel {}: the frame loop's independent nodes ran in {} threads\n",
+                     threads_, threads_);
   t += fmt::format("{} frames in {:.3f} s: {:.1f} fps (throughput of the whole run)", frames_done_,
                    loop_s_, loop_s_ > 0 ? frames_done_ / loop_s_ : 0.0);
   if (frames_done_ > 1)
