@@ -16,6 +16,6 @@ target_compile_definitions(tpsc_fault_tests PRIVATE
   TPSC_FAULT_PLUGIN_FILE="$<TARGET_FILE:tpsc_faults>"
   TPSC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 add_dependencies(tpsc_fault_tests tpsc tpsc_faults tpsc_basic tpsc_synthetic tpsc_preprocess
-  tpsc_filter tpsc_likelihood tpsc_evaluation)
+  tpsc_filter tpsc_likelihood tpsc_evaluation tpsc_primitives tpsc_constraints)
 gtest_discover_tests(tpsc_fault_tests TEST_PREFIX "faults." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR};OMP_NUM_THREADS=2")

@@ -175,6 +175,44 @@ TEST(Faults, ThrowingNodeStopsWithExit1NamingNodeAndFrameOutputsKept) {
   EXPECT_NE(m["error"].get<std::string>().find("node 'boom'"), std::string::npos);
 }
 
+// A node that throws in one of the per-object branches of pipelines/multi_object.yaml run with
+// `parallel: 2` (the other objects' chains run beside it): the same exit 1 and one line naming
+// the node and the frame, every finish() run (the other objects' files complete up to there).
+TEST(Faults, ThrowingNodeInAParallelBranchStopsWithExit1NamingTheNode) {
+  std::string y = read_file(std::string(TPSC_SOURCE_DIR) + "/pipelines/multi_object.yaml");
+  const std::string edge = "  - {from: crop_soda_can.cloud, to: detector_soda_can.cloud}";
+  const auto at = y.find(edge);
+  ASSERT_NE(at, std::string::npos);
+  y.replace(at, edge.size(),
+            "  - {from: crop_soda_can.cloud, to: boom.cloud}\n"
+            "  - {from: boom.cloud, to: detector_soda_can.cloud}");
+  const std::string node = "  # ---- juice\n";
+  const auto nat = y.find(node);
+  ASSERT_NE(nat, std::string::npos);
+  y.insert(nat, "  - {name: boom, type: fault.throw, params: {frame: 6}}\n");
+  y = std::regex_replace(y, std::regex("type: tpsc.sink.evaluation, params: \\{"),
+                         "type: tpsc.sink.evaluation, params: {plots: false, ");
+  const std::string p = write_file("throw_parallel.yaml", y);
+  const std::string out = tmp_dir("throw_parallel");
+  const Cmd c = tpsc_cmd(fault_args() + "run " + quote(p) + " --out " + quote(out) +
+                         " --frames 12 --set parallel=2 -q");
+  EXPECT_EQ(c.rc, 1);
+  EXPECT_EQ(single_error_line(c.err),
+            "tpsc: error: node 'boom' (type fault.throw) failed on frame 6: injected fault on "
+            "frame 6");
+  const auto m = metrics(out);
+  EXPECT_EQ(m["status"], "failed");
+  EXPECT_EQ(m["parallel"], 2);
+  EXPECT_NE(m["error"].get<std::string>().find("node 'boom'"), std::string::npos);
+  EXPECT_EQ(m["frames"], 6);
+  // Frames 0-5 of every object, and of frame 6 at most what ran beside the failing node.
+  for (const char* o : {"box", "soda_can", "juice"}) {
+    const auto rows = tum_rows(out + "/evaluation/" + std::string(o) + "/trajectory.txt");
+    EXPECT_GE(rows.size(), 6u) << o;
+    EXPECT_LE(rows.size(), 7u) << o;
+  }
+}
+
 TEST(Faults, LostFramesAndALostCameraKeepTrackingWithFinitePoses) {
   // Frames 8 and 9 never arrive; camera 1 is missing on frames 14-16. The filter predicts
   // through the gap (state lost or degraded there) and tracks again after it.

@@ -75,6 +75,21 @@ add_dependencies(tpsc_prefetch_pipeline_tests tpsc_synthetic tpsc_preprocess tps
 gtest_discover_tests(tpsc_prefetch_pipeline_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
 
+# Parallel branches on real pipelines (multi_object, tpsc: every plugin of their chains).
+add_executable(tpsc_parallel_pipeline_tests test_parallel_pipeline.cpp)
+target_link_libraries(tpsc_parallel_pipeline_tests PRIVATE tpsc_framework tpsc_warnings
+  GTest::gtest_main nlohmann_json::nlohmann_json Boost::filesystem)
+target_compile_definitions(tpsc_parallel_pipeline_tests PRIVATE
+  TPSC_EXE="$<TARGET_FILE:tpsc>"
+  TPSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  TPSC_BUILD_PLUGIN_DIR="${TPSC_BUILD_PLUGIN_DIR}"
+  TPSC_TEST_PLUGIN_DIR="${TPSC_BUILD_PLUGIN_DIR}"
+  TPSC_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(tpsc_parallel_pipeline_tests tpsc tpsc_synthetic tpsc_preprocess tpsc_filter
+  tpsc_likelihood tpsc_evaluation tpsc_primitives tpsc_constraints)
+gtest_discover_tests(tpsc_parallel_pipeline_tests TEST_PREFIX "framework." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "TPSC_PLUGIN_PATH=${TPSC_BUILD_PLUGIN_DIR}")
+
 # The source's stamps through the real pipelines (pcd_sequence: a 10 Hz recording; only3d: the
 # synthetic source at rate_hz 10), prefetch off and on.
 add_executable(tpsc_stamp_tests test_stamps.cpp)

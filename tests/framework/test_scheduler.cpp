@@ -378,3 +378,86 @@ TEST(Scheduler, ReportedStringsWithControlCharactersAreValidJson) {
   ASSERT_TRUE(parsed.is_string());
   EXPECT_EQ(parsed.get<std::string>(), text);
 }
+
+// Parallel branches (`parallel: N`): two branches after a source that stays in the frame loop
+// (prefetch 0), so the source is a barrier of every frame. The same logs as one after the
+// other, the run ends where the source does, every stage timed on every frame.
+const char* kBranches = R"(name: branches
+prefetch: 0
+nodes:
+  - {name: src, type: fixture.counter, params: {frames: 5}}
+  - {name: left, type: fixture.fail, params: {fail_frame: 0, fail_in: none}}
+  - {name: right, type: fixture.fail, params: {fail_frame: 0, fail_in: none}}
+  - {name: rec_left, type: fixture.recorder}
+  - {name: rec_right, type: fixture.recorder}
+connections:
+  - {from: src.cloud, to: left.cloud}
+  - {from: src.cloud, to: right.cloud}
+  - {from: left.cloud, to: rec_left.a}
+  - {from: right.cloud, to: rec_right.a}
+  - {from: left.cloud, to: rec_right.b, delay: 1}
+)";
+
+TEST(Scheduler, ParallelBranchesGiveTheSameRunAsOneAfterTheOther) {
+  const auto seq = run("branches_1.yaml", kBranches);
+  EXPECT_EQ(seq["parallel"], 1);  // the default
+  for (int threads : {2, 3}) {
+    tpsc::fw::RunOptions opt;
+    opt.overrides = {"parallel=" + std::to_string(threads)};
+    const auto par = run("branches_" + std::to_string(threads) + ".yaml", kBranches, opt);
+    EXPECT_EQ(par["parallel"], threads);
+    EXPECT_EQ(par["frames"], 5);
+    EXPECT_EQ(par["nodes"]["rec_left"]["log"], "0:0/null 1:1/null 2:2/null 3:3/null 4:4/null");
+    EXPECT_EQ(par["nodes"]["rec_right"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2 4:4/3");
+    EXPECT_EQ(par["nodes"]["rec_right"]["log"], seq["nodes"]["rec_right"]["log"]);
+    EXPECT_EQ(par["nodes"]["src"]["calls"], 6);  // frame 5: the source ends the run
+    for (const char* n : {"src", "left", "right", "rec_left", "rec_right"})
+      EXPECT_EQ(par["stages"][n]["calls"], 5) << n;
+  }
+}
+
+TEST(Scheduler, ParallelChainRunsOneNodeAfterTheOther) {
+  // src -> rec is a chain: nothing could run beside anything, so no thread is started.
+  tpsc::fw::RunOptions opt;
+  opt.overrides = {"parallel=4"};
+  const auto j = run("chain_par.yaml", kDelayed, opt);
+  EXPECT_EQ(j["parallel"], 1);
+  EXPECT_EQ(j["nodes"]["rec"]["log"], "0:0/null 1:1/0 2:2/1 3:3/2");
+}
+
+TEST(Scheduler, ParallelBranchExceptionNamesNodeAndFrameAndFinishStillRuns) {
+  std::string yaml = kBranches;
+  const std::string right =
+      "{name: right, type: fixture.fail, params: {fail_frame: 0, fail_in: none}}";
+  yaml.replace(yaml.find(right), right.size(),
+               "{name: right, type: fixture.fail, params: {fail_frame: 3, fail_in: process}}");
+  const std::string out = tpsc::test::tmp_dir("branch_failing");
+  tpsc::fw::RunOptions opt;
+  opt.out_dir = out;
+  opt.quiet = true;
+  opt.progress = false;
+  opt.overrides = {"parallel=2"};
+  auto p = tpsc::fw::Pipeline::load(write_file("branch_fail.yaml", yaml), registry(), opt);
+  try {
+    p.run();
+    FAIL() << "no exception";
+  } catch (const tpsc::fw::RuntimeError& e) {
+    EXPECT_STREQ(e.what(), "node 'right' (type fixture.fail) failed on frame 3: boom at frame 3");
+  }
+  const auto j = nlohmann::json::parse(tpsc::test::read_file(out + "/metrics.json"));
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["frames"], 3);
+  EXPECT_EQ(j["nodes"]["right"]["finished"], 1);
+  EXPECT_EQ(j["nodes"]["left"]["finished"], 1);
+  EXPECT_EQ(tpsc::test::read_file(out + "/rec_right.log"), "0:0/null 1:1/0 2:2/1\n");
+}
+
+TEST(Scheduler, BadParallelValuesAreConfigurationErrors) {
+  tpsc::fw::RunOptions opt;
+  for (const char* v : {"parallel=0", "parallel=65", "parallel=true", "parallel=-2"}) {
+    opt.overrides = {v};
+    EXPECT_THROW(run("par_bad.yaml", kBranches, opt), tpsc::fw::ConfigError) << v;
+  }
+  EXPECT_THROW(run("par_bad2.yaml", std::string("parallel: all\n") + kBranches),
+               tpsc::fw::ConfigError);
+}
