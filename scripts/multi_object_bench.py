@@ -3,6 +3,7 @@
 number of objects, and each object's accuracy against its single-object run on the same path.
 
   scripts/multi_object_bench.py --tpsc build/apps/tpsc/tpsc [--objects 1,2,3,5] [--repeats 3]
+                                [--parallel N] [--speed-only]
 
 For N objects it writes the pipeline of pipelines/multi_object.yaml's pattern (shared fuse,
 crop_objects, voxel grid, normals, visible_models; per object crop, detector, solver, CPU filter,
@@ -96,11 +97,16 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-occlusion", action="store_true",
                     help="feed each filter the whole model (no tpsc.preprocessor.visible_models)")
+    ap.add_argument("--parallel", type=int, default=None,
+                    help="run the multi-object pipelines with `parallel: N` (default: theirs)")
+    ap.add_argument("--speed-only", action="store_true",
+                    help="no single-object runs, no accuracy lines: frames/s and CPU time only")
     a = ap.parse_args()
+    extra = [] if a.parallel is None else ["--set", "parallel=%d" % a.parallel]
     work = tempfile.mkdtemp(prefix="tpsc_multi_")
     print("load average %.2f %.2f %.2f" % os.getloadavg())
     single = {}
-    for k, o in enumerate(OBJECTS):
+    for k, o in enumerate([] if a.speed_only else OBJECTS):
         m, _ = run(a.tpsc, [os.path.join(ROOT, "pipelines/tpsc.yaml"), "--set", "source.objects=" + o,
                             "--set", "source.offsets=[%g, %g]" % OFFSETS[k]], os.path.join(work, "single_" + o))
         single[o] = m["nodes"]["evaluation"]
@@ -112,7 +118,7 @@ def main():
             f.write(pipeline(objs, OFFSETS[:n], occlusion=not a.no_occlusion))
         fps, cpu, runs = [], [], []
         for r in range(a.repeats):
-            m, c = run(a.tpsc, [path], os.path.join(work, "multi_%d_%d" % (n, r)))
+            m, c = run(a.tpsc, [path] + extra, os.path.join(work, "multi_%d_%d" % (n, r)))
             fps.append(m["fps_after_first"])
             cpu.append(1000.0 * c / m["frames"])
             runs.append(m)
@@ -123,7 +129,7 @@ def main():
         print("%d  %5.1f  %5.1f  %6d  shared: fuse %.2f crop %.2f voxel %.2f normals %.2f; per-object sum %.2f; source %.2f"
               % (n, statistics.median(fps), statistics.median(cpu), runs[0]["nodes"]["normals"]["points_out_mean"],
                  med("fuse"), med("crop"), med("voxel"), med("normals"), per, med("source")))
-        for o in objs:
+        for o in [] if a.speed_only else objs:
             e, s = runs[0]["nodes"]["evaluation_" + o], single[o]
             t_m, t_s = rms(e, "xyz", "rms_mm"), rms(s, "xyz", "rms_mm")
             r_m, r_s = rms(e, ["roll", "pitch", "yaw"], "rms_deg"), rms(s, ["roll", "pitch", "yaw"], "rms_deg")
