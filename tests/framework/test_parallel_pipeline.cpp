@@ -78,6 +78,9 @@ TEST(ParallelPipeline, MultiObjectGivesTheSameTrajectoriesInParallelAndOneAfterT
 TEST(ParallelPipeline, TpscGivesTheSameTrajectoryInParallelAndOneAfterTheOther) {
   const RunOut seq = run("tpsc.yaml", {"evaluation"}, 1, 5);
   const RunOut par = run("tpsc.yaml", {"evaluation"}, 2, 5);
+  // One chain after the prefetched source and fuse: nothing runs beside anything, so the loop
+  // stays on one thread (the single-object pipelines pay nothing for the setting).
+  EXPECT_EQ(par.metrics["parallel"], 1);
   ASSERT_GE(std::count(seq.trajectories[0].begin(), seq.trajectories[0].end(), '\n'), 8);
   EXPECT_EQ(seq.trajectories[0], par.trajectories[0]);
   EXPECT_EQ(seq.metrics["nodes"]["evaluation"]["mean_mm"],
