@@ -184,7 +184,9 @@ class Executor {
   void branch_worker(Branches& b);
   void work_on_frame(Branches& b, std::unique_lock<std::mutex>& lock);
   void node_done(Branches& b, int i, Step st, double ms, const FrameStamp& st_after);
-  void node_failed(Branches& b, int i);
+  void node_failed(Branches& b, int i, std::exception_ptr error);
+  std::vector<std::set<int>> frame_dependencies() const;
+  bool one_chain(const std::vector<std::set<int>>& before) const;
   Step run_frame_parallel(Branches& b, int frame, FrameStamp& stamp, bool& skip,
                           bool& stamp_checked);
   Step run_frame_sequential(int frame, FrameStamp& stamp, bool& skip, bool& stamp_checked);
@@ -538,6 +540,21 @@ void Executor::plan_parallel() {
     threads_ = 1;
     return;
   }
+  const std::vector<std::set<int>> before = frame_dependencies();
+  if (one_chain(before)) {
+    threads_ = 1;
+    return;
+  }
+  waiting_on_.assign(n_, {});
+  waits_for_.assign(n_, 0);
+  for (int i : loop_nodes_) {
+    waits_for_[i] = static_cast<int>(before[i].size());
+    for (int j : before[i]) waiting_on_[j].push_back(i);  // in execution order: ready in order
+  }
+}
+
+// By frame-loop node, the loop nodes it waits for within a frame (see plan_parallel).
+std::vector<std::set<int>> Executor::frame_dependencies() const {
   std::vector<std::set<int>> before(n_);
   for (const auto& c : m_.conns)
     if (!c.delay && !is_ahead_[c.from]) before[c.to].insert(c.from);
@@ -550,26 +567,20 @@ void Executor::plan_parallel() {
       else if (e > k)
         before[loop_nodes_[e]].insert(i);
   }
-  // Ancestors, in execution order (every node one waits for comes before it).
+  return before;
+}
+
+// True when every loop node waits, directly or not, for the one before it in execution order.
+bool Executor::one_chain(const std::vector<std::set<int>>& before) const {
   std::vector<std::vector<char>> anc(n_, std::vector<char>(n_, 0));
-  for (int i : loop_nodes_)
+  for (int i : loop_nodes_)  // in execution order: every node one waits for comes before it
     for (int j : before[i]) {
       anc[i][j] = 1;
       for (std::size_t x = 0; x < n_; ++x) anc[i][x] = anc[i][x] || anc[j][x];
     }
-  bool chain = true;
   for (std::size_t k = 1; k < loop_nodes_.size(); ++k)
-    chain = chain && anc[loop_nodes_[k]][loop_nodes_[k - 1]];
-  if (chain) {
-    threads_ = 1;
-    return;
-  }
-  waiting_on_.assign(n_, {});
-  waits_for_.assign(n_, 0);
-  for (int i : loop_nodes_) {
-    waits_for_[i] = static_cast<int>(before[i].size());
-    for (int j : before[i]) waiting_on_[j].push_back(i);  // in execution order: ready in order
-  }
+    if (!anc[loop_nodes_[k]][loop_nodes_[k - 1]]) return false;
+  return true;
 }
 
 void Executor::start_branches(Branches& b) {
@@ -612,17 +623,21 @@ void Executor::work_on_frame(Branches& b, std::unique_lock<std::mutex>& lock) {
     }
     lock.lock();
     --b.running;
-    if (error) {
-      if (!b.error || rank_[i] < b.error_rank) {
-        b.error = error;
-        b.error_rank = rank_[i];
-      }
-      b.stopped = true;
-    } else {
+    if (error)
+      node_failed(b, i, error);
+    else
       node_done(b, i, st, ms, stamp);
-    }
     b.cv.notify_all();
   }
+}
+
+// Of several nodes that fail on one frame, the one first in execution order is raised; under b.mu.
+void Executor::node_failed(Branches& b, int i, std::exception_ptr error) {
+  if (!b.error || rank_[i] < b.error_rank) {
+    b.error = std::move(error);
+    b.error_rank = rank_[i];
+  }
+  b.stopped = true;
 }
 
 // What one node's return means for the frame (as in run_frame_sequential); under b.mu.

@@ -175,35 +175,42 @@ TEST(Faults, ThrowingNodeStopsWithExit1NamingNodeAndFrameOutputsKept) {
   EXPECT_NE(m["error"].get<std::string>().find("node 'boom'"), std::string::npos);
 }
 
+// pipelines/multi_object.yaml, plots off, with `node` (a map on one line, named `fault`) spliced
+// into the soda can's branch between its crop and its detector. Written to <tmp>/<name>.yaml.
+std::string multi_object_with(const std::string& name, const std::string& node) {
+  std::string y = read_file(std::string(TPSC_SOURCE_DIR) + "/pipelines/multi_object.yaml");
+  const std::string edge = "  - {from: crop_soda_can.cloud, to: detector_soda_can.cloud}";
+  const auto at = y.find(edge);
+  EXPECT_NE(at, std::string::npos);
+  if (at != std::string::npos)
+    y.replace(at, edge.size(),
+              "  - {from: crop_soda_can.cloud, to: fault.cloud}\n"
+              "  - {from: fault.cloud, to: detector_soda_can.cloud}");
+  const auto nat = y.find("  # ---- juice\n");
+  EXPECT_NE(nat, std::string::npos);
+  if (nat != std::string::npos) y.insert(nat, "  - " + node + "\n");
+  y = std::regex_replace(y, std::regex("type: tpsc.sink.evaluation, params: \\{"),
+                         "type: tpsc.sink.evaluation, params: {plots: false, ");
+  return write_file(name + ".yaml", y);
+}
+
 // A node that throws in one of the per-object branches of pipelines/multi_object.yaml run with
 // `parallel: 2` (the other objects' chains run beside it): the same exit 1 and one line naming
 // the node and the frame, every finish() run (the other objects' files complete up to there).
 TEST(Faults, ThrowingNodeInAParallelBranchStopsWithExit1NamingTheNode) {
-  std::string y = read_file(std::string(TPSC_SOURCE_DIR) + "/pipelines/multi_object.yaml");
-  const std::string edge = "  - {from: crop_soda_can.cloud, to: detector_soda_can.cloud}";
-  const auto at = y.find(edge);
-  ASSERT_NE(at, std::string::npos);
-  y.replace(at, edge.size(),
-            "  - {from: crop_soda_can.cloud, to: boom.cloud}\n"
-            "  - {from: boom.cloud, to: detector_soda_can.cloud}");
-  const std::string node = "  # ---- juice\n";
-  const auto nat = y.find(node);
-  ASSERT_NE(nat, std::string::npos);
-  y.insert(nat, "  - {name: boom, type: fault.throw, params: {frame: 6}}\n");
-  y = std::regex_replace(y, std::regex("type: tpsc.sink.evaluation, params: \\{"),
-                         "type: tpsc.sink.evaluation, params: {plots: false, ");
-  const std::string p = write_file("throw_parallel.yaml", y);
+  const std::string p =
+      multi_object_with("throw_parallel", "{name: fault, type: fault.throw, params: {frame: 6}}");
   const std::string out = tmp_dir("throw_parallel");
   const Cmd c = tpsc_cmd(fault_args() + "run " + quote(p) + " --out " + quote(out) +
                          " --frames 12 --set parallel=2 -q");
   EXPECT_EQ(c.rc, 1);
   EXPECT_EQ(single_error_line(c.err),
-            "tpsc: error: node 'boom' (type fault.throw) failed on frame 6: injected fault on "
+            "tpsc: error: node 'fault' (type fault.throw) failed on frame 6: injected fault on "
             "frame 6");
   const auto m = metrics(out);
   EXPECT_EQ(m["status"], "failed");
   EXPECT_EQ(m["parallel"], 2);
-  EXPECT_NE(m["error"].get<std::string>().find("node 'boom'"), std::string::npos);
+  EXPECT_NE(m["error"].get<std::string>().find("node 'fault'"), std::string::npos);
   EXPECT_EQ(m["frames"], 6);
   // Frames 0-5 of every object, and of frame 6 at most what ran beside the failing node.
   for (const char* o : {"box", "soda_can", "juice"}) {
@@ -211,6 +218,29 @@ TEST(Faults, ThrowingNodeInAParallelBranchStopsWithExit1NamingTheNode) {
     EXPECT_GE(rows.size(), 6u) << o;
     EXPECT_LE(rows.size(), 7u) << o;
   }
+}
+
+// A node past its deadline in a parallel branch skips the frame, is counted, and the run goes
+// on; the nodes after it in its branch never see that frame.
+TEST(Faults, NodePastItsDeadlineInAParallelBranchSkipsTheFrame) {
+  const std::string p = multi_object_with(
+      "stall_parallel",
+      "{name: fault, type: fault.stall, deadline_ms: 100, params: {frames: [4], sleep_ms: 400}}");
+  const std::string out = tmp_dir("stall_parallel");
+  const Cmd c = tpsc_cmd(fault_args() + "run " + quote(p) + " --out " + quote(out) +
+                         " --frames 10 --set parallel=2 -q");
+  ASSERT_EQ(c.rc, 0) << c.err;
+  EXPECT_NE(c.err.find("node 'fault' (type fault.stall) missed its deadline on frame 4"),
+            std::string::npos)
+      << c.err;
+  const auto m = metrics(out);
+  EXPECT_EQ(m["parallel"], 2);
+  EXPECT_EQ(m["faults"]["deadline_missed"]["fault"], 1);
+  EXPECT_EQ(m["faults"]["frames_skipped"], 1);
+  EXPECT_EQ(m["frames"], 9);
+  const auto can = tum_rows(out + "/evaluation/soda_can/trajectory.txt");
+  EXPECT_EQ(can.size(), 9u);
+  for (const auto& r : can) EXPECT_NE(std::lround(r[0] * 30), 4);
 }
 
 TEST(Faults, LostFramesAndALostCameraKeepTrackingWithFinitePoses) {
