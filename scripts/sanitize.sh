@@ -44,8 +44,11 @@ PCL_MISMATCH_TESTS=${PCL_MISMATCH_TESTS:-'ObjMesh|PclBaseline|DetectionPlugin|Fe
 # and the corpus slice evaluation (both trackers over every CI entry: over 300 s). Also the live
 # loopback runs: three cameras publish in real time at 15 Hz and the tracker, 3-5x slower under
 # the sanitizers, tracks only the frames it keeps up with (38 of 90); their DDS code runs in the
-# live.Dds tests.
-SAN_EXCLUDE=${SAN_EXCLUDE:-'live\.loopback|CorpusEval\.CiSlice|PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
+# live.Dds tests. And the multi-object runs of 150 frames (each MultiObjectRun process runs
+# multi_object.yaml and three single-object runs: over 7 min under the sanitizers); the same
+# pipeline runs at 20 frames in multi.MultiObject.TheSameSeed... and in the parallel and faults
+# tests.
+SAN_EXCLUDE=${SAN_EXCLUDE:-'multi\.MultiObjectRun|multi\.MultiObject\.MutualOcclusion|live\.loopback|CorpusEval\.CiSlice|PscEndToEnd\.(FullTpsc|ThreeDPsc)|EndToEnd\.(Color3d|Only3d)Tracks|EndToEnd\.SameSeedGivesAnIdenticalTrajectoryFile|PrefetchPipeline\.Only3dGivesTheSame|Stamps\.SyntheticSourceAtTenHz'}
 [ -n "$SAN_EXCLUDE" ] || SAN_EXCLUDE='^$'  # an empty alternative would match every test
 status=0
 ctest --test-dir "$SAN_BUILD_DIR" --output-on-failure -j "$JOBS" -E "$PCL_MISMATCH_TESTS|$SAN_EXCLUDE" \
