@@ -1,6 +1,6 @@
 // Fuzz target: the PointCloud2 decoding of the live source, tpsc::dds::check_cloud() and
-// read_cloud() (plugins/dds/src/cloud.cpp): what tpsc.dds.source.pointcloud does with every message a
-// camera driver publishes, before any point reaches the pipeline.
+// read_cloud() (plugins/dds/src/cloud.cpp): what tpsc.dds.source.pointcloud does with every message
+// a camera driver publishes, before any point reaches the pipeline.
 //
 // Input: a little-endian header, then the message's data bytes:
 //   u32 height, u32 width, u32 point_step, u32 row_step, u8 flags (1: big-endian, 2: dense),
@@ -14,6 +14,7 @@
 #include <string>
 
 #include "fuzz_util.h"
+#include "pointcloud2_checks.h"
 #include "tpsc/dds/dds.h"
 
 namespace {
@@ -64,10 +65,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     TPSC_FUZZ_REQUIRE_ONE_LINE(why);
     return 0;
   }
-  const std::size_t n = out.size();
-  TPSC_FUZZ_REQUIRE(out.xyz.size() == 3 * n);
-  TPSC_FUZZ_REQUIRE(n <= std::uint64_t{m.width} * m.height);
-  TPSC_FUZZ_REQUIRE(out.rgb.empty() || out.rgb.size() == 3 * n);
-  for (float v : out.xyz) TPSC_FUZZ_REQUIRE(std::isfinite(v));
+  tpsc::fuzz::require_consistent_cloud(m, out);
   return 0;
 }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "fuzz_util.h"
+#include "pointcloud2_checks.h"
 #include "tpsc/dds/dds.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -24,10 +25,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     TPSC_FUZZ_REQUIRE_ONE_LINE(why);
     return 0;
   }
-  const std::size_t n = out.size();
-  TPSC_FUZZ_REQUIRE(out.xyz.size() == 3 * n);
-  TPSC_FUZZ_REQUIRE(n <= std::uint64_t{m.width} * m.height);
-  TPSC_FUZZ_REQUIRE(out.rgb.empty() || out.rgb.size() == 3 * n);
-  for (float v : out.xyz) TPSC_FUZZ_REQUIRE(std::isfinite(v));
+  tpsc::fuzz::require_consistent_cloud(m, out);
   return 0;
 }
