@@ -292,11 +292,7 @@ class Crop final : public Counting {
 // estimate<k>/groundtruth<k>/model<k> after, the ports of tpsc.source.synthetic.
 class CropObjects final : public Counting {
  public:
-  static constexpr std::size_t kSlots = 6;
-
-  static std::string slot_port(const char* base, std::size_t k) {
-    return k == 0 ? std::string(base) : base + std::to_string(k);
-  }
+  static constexpr std::size_t kSlots = tpsc::sdk::kMaxObjects;
 
   void configure(const tpsc::sdk::Config& c) override {
     for (auto& r : regions_) r.configure(c);
@@ -306,9 +302,9 @@ class CropObjects final : public Counting {
     bool whole = false, any = false;
     spheres_.clear();
     for (std::size_t k = 0; k < kSlots; ++k) {
-      auto est = io.input<tpsc::sdk::Estimate>(slot_port("estimate", k));
-      auto gt = io.input<tpsc::sdk::GroundTruth>(slot_port("groundtruth", k));
-      auto model = io.input<tpsc::sdk::ObjectModel>(slot_port("model", k));
+      auto est = io.input<tpsc::sdk::Estimate>(tpsc::sdk::object_port("estimate", k));
+      auto gt = io.input<tpsc::sdk::GroundTruth>(tpsc::sdk::object_port("groundtruth", k));
+      auto model = io.input<tpsc::sdk::ObjectModel>(tpsc::sdk::object_port("model", k));
       if (!est && !gt && !model) continue;  // an object slot nothing feeds
       any = true;
       const auto where = regions_[k].next(io.stamp, est, gt, model);
@@ -345,12 +341,14 @@ class CropObjects final : public Counting {
     i.inputs = {port<PointCloud>("cloud", "world-frame cloud")};
     for (std::size_t k = 0; k < kSlots; ++k) {
       const std::string n = "object " + std::to_string(k);
-      i.inputs.push_back(port<tpsc::sdk::Estimate>(
-          slot_port("estimate", k), n + ": previous frame's estimate (delay: 1)", true));
-      i.inputs.push_back(port<tpsc::sdk::GroundTruth>(
-          slot_port("groundtruth", k), n + ": ground truth, until its first estimate", true));
+      i.inputs.push_back(port<tpsc::sdk::Estimate>(tpsc::sdk::object_port("estimate", k),
+                                                   n + ": previous frame's estimate (delay: 1)",
+                                                   true));
+      i.inputs.push_back(
+          port<tpsc::sdk::GroundTruth>(tpsc::sdk::object_port("groundtruth", k),
+                                       n + ": ground truth, until its first estimate", true));
       i.inputs.push_back(port<tpsc::sdk::ObjectModel>(
-          slot_port("model", k), n + ": the model, for its bounding sphere", true));
+          tpsc::sdk::object_port("model", k), n + ": the model, for its bounding sphere", true));
     }
     i.outputs = {port<PointCloud>("cloud", "the points of all objects' regions")};
     i.factory = tpsc::sdk::make_component<CropObjects>;
@@ -381,8 +379,8 @@ class VisibleModels final : public tpsc::sdk::Node {
     std::shared_ptr<const Model> models[kSlots];
     std::shared_ptr<const tpsc::sdk::Estimate> est[kSlots];
     for (std::size_t k = 0; k < kSlots; ++k) {
-      models[k] = io.input<Model>(CropObjects::slot_port("model", k));
-      est[k] = io.input<tpsc::sdk::Estimate>(CropObjects::slot_port("estimate", k));
+      models[k] = io.input<Model>(tpsc::sdk::object_port("model", k));
+      est[k] = io.input<tpsc::sdk::Estimate>(tpsc::sdk::object_port("estimate", k));
       if (est[k] && est[k]->state == tpsc::sdk::TrackState::Lost) est[k].reset();
     }
     for (std::size_t k = 0; k < kSlots; ++k) {
@@ -391,7 +389,7 @@ class VisibleModels final : public tpsc::sdk::Node {
       for (std::size_t j = 0; j < kSlots; ++j)
         if (j != k && models[j] && est[j])
           others.push_back({slots_[j].box(models[j], margin_), est[j]->world_from_object});
-      io.output<Model>(CropObjects::slot_port("model", k),
+      io.output<Model>(tpsc::sdk::object_port("model", k),
                        slots_[k].visible(models[k], est[k], views, others));
     }
     return true;
@@ -399,7 +397,7 @@ class VisibleModels final : public tpsc::sdk::Node {
   void finish(tpsc::sdk::Report& r) override {
     for (std::size_t k = 0; k < kSlots; ++k) {
       if (slots_[k].frames == 0) continue;
-      const std::string key = CropObjects::slot_port("model", k);
+      const std::string key = tpsc::sdk::object_port("model", k);
       r.set(key + ".hidden_points_mean", slots_[k].hidden_sum / slots_[k].frames);
       r.set(key + ".frames_with_hidden", static_cast<double>(slots_[k].frames_hidden));
     }
@@ -422,13 +420,13 @@ class VisibleModels final : public tpsc::sdk::Node {
     i.inputs = {port<PointCloud>("cloud", "the scene, for its viewpoints (the cameras)", true)};
     for (std::size_t k = 0; k < kSlots; ++k) {
       const std::string n = "object " + std::to_string(k);
-      i.inputs.push_back(port<tpsc::sdk::ObjectModel>(CropObjects::slot_port("model", k),
+      i.inputs.push_back(port<tpsc::sdk::ObjectModel>(tpsc::sdk::object_port("model", k),
                                                       n + ": its model", true));
-      i.inputs.push_back(port<tpsc::sdk::Estimate>(CropObjects::slot_port("estimate", k),
+      i.inputs.push_back(port<tpsc::sdk::Estimate>(tpsc::sdk::object_port("estimate", k),
                                                    n + ": previous frame's estimate (delay: 1)",
                                                    true));
       i.outputs.push_back(port<tpsc::sdk::ObjectModel>(
-          CropObjects::slot_port("model", k), n + ": its model without what the others hide"));
+          tpsc::sdk::object_port("model", k), n + ": its model without what the others hide"));
     }
     i.factory = tpsc::sdk::make_component<VisibleModels>;
     return i;

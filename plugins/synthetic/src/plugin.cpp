@@ -20,13 +20,10 @@ namespace {
 
 using namespace tpsc;
 
-// Ports for this many tracked objects; object k (0-based, in `objects` order) leaves on
-// `model`/`groundtruth` for k = 0, on `model<k>`/`groundtruth<k>` after.
-constexpr std::size_t kMaxObjects = 6;
-
-std::string object_port(const char* base, std::size_t k) {
-  return k == 0 ? std::string(base) : base + std::to_string(k);
-}
+// Object k (0-based, in `objects` order) leaves on `model`/`groundtruth` for k = 0, on
+// `model<k>`/`groundtruth<k>` after (sdk::object_port).
+using sdk::kMaxObjects;
+using sdk::object_port;
 
 // The entries of `objects`: names or paths separated by commas and/or spaces ("box, soda_can").
 // An empty entry (",,") is kept as "" so that check() can refuse it.

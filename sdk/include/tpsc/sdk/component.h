@@ -67,6 +67,14 @@ PortSpec port(std::string name, std::string description, bool optional = false) 
   return PortSpec{std::move(name), PortType<T>::name, optional, std::move(description)};
 }
 
+// Several tracked objects (docs/multi-object.md): object k's port of a kind is `base` for k = 0
+// and `base<k>` after ("model", "model1", ...), for at most kMaxObjects objects, in every plugin
+// that serves or reads them (the synthetic source, crop_objects, visible_models).
+constexpr std::size_t kMaxObjects = 6;
+inline std::string object_port(const char* base, std::size_t k) {
+  return k == 0 ? std::string(base) : base + std::to_string(k);
+}
+
 enum class LogLevel { Debug, Info, Warn, Error };
 
 class Component;
